@@ -23,7 +23,7 @@ import numpy as np
 
 from station.data import PoseData
 from station.errors import StationError
-from station.kinematics import Geometry, forward_frames, forward_position_mm, position_jacobian
+from station.kinematics import Geometry, JointChain, directional_jacobian
 from station.parameters import ANCHOR, CABLE_ZERO, HOOK, N_PARAMETERS, ParameterLayout
 
 ModelKind = Literal["joints", "cartesian"]
@@ -41,9 +41,10 @@ class CableModel:
         self.layout = layout
         self.kind = kind
         self.q_rad = np.radians(data.joints_deg)
-        self._link_columns = layout.link_jacobian_columns()
+        self._chain = JointChain(self.q_rad)
+        self._link_rows = layout.link_jacobian_rows()
         if kind == "cartesian":
-            nominal = forward_position_mm(self.q_rad, Geometry.nominal(layout.robot))
+            nominal = self._chain.positions_mm(Geometry.nominal(layout.robot))
             self._base_mm = data.cartesian_mm - nominal
         else:
             self._base_mm = np.zeros_like(self.q_rad[:, :3])
@@ -54,7 +55,7 @@ class CableModel:
 
     def hook_positions_mm(self, values: np.ndarray) -> np.ndarray:
         """P_i for every pose (N, 3)."""
-        return self._base_mm + forward_position_mm(self.q_rad, self.layout.geometry(values))
+        return self._base_mm + self._chain.positions_mm(self.layout.geometry(values))
 
     def predict(self, values: np.ndarray) -> np.ndarray:
         """Predicted cable lengths (N,) in mm."""
@@ -64,47 +65,37 @@ class CableModel:
     def predict_batch(self, value_sets: np.ndarray, pose: int) -> np.ndarray:
         """Predicted length of one pose for M parameter vectors (M, 31) -> (M,)."""
         value_sets = np.atleast_2d(value_sets)
-        m = value_sets.shape[0]
-        q = np.broadcast_to(self.q_rad[pose], (m, 6))
-        p = self._base_mm[pose] + forward_position_mm(q, self.layout.geometry(value_sets))
+        chain = self._chain.pose(pose)
+        p = self._base_mm[pose] + chain.positions_mm(self.layout.geometry(value_sets))[:, 0]
         return np.linalg.norm(p - value_sets[:, ANCHOR], axis=1) + value_sets[:, CABLE_ZERO]
 
     def predict_many(self, value_sets: np.ndarray, chunk_rows: int = 20000) -> np.ndarray:
         """Predicted lengths of every pose for M parameter vectors (M, 31) -> (M, N).
 
-        Stacks the M parameter sets against the N poses into forward-kinematics calls of at
-        most `chunk_rows` rows (the geometry takes one parameter set per row).
+        Each parameter set broadcasts against the N poses; sets are taken in chunks of at
+        most `chunk_rows` (set, pose) pairs to bound memory.
         """
         value_sets = np.atleast_2d(value_sets)
-        n = self.n_poses
-        out = np.empty((value_sets.shape[0], n))
-        step = max(1, chunk_rows // n)
+        out = np.empty((value_sets.shape[0], self.n_poses))
+        step = max(1, chunk_rows // self.n_poses)
         for start in range(0, value_sets.shape[0], step):
             chunk = value_sets[start : start + step]
-            values = np.repeat(chunk, n, axis=0)  # (m*n, 31)
-            q = np.tile(self.q_rad, (chunk.shape[0], 1))
-            p = np.tile(self._base_mm, (chunk.shape[0], 1)) + forward_position_mm(
-                q, self.layout.geometry(values)
+            p = self._base_mm + self._chain.positions_mm(self.layout.geometry(chunk))  # (m, N, 3)
+            out[start : start + step] = (
+                np.linalg.norm(p - chunk[:, None, ANCHOR], axis=-1) + chunk[:, None, CABLE_ZERO]
             )
-            length = np.linalg.norm(p - values[:, ANCHOR], axis=1) + values[:, CABLE_ZERO]
-            out[start : start + step] = length.reshape(chunk.shape[0], n)
         return out
 
     def predict_and_jacobian(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Predicted lengths (N,) and dL/dvalues (N, 31), analytic."""
-        frames = forward_frames(self.q_rad, self.layout.geometry(values))
-        p = self._base_mm + frames.position_mm
-        offset = p - values[ANCHOR]
-        distance = np.linalg.norm(offset, axis=1)
-        u = offset / distance[:, None]
-        link_jac, hook_jac = position_jacobian(frames)
-        n = self.n_poses
-        dp = np.empty((n, 3, N_PARAMETERS))
-        dp[:, :, :24] = link_jac.reshape(n, 3, 30)[:, :, self._link_columns]
-        dp[:, :, HOOK] = hook_jac
-        dp[:, :, ANCHOR] = 0.0
-        dp[:, :, CABLE_ZERO] = 0.0
-        jac = np.einsum("ni,nij->nj", u, dp)
-        jac[:, ANCHOR] = -u
-        jac[:, CABLE_ZERO] = 1.0
-        return distance + values[CABLE_ZERO], jac
+        frames = self._chain.frames(self.layout.geometry(values))
+        offset = self._base_mm.T + frames.position_mm - values[ANCHOR][:, None]  # (3, N)
+        distance = np.sqrt(np.sum(offset**2, axis=0))
+        u = offset / distance
+        link_jac, hook_jac = directional_jacobian(frames, u)
+        jac = np.empty((N_PARAMETERS, self.n_poses))
+        jac[:24] = link_jac.reshape(30, self.n_poses)[self._link_rows]
+        jac[HOOK] = hook_jac
+        jac[ANCHOR] = -u
+        jac[CABLE_ZERO] = 1.0
+        return distance + values[CABLE_ZERO], jac.T

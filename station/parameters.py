@@ -14,6 +14,7 @@ and deg (`to_display`).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -67,23 +68,29 @@ class ParameterLayout:
         values = np.asarray(values, float)
         link = values[..., :24].reshape(*values.shape[:-1], 6, N_LINK_SLOTS)
         robot = self.robot
-        hayati = np.zeros(6, bool)
-        hayati[list(robot.hayati_links)] = True
+        is_beta = self._hayati_mask
         second = link[..., 1]
         return Geometry(
             a_mm=robot.a_mm + link[..., 0],
-            d_mm=robot.d_mm + np.where(hayati, 0.0, second),
+            d_mm=robot.d_mm + second * (1.0 - is_beta),
             alpha_rad=robot.alpha_rad + link[..., 2],
             theta_offset_rad=robot.theta_offset_rad + link[..., 3],
-            beta_rad=np.where(hayati, second, 0.0),
+            beta_rad=second * is_beta,
             hook_mm=values[..., HOOK],
         )
 
-    def link_jacobian_columns(self) -> np.ndarray:
-        """For each of the 24 kinematic entries, the (link, LINK_PARAMETERS index) it maps to,
-        flattened as link * 5 + parameter index."""
-        columns = []
+    @cached_property
+    def _hayati_mask(self) -> np.ndarray:
+        """1.0 on links whose second slot is beta, 0.0 where it is d."""
+        mask = np.zeros(6)
+        mask[list(self.robot.hayati_links)] = 1.0
+        return mask
+
+    def link_jacobian_rows(self) -> np.ndarray:
+        """For each of the 24 kinematic entries, its row in the (5 LINK_PARAMETERS, 6 links)
+        Jacobian blocks of `directional_jacobian`, flattened as parameter * 6 + link."""
+        rows = []
         for i in range(6):
             second = 4 if i in self.robot.hayati_links else 1  # beta or d
-            columns += [5 * i + 0, 5 * i + second, 5 * i + 2, 5 * i + 3]
-        return np.array(columns)
+            rows += [0 * 6 + i, second * 6 + i, 2 * 6 + i, 3 * 6 + i]
+        return np.array(rows)

@@ -32,7 +32,7 @@ import numpy as np
 
 from station.errors import StationError
 from station.identify.identifiability import base_parameters
-from station.kinematics import Geometry, forward_frames
+from station.kinematics import Geometry, forward_position_mm
 from station.parameters import ANCHOR, CABLE_ZERO, HOOK, N_PARAMETERS, ParameterLayout
 from station.robots import Robot, load_robot
 
@@ -113,7 +113,7 @@ def feasible(joints_deg: np.ndarray, settings: PlanSettings, robot: Robot | None
     ws = settings.workspace
     q = np.atleast_2d(np.asarray(joints_deg, float))
     geometry = Geometry.nominal(robot, np.asarray(settings.hook_mm, float))
-    p = forward_frames(np.radians(q), geometry).position_mm
+    p = forward_position_mm(np.radians(q), geometry)
     length = np.linalg.norm(p - np.asarray(settings.anchor_mm), axis=1) + settings.cable_zero_mm
     low, high = robot.joint_min_deg, robot.joint_max_deg
     tests = [
