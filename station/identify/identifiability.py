@@ -1,11 +1,20 @@
 r"""Which parameters the data can identify: the numerical base parameter set.
 
 The Jacobian J (N x p) of the cable lengths is column-scaled to unit norm (so mm and rad
-columns compare), then factorised with column pivoting, J_s P = Q R (Golub & Van Loan,
-"Matrix Computations", 5.4.1). Pivots with |R_kk| <= rtol * |R_11| mark columns that are
-(numerically) linear combinations of the columns chosen before them: those parameters are
-held at nominal and reported with the parameters they depend on. The condition number is
-that of the scaled Jacobian restricted to the base set.
+columns compare), then factorised with column pivoting, J_s P = Q R (Businger & Golub;
+Golub & Van Loan, "Matrix Computations", 5.4.1). Pivots with |R_kk| <= rtol mark columns
+that are (numerically) linear combinations of the columns chosen before them: those
+parameters are held at nominal and reported with the parameters they depend on. The
+condition number is that of the scaled Jacobian restricted to the base set.
+
+Exact dependencies make exact ties: at nominal, theta5 and a5 of a spherical wrist move
+the hook along the same line, so their scaled columns are equal. LAPACK's pivoting breaks
+such a tie by rounding noise, which made the base set (and with a sloppy pose set, the
+whole fit) change with the last bits of the Jacobian. The pivoting here is done in Python
+(31 columns) and breaks ties, pivots within TIE_RTOL of the largest, in favour of the
+column later in the parameter vector: the hook offset before the flange's DH values, and a
+joint's theta before its alpha, d and a. That is the usual convention, since the tool
+offset and the joint zero offsets are where the real errors sit.
 
 `forced` columns (the cable anchor and zero, which every fit needs) always enter the base
 set: the other columns are first projected onto the complement of their span, so a
@@ -17,9 +26,30 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
 DEFAULT_RTOL = 1e-5
+TIE_RTOL = 1e-8
+
+
+def pivoted_order(columns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Column order of QR with column pivoting and the pivots |R_kk| (Gram-Schmidt with
+    reorthogonalisation); ties within TIE_RTOL go to the highest column index."""
+    rest = np.array(columns, float)
+    remaining = list(range(rest.shape[1]))
+    order, pivots = [], []
+    for _ in range(min(rest.shape)):
+        norms = np.linalg.norm(rest[:, remaining], axis=0)
+        largest = norms.max()
+        if largest == 0.0:
+            break
+        pick = remaining[int(np.flatnonzero(norms >= largest * (1.0 - TIE_RTOL))[-1])]
+        q = rest[:, pick] / np.linalg.norm(rest[:, pick])
+        remaining.remove(pick)
+        for _ in range(2):  # twice is enough (Giraud et al., Numer. Math. 2005)
+            rest[:, remaining] -= np.outer(q, q @ rest[:, remaining])
+        order.append(pick)
+        pivots.append(largest)
+    return np.array(order + remaining, int), np.array(pivots + [0.0] * len(remaining))
 
 
 @dataclass(frozen=True)
@@ -54,8 +84,7 @@ def base_parameters(
     if forced.size:
         q_forced, _ = np.linalg.qr(scaled[:, forced])
         rest = rest - q_forced @ (q_forced.T @ rest)
-    _, r, perm = scipy.linalg.qr(rest, mode="economic", pivoting=True)
-    diag = np.abs(np.diag(r))
+    perm, diag = pivoted_order(rest)
     rank = int(np.sum(diag > rtol))  # columns have unit norm before projection
     kept = [live[j] for j in perm[:rank]]
     basis = [*forced.tolist(), *kept]

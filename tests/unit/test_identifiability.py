@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
+import scipy.linalg
 
-from station.identify.identifiability import base_parameters
+from station.identify.identifiability import base_parameters, pivoted_order
 
 
 def test_duplicate_and_zero_columns_are_dropped_with_reasons():
@@ -32,3 +33,24 @@ def test_condition_number_of_orthogonal_columns_is_one():
     q, _ = np.linalg.qr(np.random.default_rng(2).normal(size=(30, 4)))
     found = base_parameters(q * [1, 10, 100, 1000], list("abcd"), np.arange(4))
     assert abs(found.condition_number - 1.0) < 1e-9
+
+
+def test_pivoting_matches_lapack_where_there_are_no_ties():
+    jac = np.random.default_rng(3).normal(size=(60, 9)) * np.logspace(0, -4, 9)
+    order, pivots = pivoted_order(jac)
+    _, r, perm = scipy.linalg.qr(jac, mode="economic", pivoting=True)
+    np.testing.assert_array_equal(order, perm)
+    np.testing.assert_allclose(pivots, np.abs(np.diag(r)), rtol=1e-9)
+
+
+def test_exact_ties_go_to_the_later_parameter_whatever_the_rounding():
+    # Two parameters with the same effect (theta5 and a5 of a spherical wrist at nominal):
+    # noise in the last bits must not decide which one is identified.
+    rng = np.random.default_rng(4)
+    a = rng.normal(size=(50, 3))
+    for trial in range(20):
+        twin = a[:, 1] * (1.0 + rng.normal(0, 1e-14, 50))
+        jac = np.column_stack([a[:, 0], a[:, 1], a[:, 2], twin])
+        found = base_parameters(jac, ["p0", "a5", "p2", "theta5"], np.arange(4))
+        assert found.base.tolist() == [0, 2, 3], trial
+        assert "theta5" in found.dropped[1]
