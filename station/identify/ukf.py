@@ -13,7 +13,8 @@ that batch (filterpy calls h over `sigmas_f` in order). `_ParameterUKF` does fil
 predict and cross-covariance in closed form for this filter: with an identity process
 the unscented transform of the sigma points returns x and P exactly, so predict is
 P <- P + Q (then fresh sigma points), and P_xz = sum_i Wc_i (X_i - x)(Z_i - z)^T is one
-matrix product instead of a loop of outer products.
+matrix product instead of a loop of outer products. `_SigmaPoints` builds Van der Merwe's
+points x, x + U_k, x - U_k (U^T U = (n + lambda) P) in one step rather than a loop.
 """
 
 from __future__ import annotations
@@ -29,6 +30,15 @@ from station.identify.result import Result
 ALPHA, BETA, KAPPA = 0.5, 2.0, 0.0
 MEASUREMENT_SIGMA_MM = 0.3
 PASSES = 1
+
+
+class _SigmaPoints(MerweScaledSigmaPoints):
+    """filterpy's scaled sigma points, built without a per-point loop."""
+
+    def sigma_points(self, x: np.ndarray, P: np.ndarray) -> np.ndarray:
+        lambda_ = self.alpha**2 * (self.n + self.kappa) - self.n
+        upper = np.linalg.cholesky((lambda_ + self.n) * P).T  # rows U_k, U^T U = (n+l) P
+        return np.vstack([x, x + upper, x - upper])
 
 
 class _ParameterUKF(UnscentedKalmanFilter):
@@ -72,7 +82,7 @@ def estimate(
     del seed  # deterministic
     start = time.perf_counter()
     n = problem.n_free
-    points = MerweScaledSigmaPoints(n, alpha=ALPHA, beta=BETA, kappa=KAPPA)
+    points = _SigmaPoints(n, alpha=ALPHA, beta=BETA, kappa=KAPPA)
     ukf = _ParameterUKF(
         dim_x=n, dim_z=1, dt=1.0, hx=None, fx=lambda x, dt: x, points=points
     )

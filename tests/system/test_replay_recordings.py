@@ -17,7 +17,7 @@ from tests.conftest import RECORDINGS
 pytestmark = pytest.mark.system
 
 # (model) -> (in-sample RMSE, CV RMSE) documented in recordings/README.md, mm.
-ROBOTCALI = {"joints": (0.2236, 0.2919), "cartesian": (0.0758, 0.1145)}
+ROBOTCALI = {"joints": (0.2244, 0.2837), "cartesian": (0.0758, 0.1156)}
 SIM = {"joints": (0.0179, 0.0233), "cartesian": (0.0054, 0.0069)}
 SIM_TRUTH = {"joints": 0.0228, "cartesian": 0.0051}
 
