@@ -73,15 +73,18 @@ class ChainFrames:
     y_after_alpha: np.ndarray  # (6, 3, N) y_i
 
 
-def _link_constants(geometry: Geometry) -> np.ndarray:
-    """K_i = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i) Ry(beta_i) as (..., 6, 4, 4)."""
+def _link_constants(geometry: Geometry, out: np.ndarray | None = None) -> np.ndarray:
+    """K_i = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i) Ry(beta_i) as (..., 6, 4, 4).
+
+    `out`, if given, is a zeroed array (or a view of one) of that shape to fill.
+    """
     a_mm, d_mm = np.broadcast_arrays(geometry.a_mm, geometry.d_mm)
     angles = np.stack(
         np.broadcast_arrays(geometry.alpha_rad, geometry.theta_offset_rad, geometry.beta_rad)
     )
     (ca, ct, cb), (sa, st, sb) = np.cos(angles), np.sin(angles)
     sa_sb, sa_cb = sa * sb, sa * cb
-    m = np.zeros((*a_mm.shape, 4, 4))
+    m = np.zeros((*a_mm.shape, 4, 4)) if out is None else out
     m[..., 0, 0] = ct * cb - st * sa_sb
     m[..., 0, 1] = -st * ca
     m[..., 0, 2] = ct * sb + st * sa_cb
@@ -127,20 +130,28 @@ class JointChain:
     def positions_mm(self, geometry: Geometry) -> np.ndarray:
         """Tool points p = T_1 ... T_6 [h; 1] in mm: (N, 3), or (M, N, 3) for M sets.
 
-        Evaluated from the hook inward on a (..., 4, N) array of homogeneous points, so
-        each link is one small matrix product and one mixing of two rows.
+        Evaluated from the hook inward on homogeneous points held component-major,
+        (4, N) or (4, M, N), so each link is one small matrix product and one mixing of
+        two rows by Rz(q_i).
         """
-        constants = _link_constants(geometry)  # (..., 6, 4, 4)
         hook = np.asarray(geometry.hook_mm, float)
-        point = np.ones((*hook.shape[:-1], 4, self.n_poses))
-        point[..., :3, :] = hook[..., None]
+        if hook.ndim == 1:
+            constants = _link_constants(geometry)  # (6, 4, 4)
+            point = np.ones((4, self.n_poses))
+            point[:3] = hook[:, None]
+            for i in range(5, -1, -1):
+                point = constants[i] @ point
+                point[:2] = self._cos[i, :, 0] * point[:2] + self._sin_rows[i, :, 0] * point[1::-1]
+            return point[:3].T
+        n_sets = hook.shape[0]
+        constants = np.zeros((6, 4, 4, n_sets))  # [link, row, column, set]
+        _link_constants(geometry, out=constants.transpose(3, 0, 1, 2))
+        point = np.ones((4, n_sets, self.n_poses))
+        point[:3] = hook.T[:, :, None]
         for i in range(5, -1, -1):
-            point = constants[..., i, :, :] @ point
-            point[..., :2, :] = (
-                self._cos[i, :, 0] * point[..., :2, :]
-                + self._sin_rows[i, :, 0] * point[..., 1::-1, :]
-            )
-        return np.swapaxes(point[..., :3, :], -1, -2)
+            point = np.einsum("ijm,jmn->imn", constants[i], point)
+            point[:2] = self._cos[i] * point[:2] + self._sin_rows[i] * point[1::-1]
+        return point[:3].transpose(1, 2, 0)
 
     def frames(self, geometry: Geometry) -> ChainFrames:
         """One forward pass for one parameter set, keeping what `directional_jacobian` needs.
