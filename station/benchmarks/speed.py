@@ -4,9 +4,11 @@ Each case builds the identification problem exactly as `station identify` does (
 fit of anchor and cable zero, numerical base set, prior) and times, in the same process
 and run, (a) our estimator and (b) scipy.optimize.least_squares(method="lm",
 jac="2-point", x_scale="jac") with the tolerances of our `lm` on the same residuals and
-start. Timings are wall-clock medians over a few repeats (fewer when a run is slow);
-the final RMSE of both shows they reach the same minimum. Cases: `ukf-slm` on the 120
-RobotCali poses, `lm` on 1,000 and 10,000 synthetic poses from known true parameters.
+start. Timings are wall-clock medians over a few repeats (fewer when a run is slow; ours
+three times as many, as they are cheap); the final RMSE of both shows they reach the same
+minimum (for ukf-slm on RobotCali within a micrometre: SLM stops once the RMSE stalls in
+that flat valley). Cases: `ukf-slm` on the 120 RobotCali poses, `lm` on 1,000 and 10,000
+synthetic poses from known true parameters.
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ from .synthetic import synthetic_poses
 
 SYNTHETIC_SIZES = (1000, 10000)
 REPEATS = 5
+OURS_FACTOR = 3
 BUDGET_S = 20.0  # stop repeating a timing once it has used this much
 
 
@@ -46,15 +49,15 @@ def build_problem(data: PoseData, model: ModelKind = "joints", robot: str = "irb
     return Problem(cable, data.length_mm, found.base, base_values, prior_sigma(layout))
 
 
-def median_time(run: Callable[[], Any], repeats: int = REPEATS, budget_s: float = BUDGET_S):
-    """(median seconds, number of runs, last return value); at least one run."""
+def run_times(run: Callable[[], Any], repeats: int = REPEATS, budget_s: float = BUDGET_S):
+    """(wall times in s, last return value) of up to `repeats` runs within `budget_s`."""
     times: list[float] = []
     value = None
     while len(times) < repeats and (not times or sum(times) < budget_s):
         start = time.perf_counter()
         value = run()
         times.append(time.perf_counter() - start)
-    return statistics.median(times), len(times), value
+    return times, value
 
 
 def finite_difference_lm(problem: Problem) -> scipy.optimize.OptimizeResult:
@@ -84,20 +87,24 @@ def _rmse(r: np.ndarray) -> float:
 def time_case(name: str, method: str, problem: Problem, repeats: int = REPEATS) -> dict[str, Any]:
     """Time `method` and the finite-difference reference on one problem."""
     estimator = get_estimator(method)
-    ours_s, ours_runs, ours = median_time(lambda: estimator(problem, problem.x0), repeats)
-    ref_s, ref_runs, ref = median_time(lambda: finite_difference_lm(problem), repeats)
+    # Ours is cheap: three times the runs, so one busy moment of the machine moves the
+    # median less.
+    ours_times, ours = run_times(lambda: estimator(problem, problem.x0), OURS_FACTOR * repeats)
+    ref_times, ref = run_times(lambda: finite_difference_lm(problem), repeats)
+    ours_s, ref_s = statistics.median(ours_times), statistics.median(ref_times)
     return {
         "case": name,
         "method": method,
         "n_poses": problem.n_poses,
         "n_parameters": problem.n_free,
         "ours_s": ours_s,
-        "ours_runs": ours_runs,
+        "ours_min_s": min(ours_times),
+        "ours_runs": len(ours_times),
         "ours_rmse_mm": ours.rmse_mm,
         "ours_iterations": ours.n_iterations,
         "reference": 'least_squares(method="lm", jac="2-point")',
         "reference_s": ref_s,
-        "reference_runs": ref_runs,
+        "reference_runs": len(ref_times),
         "reference_rmse_mm": _rmse(ref.fun),
         "reference_residual_calls": int(ref.n_residual_calls),
         "speedup": ref_s / ours_s if ours_s > 0 else float("nan"),
@@ -135,13 +142,15 @@ def format_speed(doc: dict[str, Any]) -> str:
     for c in doc["cases"]:
         lines.append(
             f"| {c['case']} | {c['method']} | {c['n_poses']} | {c['n_parameters']} "
-            f"| {c['ours_s']:.3f} (n={c['ours_runs']}) | {c['ours_rmse_mm']:.4f} "
+            f"| {c['ours_s']:.3f} (n={c['ours_runs']}, min {c['ours_min_s']:.3f}) "
+            f"| {c['ours_rmse_mm']:.4f} "
             f"| {c['reference_s']:.3f} (n={c['reference_runs']}) | {c['reference_rmse_mm']:.4f} "
             f"| {c['reference_residual_calls']} | {c['speedup']:.1f}x |"
         )
     lines.append("")
     lines.append(
-        "Wall-clock medians of n runs in one process; speed-up = least_squares time / ours. "
+        "Wall-clock medians (and our minimum) of n runs in one process; "
+        "speed-up = least_squares median / ours. "
         'The reference is scipy.optimize.least_squares(method="lm", jac="2-point", '
         'x_scale="jac", xtol=ftol=1e-12) on the same residuals and start.'
     )

@@ -34,7 +34,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import scipy.linalg
+from scipy.linalg import lapack
 
 from station.identify.problem import Problem
 from station.identify.result import Result
@@ -48,6 +48,19 @@ ALPHA_GEODESIC = 0.75
 GEODESIC_PROBE = 0.1
 STALL_WINDOW = 10
 STALL_RTOL = 1e-3
+
+
+def _damped_factor(js: np.ndarray, lam: float) -> np.ndarray | None:
+    """Cholesky factor of Js^T Js + lambda I (LAPACK dpotrf), None if not positive definite."""
+    normal = js.T @ js
+    normal.flat[:: normal.shape[0] + 1] += lam
+    factor, info = lapack.dpotrf(normal, lower=0, clean=0)
+    return factor if info == 0 else None
+
+
+def _solve(factor: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """(Js^T Js + lambda I)^-1 rhs from its Cholesky factor (LAPACK dpotrs)."""
+    return lapack.dpotrs(factor, rhs, lower=0)[0]
 
 
 def _stalled(history: list[float]) -> bool:
@@ -77,7 +90,7 @@ def estimate(
     status, message = "max_iterations", f"stopped after {max_iterations} iterations"
     iteration = 0
     for iteration in range(1, max_iterations + 1):
-        scale = np.linalg.norm(jac, axis=0)
+        scale = np.sqrt(np.einsum("ij,ij->j", jac, jac))
         scale[scale == 0] = 1.0
         js = jac / scale
         gradient = js.T @ r
@@ -87,16 +100,17 @@ def estimate(
                 f"gradient below tolerance after {iteration - 1} iterations",
             )
             break
-        normal = js.T @ js
-        normal[np.diag_indices_from(normal)] += lam
-        factor = scipy.linalg.cho_factor(normal, check_finite=False)
-        velocity = -scipy.linalg.cho_solve(factor, gradient, check_finite=False)
+        factor = _damped_factor(js, lam)
+        if factor is None:  # rounding made the damped system indefinite: damp more
+            lam, nu = lam * nu, nu * 2.0
+            continue
+        velocity = -_solve(factor, gradient)
         step = velocity
         along = js @ velocity  # first-order change of r along the velocity
         if geodesic:
             r_probe = problem.residuals(x + GEODESIC_PROBE * velocity / scale)
             r_vv = 2.0 / GEODESIC_PROBE * ((r_probe - r) / GEODESIC_PROBE - along)
-            acceleration = -scipy.linalg.cho_solve(factor, js.T @ r_vv, check_finite=False)
+            acceleration = -_solve(factor, js.T @ r_vv)
             if np.linalg.norm(acceleration) <= ALPHA_GEODESIC * np.linalg.norm(velocity):
                 step = velocity + 0.5 * acceleration
         step = delta * step
