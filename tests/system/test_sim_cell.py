@@ -23,7 +23,9 @@ TARGET = [20.0, 30.0, -20.0, 40.0, 50.0, 60.0]
 
 
 def test_fakes_report_truth_plus_noise_quantized_joints_and_nominal_flange():
-    motion = MotionSettings(time_scale=0.05, vibration_deg=0.05, vibration_tau_s=1.0)
+    # A ring-down large and slow enough (0.15 s scaled) that the first reads after
+    # arrival always see it, however late this process gets the CPU.
+    motion = MotionSettings(time_scale=0.05, vibration_deg=0.2, vibration_tau_s=3.0)
     listener = EgmListener(0).start()
     cell = VirtualCell(SimSettings(seed=4, motion=motion))
     try:
@@ -37,7 +39,7 @@ def test_fakes_report_truth_plus_noise_quantized_joints_and_nominal_flange():
         move = cell.motion.moves[-1]
         assert took >= move.end_s - move.start_s > 0.01  # the move takes (scaled) time
         ringing = [v for _, v in indicator.read_samples(8)]  # right after arrival
-        time.sleep(15 * cell.motion.tau_s)
+        time.sleep(10 * cell.motion.tau_s)
         at_rest = np.array([v for _, v in indicator.read_samples(60)])
         true = float(cell.truth.length_mm(np.array(TARGET))[0])
         assert np.std(ringing) > 2 * np.std(at_rest)  # settle detection is needed
