@@ -24,9 +24,11 @@ Stopping: the scaled gradient, the step or the relative cost decrease of one ste
 TOLERANCE (a converged fit), or the fit has stalled: over the last STALL_WINDOW accepted
 steps the RMSE fell by less than STALL_RTOL of itself. In a sloppy valley the cost keeps
 falling by tiny amounts for hundreds of iterations while the parameters drift along
-directions the poses do not determine; on the RobotCali poses the last 100 iterations of
-the joints fit lower the RMSE by 2 um of 226 um. STALL_RTOL = 1e-3 (0.2 um there) is
-well below any cable sensor's resolution.
+directions the poses do not determine; on the RobotCali poses the last ~130 of ~210
+iterations of the joints fit lower the RMSE by 2 um of 226 um. STALL_RTOL = 1e-3 (0.2 um
+there per 10 steps) is far below the data's resolution (RobotCali's lengths are given to
+0.01 mm). A damped system that rounding makes indefinite is damped more, as a rejected
+step would be.
 """
 
 from __future__ import annotations
