@@ -2,7 +2,7 @@
 
 The RobotCali poses leave a long, flat valley of near-equal cost. Before the base set broke
 its exact ties deterministically, a 1e-9 mm change of the lengths moved the joints fit
-from 0.2236 to 0.2162 mm with a different base set (24 -> 25 parameters).
+from 0.2236 to 0.2162 mm with a different base set (condition number 3e5 -> 0.9e6-1.7e6).
 """
 
 from __future__ import annotations
