@@ -109,10 +109,9 @@ class JointChain:
         self.q_rad = np.atleast_2d(np.asarray(q_rad, float))
         c, s = np.cos(self.q_rad.T), np.sin(self.q_rad.T)  # (6, N)
         # Rz(q_i) mixes two rows of a point array, c (x; y) + s (-y; x), and two columns
-        # of a transform, c (x, y) + s (y, -x).
+        # of a transform, c (x, y) - s (-y, x).
         self._cos = np.stack([c, c], axis=1)[:, :, None, :]  # (6, 2, 1, N)
         self._sin_rows = np.stack([-s, s], axis=1)[:, :, None, :]
-        self._sin_columns = -self._sin_rows
         self._identity = np.broadcast_to(np.eye(4)[:, :, None], (4, 4, self.n_poses))
 
     @property
@@ -123,7 +122,7 @@ class JointChain:
         """The chain of one pose (N = 1), sharing this chain's precomputed factors."""
         one = JointChain.__new__(JointChain)
         one.q_rad = self.q_rad[index : index + 1]
-        for name in ("_cos", "_sin_rows", "_sin_columns", "_identity"):
+        for name in ("_cos", "_sin_rows", "_identity"):
             setattr(one, name, getattr(self, name)[..., index : index + 1])
         return one
 
@@ -171,7 +170,7 @@ class JointChain:
         previous = self._identity
         for i in range(6):
             np.multiply(self._cos[i], previous[:2], out=joint[:2])
-            joint[:2] += self._sin_columns[i] * previous[1::-1]
+            joint[:2] -= self._sin_rows[i] * previous[1::-1]
             joint[2:] = previous[2:]
             np.matmul(factors[i].T, joint.reshape(4, 4 * n), out=chain[i].reshape(5, 4 * n))
             previous = chain[i, :4]
