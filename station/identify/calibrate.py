@@ -18,8 +18,8 @@ Steps (figures in mm):
    grew, the estimator runs again from there on the larger set.
 0. Drift: with reference-pose visits in the data, the cable zero's drift over the
    collection is fitted from them and removed from every pose (`station.identify.drift`);
-   after step 4 it is refined DRIFT_ROUNDS times from the residuals of every kept pose,
-   refitting steps 1-3 each time.
+   after step 4 its shape is fitted jointly with the kinematics on every kept pose
+   (`_joint_drift_fit`), and the corrected poses are those of that fit.
 4. Outliers (`loss` tukey, the default, or huber): IRLS from the fit of step 3 gives the
    MAP M-estimate of `station.identify.robust_fit` (Huber then Tukey weights at the MAD
    scale, the prior rows unweighted); the outliers are the poses its final weights
@@ -36,7 +36,7 @@ Steps (figures in mm):
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -44,10 +44,9 @@ from station.calibration import Calibration
 from station.data import PoseData, validate
 from station.envelope import Envelope
 from station.errors import StationError
+from station.identify import drift as drift_fit
 from station.identify import get_estimator, robust
-from station.identify.drift import corrected as drift_corrected
-from station.identify.drift import refined as drift_refined
-from station.identify.drift import remove_drift
+from station.identify.drift import DriftFit, remove_drift
 from station.identify.identifiability import base_parameters
 from station.identify.metrics import length_metrics
 from station.identify.prior import (
@@ -58,7 +57,7 @@ from station.identify.prior import (
     gauge_fixed,
     tolerance_sigma,
 )
-from station.identify.problem import Problem
+from station.identify.problem import OffsetProblem, Problem
 from station.identify.result import Result
 from station.identify.robust_fit import robust_estimate
 from station.inputs.poses import check_pose_count
@@ -69,7 +68,9 @@ from station.robots import load_robot
 NUISANCE = np.r_[np.arange(24, 27), CABLE_ZERO]  # anchor and cable zero: fitted "before"
 
 # Estimating sigma_L: start, floor, and the fixed point's relative tolerance and rounds.
-DRIFT_ROUNDS = 3  # refits of a found drift with the kinematics (step 0)
+DRIFT_PRIOR_SIGMA_MM = 100.0  # MAP prior of the drift's shape coefficients: flat in effect
+WARM_UP_SEARCH = 3.0  # the joint fit searches a warm-up's T within this factor of the visits'
+WARM_UP_XATOL = 0.005  # on log T
 LENGTH_SIGMA_START_MM = 0.1
 LENGTH_SIGMA_FLOOR_MM = 1e-3
 LENGTH_SIGMA_RTOL = 0.05
@@ -241,6 +242,53 @@ def map_estimate(
     return problem, result
 
 
+def _joint_drift_fit(fit: Fit, measured: PoseData, drift: DriftFit, settings: Settings
+                     ) -> tuple[Fit, DriftFit]:
+    """Step 0's joint fit: the kinematics and the drift's shape together, from `fit` (on
+    the poses corrected by the visits' drift) and the visits' shape, on the `measured`
+    (uncorrected) kept poses: L_i = f(q_i; theta) + d(t_i), d(t_first) = 0, the
+    constant staying in the cable zero. The problem is `fit`'s with the drift's columns
+    (`OffsetProblem`); it is solved by the converging stage (SLM, or LM for `lm`) with
+    sigma_L re-estimated as in step 3. A warm-up's time constant T, on which the
+    columns depend, is the one minimising that problem's cost (at the fit's sigma_L),
+    searched (bounded Brent on log T) within a factor WARM_UP_SEARCH of the visits'."""
+    clock = drift_fit.clock_of(measured, drift)
+    method = "lm" if settings.method == "lm" else "slm"
+    x0 = np.r_[fit.result.x, drift.coefficients[1:]]
+
+    def solve(shape: DriftFit, estimate_sigma: bool) -> tuple[OffsetProblem, Result]:
+        problem = OffsetProblem(fit.problem, shape.columns(clock), DRIFT_PRIOR_SIGMA_MM,
+                                measured.length_mm)
+        if problem.has_prior:
+            return map_estimate(problem, method, settings.seed, estimate_sigma, x0)  # type: ignore
+        return problem, get_estimator(method)(problem, x0, seed=settings.seed)
+
+    if drift.time_constant is not None:
+        import scipy.optimize  # imported with scipy.stats by the drift's F test already
+
+        def cost(log_t: float) -> float:
+            problem, result = solve(replace(drift, time_constant=float(np.exp(log_t))), False)
+            f = problem.objective(result.x)
+            return float(f @ f)
+
+        around = np.log(drift.time_constant)
+        low = max(around - np.log(WARM_UP_SEARCH), np.log(drift_fit.WARM_UP_TAU[0]))
+        high = min(around + np.log(WARM_UP_SEARCH), np.log(drift_fit.WARM_UP_TAU[-1]))
+        best = scipy.optimize.minimize_scalar(cost, bounds=(low, high), method="bounded",
+                                              options={"xatol": WARM_UP_XATOL})
+        drift = replace(drift, time_constant=float(np.exp(best.x)))
+    problem, result = solve(drift, settings.length_sigma_mm is None)
+    condition = (_condition_number(problem.objective_and_jacobian(result.x)[1])
+                 if problem.has_prior else fit.condition_number)
+    result.message = (f"{fit.result.message}; then the drift's shape jointly with the "
+                      f"kinematics by {method}: {result.message}")
+    result.elapsed_s += fit.result.elapsed_s
+    result.history = fit.result.history + result.history
+    joint = Fit(fit.model, fit.base_values, problem, result, fit.reasons, condition,
+                fit.length_sigma_source)
+    return joint, drift_fit.with_shape(drift, problem.offsets(result.x))
+
+
 def _condition_number(jac: np.ndarray) -> float:
     """Condition number of a Jacobian with unit-norm columns (the data alone, no prior)."""
     norms = np.linalg.norm(jac, axis=0)
@@ -368,13 +416,10 @@ def calibrate(data: PoseData, settings: Settings = Settings()) -> Calibration:
         if settings.prior == "tolerance":
             condition = fit.condition_number  # of the MAP problem actually solved
     kept = np.setdiff1d(np.arange(data.n_poses), outliers)
-    for _ in range(DRIFT_ROUNDS if drift.found else 0):  # the drift from every kept pose
-        clock = measured.time_s if drift.clock == "time" else np.arange(data.n_poses, dtype=float)
-        residual = data.length_mm - CableModel(layout, data, settings.model).predict(fit.values)
-        drift = drift_refined(drift, clock[kept], residual[kept])
-        data = drift_corrected(measured, drift)
+    if drift.found and fit.result.correction is None:
+        fit, drift = _joint_drift_fit(fit, measured.subset(kept), drift, settings)
+        data = drift_fit.corrected(measured, drift)
         used = data.subset(kept)
-        fit = _fit(used, settings, layout, fit.problem.free)
     problem, result, base_values = fit.problem, fit.result, fit.base_values
     elapsed = time.perf_counter() - start
     residuals_before = model.predict(base_values) - data.length_mm  # the anchor fit in use
@@ -397,7 +442,7 @@ def calibrate(data: PoseData, settings: Settings = Settings()) -> Calibration:
             **{int(k): "compensated by the rbf correction, not identified" for k in compensated},
         }
     sigma = np.full(N_PARAMETERS, np.nan)
-    sigma[problem.free] = result.sigma
+    sigma[problem.free] = result.sigma[: problem.free.size]  # [kinematics; drift shape]
     tolerance = prior_sigma(layout, settings.geometry_sigma)
     prior_doc = {
         "kind": settings.prior,

@@ -6,24 +6,35 @@ poses. Every visit sees the same true length, so the visits' readings are
     y_k = c + d(t_k) + e_k,          e_k ~ N(0, sigma^2)
 
 with d the drift of the cable zero (the sensor or the robot warming up) and c the true
-length. d is modelled as a polynomial in the normalised collection time tau in [0, 1]
-(tau = 0 at the first visit, 1 at the last), of degree 0..MAX_DEGREE; visits that are
-gross errors (a slipped hook in their block) are weighted out by a biweight IRLS
-(`station.identify.robust`). The degree is the one with the smallest BIC,
-n log(RSS/n) + p log n (Schwarz 1978). The drift counts as found only if that degree is
-at least 1 and the F test of it against the constant model rejects "no drift" at
-ALPHA (the drift is above the noise); otherwise the lengths are left as measured.
+length, on the normalised collection time tau in [0, 1] (tau = 0 at the first visit, 1 at
+the last). Two families of shapes compete:
 
-`calibrate` then refines a found drift with the kinematics: the residuals of every kept
-pose (measured after the correction minus predicted) are fitted by a polynomial of the
-same degree, added to the drift, and the kinematics refitted (block coordinate descent on
-the joint model L_i = f(q_i; theta) + d(t_i): every pose informs the drift's shape, the
-visits tie it to one configuration).
+- a polynomial of degree 0..MAX_DEGREE in tau;
+- a first-order warm-up, d = A (1 - exp(-tau / T)) / (1 - exp(-1 / T)): the step
+  response of a first-order thermal system (a body warming towards its working
+  temperature, Newton's law of heating), A the drift over the collection; the time
+  constant T (in tau) is the best of a geometric grid, WARM_UP_TAU.
+
+A polynomial of low degree follows a warm-up poorly where it bends most, at the start,
+and the start is where the cable zero is referred to (below). Visits that are gross
+errors (a slipped hook in their block) are weighted out by a biweight IRLS
+(`station.identify.robust`) of the richest polynomial. The shape is the one with the
+smallest BIC, n log(RSS/n) + p log n (Schwarz 1978; p counts c, the coefficients and T).
+The drift counts as found only if that shape is not the constant and the F test of it
+against the constant model rejects "no drift" at ALPHA / (the number of shapes it was
+picked from), Bonferroni's bound for testing the best of several (the drift is above
+the noise); otherwise the lengths are left as measured. Testing the BIC's pick at ALPHA
+itself would call a drift found in about 6 % of drift-free collections, not 1 %.
+
+`calibrate` then fits a found drift's shape jointly with the kinematics, on every kept
+pose: L_i = f(q_i; theta) + d(t_i), with d(t_first) = 0, so the constant stays in the
+cable zero (`shape_columns`, `station.identify.problem.OffsetProblem`); the visits tie
+the drift to one configuration, every pose informs its coefficients. The warm-up's time
+constant stays the visits'.
 
 A found drift is removed from every pose: L_i - (d(t_i) - d(t_first)), with d held at its
-end values outside the visits (a polynomial is not extrapolated). The constant part
-stays in the cable zero, so the calibration refers to the sensor as it was at the first
-reference visit.
+end values outside the visits (it is not extrapolated). The calibration thus refers to
+the sensor as it was at the first reference visit.
 
 The clock is time, or the pose order: a sensor's electronics warm up with time, a robot's
 motors and gears with the work done, pose by pose, and the two differ as moves differ in
@@ -42,6 +53,7 @@ from station.data import PoseData
 from station.identify.robust import irls, weighted_lstsq
 
 MAX_DEGREE = 3
+WARM_UP_TAU = np.geomspace(0.02, 5.0, 48)  # the warm-up's time constants tried, in tau
 MIN_VISITS = 4  # fewer cannot tell a drift from the noise
 ALPHA = 0.01
 
@@ -55,8 +67,11 @@ class DriftFit:
     n_visits: int = 0
     rows: np.ndarray = field(default_factory=lambda: np.empty(0, int))  # reference rows
     clock: str = "time"  # "time" (session timestamps) or "row" (row order)
-    degree: int = 0
-    coefficients: np.ndarray = field(default_factory=lambda: np.zeros(1))  # in tau, rising
+    shape: str = "polynomial"  # "polynomial" or "warm-up" (module docstring)
+    degree: int = 0  # of the polynomial; a warm-up has one coefficient, A
+    coefficients: np.ndarray = field(default_factory=lambda: np.zeros(1))  # [c, shape's]
+    time_constant: float | None = None  # the warm-up's T, in tau
+    alternatives: int = 0  # non-constant shapes the F test's pick was made from
     t_first: float = 0.0
     t_span: float = 1.0
     noise_mm: float | None = None
@@ -74,8 +89,13 @@ class DriftFit:
         clock = np.asarray(clock, float)
         if not self.found:
             return np.zeros_like(clock)
-        tau = np.clip((clock - self.t_first) / self.t_span, 0.0, 1.0)
-        return np.polyval(self.coefficients[::-1], tau) - self.coefficients[0]
+        return self.columns(clock) @ self.coefficients[1:]
+
+    def columns(self, clock: np.ndarray) -> np.ndarray:
+        """(N, n) such that d(t) - d(t_first) = columns @ coefficients[1:]: the shape's
+        basis at clock values, tau clipped to [0, 1]."""
+        tau = np.clip((np.asarray(clock, float) - self.t_first) / self.t_span, 0.0, 1.0)
+        return _design(tau, self.degree, self.time_constant)[:, 1:]
 
     @property
     def range_mm(self) -> float:
@@ -91,24 +111,40 @@ class DriftFit:
             doc.update({
                 "reference_rows": [int(i) for i in self.rows],
                 "clock": self.clock,
+                "shape": self.shape,
                 "degree": self.degree,
                 "coefficients_mm": [float(v) for v in self.coefficients],
-                "coefficients_in": "tau = (t - t_first) / t_span, rising powers",
+                "coefficients_in": COEFFICIENTS_IN[self.shape],
                 "t_first": self.t_first,
                 "t_span": self.t_span,
                 "t_unit": "s" if self.clock == "time" else "row",
                 "noise_mm": self.noise_mm,
                 "p_value": self.p_value,
                 "alpha": ALPHA,
+                "shapes_tested": self.alternatives,
                 "range_mm": self.range_mm,
                 "end_mm": float(self.drift_mm(np.array([self.t_first + self.t_span]))[0]),
                 "excluded_visits": [int(i) for i in self.excluded_visits],
             })
+            if self.time_constant is not None:
+                doc["time_constant_tau"] = self.time_constant
+                doc["time_constant"] = self.time_constant * self.t_span
         return doc
 
 
-def _design(tau: np.ndarray, degree: int) -> np.ndarray:
-    return np.vander(tau, degree + 1, increasing=True)
+COEFFICIENTS_IN = {
+    "polynomial": "tau = (t - t_first) / t_span, rising powers",
+    "warm-up": "[c, A]: c + A (1 - exp(-tau / T)) / (1 - exp(-1 / T)), "
+               "tau = (t - t_first) / t_span, T = time_constant_tau",
+}
+
+
+def _design(tau: np.ndarray, degree: int, time_constant: float | None = None) -> np.ndarray:
+    """[1, shape columns] at tau: rising powers to `degree`, or the warm-up's step response."""
+    if time_constant is None:
+        return np.vander(tau, degree + 1, increasing=True)
+    step = -np.expm1(-tau / time_constant) / -np.expm1(-1.0 / time_constant)
+    return np.column_stack([np.ones_like(tau), step])
 
 
 def fit_drift(clock: np.ndarray | None, length_mm: np.ndarray, reference: np.ndarray | None
@@ -133,13 +169,13 @@ def fit_drift(clock: np.ndarray | None, length_mm: np.ndarray, reference: np.nda
 
 def _fit_on_clock(t: np.ndarray, y: np.ndarray, rows: np.ndarray, clock_kind: str
                   ) -> tuple[DriftFit, float]:
-    """The drift against one clock, and the BIC of its chosen degree."""
+    """The drift against one clock, and the BIC of its chosen shape."""
     t_first, t_span = float(t[0]), float(t[-1] - t[0]) or 1.0
     tau = (t - t_first) / t_span
     n = rows.size
     top = max(min(MAX_DEGREE, n - 3), 0)  # the F test keeps >= 2 degrees of freedom
 
-    # robust fit of the richest model, to find visits that are gross errors
+    # robust fit of the richest polynomial, to find visits that are gross errors
     design = _design(tau, top)
     start = y - design @ weighted_lstsq(design, y, np.ones(n))
     robust = irls(lambda w, _: y - design @ weighted_lstsq(design, y, w), start, "tukey",
@@ -150,37 +186,77 @@ def _fit_on_clock(t: np.ndarray, y: np.ndarray, rows: np.ndarray, clock_kind: st
         keep[:] = True
     tk, yk, m = tau[keep], y[keep], int(keep.sum())
     top = max(min(top, m - 3), 0)
-    rss, coefficients = [], []
-    for degree in range(top + 1):
-        d = _design(tk, degree)
-        b = weighted_lstsq(d, yk, np.ones(m))
-        rss.append(max(float(np.sum((yk - d @ b) ** 2)), 1e-18))
-        coefficients.append(b)
-    bic = [m * np.log(rss[p] / m) + (p + 1) * np.log(m) for p in range(top + 1)]
-    degree = int(np.argmin(bic))
-    dof = m - degree - 1
-    noise = float(np.sqrt(rss[degree] / dof)) if dof > 0 else None
+    # the candidates: (BIC, parameters, degree, T, coefficients, RSS)
+    candidates = [_candidate(tk, yk, degree, None) for degree in range(top + 1)]
+    if m - 3 >= 2:  # c, A and T leave the F test >= 2 degrees of freedom
+        candidates.append(_warm_up(tk, yk))
+    constant = candidates[0]
+    bic, n_parameters, degree, time_constant, coefficients, rss = min(candidates,
+                                                                     key=lambda c: c[0])
+    dof = m - n_parameters
+    noise = float(np.sqrt(rss / dof)) if dof > 0 else None
     p_value = None
-    if degree > 0 and dof > 0:
+    if n_parameters > 1 and dof > 0:
         import scipy.stats  # only here: its import is slow, most fits never get here
 
-        f = ((rss[0] - rss[degree]) / degree) / (rss[degree] / dof)
-        p_value = float(scipy.stats.f.sf(f, degree, dof))
-    found = p_value is not None and p_value < ALPHA
+        f = ((constant[5] - rss) / (n_parameters - 1)) / (rss / dof)
+        p_value = float(scipy.stats.f.sf(f, n_parameters - 1, dof))
+    alternatives = len(candidates) - 1  # Bonferroni: the shape was picked among these
+    found = p_value is not None and p_value < ALPHA / alternatives
     common = dict(n_visits=n, rows=rows, clock=clock_kind, t_first=t_first, t_span=t_span,
-                  noise_mm=noise, p_value=p_value,
-                  visits_mm=y - coefficients[0][0],
+                  noise_mm=noise, p_value=p_value, alternatives=alternatives,
+                  visits_mm=y - constant[4][0],
                   excluded_visits=rows[~keep])
     if not found:
         noise_text = "n/a" if noise is None else f"{noise:.4f} mm"
         return DriftFit("below_noise", f"{n} reference-pose visits: no drift above the noise "
-                        f"({noise_text})", degree=0, coefficients=coefficients[0], **common
-                        ), bic[degree]
-    fit = DriftFit("found", "", degree=degree, coefficients=coefficients[degree], **common)
-    fit.message = (f"{n} reference-pose visits: cable-zero drift of {fit.range_mm:.3f} mm "
-                   f"over the collection (degree {degree} in {clock_kind_text(clock_kind)}, "
-                   f"noise {noise:.4f} mm, p = {p_value:.2g}), removed")
-    return fit, bic[degree]
+                        f"({noise_text})", degree=0, coefficients=constant[4], **common
+                        ), constant[0]
+    shape = "polynomial" if time_constant is None else "warm-up"
+    fit = DriftFit("found", "", shape=shape, degree=degree, coefficients=coefficients,
+                   time_constant=time_constant, **common)
+    fit.message = _found_message(fit)
+    return fit, bic
+
+
+def _candidate(tau: np.ndarray, y: np.ndarray, degree: int, time_constant: float | None
+               ) -> tuple[float, int, int, float | None, np.ndarray, float]:
+    """(BIC, parameters, degree, T, coefficients, RSS) of one shape fitted to the visits."""
+    design = _design(tau, degree, time_constant)
+    b = weighted_lstsq(design, y, np.ones(y.size))
+    rss = max(float(np.sum((y - design @ b) ** 2)), 1e-18)
+    n_parameters = design.shape[1] + (time_constant is not None)
+    return (y.size * np.log(rss / y.size) + n_parameters * np.log(y.size), n_parameters,
+            degree, time_constant, b, rss)
+
+
+def _warm_up(tau: np.ndarray, y: np.ndarray
+             ) -> tuple[float, int, int, float | None, np.ndarray, float]:
+    """The warm-up candidate: the best T of the grid WARM_UP_TAU, then refined between its
+    neighbours (bounded Brent on log T)."""
+    on_grid = [_candidate(tau, y, 1, T) for T in WARM_UP_TAU]
+    k = int(np.argmin([c[0] for c in on_grid]))
+    if 0 < k < WARM_UP_TAU.size - 1:
+        import scipy.optimize  # only here: a drift worth a warm-up is being fitted
+
+        bounds = (np.log(WARM_UP_TAU[k - 1]), np.log(WARM_UP_TAU[k + 1]))
+        best = scipy.optimize.minimize_scalar(
+            lambda log_t: _candidate(tau, y, 1, float(np.exp(log_t)))[5], bounds=bounds,
+            method="bounded", options={"xatol": 1e-3})
+        return _candidate(tau, y, 1, float(np.exp(best.x)))
+    return on_grid[k]
+
+
+def _found_message(fit: DriftFit) -> str:
+    if fit.shape == "warm-up":
+        unit = "s" if fit.clock == "time" else "poses"
+        how = (f"first-order warm-up in {clock_kind_text(fit.clock)}, time constant "
+               f"{fit.time_constant * fit.t_span:.4g} {unit}")  # type: ignore[operator]
+    else:
+        how = f"degree {fit.degree} in {clock_kind_text(fit.clock)}"
+    return (f"{fit.n_visits} reference-pose visits: cable-zero drift of {fit.range_mm:.3f} mm "
+            f"over the collection ({how}, noise {fit.noise_mm:.4f} mm, p = {fit.p_value:.2g})"
+            f", removed")
 
 
 def clock_kind_text(kind: str) -> str:
@@ -193,9 +269,7 @@ def remove_drift(data: PoseData) -> tuple[PoseData, DriftFit]:
     found = fit_drift(data.time_s, data.length_mm, data.reference)
     if not found.found:
         return data, found
-    clock = data.time_s if found.clock == "time" else np.arange(data.n_poses, dtype=float)
-    corrected = data.length_mm - found.drift_mm(clock)
-    return dataclasses.replace(data, length_mm=corrected), found
+    return corrected(data, found), found
 
 
 def apply_recorded(data: PoseData, doc: dict | None) -> PoseData:
@@ -203,27 +277,33 @@ def apply_recorded(data: PoseData, doc: dict | None) -> PoseData:
     `calibrate` removed it: to compare the calibration with the session it came from."""
     if not doc or doc.get("status") != "found":
         return data
+    time_constant = doc.get("time_constant_tau")
     fit = DriftFit("found", str(doc.get("message", "")), int(doc["n_visits"]),
-                   clock=str(doc["clock"]), degree=int(doc["degree"]),
+                   clock=str(doc["clock"]), shape=str(doc.get("shape", "polynomial")),
+                   degree=int(doc["degree"]),
                    coefficients=np.asarray(doc["coefficients_mm"], float),
+                   time_constant=None if time_constant is None else float(time_constant),
                    t_first=float(doc["t_first"]), t_span=float(doc["t_span"]))
     if fit.clock == "time" and data.time_s is None:
         return data
-    clock = data.time_s if fit.clock == "time" else np.arange(data.n_poses, dtype=float)
-    return dataclasses.replace(data, length_mm=data.length_mm - fit.drift_mm(clock))
+    return corrected(data, fit)
 
 
-def refined(fit: DriftFit, clock: np.ndarray, residual_mm: np.ndarray) -> DriftFit:
-    """`fit` plus the polynomial of the same degree through the residuals (measured after
-    the correction minus predicted) of the poses at `clock`: one step of fitting the drift
-    jointly with the kinematics, from every pose rather than the visits alone."""
-    tau = np.clip((np.asarray(clock, float) - fit.t_first) / fit.t_span, 0.0, 1.0)
-    delta = weighted_lstsq(_design(tau, fit.degree), np.asarray(residual_mm, float),
-                           np.ones(tau.size))
-    return dataclasses.replace(fit, coefficients=fit.coefficients + delta)
+def clock_of(data: PoseData, fit: DriftFit) -> np.ndarray:
+    """The clock values of `data`'s poses on `fit`'s clock (s, or the row number)."""
+    if fit.clock == "time":
+        return np.asarray(data.time_s, float)
+    return np.arange(data.n_poses, dtype=float)
+
+
+def with_shape(fit: DriftFit, shape_mm: np.ndarray) -> DriftFit:
+    """`fit` with its shape's coefficients (`coefficients[1:]`) replaced: the joint fit's."""
+    refit = dataclasses.replace(fit, coefficients=np.r_[fit.coefficients[:1],
+                                                        np.asarray(shape_mm, float)])
+    refit.message = _found_message(refit)
+    return refit
 
 
 def corrected(data: PoseData, fit: DriftFit) -> PoseData:
     """The poses with `fit`'s drift removed."""
-    clock = data.time_s if fit.clock == "time" else np.arange(data.n_poses, dtype=float)
-    return dataclasses.replace(data, length_mm=data.length_mm - fit.drift_mm(clock))
+    return dataclasses.replace(data, length_mm=data.length_mm - fit.drift_mm(clock_of(data, fit)))

@@ -55,7 +55,7 @@ class Problem:
 
     def with_length_sigma(self, length_sigma_mm: float) -> Problem:
         """The same MAP problem with another cable-length sigma."""
-        other = Problem.__new__(Problem)
+        other = type(self).__new__(type(self))
         other.__dict__.update(self.__dict__)
         other.length_sigma_mm = float(length_sigma_mm)
         return other
@@ -172,6 +172,69 @@ class Problem:
             return np.full(self.n_free, np.nan)
         variance = float(r @ r) / dof
         return np.sqrt(np.clip(np.diag(cov_scaled), 0, None) * variance) / scale
+
+
+class OffsetProblem(Problem):
+    r"""`problem` with m extra parameters a entering the cable lengths linearly:
+
+        r(x, a) = L_model(values(x)) + E a - L_measured,      J = [ J_x  E ],
+
+    E (N, m) given per pose (the drift of the cable zero over the collection,
+    `station.identify.drift`, fitted jointly with the kinematics). The estimators see
+    the free vector [x; a]; `values` and `free` stay those of the kinematics. With a
+    prior, a has mean 0 and sigma `offset_sigma`.
+    """
+
+    def __init__(self, problem: Problem, columns: np.ndarray, offset_sigma: np.ndarray,
+                 measured_mm: np.ndarray | None = None) -> None:
+        """measured_mm given: the lengths the offsets apply to (default problem's)."""
+        self.__dict__.update(problem.__dict__)
+        self.columns = np.asarray(columns, float)
+        if measured_mm is not None:
+            self.measured_mm = np.asarray(measured_mm, float)
+        m = self.columns.shape[1]
+        self.n_kinematic = int(problem.free.size)
+        self.prior_sigma = np.r_[problem.prior_sigma, np.broadcast_to(offset_sigma, m)]
+        if problem.prior_mean is not None:
+            self.prior_mean = np.r_[problem.prior_mean, np.zeros(m)]
+
+    @property
+    def n_free(self) -> int:
+        return self.n_kinematic + self.columns.shape[1]
+
+    @property
+    def names(self) -> list[str]:
+        return super().names + [f"offset_{j}" for j in range(self.columns.shape[1])]
+
+    @property
+    def x0(self) -> np.ndarray:
+        return np.r_[super().x0, np.zeros(self.columns.shape[1])]
+
+    def offsets(self, x: np.ndarray) -> np.ndarray:
+        """The offset coefficients a in the free vector [x; a]."""
+        return np.asarray(x)[self.n_kinematic:]
+
+    def values(self, x: np.ndarray) -> np.ndarray:
+        return super().values(np.asarray(x)[: self.n_kinematic])
+
+    def values_batch(self, xs: np.ndarray) -> np.ndarray:
+        return super().values_batch(np.atleast_2d(xs)[:, : self.n_kinematic])
+
+    def residuals(self, x: np.ndarray) -> np.ndarray:
+        return super().residuals(x) + self.columns @ self.offsets(x)
+
+    def residuals_batch(self, xs: np.ndarray) -> np.ndarray:
+        xs = np.atleast_2d(xs)
+        return super().residuals_batch(xs) + xs[:, self.n_kinematic:] @ self.columns.T
+
+    def residuals_and_jacobian(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        r, jac = super().residuals_and_jacobian(x)
+        return r + self.columns @ self.offsets(x), np.hstack([jac, self.columns])
+
+    def pose_prediction_batch(self, xs: np.ndarray, pose: int) -> np.ndarray:
+        xs = np.atleast_2d(xs)
+        shifts = xs[:, self.n_kinematic:] @ self.columns[pose]
+        return super().pose_prediction_batch(xs, pose) + shifts
 
 
 class PopulationCost:
