@@ -57,7 +57,7 @@ from station.identify.prior import (
     gauge_fixed,
     tolerance_sigma,
 )
-from station.identify.problem import OffsetProblem, Problem
+from station.identify.problem import OffsetProblem, Problem, Repeats
 from station.identify.result import Result
 from station.identify.robust_fit import robust_estimate
 from station.inputs.poses import check_pose_count
@@ -248,17 +248,24 @@ def _joint_drift_fit(fit: Fit, measured: PoseData, drift: DriftFit, settings: Se
     the poses corrected by the visits' drift) and the visits' shape, on the `measured`
     (uncorrected) kept poses: L_i = f(q_i; theta) + d(t_i), d(t_first) = 0, the
     constant staying in the cable zero. The problem is `fit`'s with the drift's columns
-    (`OffsetProblem`); it is solved by the converging stage (SLM, or LM for `lm`) with
-    sigma_L re-estimated as in step 3. A warm-up's time constant T, on which the
+    and the visits whitened as repeats of one pose (`OffsetProblem`, `Repeats`: their
+    noise the drift fit's, every pose's scatter sigma_L); it is solved by the converging
+    stage (SLM, or LM for `lm`) with sigma_L re-estimated as in step 3. A warm-up's time
+    constant T, on which the
     columns depend, is the one minimising that problem's cost (at the fit's sigma_L),
     searched (bounded Brent on log T) within a factor WARM_UP_SEARCH of the visits'."""
     clock = drift_fit.clock_of(measured, drift)
     method = "lm" if settings.method == "lm" else "slm"
     x0 = np.r_[fit.result.x, drift.coefficients[1:]]
+    sigma_l = (fit.problem.length_sigma_mm if fit.problem.has_prior else
+               float(np.sqrt(np.mean(fit.problem.residuals(fit.result.x) ** 2))))
+    visits = np.flatnonzero(measured.reference) if measured.reference is not None else []
+    repeats = (Repeats(np.asarray(visits), float(drift.noise_mm), float(sigma_l))
+               if len(visits) > 1 and drift.noise_mm else None)
 
     def solve(shape: DriftFit, estimate_sigma: bool) -> tuple[OffsetProblem, Result]:
         problem = OffsetProblem(fit.problem, shape.columns(clock), DRIFT_PRIOR_SIGMA_MM,
-                                measured.length_mm)
+                                measured.length_mm, repeats)
         if problem.has_prior:
             return map_estimate(problem, method, settings.seed, estimate_sigma, x0)  # type: ignore
         return problem, get_estimator(method)(problem, x0, seed=settings.seed)

@@ -28,13 +28,17 @@ itself would call a drift found in about 6 % of drift-free collections, not 1 %.
 
 `calibrate` then fits a found drift's shape jointly with the kinematics, on every kept
 pose: L_i = f(q_i; theta) + d(t_i), with d(t_first) = 0, so the constant stays in the
-cable zero (`shape_columns`, `station.identify.problem.OffsetProblem`); the visits tie
-the drift to one configuration, every pose informs its coefficients. The warm-up's time
-constant stays the visits'.
+cable zero (`DriftFit.columns`, `station.identify.problem.OffsetProblem`): the visits
+tie the drift to one configuration, every pose informs its coefficients, and the
+visits, which share their pose's model error, are weighted by generalised least squares
+(`problem.Repeats`), so a model that fits worse than the visits repeat does not drown
+them. A warm-up's time constant is searched on the joint fit's cost.
 
-A found drift is removed from every pose: L_i - (d(t_i) - d(t_first)), with d held at its
-end values outside the visits (it is not extrapolated). The calibration thus refers to
-the sensor as it was at the first reference visit.
+A found drift is removed from every pose: L_i - (d(t_i) - d(t_first)). A polynomial is
+held at its end values outside the visits (it is not extrapolated); a warm-up goes on
+rising towards its plateau after the last visit, as it would (a plan's visit at the end
+can be left out where the cable would not clear the links). The calibration thus refers
+to the sensor as it was at the first reference visit.
 
 The clock is time, or the pose order: a sensor's electronics warm up with time, a robot's
 motors and gears with the work done, pose by pose, and the two differ as moves differ in
@@ -85,7 +89,7 @@ class DriftFit:
 
     def drift_mm(self, clock: np.ndarray) -> np.ndarray:
         """d(t) - d(t_first) at clock values (s or rows): what to subtract (0 unless found).
-        Held constant before the first and after the last visit (no extrapolation)."""
+        Held constant before the first visit, and a polynomial after the last one."""
         clock = np.asarray(clock, float)
         if not self.found:
             return np.zeros_like(clock)
@@ -93,8 +97,9 @@ class DriftFit:
 
     def columns(self, clock: np.ndarray) -> np.ndarray:
         """(N, n) such that d(t) - d(t_first) = columns @ coefficients[1:]: the shape's
-        basis at clock values, tau clipped to [0, 1]."""
-        tau = np.clip((np.asarray(clock, float) - self.t_first) / self.t_span, 0.0, 1.0)
+        basis at clock values, tau clipped to [0, 1] (a warm-up: to [0, inf))."""
+        last = 1.0 if self.time_constant is None else np.inf
+        tau = np.clip((np.asarray(clock, float) - self.t_first) / self.t_span, 0.0, last)
         return _design(tau, self.degree, self.time_constant)[:, 1:]
 
     @property

@@ -16,6 +16,8 @@ scaling: sigma_L is the noise).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from station.measurement import CableModel
@@ -174,6 +176,40 @@ class Problem:
         return np.sqrt(np.clip(np.diag(cov_scaled), 0, None) * variance) / scale
 
 
+@dataclass(frozen=True)
+class Repeats:
+    r"""Rows that measure one pose again (reference visits), weighted as generalised least
+    squares with their true covariance. Their residuals share that pose's model error
+    (variance s_m^2 = sigma_L^2 - s_v^2, what the model misses at any pose) on top of
+    their own reading noise s_v^2, so Sigma = s_v^2 I + s_m^2 1 1^T, and the rows are
+    whitened by sigma_L Sigma^(-1/2): their mean scaled by sigma_L / sqrt(s_v^2 + n s_m^2)
+    (together they count about as one pose for the kinematics), their deviations from it
+    by sigma_L / s_v (they tell the drift apart from the noise of a reading, not of the
+    model). s_m = 0 (the model fits as well as the visits repeat) leaves them as they are.
+    """
+
+    rows: np.ndarray  # indices into the problem's rows
+    noise_mm: float  # s_v: the scatter of the visits about the drift
+    length_sigma_mm: float  # sigma_L: the scatter of every pose about the model
+
+    @property
+    def gains(self) -> tuple[float, float]:
+        """(mean gain, deviation gain)."""
+        s_v = max(self.noise_mm, 1e-9)
+        s_l = max(self.length_sigma_mm, s_v)
+        model_var = s_l**2 - s_v**2
+        return s_l / np.sqrt(s_v**2 + self.rows.size * model_var), s_l / s_v
+
+    def apply(self, rows_first: np.ndarray) -> np.ndarray:
+        """The whitened residuals (N,) or Jacobian (N, k)."""
+        out = np.array(rows_first, float, copy=True)
+        block = out[self.rows]
+        mean = block.mean(axis=0, keepdims=True)
+        mean_gain, deviation_gain = self.gains
+        out[self.rows] = mean_gain * mean + deviation_gain * (block - mean)
+        return out
+
+
 class OffsetProblem(Problem):
     r"""`problem` with m extra parameters a entering the cable lengths linearly:
 
@@ -182,19 +218,22 @@ class OffsetProblem(Problem):
     E (N, m) given per pose (the drift of the cable zero over the collection,
     `station.identify.drift`, fitted jointly with the kinematics). The estimators see
     the free vector [x; a]; `values` and `free` stay those of the kinematics. With a
-    prior, a has mean 0 and sigma `offset_sigma`.
+    prior, a has mean 0 and sigma `offset_sigma`. With `repeats`, the rows re-measuring
+    one pose are whitened (`Repeats`); r and J are then those whitened rows.
     """
 
-    def __init__(self, problem: Problem, columns: np.ndarray, offset_sigma: np.ndarray,
-                 measured_mm: np.ndarray | None = None) -> None:
+    def __init__(self, problem: Problem, columns: np.ndarray, offset_sigma: float,
+                 measured_mm: np.ndarray | None = None, repeats: Repeats | None = None
+                 ) -> None:
         """measured_mm given: the lengths the offsets apply to (default problem's)."""
         self.__dict__.update(problem.__dict__)
         self.columns = np.asarray(columns, float)
         if measured_mm is not None:
             self.measured_mm = np.asarray(measured_mm, float)
+        self.repeats = repeats
         m = self.columns.shape[1]
         self.n_kinematic = int(problem.free.size)
-        self.prior_sigma = np.r_[problem.prior_sigma, np.broadcast_to(offset_sigma, m)]
+        self.prior_sigma = np.r_[problem.prior_sigma, np.full(m, float(offset_sigma))]
         if problem.prior_mean is not None:
             self.prior_mean = np.r_[problem.prior_mean, np.zeros(m)]
 
@@ -220,18 +259,25 @@ class OffsetProblem(Problem):
     def values_batch(self, xs: np.ndarray) -> np.ndarray:
         return super().values_batch(np.atleast_2d(xs)[:, : self.n_kinematic])
 
+    def _whitened(self, rows_first: np.ndarray) -> np.ndarray:
+        return rows_first if self.repeats is None else self.repeats.apply(rows_first)
+
     def residuals(self, x: np.ndarray) -> np.ndarray:
-        return super().residuals(x) + self.columns @ self.offsets(x)
+        return self._whitened(super().residuals(x) + self.columns @ self.offsets(x))
 
     def residuals_batch(self, xs: np.ndarray) -> np.ndarray:
         xs = np.atleast_2d(xs)
-        return super().residuals_batch(xs) + xs[:, self.n_kinematic:] @ self.columns.T
+        r = super().residuals_batch(xs) + xs[:, self.n_kinematic:] @ self.columns.T
+        return self._whitened(r.T).T
 
     def residuals_and_jacobian(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         r, jac = super().residuals_and_jacobian(x)
-        return r + self.columns @ self.offsets(x), np.hstack([jac, self.columns])
+        return (self._whitened(r + self.columns @ self.offsets(x)),
+                self._whitened(np.hstack([jac, self.columns])))
 
     def pose_prediction_batch(self, xs: np.ndarray, pose: int) -> np.ndarray:
+        if self.repeats is not None:
+            raise NotImplementedError("whitened rows mix poses (the joint fit is SLM or LM)")
         xs = np.atleast_2d(xs)
         shifts = xs[:, self.n_kinematic:] @ self.columns[pose]
         return super().pose_prediction_batch(xs, pose) + shifts

@@ -17,7 +17,7 @@ from station.identify.calibrate import (
     prior_sigma,
 )
 from station.identify.drift import apply_recorded, fit_drift
-from station.identify.problem import OffsetProblem, Problem
+from station.identify.problem import OffsetProblem, Problem, Repeats
 from station.identify.slm import estimate
 from station.measurement import CableModel
 from station.parameters import N_PARAMETERS, ParameterLayout
@@ -32,14 +32,13 @@ def _warm_up(p: np.ndarray, size_mm: float = 0.3, tau: float = 1 / 3) -> np.ndar
     return size_mm * -np.expm1(-p / tau) / -np.expm1(-1 / tau)
 
 
-@pytest.fixture(scope="module")
-def drifting():
+def _drifting(resolution_deg: float):
     """120 poses, every 11th re-measuring pose 0, 10 s apart, the cable zero warming up
-    by 0.3 mm; 5 um noise on the lengths, joints read exactly (the model fits as well as
-    the visits repeat). (poses, the true drift at each)."""
+    by 0.3 mm; 5 um noise on the lengths, joints read to `resolution_deg`. (poses, the
+    true drift at each)."""
     rng = np.random.default_rng(11)
     data, _ = measured_poses(true_values(LAYOUT, rng), 120, rng, noise_mm=0.005,
-                             joint_resolution_deg=1e-6)
+                             joint_resolution_deg=resolution_deg)
     n = data.n_poses
     reference = np.zeros(n, bool)
     reference[::11] = True
@@ -51,6 +50,12 @@ def drifting():
     return dataclasses.replace(data, joints_deg=joints, length_mm=lengths + creep,
                                time_s=1.7e9 + 10.0 * np.arange(n), reference=reference,
                                cartesian_mm=None), creep
+
+
+@pytest.fixture(scope="module")
+def drifting():
+    """Joints read exactly: the model fits as well as the visits repeat (5 um)."""
+    return _drifting(1e-6)
 
 
 def test_offset_problem_jacobian_matches_finite_differences(drifting):
@@ -111,9 +116,23 @@ def test_a_warm_up_is_fitted_with_its_time_constant_jointly_with_the_kinematics(
     joint_error = (removed - creep)[span]
     visit_error = (visits_only.drift_mm(data.time_s) - creep)[span]
     # every pose informs the shape: its error is less than half the visits' alone
-    assert np.std(joint_error) < 0.002
+    assert np.std(joint_error) < 0.0015
     assert np.std(joint_error) < 0.5 * np.std(visit_error)
-    assert np.sqrt(np.mean(joint_error**2)) < np.sqrt(np.mean(visit_error**2))
+    assert np.sqrt(np.mean(joint_error**2)) < 0.6 * np.sqrt(np.mean(visit_error**2))
+
+
+def test_visits_keep_their_weight_when_the_model_fits_worse_than_they_repeat():
+    """Joints read to 0.01 deg: the poses scatter by 18 um about the model, the visits by
+    5 um about the drift. Whitened as repeats (`Repeats`), the visits still lead the
+    drift's shape and the joint fit does not fall behind the visits alone."""
+    data, creep = _drifting(0.01)
+    doc = calibrate(data, SETTINGS).to_json()["drift"]
+    removed = data.length_mm - apply_recorded(data, doc).length_mm
+    visits_only = fit_drift(data.time_s, data.length_mm, data.reference)
+    span = slice(0, 111)
+    joint_rms = np.sqrt(np.mean((removed - creep)[span] ** 2))
+    visit_rms = np.sqrt(np.mean((visits_only.drift_mm(data.time_s) - creep)[span] ** 2))
+    assert joint_rms < 0.95 * visit_rms
 
 
 def test_the_drift_test_keeps_its_false_alarm_rate():
@@ -126,3 +145,19 @@ def test_the_drift_test_keeps_its_false_alarm_rate():
     found = sum(fit_drift(None, 850.0 + rng.normal(0, 0.0045, 130), reference).found
                 for _ in range(400))
     assert found / 400 < 0.03
+
+
+def test_repeated_rows_are_whitened_by_their_covariance():
+    """Visits share their pose's model error s_m^2 = sigma_L^2 - s_v^2 on top of their own
+    noise s_v^2: the whitened rows have covariance sigma_L^2 I, the other rows are kept."""
+    rows = np.array([1, 4, 6, 9])
+    repeats = Repeats(rows, noise_mm=0.004, length_sigma_mm=0.02)
+    whiten = repeats.apply(np.eye(12))  # the transform as a matrix
+    covariance = np.eye(12) * 0.02**2
+    block = np.ix_(rows, rows)
+    covariance[block] = 0.004**2 * np.eye(4) + (0.02**2 - 0.004**2)
+    np.testing.assert_allclose(whiten @ covariance @ whiten.T, 0.02**2 * np.eye(12), atol=1e-15)
+    others = np.setdiff1d(np.arange(12), rows)
+    np.testing.assert_array_equal(whiten[np.ix_(others, others)], np.eye(others.size))
+    # a model as good as the visits' repeatability leaves them as they are
+    np.testing.assert_allclose(Repeats(rows, 0.004, 0.004).apply(np.eye(12)), np.eye(12))
