@@ -12,7 +12,11 @@ from __future__ import annotations
 import textwrap
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
 
+import matplotlib
+from matplotlib import font_manager
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Rectangle
@@ -32,6 +36,20 @@ GREY = "#666666"
 RULE = "#444444"
 SHADE = "#e6e9ef"
 ZEBRA = "#f5f6f8"
+
+
+@cache
+def core_font_file(family: str, weight: str, style: str) -> str:
+    """The standard PDF font's AFM file for a family, weight and style, looked up once.
+
+    matplotlib caches its font lookup per size as well, and each miss scores every font it
+    knows; a page's text comes in a dozen sizes but only a few faces, so the page text
+    names its face by file and the lookup is done once per face (under the certificate's
+    rc settings, `pdf.render_pdf`).
+    """
+    core_fonts = Path(matplotlib.get_data_path()) / "fonts" / "pdfcorefonts"
+    prop = font_manager.FontProperties(family=family, weight=weight, style=style)
+    return str(font_manager.findfont(prop, fontext="afm", directory=core_fonts))
 
 
 @dataclass(frozen=True)
@@ -75,13 +93,11 @@ class Page:
             self.fx(x_mm),
             self.fy(y_mm),
             s,
-            fontsize=size,
-            fontweight=weight,
-            family=family,
+            fontproperties=font_manager.FontProperties(
+                fname=core_font_file(family, weight, style), size=size),
             ha=ha,
             va="baseline",
             color=color,
-            style=style,
         )
 
     def hline(

@@ -373,13 +373,8 @@ def _plots(doc: Document, cert: dict[str, Any], joints_deg: np.ndarray) -> None:
     width = RIGHT_MM - LEFT_MM - 14
     plots.residuals_per_pose(page.axes(LEFT_MM + 12, top + 4, width, 58), cert)
     plots.residual_histogram(page.axes(LEFT_MM + 12, top + 80, width, 46), cert)
-    page.text(LEFT_MM, top + 144, "Joint-space coverage of the poses (axis: joint limits)",
-              size=8.5, weight="bold")
-    w = (RIGHT_MM - LEFT_MM - 20) / 3
-    for j, item in enumerate(cert["provenance"]["joint_coverage"]):
-        x = LEFT_MM + 8 + (j % 3) * (w + 6)
-        y = top + 153 + (j // 3) * 46
-        plots.joint_coverage(page.axes(x, y, w, 30), joints_deg, item, j)
+    plots.joint_coverage(page.axes(LEFT_MM + 12, top + 148, width, 80), joints_deg,
+                         cert["provenance"]["joint_coverage"])
     doc.new_page()
 
 
@@ -530,7 +525,10 @@ def render_pdf(
     # the certificate's text is ASCII, and stays selectable and extractable.
     style = {"pdf.use14corefonts": True, "font.family": "sans-serif",
              "font.sans-serif": ["Helvetica"], "font.monospace": ["Courier"],
-             "axes.unicode_minus": False}
+             "axes.unicode_minus": False,
+             # titles at the top of their axes (nothing is drawn above a plot): matplotlib
+             # then skips measuring every tick label to place them
+             "axes.titley": 1.0}
     # their regular weight is "Medium" in the AFM files: matplotlib says so for every text
     font_log = logging.getLogger("matplotlib.font_manager")
     level = font_log.level

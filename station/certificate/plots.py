@@ -98,21 +98,31 @@ def residual_histogram(ax: Axes, cert: dict[str, Any]) -> None:
     _style(ax)
 
 
-def joint_coverage(ax: Axes, joints_deg: np.ndarray, item: dict[str, Any], index: int) -> None:
-    """One joint: histogram of the pose angles over the joint's limit range, the covered
-    interval shaded."""
-    lo, hi = item["limit_min_deg"], item["limit_max_deg"]
-    ax.axvspan(item["min_deg"], item["max_deg"], color=AFTER, alpha=0.12, linewidth=0)
-    ax.hist(joints_deg[:, index], bins=np.linspace(lo, hi, 31), color=AFTER, alpha=0.85,
-            histtype="stepfilled")
-    ax.set_xlim(lo, hi)
-    ax.set_title(
-        f"{item['joint']}: {item['min_deg']:.2f} .. {item['max_deg']:.2f} deg, "
-        f"{item['coverage_percent']:.1f} % of range",
-        fontsize=6.8,
-    )
-    ax.set_xlabel("deg (axis = joint limits)", fontsize=6.5)
-    _style(ax, size=6.0)
+def joint_coverage(ax: Axes, joints_deg: np.ndarray, coverage: list[dict[str, Any]]) -> None:
+    """Every joint in one plot, a row each: the histogram of the poses' angles over the
+    joint's limit range (as percent of that range, 30 bins; bar heights scaled to the
+    row), the covered interval shaded, and its range in degrees beside it."""
+    bins_pct = np.linspace(0.0, 100.0, 31)
+    rows = np.arange(len(coverage))[::-1]
+    for row, (index, item) in zip(rows, enumerate(coverage), strict=True):
+        lo, hi = item["limit_min_deg"], item["limit_max_deg"]
+        span = (hi - lo) or 1.0
+        pct = lambda v, lo=lo, span=span: 100.0 * (v - lo) / span  # noqa: E731
+        ax.fill_between([pct(item["min_deg"]), pct(item["max_deg"])], row, row + 0.9,
+                        color=AFTER, alpha=0.12, linewidth=0)
+        counts, _ = np.histogram(pct(joints_deg[:, index]), bins=bins_pct)
+        ax.stairs(row + 0.85 * counts / max(int(counts.max()), 1), bins_pct, baseline=row,
+                  fill=True, color=AFTER, alpha=0.85)
+        ax.text(101.0, row + 0.45,
+                f"{item['min_deg']:.2f} .. {item['max_deg']:.2f} deg, "
+                f"{item['coverage_percent']:.1f} % of range", va="center", fontsize=6.3)
+    ax.set_yticks(rows + 0.45, [c["joint"] for c in coverage])
+    ax.set_xlim(0.0, 135.0)
+    ax.set_ylim(-0.15, len(coverage))
+    ax.set_xticks([0, 25, 50, 75, 100])
+    ax.set_xlabel("angle in the joint's limit range, % (histogram of the poses)", fontsize=6.8)
+    ax.set_title("Joint-space coverage of the poses (axis: joint limits)", fontsize=8.5)
+    _style(ax, size=6.3)
 
 
 def envelope(ax: Axes, cert: dict[str, Any]) -> None:
