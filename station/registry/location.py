@@ -16,8 +16,9 @@ STATION_REGISTRY_PASSWORD), as the RWS password does.
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
+from urllib.parse import SplitResult, urlsplit, urlunsplit
 
 from station.errors import StationError
 
@@ -28,12 +29,14 @@ DEFAULT_FILE = "registry.sqlite"
 
 @dataclass(frozen=True)
 class RegistryLocation:
-    """A resolved registry: the SQLAlchemy URL (password applied), and how to name it in
-    messages without the password."""
+    """A resolved registry: what the driver connects to (an SQLite file's path, or a
+    PostgreSQL URL without the password), the password kept apart, and how to name it
+    in messages."""
 
-    url: str  # for sqlalchemy.create_engine
-    shown: str  # for people: no password
+    url: str  # sqlite:///PATH, or postgresql://user@host:port/db (no password)
+    shown: str  # for people: the file's path, or the URL
     dialect: str  # "sqlite" | "postgresql"
+    password: str | None = field(default=None, repr=False)  # PostgreSQL: from password_env
 
 
 def user_data_dir() -> Path:
@@ -51,33 +54,41 @@ def resolve(given: str | None = None, *, config_url: str = "",
 
 
 def parse(text: str, *, password_env: str = PASSWORD_ENV) -> RegistryLocation:
-    """A registry URL or path as a RegistryLocation; StationError if it is neither."""
-    from sqlalchemy.engine import make_url
-    from sqlalchemy.exc import ArgumentError
+    """A registry URL or path as a RegistryLocation; StationError if it is neither.
 
+    sqlite:///relative/path and sqlite:////absolute/path as SQLAlchemy spells them;
+    postgresql://, postgres:// and postgresql+DRIVER:// all mean psycopg 3."""
     if "://" not in text:
         return _sqlite(Path(text))
     try:
-        url = make_url(text)
-    except ArgumentError:
+        url = urlsplit(text)
+        password = url.password
+        url.port  # noqa: B018 - a malformed port raises here
+    except ValueError:
         raise StationError(f"registry {text!r}: not a database URL or a path") from None
-    backend = url.get_backend_name()
+    backend = url.scheme.split("+", 1)[0].lower()
     if backend == "sqlite":
-        return RegistryLocation(str(url), str(url), "sqlite")
-    if backend != "postgresql":
+        if not url.path.strip("/"):
+            raise StationError(f"registry {text!r}: an SQLite URL names a file: sqlite:///PATH")
+        return _sqlite(Path(url.path[1:]))
+    if backend not in ("postgresql", "postgres"):
         raise StationError(
-            f"registry {url.render_as_string(hide_password=True)}: only SQLite (a path or "
-            "sqlite:///PATH) and PostgreSQL (postgresql://...) are supported")
-    if url.password is not None:
+            f"registry {_without_password(url)}: only SQLite (a path or sqlite:///PATH) and "
+            "PostgreSQL (postgresql://...) are supported")
+    if password is not None:
         raise StationError(
-            f"registry {url.render_as_string(hide_password=True)}: never put the password in "
-            f"the URL; set the environment variable {password_env}")
-    url = url.set(drivername="postgresql+psycopg")  # psycopg 3, whatever the URL named
+            f"registry {_without_password(url)}: never put the password in the URL; set the "
+            f"environment variable {password_env}")
+    shown = urlunsplit(("postgresql", url.netloc, url.path, url.query, ""))
     password = os.environ.get(password_env) if password_env else None
-    if password:
-        url = url.set(password=password)
-    return RegistryLocation(url.render_as_string(hide_password=False),
-                            url.render_as_string(hide_password=True), "postgresql")
+    return RegistryLocation(shown, shown, "postgresql", password or None)
+
+
+def _without_password(url: SplitResult) -> str:
+    netloc = url.netloc
+    if url.password is not None:
+        netloc = f"{url.username}:***@{netloc.rsplit('@', 1)[-1]}"
+    return urlunsplit((url.scheme, netloc, url.path, url.query, ""))
 
 
 def _sqlite(path: Path) -> RegistryLocation:

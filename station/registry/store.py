@@ -1,5 +1,6 @@
 """The calibration registry: every certificate and drift check the station wrote, in one
-database (SQLite or PostgreSQL through SQLAlchemy Core: one schema, one code path).
+database (SQLite or PostgreSQL through plain DB-API: one schema and one code path, the two
+dialects' differences in `dialects.py`).
 
 Tables:
   entries          one row per certificate or check: when, which robot, method, model,
@@ -24,63 +25,56 @@ from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
-import sqlalchemy as sa
-from sqlalchemy.exc import SQLAlchemyError
 
 from station.errors import StationError
+from station.registry.dialects import Dialect, connect, execute_many, rows
 from station.registry.location import RegistryLocation
 
 LOCK_TIMEOUT_S = 60.0
 KINDS = ("certificate", "check")
 
-metadata = sa.MetaData()
-
-entries = sa.Table(
-    "entries", metadata,
-    sa.Column("id", sa.Integer, primary_key=True, autoincrement=True),
-    sa.Column("kind", sa.String(16), nullable=False),
-    sa.Column("recorded_utc", sa.String(32), nullable=False),
-    sa.Column("measured_utc", sa.String(32)),
-    sa.Column("robot_serial", sa.String(128), nullable=False),
-    sa.Column("controller", sa.String(256), nullable=False),
-    sa.Column("method", sa.String(32), nullable=False),
-    sa.Column("model", sa.String(32), nullable=False),
-    sa.Column("verdict", sa.String(16), nullable=False),
-    sa.Column("rmse_mm", sa.Float),
-    sa.Column("max_mm", sa.Float),
-    sa.Column("threshold_mm", sa.Float),
-    sa.Column("certificate_id", sa.String(64)),
-    sa.Column("calibration_digest", sa.String(64), nullable=False),
-    sa.Column("station_version", sa.String(32), nullable=False),
-    sa.Column("n_files", sa.Integer, nullable=False),
-    sa.Column("detail", sa.Text, nullable=False),
+ENTRY_COLUMNS = (
+    ("kind", "VARCHAR(16) NOT NULL"),
+    ("recorded_utc", "VARCHAR(32) NOT NULL"),
+    ("measured_utc", "VARCHAR(32)"),
+    ("robot_serial", "VARCHAR(128) NOT NULL"),
+    ("controller", "VARCHAR(256) NOT NULL"),
+    ("method", "VARCHAR(32) NOT NULL"),
+    ("model", "VARCHAR(32) NOT NULL"),
+    ("verdict", "VARCHAR(16) NOT NULL"),
+    ("rmse_mm", "DOUBLE PRECISION"),
+    ("max_mm", "DOUBLE PRECISION"),
+    ("threshold_mm", "DOUBLE PRECISION"),
+    ("certificate_id", "VARCHAR(64)"),
+    ("calibration_digest", "VARCHAR(64) NOT NULL"),
+    ("station_version", "VARCHAR(32) NOT NULL"),
+    ("n_files", "INTEGER NOT NULL"),
+    ("detail", "TEXT NOT NULL"),
 )
-sa.Index("entries_robot", entries.c.robot_serial, entries.c.id)
+TABLES = {"entries", "entry_files", "current", "reference_poses"}
+ENTRY_FIELDS = tuple(name for name, _ in ENTRY_COLUMNS if name != "n_files")
 
-entry_files = sa.Table(
-    "entry_files", metadata,
-    sa.Column("entry_id", sa.Integer, sa.ForeignKey("entries.id"), primary_key=True),
-    sa.Column("name", sa.String(128), primary_key=True),
-    sa.Column("path", sa.Text, nullable=False),
-    sa.Column("sha256", sa.String(64), nullable=False),
-    sa.Column("size_bytes", sa.BigInteger, nullable=False),
-)
 
-current = sa.Table(
-    "current", metadata,
-    sa.Column("robot_serial", sa.String(128), primary_key=True),
-    sa.Column("entry_id", sa.Integer, sa.ForeignKey("entries.id"), nullable=False),
-    sa.Column("set_utc", sa.String(32), nullable=False),
-)
-
-reference_poses = sa.Table(
-    "reference_poses", metadata,
-    sa.Column("calibration_digest", sa.String(64), primary_key=True),
-    sa.Column("joints_deg", sa.Text, nullable=False),  # JSON (N, 6)
-    sa.Column("created_utc", sa.String(32), nullable=False),
-)
-
-ENTRY_FIELDS = tuple(c.name for c in entries.columns if c.name not in ("id", "n_files"))
+def schema(id_column: str) -> list[str]:
+    """The tables (module docstring), created if missing; `id_column` is the dialect's."""
+    entry_columns = ",\n  ".join(f"{name} {kind}" for name, kind in ENTRY_COLUMNS)
+    return [
+        f"CREATE TABLE IF NOT EXISTS entries (\n  id {id_column},\n  {entry_columns})",
+        "CREATE INDEX IF NOT EXISTS entries_robot ON entries (robot_serial, id)",
+        "CREATE TABLE IF NOT EXISTS entry_files (\n"
+        "  entry_id INTEGER NOT NULL REFERENCES entries (id),\n"
+        "  name VARCHAR(128) NOT NULL,\n  path TEXT NOT NULL,\n"
+        "  sha256 VARCHAR(64) NOT NULL,\n  size_bytes BIGINT NOT NULL,\n"
+        "  PRIMARY KEY (entry_id, name))",
+        "CREATE TABLE IF NOT EXISTS current (\n"
+        "  robot_serial VARCHAR(128) PRIMARY KEY,\n"
+        "  entry_id INTEGER NOT NULL REFERENCES entries (id),\n"
+        "  set_utc VARCHAR(32) NOT NULL)",
+        "CREATE TABLE IF NOT EXISTS reference_poses (\n"
+        "  calibration_digest VARCHAR(64) PRIMARY KEY,\n"
+        "  joints_deg TEXT NOT NULL,\n"  # JSON (N, 6)
+        "  created_utc VARCHAR(32) NOT NULL)",
+    ]
 
 
 def now_utc() -> str:
@@ -90,34 +84,39 @@ def now_utc() -> str:
 class Registry:
     """An open registry. `Registry.open(location)` creates the schema if it is missing."""
 
-    def __init__(self, location: RegistryLocation, engine: sa.Engine) -> None:
+    def __init__(self, location: RegistryLocation, conn: Any, dialect: Dialect) -> None:
         self.location = location
-        self.engine = engine
+        self.conn = conn
+        self.dialect = dialect
 
     @classmethod
     def open(cls, location: RegistryLocation) -> Registry:
-        connect_args: dict[str, Any] = {}
-        if location.dialect == "sqlite":
-            from pathlib import Path
-
-            path = Path(location.shown)
-            try:
-                path.parent.mkdir(parents=True, exist_ok=True)
-            except OSError as exc:
-                raise StationError(f"registry {path}: cannot create its folder ({exc})") from None
-            connect_args["timeout"] = LOCK_TIMEOUT_S
-        else:
-            connect_args["connect_timeout"] = 10
-        registry = cls(location, sa.create_engine(location.url, connect_args=connect_args))
-        with registry._errors("open"):
-            try:
-                metadata.create_all(registry.engine)
-            except SQLAlchemyError:  # another process created the tables at the same moment
-                metadata.create_all(registry.engine)
+        registry = cls(location, *connect(location, LOCK_TIMEOUT_S))
+        try:
+            with registry._errors("open"):
+                registry._create_schema()
+        except StationError:
+            registry.close()
+            raise
         return registry
 
+    def _create_schema(self) -> None:
+        """Create the missing tables. A registry that has them is only read (a read-only
+        file opens); creating is one transaction under the dialect's schema lock, so two
+        stations opening a new registry at once both succeed."""
+        if self._table_names() >= TABLES:
+            return
+        with self.dialect.transaction(self.conn):
+            if self.dialect.schema_lock_sql:
+                self.conn.execute(self.dialect.schema_lock_sql)
+            for statement in schema(self.dialect.id_column):
+                self.conn.execute(statement)
+
+    def _table_names(self) -> set[str]:
+        return {row[0] for row in self.conn.execute(self.dialect.tables_sql).fetchall()}
+
     def close(self) -> None:
-        self.engine.dispose()
+        self.conn.close()
 
     def __enter__(self) -> Registry:
         return self
@@ -129,10 +128,13 @@ class Registry:
     def _errors(self, what: str) -> Iterator[None]:
         try:
             yield
-        except SQLAlchemyError as exc:
-            reason = " ".join(str(getattr(exc, "orig", None) or exc).split())[:300]
+        except self.dialect.error as exc:
+            reason = " ".join(str(exc).split())[:300]
             raise StationError(f"registry {self.location.shown}: cannot {what} ({reason})") \
                 from None
+
+    def _query(self, text: str, params: dict[str, Any] | None = None) -> list[dict[str, Any]]:
+        return rows(self.conn.execute(self.dialect.sql(text), params or {}))
 
     # -- writing ---------------------------------------------------------------------------
     def record(self, entry: dict[str, Any], files: list[dict[str, Any]],
@@ -145,12 +147,18 @@ class Registry:
         row = {k: entry.get(k) for k in ENTRY_FIELDS}
         row["detail"] = json.dumps(entry.get("detail") or {}, sort_keys=True)
         row["n_files"] = len(files)
-        with self._errors("record the entry"), self.engine.begin() as conn:
-            entry_id = int(conn.execute(entries.insert().values(**row)).inserted_primary_key[0])
+        names = ", ".join(row)
+        values = ", ".join(f":{k}" for k in row)
+        with self._errors("record the entry"), self.dialect.transaction(self.conn):
+            entry_id = self.dialect.insert_id(
+                self.conn, f"INSERT INTO entries ({names}) VALUES ({values})", row)
             if files:
-                conn.execute(entry_files.insert(), [
-                    {"entry_id": entry_id, "name": f["name"], "path": f["path"],
-                     "sha256": f["sha256"], "size_bytes": int(f["size_bytes"])} for f in files])
+                execute_many(self.conn, self.dialect,
+                             "INSERT INTO entry_files (entry_id, name, path, sha256, size_bytes) "
+                             "VALUES (:entry_id, :name, :path, :sha256, :size_bytes)",
+                             [{"entry_id": entry_id, "name": f["name"], "path": f["path"],
+                               "sha256": f["sha256"], "size_bytes": int(f["size_bytes"])}
+                              for f in files])
             if on_before_commit is not None:
                 on_before_commit()
         return entry_id
@@ -162,10 +170,13 @@ class Registry:
             raise StationError(f"registry entry {entry_id} is a {chosen['kind']}, not a "
                                "certificate: only a calibration can be current")
         serial = chosen["robot_serial"]
-        with self._errors("set the current calibration"), self.engine.begin() as conn:
-            conn.execute(current.delete().where(current.c.robot_serial == serial))
-            conn.execute(current.insert().values(robot_serial=serial, entry_id=entry_id,
-                                                 set_utc=now_utc()))
+        with self._errors("set the current calibration"), self.dialect.transaction(self.conn):
+            self.conn.execute(self.dialect.sql(
+                "DELETE FROM current WHERE robot_serial = :serial"), {"serial": serial})
+            self.conn.execute(self.dialect.sql(
+                "INSERT INTO current (robot_serial, entry_id, set_utc) "
+                "VALUES (:serial, :entry_id, :set_utc)"),
+                {"serial": serial, "entry_id": entry_id, "set_utc": now_utc()})
         return chosen
 
     def save_reference_poses(self, digest: str, joints_deg: np.ndarray) -> np.ndarray:
@@ -175,10 +186,12 @@ class Registry:
             return stored
         doc = json.dumps(np.asarray(joints_deg, float).tolist())
         try:
-            with self.engine.begin() as conn:
-                conn.execute(reference_poses.insert().values(
-                    calibration_digest=digest, joints_deg=doc, created_utc=now_utc()))
-        except SQLAlchemyError:  # another check stored them first: use those
+            with self.dialect.transaction(self.conn):
+                self.conn.execute(self.dialect.sql(
+                    "INSERT INTO reference_poses (calibration_digest, joints_deg, created_utc) "
+                    "VALUES (:digest, :joints_deg, :created_utc)"),
+                    {"digest": digest, "joints_deg": doc, "created_utc": now_utc()})
+        except self.dialect.error:  # another check stored them first: use those
             pass
         stored = self.reference_poses(digest)
         if stored is None:
@@ -189,50 +202,48 @@ class Registry:
     def entries(self, robot_serial: str | None = None, kind: str | None = None
                 ) -> list[dict[str, Any]]:
         """Entries in the order they were recorded (oldest first)."""
-        query = sa.select(entries).order_by(entries.c.id)
-        if robot_serial is not None:
-            query = query.where(entries.c.robot_serial == robot_serial)
-        if kind is not None:
-            query = query.where(entries.c.kind == kind)
-        with self._errors("read the history"), self.engine.connect() as conn:
-            rows = conn.execute(query).mappings().all()
-            currents = {r.entry_id for r in conn.execute(sa.select(current.c.entry_id))}
-        return [self._entry(dict(r), r["id"] in currents) for r in rows]
+        where = [f"{name} = :{name}" for name, value in
+                 (("robot_serial", robot_serial), ("kind", kind)) if value is not None]
+        clause = f" WHERE {' AND '.join(where)}" if where else ""
+        with self._errors("read the history"):
+            found = self._query(f"SELECT * FROM entries{clause} ORDER BY id",
+                                {"robot_serial": robot_serial, "kind": kind})
+            currents = {r["entry_id"] for r in self._query("SELECT entry_id FROM current")}
+        return [self._entry(r, r["id"] in currents) for r in found]
 
     def entry(self, entry_id: int) -> dict[str, Any]:
         """One entry with its files; StationError if there is none with that id."""
-        with self._errors("read the entry"), self.engine.connect() as conn:
-            row = conn.execute(sa.select(entries).where(entries.c.id == entry_id)) \
-                .mappings().first()
-            if row is None:
+        key = {"id": int(entry_id)}
+        with self._errors("read the entry"):
+            found = self._query("SELECT * FROM entries WHERE id = :id", key)
+            if not found:
                 raise StationError(f"registry {self.location.shown}: no entry {entry_id}")
-            files = conn.execute(sa.select(entry_files).where(entry_files.c.entry_id == entry_id)
-                                 .order_by(entry_files.c.name)).mappings().all()
-            is_current = conn.execute(sa.select(current.c.entry_id).where(
-                current.c.entry_id == entry_id)).first() is not None
-        out = self._entry(dict(row), is_current)
-        out["files"] = [{k: f[k] for k in ("name", "path", "sha256", "size_bytes")}
-                        for f in files]
+            files = self._query("SELECT name, path, sha256, size_bytes FROM entry_files "
+                                "WHERE entry_id = :id ORDER BY name", key)
+            is_current = bool(self._query("SELECT entry_id FROM current WHERE entry_id = :id",
+                                          key))
+        out = self._entry(found[0], is_current)
+        out["files"] = files
         return out
 
     def current(self, robot_serial: str) -> dict[str, Any] | None:
         """The robot's current calibration: the one chosen with make_current, else its latest
         PASS certificate, else its latest certificate; None if it has none."""
-        with self._errors("read the current calibration"), self.engine.connect() as conn:
-            chosen = conn.execute(sa.select(current.c.entry_id).where(
-                current.c.robot_serial == robot_serial)).first()
-        if chosen is not None:
-            return self.entry(int(chosen[0]))
+        with self._errors("read the current calibration"):
+            chosen = self._query("SELECT entry_id FROM current WHERE robot_serial = :serial",
+                                 {"serial": robot_serial})
+        if chosen:
+            return self.entry(int(chosen[0]["entry_id"]))
         certificates = self.entries(robot_serial, kind="certificate")
         passed = [e for e in certificates if e["verdict"] == "PASS"]
         pick = (passed or certificates or [None])[-1]
         return None if pick is None else self.entry(pick["id"])
 
     def reference_poses(self, digest: str) -> np.ndarray | None:
-        with self._errors("read reference poses"), self.engine.connect() as conn:
-            row = conn.execute(sa.select(reference_poses.c.joints_deg).where(
-                reference_poses.c.calibration_digest == digest)).first()
-        return None if row is None else np.array(json.loads(row[0]), float)
+        with self._errors("read reference poses"):
+            found = self._query("SELECT joints_deg FROM reference_poses "
+                                "WHERE calibration_digest = :digest", {"digest": digest})
+        return None if not found else np.array(json.loads(found[0]["joints_deg"]), float)
 
     @staticmethod
     def _entry(row: dict[str, Any], is_current: bool) -> dict[str, Any]:

@@ -12,14 +12,15 @@ import sys
 import uuid
 from pathlib import Path
 
+import psycopg
 import pytest
-import sqlalchemy as sa
 
 from station.certificate import write_certificate
 from station.certificate.model import sha256_file
 from station.errors import StationError
 from station.identify.calibrate import Settings
 from station.registry import Registry, parse, resolve
+from station.registry.dialects import connect
 from tests.cli import ROOT
 from tests.system.test_certificate_cli import write_rich_session
 
@@ -29,13 +30,17 @@ FAST = Settings(method="slm", model="cartesian", cv_folds=2, seed=0)
 WRITER = [sys.executable, str(ROOT / "tests" / "system" / "registry_writer.py")]
 
 
+def pg_connect(url: str, **options) -> psycopg.Connection:
+    """A plain psycopg connection to a test registry (the password as the station finds it)."""
+    location = resolve(url)
+    return psycopg.connect(location.url, password=location.password, **options)
+
+
 def registry_url_for(server) -> str:
     """A new, empty database on the test server."""
     name = f"t_{uuid.uuid4().hex[:12]}"
-    admin = sa.create_engine(resolve(server.url).url, isolation_level="AUTOCOMMIT")
-    with admin.connect() as conn:
-        conn.execute(sa.text(f"CREATE DATABASE {name}"))
-    admin.dispose()
+    with pg_connect(server.url, autocommit=True) as admin:
+        admin.execute(f"CREATE DATABASE {name}")
     return server.url.rsplit("/", 1)[0] + "/" + name
 
 
@@ -141,10 +146,11 @@ def test_writer_killed_inside_its_transaction_leaves_no_half_entry(registry_url)
         rows = registry.entries()
         assert [r["certificate_id"] for r in rows] == ["SC-after-0"]
         assert len(registry.entry(rows[0]["id"])["files"]) == rows[0]["n_files"] == 2
-    engine = sa.create_engine(resolve(registry_url).url)
-    with engine.connect() as conn:  # no orphaned file rows of the killed entry either
-        assert conn.execute(sa.text("SELECT count(*) FROM entry_files")).scalar() == 2
-    engine.dispose()
+    conn, _ = connect(resolve(registry_url), 10.0)
+    try:  # no orphaned file rows of the killed entry either
+        assert conn.execute("SELECT count(*) FROM entry_files").fetchone()[0] == 2
+    finally:
+        conn.close()
 
 
 def test_two_writers_at_once_both_land(registry_url):
@@ -176,7 +182,11 @@ def test_a_failure_to_record_is_reported(session_file, issued):
 def test_registry_urls():
     assert parse("some/file.sqlite").dialect == "sqlite"
     pg = parse("postgresql://u@db.example/history", password_env="NO_SUCH_VARIABLE_X")
-    assert pg.dialect == "postgresql" and pg.url.startswith("postgresql+psycopg://")
+    assert pg.dialect == "postgresql" and pg.url == "postgresql://u@db.example/history"
+    assert parse("postgresql+psycopg2://u@db:5433/h").shown == "postgresql://u@db:5433/h"
+    assert parse("sqlite:////tmp/h.sqlite").shown == "/tmp/h.sqlite"
+    with pytest.raises(StationError, match="not a database URL"):
+        parse("postgresql://u@db:port/history")
     with pytest.raises(StationError, match="never put the password"):
         parse("postgresql://u:secret@db/history")
     with pytest.raises(StationError, match="only SQLite"):
@@ -191,35 +201,30 @@ def test_certify_killed_inside_its_registry_transaction(postgres_server, session
     url = registry_url_for(postgres_server)
     with Registry.open(resolve(url)):
         pass  # the schema exists before the lock is taken
-    engine = sa.create_engine(resolve(url).url)
-    blocker = engine.connect()
-    blocker_txn = blocker.begin()
-    blocker.execute(sa.text("LOCK TABLE entry_files IN ACCESS EXCLUSIVE MODE"))
+    blocker = pg_connect(url)  # its transaction holds the lock
+    blocker.execute("LOCK TABLE entry_files IN ACCESS EXCLUSIVE MODE")
     proc = subprocess.Popen([sys.executable, "-m", "station.cli", "certify", str(session_file),
                              "--method", "slm", "--cv", "2", "--out", str(tmp_path / "cert"),
                              "--registry", url], cwd=ROOT, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
     try:
         deadline = time.monotonic() + 120
-        watcher = sa.create_engine(resolve(url).url, isolation_level="AUTOCOMMIT")
-        with watcher.connect() as watch:  # pg_stat_activity is per-transaction in blocker
+        with pg_connect(url, autocommit=True) as watch:
             while time.monotonic() < deadline:  # certify's INSERT into entry_files waits
-                waiting = watch.execute(sa.text(
+                waiting = watch.execute(
                     "SELECT count(*) FROM pg_stat_activity WHERE wait_event_type = 'Lock' "
-                    "AND query ILIKE 'INSERT INTO entry_files%'")).scalar()
+                    "AND query ILIKE 'INSERT INTO entry_files%'").fetchone()[0]
                 if waiting:
                     break
                 assert proc.poll() is None, "certify ended before it reached the registry"
                 time.sleep(0.1)
             else:
                 pytest.fail("certify never reached its registry transaction")
-        watcher.dispose()
         proc.send_signal(signal.SIGKILL)
         proc.wait(30)
     finally:
-        blocker_txn.rollback()
+        blocker.rollback()
         blocker.close()
     assert (tmp_path / "cert" / "certificate.json").is_file()  # written before recording
     with Registry.open(resolve(url)) as registry:
         assert registry.entries() == []  # no half entry
-    engine.dispose()
