@@ -12,7 +12,8 @@ $(STAMP): pyproject.toml
 	@printf 'setting up %s (first run only) ... ' '$(VENV)'; start=$$(date +%s); \
 	if { python3 -m venv $(VENV) && \
 	     $(VENV)/bin/pip install -q --disable-pip-version-check --upgrade pip && \
-	     $(VENV)/bin/pip install -q --disable-pip-version-check -e '.[test]'; \
+	     $(VENV)/bin/pip install -q --disable-pip-version-check -e '.[test]' && \
+	     $(VENV)/bin/python -m compileall -q station drivers; \
 	   } > $(INSTALL_LOG) 2>&1; then \
 	  touch $(STAMP); rm -f $(INSTALL_LOG); echo "done in $$(( $$(date +%s) - start )) s"; \
 	else \

@@ -167,6 +167,10 @@ def _tui_step_s(session: Path, runs: int) -> float:
 def wall_figures(runs: int = 5) -> dict[str, float]:
     """Cold wall times (s, medians) of the commands, and `import numpy` for the ratios."""
     station = [sys.executable, "-m", "station.cli"]
+    # timed as installed: a wheel's modules are compiled by pip; an editable install run
+    # with PYTHONDONTWRITEBYTECODE set would compile about 90 of them again in every process
+    subprocess.run([sys.executable, "-m", "compileall", "-q", str(ROOT / "station"),
+                    str(ROOT / "drivers")], check=True, stdout=subprocess.DEVNULL)
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         session = work / "session.h5"
