@@ -17,6 +17,7 @@ from pathlib import Path
 
 import matplotlib
 from matplotlib import font_manager
+from matplotlib.artist import Artist
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Rectangle
@@ -60,11 +61,49 @@ class Column:
     family: str = "sans-serif"
 
 
+class TextRun(Artist):
+    """A page's text: single-line strings, each at a baseline point in figure coordinates,
+    aligned left, right or centre, drawn straight through the renderer.
+
+    matplotlib's `Text` lays out every string for rotation, several lines, wrapping and
+    mathtext, and measures it twice over; a page of a thousand table cells needs none of
+    that, only the string's width for right and centred cells. Drawn by the PDF backend
+    as text (selectable, extractable) in the standard font each item names by file.
+    """
+
+    zorder = 3  # above the rules and shading, as Text is
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.items: list[tuple[float, float, str, font_manager.FontProperties, str, str]] = []
+
+    def add(self, x: float, y: float, s: str, prop: font_manager.FontProperties, ha: str,
+            color: str) -> None:
+        self.items.append((x, y, s, prop, ha, color))
+        self.stale = True
+
+    def draw(self, renderer) -> None:
+        if not self.get_visible() or not self.items:
+            return
+        to_display = self.get_figure(root=True).transFigure
+        gc = renderer.new_gc()
+        for x, y, s, prop, ha, color in self.items:
+            px, py = to_display.transform((x, y))
+            if ha != "left":
+                width, _, _ = renderer.get_text_width_height_descent(s, prop, ismath=False)
+                px -= width if ha == "right" else width / 2.0
+            gc.set_foreground(color)
+            renderer.draw_text(gc, px, py, s, prop, 0.0)
+        gc.restore()
+        self.stale = False
+
+
 class Page:
     """One A4 page of drawing primitives; `y` is the cursor a `Document` keeps for it."""
 
     def __init__(self) -> None:
         self.fig = Figure(figsize=(PAGE_W_MM / MM_PER_IN, PAGE_H_MM / MM_PER_IN))
+        self.words = self.fig.add_artist(TextRun())
         self.y = 0.0
 
     # ----------------------------------------------------------------- primitives
@@ -88,17 +127,10 @@ class Page:
         color: str = INK,
         style: str = "normal",
     ) -> None:
-        """Text with its baseline at y_mm."""
-        self.fig.text(
-            self.fx(x_mm),
-            self.fy(y_mm),
-            s,
-            fontproperties=font_manager.FontProperties(
-                fname=core_font_file(family, weight, style), size=size),
-            ha=ha,
-            va="baseline",
-            color=color,
-        )
+        """One line of text with its baseline at y_mm."""
+        prop = font_manager.FontProperties(fname=core_font_file(family, weight, style),
+                                           size=size)
+        self.words.add(self.fx(x_mm), self.fy(y_mm), s, prop, ha, color)
 
     def hline(
         self, y_mm: float, x0: float = LEFT_MM, x1: float = RIGHT_MM, lw: float = 0.6, color=RULE
