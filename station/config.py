@@ -40,6 +40,7 @@ Unknown sections and keys are errors (they are usually typos). Every problem is 
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 import tomllib
 from dataclasses import dataclass, field
@@ -99,6 +100,13 @@ class GeometryConfig:
     anchor_sigma_mm: float = 10.0
     hook_sigma_mm: float = 5.0
     cable_zero_sigma_mm: float = 5.0
+
+    def range_margin_mm(self) -> float:
+        """How far inside the sensor's range the plan keeps the nominal cable length: 3
+        sigma of the length error the anchor, hook and cable-zero tolerances allow (each
+        moves the length by at most its own offset)."""
+        return 3.0 * math.sqrt(self.anchor_sigma_mm ** 2 + self.hook_sigma_mm ** 2
+                               + self.cable_zero_sigma_mm ** 2)
 
 
 @dataclass(frozen=True)
@@ -186,6 +194,7 @@ class CellConfig:
         g = self.geometry
         return PlanSettings(n=n, robot=self.robot, anchor_mm=g.anchor_mm, hook_mm=g.hook_mm,
                             cable_zero_mm=g.cable_zero_mm, cable_range_mm=g.cable_range_mm,
+                            cable_range_margin_mm=round(g.range_margin_mm(), 1),
                             workspace=self.workspace, seed=seed)
 
     def collect_settings(self) -> CollectSettings:

@@ -93,6 +93,9 @@ class PlanSettings:
     hook_mm: tuple[float, float, float] = (25.0, 0.0, 45.0)
     cable_zero_mm: float = -50.0
     cable_range_mm: tuple[float, float] = (100.0, 1000.0)
+    # the nominal length is kept this far inside the range: the real anchor, hook and zero
+    # differ from the nominal ones (config.range_margin_mm: 3 sigma of their tolerances)
+    cable_range_margin_mm: float = 0.0
     workspace: Workspace = field(default_factory=Workspace)
     pool_size: int = 3000
     seed: int = 0
@@ -130,6 +133,14 @@ def joint_ranges(robot: Robot, workspace: Workspace) -> tuple[np.ndarray, np.nda
     return low + workspace.joint_margin_deg, high - workspace.joint_margin_deg
 
 
+def usable_cable_range_mm(settings: PlanSettings) -> tuple[float, float]:
+    """The sensor's range less the margin at both ends (the whole range if it is too short
+    for the margin: the margin is a safety, not a reason to refuse every pose)."""
+    low, high = settings.cable_range_mm
+    margin = settings.cable_range_margin_mm
+    return (low + margin, high - margin) if high - low > 4 * margin else (low, high)
+
+
 def _nominal_values(settings: PlanSettings) -> np.ndarray:
     values = np.zeros(N_PARAMETERS)
     values[ANCHOR] = settings.anchor_mm
@@ -148,6 +159,7 @@ def feasible(joints_deg: np.ndarray, settings: PlanSettings, robot: Robot | None
     geometry = Geometry.nominal(robot, np.asarray(settings.hook_mm, float))
     p = forward_position_mm(np.radians(q), geometry)
     length = np.linalg.norm(p - np.asarray(settings.anchor_mm), axis=1) + settings.cable_zero_mm
+    low_mm, high_mm = usable_cable_range_mm(settings)
     low, high = robot.joint_min_deg, robot.joint_max_deg
     tests = [
         (np.all((q >= low) & (q <= high), axis=1), "outside the joint limits"),
@@ -156,8 +168,9 @@ def feasible(joints_deg: np.ndarray, settings: PlanSettings, robot: Robot | None
         (np.all((p >= ws.box_min_mm) & (p <= ws.box_max_mm), axis=1),
          "hook outside the workspace box"),
         (np.hypot(p[:, 0], p[:, 1]) >= ws.min_radius_mm, "hook too close to the base axis"),
-        ((length >= settings.cable_range_mm[0]) & (length <= settings.cable_range_mm[1]),
-         "cable length outside the sensor's range"),
+        ((length >= low_mm) & (length <= high_mm),
+         f"cable length outside {low_mm:g}..{high_mm:g} mm (the sensor's range less the "
+         "margin for the nominal geometry's tolerances)"),
     ]
     ok = np.ones(q.shape[0], bool)
     reasons = [""] * q.shape[0]
@@ -191,7 +204,7 @@ def candidate_pool(settings: PlanSettings, size: int, rng: np.random.Generator,
     raise StationError(
         f"only {count} of {200 * max(4 * size, 1000)} random poses satisfy the workspace, the "
         f"joint limits and the cable range "
-        f"{settings.cable_range_mm[0]:g}..{settings.cable_range_mm[1]:g} mm "
+        f"{usable_cable_range_mm(settings)[0]:g}..{usable_cable_range_mm(settings)[1]:g} mm "
         f"with the anchor at {','.join(f'{v:g}' for v in settings.anchor_mm)} mm: check them"
     )
 

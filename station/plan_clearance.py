@@ -124,8 +124,13 @@ class ClearanceCheck:
         if self.ok[i]:
             return ""
         capsule = robot.capsules[int(self.capsule[i])]
-        return (f"the cable passes {self.min_clearance_mm[i]:.0f} mm from the {capsule.name} "
-                f"(link {capsule.link}), less than the {self.required_mm:g} mm clearance")
+        link = f"the {capsule.name} (link {capsule.link})"
+        gap = float(self.min_clearance_mm[i])
+        if gap < 0:  # the segment enters the capsule
+            return (f"the cable passes through {link}, {-gap:.0f} mm inside its surface "
+                    f"(the clearance is {self.required_mm:g} mm)")
+        return (f"the cable passes {gap:.0f} mm from {link}, less than the "
+                f"{self.required_mm:g} mm clearance")
 
 
 def check_poses(robot: Robot, joints_deg: np.ndarray, anchor_mm, hook_mm,

@@ -75,6 +75,7 @@ def run(args: argparse.Namespace) -> int:
         make_plan,
         plan_condition_number,
         read_plan,
+        usable_cable_range_mm,
         write_plan,
     )
 
@@ -119,6 +120,10 @@ def run(args: argparse.Namespace) -> int:
           f"{_visits_note(joints)}")
     print(f"condition number: {plan.condition_number:.1f} (D-optimal)  "
           f"{plan.random_condition_number:.1f} (random plan of the same size)")
+    low, high = usable_cable_range_mm(settings)
+    print(f"cable length: nominal {low:g}..{high:g} mm, the sensor's "
+          f"{settings.cable_range_mm[0]:g}..{settings.cable_range_mm[1]:g} mm less "
+          f"{settings.cable_range_margin_mm:g} mm for the geometry's tolerances (3 sigma)")
     for note in plan.dropped:
         print(f"cable clearance: {note}")
     if plan.unordered_motion_time_s is not None:
