@@ -81,8 +81,14 @@ def motion_figures(seed: int = 0, n: int = 120) -> dict[str, Any]:
     }
 
 
-def prediction_figures(ns: tuple[int, ...] = (30, 60, 120), seed: int = 0) -> list[dict]:
-    """Per n: the plan's estimated robot time and predicted aligned 3D error."""
+def prediction_figures(ns: tuple[int, ...] = (30, 60, 120), seed: int = 0,
+                       measure: bool = True) -> list[dict]:
+    """Per n: the plan's estimated robot time and predicted aligned 3D error, and (measure)
+    the aligned 3D hook error the virtual cell measures for a calibration from that plan.
+
+    The plan for n is the one `station plan --target-mm X` picks when X is its prediction
+    (the same make_plan, seed and pool): measured over predicted is the issue's check of
+    the prediction."""
     from station.config import load_config
     from station.identify.prior import GeometrySigma
     from station.plan import estimate_robot_time, make_plan
@@ -111,7 +117,21 @@ def prediction_figures(ns: tuple[int, ...] = (30, 60, 120), seed: int = 0) -> li
                 workspace_deg=workspace,
                 readout_sigma=readout_sigma_mm(config.sim.flange_resolution_mm)),
         })
+        if measure:
+            rows[-1]["measured_3d_mm"] = measured_3d_mm(n, seed)
     return rows
+
+
+def measured_3d_mm(n: int, seed: int = 0) -> float:
+    """The virtual cell's aligned 3D hook error (RMS over 300 fresh poses, mm) of the
+    default calibration (cartesian, MAP, robust) from an n-pose plan collected on it."""
+    from station.benchmarks.robust import collect_sim, fresh_poses, identify, truth_figures
+
+    with tempfile.TemporaryDirectory() as tmp:
+        session = collect_sim(Path(tmp) / f"n{n}.h5", n=n, seed=seed)
+    cal = identify(session.data, "cartesian")
+    fresh, joints = fresh_poses(session.cell)
+    return float(truth_figures(cal, session.cell, fresh, joints)["hook_3d_rms_mm"])
 
 
 TUI_STEP = """
@@ -208,8 +228,11 @@ def format_downtime(motion: dict[str, Any], predictions: list[dict],
         f"| poses replaced or dropped for the clearance | {motion['replaced_or_dropped']} | |",
         f"| station plan wall time, s | {motion['plan_wall_s']:.1f} | |",
         "", "# Fewer poses: estimated robot time and predicted aligned 3D error", "",
-        "| n | estimated robot time, s | predicted aligned 3D RMS, mm |", "|---|---|---|",
-        *[f"| {r['n']} | {r['robot_time_s']:.0f} | {r['predicted_3d_mm']:.4f} |"
+        "| n | estimated robot time, s | predicted aligned 3D RMS, mm | measured on the "
+        "virtual cell, mm | measured / predicted |", "|---|---|---|---|---|",
+        *[f"| {r['n']} | {r['robot_time_s']:.0f} | {r['predicted_3d_mm']:.4f} | "
+          + (f"{r['measured_3d_mm']:.4f} | {r['measured_3d_mm'] / r['predicted_3d_mm']:.2f} |"
+             if "measured_3d_mm" in r else "| |")
           for r in predictions],
     ]
     if wall is not None:

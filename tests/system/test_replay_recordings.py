@@ -24,7 +24,7 @@ ROBOTCALI = {
     ("none", "cartesian"): (0.0758, 0.1156),
 }
 SIM = {"joints": (0.0179, 0.0233), "cartesian": (0.0054, 0.0069)}
-SIM_TRUTH = {"joints": 0.0228, "cartesian": 0.0051}
+SIM_TRUTH = {"joints": 0.0235, "cartesian": 0.0051}  # fresh poses: the plan pool
 
 
 @pytest.mark.parametrize("prior, model", list(ROBOTCALI))
