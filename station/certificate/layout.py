@@ -85,7 +85,7 @@ class TextRun(Artist):
     def draw(self, renderer) -> None:
         if not self.get_visible() or not self.items:
             return
-        to_display = self.get_figure(root=True).transFigure
+        to_display = self.figure.transFigure  # type: ignore[union-attr]
         gc = renderer.new_gc()
         for x, y, s, prop, ha, color in self.items:
             px, py = to_display.transform((x, y))
