@@ -58,11 +58,13 @@ def main() -> None:
         p = creep_paired[model]
         print(f"creep=0.3 with {creep_paired['n_visits']} visits, paired over "
               f"{creep_paired['draws']} draws, {model}: truth RMSE "
-              f"{p['truth_rmse_mm_ratio_mean'] - 1:+.1%} ({p['truth_rmse_mm_ratio_max'] - 1:+.1%}"
-              f" worst), zero aside {p['truth_zero_aside_mm_ratio_mean'] - 1:+.1%} "
+              f"{p['truth_rmse_mm_ratio_mean'] - 1:+.1%} (sd {p['truth_rmse_mm_ratio_sd']:.1%}, "
+              f"{p['truth_rmse_mm_ratio_max'] - 1:+.1%} worst), zero aside "
+              f"{p['truth_zero_aside_mm_ratio_mean'] - 1:+.1%} "
               f"({p['truth_zero_aside_mm_ratio_max'] - 1:+.1%}), hook 3D "
               f"{p['hook_3d_rms_mm_ratio_mean'] - 1:+.1%} "
-              f"({p['hook_3d_rms_mm_ratio_max'] - 1:+.1%}); drift found in {p['drift_found']}")
+              f"({p['hook_3d_rms_mm_ratio_max'] - 1:+.1%}); drift found in {p['drift_found']}, "
+              f"in the drift-free run in {p['drift_free_found']}")
     print()
     cali = run_robotcali()
     print(json.dumps({m: {k: v for k, v in e.items() if k.endswith("change")}

@@ -241,7 +241,8 @@ def paired_creep(seed: int = 0, draws: int = 12, creep_mm: float = 0.3, every: i
     """The creep criterion without the run-to-run noise of the figures: the plan with
     reference visits as the cell reads it (noise of a 20-sample mean, a pose every
     POSE_S seconds), fitted without creep and with the cell's `creep_mm` warm-up, `draws`
-    noise draws; the ratio of each truth figure (creep / drift-free)."""
+    noise draws; the ratio of each truth figure (creep / drift-free): mean, sd and worst
+    over the draws, and how often a drift was found with and without the creep."""
     from station.config import load_config
     from station.plan import make_plan
     from station.plan_reference import reference_rows, with_reference_visits
@@ -265,19 +266,23 @@ def paired_creep(seed: int = 0, draws: int = 12, creep_mm: float = 0.3, every: i
     for model in ("joints", "cartesian"):
         ratios: dict[str, list[float]] = {"truth_rmse_mm": [], "truth_zero_aside_mm": [],
                                           "hook_3d_rms_mm": []}
-        found = 0
+        found = false_alarms = 0
         for k in range(draws):
             rng = np.random.default_rng(2000 * seed + k)
             free = dataclasses.replace(exact, length_mm=exact.length_mm
                                        + rng.normal(0.0, noise_mm, n))
             crept = dataclasses.replace(free, length_mm=free.length_mm + creep)
-            a = truth_figures(identify(free, model, cv_folds=0), cell, *fresh)
+            drift_free = identify(free, model, cv_folds=0)
+            a = truth_figures(drift_free, cell, *fresh)
             cal = identify(crept, model, cv_folds=0)
             b = truth_figures(cal, cell, *fresh)
             for key, values in ratios.items():
                 values.append(b[key] / a[key])
             found += cal.extra["drift"]["status"] == "found"
+            false_alarms += drift_free.extra["drift"]["status"] == "found"
         out[model] = {f"{key}_ratio_mean": float(np.mean(v)) for key, v in ratios.items()}
         out[model].update({f"{key}_ratio_max": float(np.max(v)) for key, v in ratios.items()})
+        out[model].update({f"{key}_ratio_sd": float(np.std(v)) for key, v in ratios.items()})
         out[model]["drift_found"] = found
+        out[model]["drift_free_found"] = false_alarms
     return out
