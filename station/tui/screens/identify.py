@@ -80,6 +80,44 @@ def parameter_rows(cal: Any) -> list[tuple[str, ...]]:
     return rows
 
 
+def _poses_text(rows: list[int], most: int = 12) -> str:
+    """1-based pose numbers, the first `most` of them."""
+    shown = ", ".join(str(i + 1) for i in rows[:most])
+    return shown + (f" and {len(rows) - most} more" if len(rows) > most else "")
+
+
+def robustness_lines(cal: Any) -> list[str]:
+    """The summary's lines on the robust fit (markup): the outlier poses and their share,
+    the blocks of consecutive outliers, the cable-zero drift found from the reference
+    visits, and the fit's other warnings. Pose numbers are 1-based (CAL.json: 0-based)."""
+    extra = cal.extra or {}
+    loss = (extra.get("robust") or {}).get("loss", "")
+    kept = extra.get("outliers_kept")
+    flagged = list(cal.outliers) or list(kept or [])
+    lines = []
+    if flagged:
+        share = extra.get("outlier_share", len(flagged) / max(cal.n_poses, 1))
+        how = ("kept in the fit (--keep-outliers)" if kept else
+               "weighted out by the robust fit" if loss not in ("", "linear") else "excluded")
+        lines.append(f"[yellow]{len(flagged)} outlier pose(s)[/yellow] ({share:.1%}), {how}: "
+                     f"poses {_poses_text(flagged)}")
+    else:
+        lines.append("no outlier poses" + (f" ({loss} loss)" if loss else ""))
+    found = extra.get("outlier_blocks") or []
+    if found:
+        spans = ", ".join(f"{a + 1}-{b + 1}" for a, b in found)
+        lines.append(f"[yellow]{len(found)} block(s) of consecutive outliers[/yellow]: poses "
+                     f"{spans} (the set-up probably changed there)")
+    drift = extra.get("drift")
+    if drift:
+        colour = "yellow" if drift.get("status") == "found" else "dim"
+        lines.append(f"[{colour}]drift:[/{colour}] {escape(str(drift.get('message', '')))}")
+    for warning in extra.get("warnings", []):
+        if "block(s) of consecutive outliers" not in warning and "kept in the fit" not in warning:
+            lines.append(f"[yellow]warning:[/yellow] {escape(warning)}")
+    return lines
+
+
 class IdentifyScreen(Screen):
     """See the module docstring."""
 
@@ -253,11 +291,7 @@ class IdentifyScreen(Screen):
             + ("  [yellow](high: trust the calibration inside the measured workspace "
                "only)[/yellow]" if cal.condition_number > 1e3 else ""),
         ]
-        if cal.outliers:
-            lines.append(f"[yellow]excluded {len(cal.outliers)} outlier pose(s)[/yellow] "
-                         f"(robust z > 5): poses {[i + 1 for i in cal.outliers[:12]]}")
-        else:
-            lines.append("no outlier poses")
+        lines += robustness_lines(cal)
         cv = cal.metrics.get("cv")
         if cv is not None:
             lines.append(f"cross-validated RMSE {cv['rmse_mm']:.4f} mm: each pose predicted by "
