@@ -152,6 +152,7 @@ def irls(
     n_parameters: int = 0,
     max_iterations: int = MAX_ITERATIONS,
     tolerance: float = WEIGHT_TOLERANCE,
+    robust_start: bool = False,
 ) -> RobustFit:
     """M-estimate by IRLS (see the module docstring).
 
@@ -160,6 +161,10 @@ def irls(
     residuals_mm: residuals of the unweighted fit to start from.
     n_parameters: parameters fitted to the rows (the scale's degrees-of-freedom correction).
     loss "linear" returns at once (weights 1, the outliers by the same rule, not excluded).
+    robust_start: residuals_mm are those of a high-breakdown start (not pulled by the gross
+        errors): the biweight runs from there at once, without Huber's phase, whose
+        bounded but non-zero weights let a block bend a fit with few poses per parameter
+        back towards it (an MM-estimate; Maronna, Martin & Yohai 2006, sec. 5.5).
     """
     r = np.asarray(residuals_mm, float)
     history = [mad_scale(r, n_parameters)]
@@ -167,6 +172,8 @@ def irls(
         return RobustFit("linear", np.ones_like(r), r, history[0], outliers_of(r, history[0]),
                          0, True, history)
     phases: list[Loss] = ["huber", "tukey"] if loss == "tukey" else ["huber"]
+    if robust_start and loss == "tukey":
+        phases = ["tukey"]
     total = 0
     converged = True
     w = np.ones_like(r)

@@ -11,14 +11,33 @@ prior rows stay as they are, so the fixed point of IRLS minimises
 
 with rho Huber's, then Tukey's loss at the robust scale s: a MAP estimate with a robust
 likelihood. The cable-length sigma_L that weighs the data against the prior is, at each
-step, the one the plain MAP fit estimates, sigma_L^2 = RSS / (N - gamma), taken over the
-poses the weights keep (w > 0): the same figure as without gross errors, which neither
-weigh on the fit nor inflate the noise.
+step, that scale s (the normalised MAD of the residuals, corrected for the fitted
+parameters): rho(r/s) is the likelihood, so s is the noise it assumes; an RMS over the
+poses Huber's weights keep (all of them) would carry the gross errors' size.
 
 The chosen method gives the start (the unweighted fit); each IRLS step is a warm-started
 SLM (LM when the method is `lm`), the Gauss-Newton family IRLS is built on. A method with
 a non-parametric correction (`rbf`) is not reweighted. `calibrate` uses the M-estimate to
 find the outliers and then refits the poses it keeps (see its step 4).
+
+With few poses per free parameter (fewer than REDUNDANCY_FOR_WINDOWS) a block of gross
+errors bends the unweighted fit so far that the good poses' residuals rival the bad
+ones' and IRLS, started there, finds nothing (virtual cell, 40 poses, 25 free
+parameters, 6 consecutive poses off by 1 mm: the good poses' residual MAD 0.18 mm, none
+flagged). Gross errors come in runs of consecutive poses, so a second start is tried:
+of the fits that leave out one window of WINDOW_SHARE of the poses (every window, a
+quarter of its width apart), the one whose residuals have the smallest MAD (a
+least-trimmed-squares start restricted to contiguous windows; Rousseeuw & Leroy 1987,
+ch. 4), from which the biweight runs at once (an MM-estimate: `robust.irls`'s
+robust_start). Leaving out poses also lets a fit with so few to spare follow the rest
+more closely (its residuals fall below the noise and the poses it predicts look off),
+so the second M-estimate is judged by the noise its kept poses show, corrected for the
+parameters they spend (`kept_noise_mm`, from the leverages): it is kept only if
+that scale is below WINDOW_GAIN times the first M-estimate's and it rejects a run of at
+least MIN_WINDOW_RUN consecutive poses off by at least WINDOW_RUN_U of it (median over
+the run): a gross block, not a fit that follows too few poses too closely. Windows are
+not tried when leaving one out, or what the second M-estimate keeps, would leave fewer
+than MIN_SPARE_POSES poses beyond the free parameters.
 """
 
 from __future__ import annotations
@@ -30,7 +49,15 @@ import numpy as np
 from station.identify import get_estimator
 from station.identify.problem import Problem
 from station.identify.result import Result
-from station.identify.robust import SCALE_FLOOR_MM, Loss, RobustFit, irls
+from station.identify.robust import (
+    REJECT_U,
+    SCALE_FLOOR_MM,
+    Loss,
+    RobustFit,
+    blocks,
+    irls,
+    mad_scale,
+)
 
 
 class WeightedProblem(Problem):
@@ -68,37 +95,100 @@ def _fitted_parameters(problem: Problem, x: np.ndarray) -> int:
     return problem.n_free
 
 
+REDUNDANCY_FOR_WINDOWS = 3.0  # poses per free parameter below which windows are tried
+WINDOW_SHARE = 0.2  # of the poses, left out by each window
+WINDOW_GAIN = 0.5  # the window's M-estimate is kept when its scale is below this x the first's
+MIN_WINDOW_RUN = 3  # and it rejects a run of at least this many consecutive poses
+WINDOW_RUN_U = 2 * REJECT_U  # whose median |residual| / scale is at least this
+MIN_SPARE_POSES = 5  # poses beyond the free parameters a window's fit must keep
+
+
+def window_start(problem: Problem, start: Result, method: str, seed: int = 0
+                 ) -> tuple[Result, tuple[int, int]] | None:
+    """The second start (module docstring) and its window (first, last row), or None when
+    the poses are enough for the unweighted fit's start."""
+    n = problem.n_poses
+    width = max(int(round(WINDOW_SHARE * n)), 2)
+    if (n >= REDUNDANCY_FOR_WINDOWS * problem.n_free  # the model's freedom, not the prior's
+            or n - width < problem.n_free + MIN_SPARE_POSES):  # too few left to judge by
+        return None
+    inner = get_estimator("lm" if method == "lm" else "slm")
+    best = None
+    for first in range(0, n - width + 1, max(width // 4, 1)):
+        weights = np.ones(n)
+        weights[first:first + width] = 0.0
+        candidate = inner(WeightedProblem(problem, weights), start.x, seed=seed)
+        scale = mad_scale(problem.residuals(candidate.x))
+        if best is None or scale < best[0]:
+            best = (scale, candidate, (first, first + width - 1))
+    return None if best is None else (best[1], best[2])
+
+
+def kept_noise_mm(weighted: Problem, x: np.ndarray, residuals_mm: np.ndarray,
+                  kept: np.ndarray) -> float:
+    """The noise the kept poses show, sqrt(RSS / (m - gamma)) over the m kept poses, gamma
+    the sum of their leverages h_ii in the (weighted, MAP) problem's objective at x (the
+    parameters they spend): unbiased for a linear model, however few poses are spare,
+    where a robust scale of the residuals themselves falls below the noise."""
+    jac = weighted.objective_and_jacobian(x)[1]
+    q = np.linalg.qr(jac)[0]
+    leverage = np.sum(q[: weighted.n_poses] ** 2, axis=1)
+    r = residuals_mm[kept]
+    return float(np.sqrt(np.sum(r**2) / max(r.size - leverage[kept].sum(), 1.0)))
+
+
 def robust_estimate(
     problem: Problem, start: Result, method: str, loss: Loss, seed: int = 0, *,
     estimate_sigma: bool = True,
 ) -> tuple[Problem, Result, RobustFit]:
-    """IRLS from the unweighted fit `start` of `problem` (module docstring). Returns the
-    weighted problem of the last step, its result, and the weights and outliers.
-    estimate_sigma False keeps a MAP problem's configured sigma_L."""
+    """IRLS from the unweighted fit `start` of `problem`, and with few poses per
+    parameter from a window start too (module docstring). Returns the weighted problem of
+    the last step, its result, and the weights and outliers. estimate_sigma False keeps a
+    MAP problem's configured sigma_L."""
     clock = time.perf_counter()
+    chosen = _irls(problem, start, method, loss, seed, estimate_sigma, robust_start=False)
+    second = window_start(problem, start, method, seed) if loss == "tukey" else None
+    if second is not None:
+        begun, window = second
+        other = _irls(problem, begun, method, loss, seed, estimate_sigma, robust_start=True)
+        flagged = np.zeros(problem.n_poses, bool)
+        flagged[other[2].outliers] = True
+        residuals = problem.residuals(other[1].x)
+        honest = kept_noise_mm(other[0], other[1].x, residuals, ~flagged)
+        gross = [run for run in blocks(flagged, MIN_WINDOW_RUN)
+                 if np.median(np.abs(residuals[run[0]:run[1] + 1])) >= WINDOW_RUN_U * honest]
+        if (~flagged).sum() < problem.n_free + MIN_SPARE_POSES:
+            gross = []  # what it keeps could not tell its noise
+        if gross and honest < WINDOW_GAIN * chosen[2].scale_mm:
+            other[1].message = (f"{start.message}; IRLS also from the fit without rows "
+                                f"{window[0]}-{window[1]}, kept: {other[1].message}")
+            chosen = other
+    chosen[1].elapsed_s = start.elapsed_s + time.perf_counter() - clock
+    return chosen
+
+
+def _irls(problem: Problem, start: Result, method: str, loss: Loss, seed: int,
+          estimate_sigma: bool, *, robust_start: bool) -> tuple[Problem, Result, RobustFit]:
+    """IRLS from `start` (a weighted or unweighted fit of `problem`)."""
     inner = get_estimator("lm" if method == "lm" else "slm")
     residuals = problem.residuals(start.x)
     gamma = _fitted_parameters(problem, start.x)
     state = {"problem": problem, "result": start, "residuals": residuals}
 
     def fit(weights: np.ndarray, scale_mm: float) -> np.ndarray:
-        del scale_mm  # the weights carry it; sigma_L is the kept poses' RMS (module doc)
         scaled = problem
-        if estimate_sigma:
-            kept = state["residuals"][weights > 0]
-            sigma = np.sqrt(np.sum(kept**2) / max(kept.size - gamma, 1))
-            scaled = _with_sigma(problem, max(float(sigma), SCALE_FLOOR_MM))
+        if estimate_sigma:  # sigma_L is the robust scale (module doc)
+            scaled = _with_sigma(problem, max(float(scale_mm), SCALE_FLOOR_MM))
         weighted = WeightedProblem(scaled, weights)
         result = inner(weighted, state["result"].x, seed=seed)
         state["problem"], state["result"] = weighted, result
         state["residuals"] = problem.residuals(result.x)
         return state["residuals"]
 
-    found = irls(fit, residuals, loss, n_parameters=gamma)
+    found = irls(fit, residuals, loss, n_parameters=gamma, robust_start=robust_start)
     result = state["result"]
     if result is not start:
         result.history = start.history + result.history
         result.message = (f"{start.message}; then {found.iterations} IRLS steps ({loss}, "
                           f"scale {found.scale_mm:.4g} mm): {result.message}")
-    result.elapsed_s = start.elapsed_s + time.perf_counter() - clock
     return state["problem"], result, found
