@@ -32,8 +32,11 @@ async def wait_for(pilot, predicate: Callable[[], bool], timeout_s: float, what:
     """Let the app run until predicate() is true; fail naming `what` after timeout_s."""
     deadline = time.monotonic() + timeout_s
     while not predicate():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out after {timeout_s:g} s waiting for {what}")
+        if time.monotonic() > deadline:  # what the app said meanwhile tells why
+            shown = "; ".join(notifications(pilot.app)[-5:]) or "none"
+            raise AssertionError(f"timed out after {timeout_s:g} s waiting for {what} "
+                                 f"(on {type(pilot.app.screen).__name__}; notifications: "
+                                 f"{shown})")
         await pilot.pause(0.05)
 
 
