@@ -11,9 +11,11 @@ prior rows stay as they are, so the fixed point of IRLS minimises
 
 with rho Huber's, then Tukey's loss at the robust scale s: a MAP estimate with a robust
 likelihood. The cable-length sigma_L that weighs the data against the prior is, at each
-step, that scale s (the normalised MAD of the residuals, corrected for the fitted
-parameters): rho(r/s) is the likelihood, so s is the noise it assumes; an RMS over the
-poses Huber's weights keep (all of them) would carry the gross errors' size.
+step, the one the plain MAP fit estimates, sigma_L^2 = RSS / (N - gamma), taken over the
+poses the weights keep (w > 0): the same figure as without gross errors once the
+biweight has rejected them. (The robust scale s itself as sigma_L, tried, let a fit with
+few poses to spare follow them more closely and flag twice as many good poses: 40
+synthetic poses, joints model, 17 against 8 over 10 sessions.)
 
 The chosen method gives the start (the unweighted fit); each IRLS step is a warm-started
 SLM (LM when the method is `lm`), the Gauss-Newton family IRLS is built on. A method with
@@ -31,11 +33,12 @@ least-trimmed-squares start restricted to contiguous windows; Rousseeuw & Leroy 
 ch. 4), from which the biweight runs at once (an MM-estimate: `robust.irls`'s
 robust_start). Leaving out poses also lets a fit with so few to spare follow the rest
 more closely (its residuals fall below the noise and the poses it predicts look off),
-so the second M-estimate is judged by the noise its kept poses show, corrected for the
-parameters they spend (`kept_noise_mm`, from the leverages): it is kept only if
-that scale is below WINDOW_GAIN times the first M-estimate's and it rejects a run of at
-least MIN_WINDOW_RUN consecutive poses off by at least WINDOW_RUN_U of it (median over
-the run): a gross block, not a fit that follows too few poses too closely. Windows are
+so the second M-estimate is kept only if the noise its kept poses show, corrected for
+the parameters they spend (`kept_noise_mm`, from the leverages), is below WINDOW_GAIN
+times the first M-estimate's scale, and it rejects a run of at least MIN_WINDOW_RUN
+consecutive poses that, refitted without that run alone, miss by at least WINDOW_RUN_U
+predictive sds (`_run_is_gross`): a gross block, not a fit that follows too few poses
+too closely. Windows are
 not tried when leaving one out, or what the second M-estimate keeps, would leave fewer
 than MIN_SPARE_POSES poses beyond the free parameters.
 """
@@ -99,8 +102,9 @@ REDUNDANCY_FOR_WINDOWS = 3.0  # poses per free parameter below which windows are
 WINDOW_SHARE = 0.2  # of the poses, left out by each window
 WINDOW_GAIN = 0.5  # the window's M-estimate is kept when its scale is below this x the first's
 MIN_WINDOW_RUN = 3  # and it rejects a run of at least this many consecutive poses
-WINDOW_RUN_U = 2 * REJECT_U  # whose median |residual| / scale is at least this
+WINDOW_RUN_U = REJECT_U  # whose median |residual| / predictive sd is at least this
 MIN_SPARE_POSES = 5  # poses beyond the free parameters a window's fit must keep
+SIGMA_ROUNDS = 3  # sigma_L re-estimations when a run is refitted without it
 
 
 def window_start(problem: Problem, start: Result, method: str, seed: int = 0
@@ -128,13 +132,30 @@ def kept_noise_mm(weighted: Problem, x: np.ndarray, residuals_mm: np.ndarray,
                   kept: np.ndarray) -> float:
     """The noise the kept poses show, sqrt(RSS / (m - gamma)) over the m kept poses, gamma
     the sum of their leverages h_ii in the (weighted, MAP) problem's objective at x (the
-    parameters they spend): unbiased for a linear model, however few poses are spare,
-    where a robust scale of the residuals themselves falls below the noise."""
+    parameters they spend), where a robust scale of the residuals themselves falls below
+    the noise when few poses are spare."""
     jac = weighted.objective_and_jacobian(x)[1]
     q = np.linalg.qr(jac)[0]
     leverage = np.sum(q[: weighted.n_poses] ** 2, axis=1)
     r = residuals_mm[kept]
     return float(np.sqrt(np.sum(r**2) / max(r.size - leverage[kept].sum(), 1.0)))
+
+
+def prediction_t(problem: Problem, weighted: Problem, x: np.ndarray, noise_mm: float,
+                 rows: np.ndarray) -> np.ndarray:
+    """Residuals of `rows` (weight 0 in `weighted`: predicted, not fitted) in units of
+    their predictive sd, sqrt(noise^2 + j Sigma j^T), Sigma the posterior covariance of x
+    from the kept poses (`Problem.sigma`'s): a fit that spends nearly all its poses
+    predicts the others loosely, and their misses are then no evidence of a gross
+    error."""
+    jac_f = weighted.objective_and_jacobian(x)[1]
+    covariance = np.linalg.pinv(jac_f.T @ jac_f)
+    if not getattr(weighted, "has_prior", False):
+        covariance = covariance * noise_mm**2
+    residuals, jac = problem.residuals_and_jacobian(x)
+    j = jac[rows]
+    spread = np.einsum("ij,jk,ik->i", j, covariance, j)
+    return residuals[rows] / np.sqrt(noise_mm**2 + np.clip(spread, 0.0, None))
 
 
 def robust_estimate(
@@ -153,18 +174,38 @@ def robust_estimate(
         other = _irls(problem, begun, method, loss, seed, estimate_sigma, robust_start=True)
         flagged = np.zeros(problem.n_poses, bool)
         flagged[other[2].outliers] = True
-        residuals = problem.residuals(other[1].x)
-        honest = kept_noise_mm(other[0], other[1].x, residuals, ~flagged)
-        gross = [run for run in blocks(flagged, MIN_WINDOW_RUN)
-                 if np.median(np.abs(residuals[run[0]:run[1] + 1])) >= WINDOW_RUN_U * honest]
-        if (~flagged).sum() < problem.n_free + MIN_SPARE_POSES:
-            gross = []  # what it keeps could not tell its noise
-        if gross and honest < WINDOW_GAIN * chosen[2].scale_mm:
+        honest = kept_noise_mm(other[0], other[1].x, problem.residuals(other[1].x), ~flagged)
+        enough = (~flagged).sum() >= problem.n_free + MIN_SPARE_POSES
+        if (enough and honest < WINDOW_GAIN * chosen[2].scale_mm
+                and any(_run_is_gross(problem, other[1].x, run, method, seed)
+                        for run in blocks(flagged, MIN_WINDOW_RUN))):
             other[1].message = (f"{start.message}; IRLS also from the fit without rows "
                                 f"{window[0]}-{window[1]}, kept: {other[1].message}")
             chosen = other
     chosen[1].elapsed_s = start.elapsed_s + time.perf_counter() - clock
     return chosen
+
+
+def _run_is_gross(problem: Problem, x: np.ndarray, run: tuple[int, int], method: str,
+                  seed: int) -> bool:
+    """Whether the poses of `run` (first, last row) are gross errors: refitted without
+    them alone (every other pose at weight 1, sigma_L re-estimated as the plain MAP fit
+    does, RSS / (N - gamma)), their median |residual| is at least WINDOW_RUN_U predictive
+    sds (`prediction_t`). Not the biweight's own pick of the worst poses, whose kept rest
+    looks quieter than the noise."""
+    rows = np.arange(run[0], run[1] + 1)
+    weights = np.ones(problem.n_poses)
+    weights[rows] = 0.0
+    kept = weights > 0
+    inner = get_estimator("lm" if method == "lm" else "slm")
+    scaled, noise = problem, SCALE_FLOOR_MM
+    for _ in range(SIGMA_ROUNDS):
+        weighted = WeightedProblem(scaled, weights)
+        x = inner(weighted, x, seed=seed).x
+        noise = max(kept_noise_mm(weighted, x, problem.residuals(x), kept), SCALE_FLOOR_MM)
+        scaled = _with_sigma(problem, noise)
+    t = prediction_t(problem, WeightedProblem(scaled, weights), x, noise, rows)
+    return bool(np.median(np.abs(t)) >= WINDOW_RUN_U)
 
 
 def _irls(problem: Problem, start: Result, method: str, loss: Loss, seed: int,
@@ -176,9 +217,12 @@ def _irls(problem: Problem, start: Result, method: str, loss: Loss, seed: int,
     state = {"problem": problem, "result": start, "residuals": residuals}
 
     def fit(weights: np.ndarray, scale_mm: float) -> np.ndarray:
+        del scale_mm  # the weights carry it; sigma_L is the kept poses' RMS (module doc)
         scaled = problem
-        if estimate_sigma:  # sigma_L is the robust scale (module doc)
-            scaled = _with_sigma(problem, max(float(scale_mm), SCALE_FLOOR_MM))
+        if estimate_sigma:
+            kept = state["residuals"][weights > 0]
+            sigma = np.sqrt(np.sum(kept**2) / max(kept.size - gamma, 1))
+            scaled = _with_sigma(problem, max(float(sigma), SCALE_FLOOR_MM))
         weighted = WeightedProblem(scaled, weights)
         result = inner(weighted, state["result"].x, seed=seed)
         state["problem"], state["result"] = weighted, result
