@@ -244,8 +244,23 @@ def map_estimate(
 
 def _joint_drift_fit(fit: Fit, measured: PoseData, drift: DriftFit, settings: Settings
                      ) -> tuple[Fit, DriftFit]:
-    """Step 0's joint fit: the kinematics and the drift's shape together, from `fit` (on
-    the poses corrected by the visits' drift) and the visits' shape, on the `measured`
+    """Step 0's joint fit (`_joint_shape_fit`) of the visits' shape and, if they had one,
+    of the best shape of the other family (polynomial or warm-up): the one with the
+    smaller BIC over every kept pose, N log(RSS / N) + p log N (p the shape's parameters,
+    a warm-up's T among them; RSS of the whitened cable residuals). The visits alone pick
+    a cubic for a warm-up in about a quarter of the collections (virtual cell, creep
+    0.3 mm, 11-12 visits), and a cubic misses a warm-up by microns at the start."""
+    fits = [_joint_shape_fit(fit, measured, shape, settings)
+            for shape in (drift, drift.rival) if shape is not None]
+    joint, found, _ = min(fits, key=lambda f: f[2])
+    return joint, found
+
+
+def _joint_shape_fit(fit: Fit, measured: PoseData, drift: DriftFit, settings: Settings
+                     ) -> tuple[Fit, DriftFit, float]:
+    """Step 0's joint fit of one shape, and its BIC (`_joint_drift_fit`): the kinematics
+    and the drift's shape together, from `fit` (on the poses corrected by the visits'
+    drift) and the visits' coefficients of that shape, on the `measured`
     (uncorrected) kept poses: L_i = f(q_i; theta) + d(t_i), d(t_first) = 0, the
     constant staying in the cable zero. The problem is `fit`'s with the drift's columns
     and the visits whitened as repeats of one pose (`OffsetProblem`, `Repeats`: their
@@ -293,7 +308,10 @@ def _joint_drift_fit(fit: Fit, measured: PoseData, drift: DriftFit, settings: Se
     result.history = fit.result.history + result.history
     joint = Fit(fit.model, fit.base_values, problem, result, fit.reasons, condition,
                 fit.length_sigma_source)
-    return joint, drift_fit.with_shape(drift, problem.offsets(result.x))
+    r = problem.residuals(result.x)
+    n_shape = problem.columns.shape[1] + (drift.time_constant is not None)
+    bic = r.size * np.log(max(float(r @ r), 1e-18) / r.size) + n_shape * np.log(r.size)
+    return joint, drift_fit.with_shape(drift, problem.offsets(result.x)), float(bic)
 
 
 def _condition_number(jac: np.ndarray) -> float:

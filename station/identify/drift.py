@@ -76,6 +76,7 @@ class DriftFit:
     coefficients: np.ndarray = field(default_factory=lambda: np.zeros(1))  # [c, shape's]
     time_constant: float | None = None  # the warm-up's T, in tau
     alternatives: int = 0  # non-constant shapes the F test's pick was made from
+    rival: DriftFit | None = None  # a found drift's best shape of the other family
     t_first: float = 0.0
     t_span: float = 1.0
     noise_mm: float | None = None
@@ -217,10 +218,20 @@ def _fit_on_clock(t: np.ndarray, y: np.ndarray, rows: np.ndarray, clock_kind: st
         return DriftFit("below_noise", f"{n} reference-pose visits: no drift above the noise "
                         f"({noise_text})", degree=0, coefficients=constant[4], **common
                         ), constant[0]
-    shape = "polynomial" if time_constant is None else "warm-up"
-    fit = DriftFit("found", "", shape=shape, degree=degree, coefficients=coefficients,
-                   time_constant=time_constant, **common)
-    fit.message = _found_message(fit)
+    def found_fit(candidate: tuple) -> DriftFit:
+        _, _, degree, time_constant, coefficients, _ = candidate
+        fit = DriftFit("found", "", shape="polynomial" if time_constant is None else "warm-up",
+                       degree=degree, coefficients=coefficients, time_constant=time_constant,
+                       **common)
+        fit.message = _found_message(fit)
+        return fit
+
+    best = min(candidates, key=lambda c: c[0])
+    fit = found_fit(best)
+    # the best of the other family, for the joint fit to weigh with every pose
+    others = [c for c in candidates[1:] if (c[3] is None) != (best[3] is None)]
+    if others:
+        fit.rival = found_fit(min(others, key=lambda c: c[0]))
     return fit, bic
 
 
