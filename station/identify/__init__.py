@@ -42,4 +42,11 @@ def get_estimator(method: str) -> Estimator:
     return module.estimate
 
 
-__all__ = ["DEFAULT_METHOD", "METHODS", "Problem", "Result", "get_estimator"]
+def gauss_newton_stage(method: str) -> str:
+    """The Gauss-Newton-family method that refines a `method`'s answer in the robust fit's
+    IRLS steps and the joint drift fit: LM for `lm`, SLM for every other method."""
+    return "lm" if method == "lm" else "slm"
+
+
+__all__ = ["DEFAULT_METHOD", "METHODS", "Problem", "Result", "gauss_newton_stage",
+           "get_estimator"]

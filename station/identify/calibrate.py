@@ -45,7 +45,7 @@ from station.data import PoseData, validate
 from station.envelope import Envelope
 from station.errors import StationError
 from station.identify import drift as drift_fit
-from station.identify import get_estimator, robust
+from station.identify import gauss_newton_stage, get_estimator, robust
 from station.identify.drift import DriftFit, remove_drift
 from station.identify.identifiability import base_parameters
 from station.identify.metrics import length_metrics
@@ -270,7 +270,7 @@ def _joint_shape_fit(fit: Fit, measured: PoseData, drift: DriftFit, settings: Se
     columns depend, is the one minimising that problem's cost (at the fit's sigma_L),
     searched (bounded Brent on log T) within a factor WARM_UP_SEARCH of the visits'."""
     clock = drift_fit.clock_of(measured, drift)
-    method = "lm" if settings.method == "lm" else "slm"
+    method = gauss_newton_stage(settings.method)
     x0 = np.r_[fit.result.x, drift.coefficients[1:]]
     sigma_l = (fit.problem.length_sigma_mm if fit.problem.has_prior else
                float(np.sqrt(np.mean(fit.problem.residuals(fit.result.x) ** 2))))
