@@ -50,6 +50,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -192,72 +193,84 @@ def _fit_on_clock(t: np.ndarray, y: np.ndarray, rows: np.ndarray, clock_kind: st
         keep[:] = True
     tk, yk, m = tau[keep], y[keep], int(keep.sum())
     top = max(min(top, m - 3), 0)
-    # the candidates: (BIC, parameters, degree, T, coefficients, RSS)
     candidates = [_candidate(tk, yk, degree, None) for degree in range(top + 1)]
     if m - 3 >= 2:  # c, A and T leave the F test >= 2 degrees of freedom
         candidates.append(_warm_up(tk, yk))
     constant = candidates[0]
-    bic, n_parameters, degree, time_constant, coefficients, rss = min(candidates,
-                                                                     key=lambda c: c[0])
-    dof = m - n_parameters
-    noise = float(np.sqrt(rss / dof)) if dof > 0 else None
+    best = min(candidates, key=lambda c: c.bic)
+    dof = m - best.n_parameters
+    noise = float(np.sqrt(best.rss / dof)) if dof > 0 else None
     p_value = None
-    if n_parameters > 1 and dof > 0:
+    if best.n_parameters > 1 and dof > 0:
         import scipy.stats  # only here: its import is slow, most fits never get here
 
-        f = ((constant[5] - rss) / (n_parameters - 1)) / (rss / dof)
-        p_value = float(scipy.stats.f.sf(f, n_parameters - 1, dof))
+        f = ((constant.rss - best.rss) / (best.n_parameters - 1)) / (best.rss / dof)
+        p_value = float(scipy.stats.f.sf(f, best.n_parameters - 1, dof))
     alternatives = len(candidates) - 1  # Bonferroni: the shape was picked among these
     found = p_value is not None and p_value < ALPHA / alternatives
     common = dict(n_visits=n, rows=rows, clock=clock_kind, t_first=t_first, t_span=t_span,
                   noise_mm=noise, p_value=p_value, alternatives=alternatives,
-                  visits_mm=y - constant[4][0],
+                  visits_mm=y - constant.coefficients[0],
                   excluded_visits=rows[~keep])
     if not found:
         noise_text = "n/a" if noise is None else f"{noise:.4f} mm"
         return DriftFit("below_noise", f"{n} reference-pose visits: no drift above the noise "
-                        f"({noise_text})", degree=0, coefficients=constant[4], **common
-                        ), constant[0]
-    def found_fit(candidate: tuple) -> DriftFit:
-        _, _, degree, time_constant, coefficients, _ = candidate
-        fit = DriftFit("found", "", shape="polynomial" if time_constant is None else "warm-up",
-                       degree=degree, coefficients=coefficients, time_constant=time_constant,
-                       **common)
+                        f"({noise_text})", degree=0, coefficients=constant.coefficients,
+                        **common), constant.bic
+
+    def found_fit(candidate: Candidate) -> DriftFit:
+        fit = DriftFit("found", "", shape=candidate.shape, degree=candidate.degree,
+                       coefficients=candidate.coefficients,
+                       time_constant=candidate.time_constant, **common)
         fit.message = _found_message(fit)
         return fit
 
-    best = min(candidates, key=lambda c: c[0])
     fit = found_fit(best)
     # the best of the other family, for the joint fit to weigh with every pose
-    others = [c for c in candidates[1:] if (c[3] is None) != (best[3] is None)]
+    others = [c for c in candidates[1:] if c.shape != best.shape]
     if others:
-        fit.rival = found_fit(min(others, key=lambda c: c[0]))
-    return fit, bic
+        fit.rival = found_fit(min(others, key=lambda c: c.bic))
+    return fit, best.bic
+
+
+class Candidate(NamedTuple):
+    """One shape fitted to the visits: its BIC, parameters (c, the coefficients and a
+    warm-up's T), degree, time constant (None: a polynomial), coefficients and RSS."""
+
+    bic: float
+    n_parameters: int
+    degree: int
+    time_constant: float | None
+    coefficients: np.ndarray
+    rss: float
+
+    @property
+    def shape(self) -> str:
+        return "polynomial" if self.time_constant is None else "warm-up"
 
 
 def _candidate(tau: np.ndarray, y: np.ndarray, degree: int, time_constant: float | None
-               ) -> tuple[float, int, int, float | None, np.ndarray, float]:
-    """(BIC, parameters, degree, T, coefficients, RSS) of one shape fitted to the visits."""
+               ) -> Candidate:
+    """One shape fitted to the visits (`Candidate`)."""
     design = _design(tau, degree, time_constant)
     b = weighted_lstsq(design, y, np.ones(y.size))
     rss = max(float(np.sum((y - design @ b) ** 2)), 1e-18)
     n_parameters = design.shape[1] + (time_constant is not None)
-    return (y.size * np.log(rss / y.size) + n_parameters * np.log(y.size), n_parameters,
-            degree, time_constant, b, rss)
+    return Candidate(y.size * np.log(rss / y.size) + n_parameters * np.log(y.size),
+                     n_parameters, degree, time_constant, b, rss)
 
 
-def _warm_up(tau: np.ndarray, y: np.ndarray
-             ) -> tuple[float, int, int, float | None, np.ndarray, float]:
+def _warm_up(tau: np.ndarray, y: np.ndarray) -> Candidate:
     """The warm-up candidate: the best T of the grid WARM_UP_TAU, then refined between its
     neighbours (bounded Brent on log T)."""
     on_grid = [_candidate(tau, y, 1, T) for T in WARM_UP_TAU]
-    k = int(np.argmin([c[0] for c in on_grid]))
+    k = int(np.argmin([c.bic for c in on_grid]))
     if 0 < k < WARM_UP_TAU.size - 1:
         import scipy.optimize  # only here: a drift worth a warm-up is being fitted
 
         bounds = (np.log(WARM_UP_TAU[k - 1]), np.log(WARM_UP_TAU[k + 1]))
         best = scipy.optimize.minimize_scalar(
-            lambda log_t: _candidate(tau, y, 1, float(np.exp(log_t)))[5], bounds=bounds,
+            lambda log_t: _candidate(tau, y, 1, float(np.exp(log_t))).rss, bounds=bounds,
             method="bounded", options={"xatol": 1e-3})
         return _candidate(tau, y, 1, float(np.exp(best.x)))
     return on_grid[k]
