@@ -23,6 +23,14 @@ def metrics_table(rows: dict[str, dict[str, float] | None]) -> str:
     return "\n".join(lines)
 
 
+def outlier_treatment(cal: Calibration) -> str:
+    """How the fit treated its outlier poses, in words (`station identify`, the TUI)."""
+    if cal.extra.get("outliers_kept"):
+        return "kept in the fit (--keep-outliers)"
+    loss = (cal.extra.get("robust") or {}).get("loss", "")
+    return "weighted out by the robust fit" if loss not in ("", "linear") else "excluded"
+
+
 def print_calibration(cal: Calibration, source: str = "", out: TextIO | None = None) -> None:
     """What `station identify` prints: figures, base set, outliers, warnings (to `out`,
     default the current sys.stdout, looked up at call time)."""
@@ -55,10 +63,9 @@ def print_calibration(cal: Calibration, source: str = "", out: TextIO | None = N
     elif prior.get("kind") == "none":
         p("prior: none (unregularised least squares on the numerical base set)")
     if cal.outliers:
-        loss = (cal.extra.get("robust") or {}).get("loss", "")
-        how = "weighted out by the robust fit" if loss not in ("", "linear") else "excluded"
-        p(f"{how}: {len(cal.outliers)} outlier pose(s) ({cal.extra.get('outlier_share', 0):.1%})"
-          f", poses {[i + 1 for i in cal.outliers]} (1-based; CAL.json 'outliers' holds the "
+        share = cal.extra.get("outlier_share", 0)
+        p(f"{outlier_treatment(cal)}: {len(cal.outliers)} outlier pose(s) ({share:.1%}), poses "
+          f"{[i + 1 for i in cal.outliers]} (1-based; CAL.json 'outliers' holds the "
           f"0-based rows)")
     drift = cal.extra.get("drift")
     if drift:

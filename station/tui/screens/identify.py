@@ -33,6 +33,7 @@ from textual.widgets import (
 )
 
 from station.errors import StationError
+from station.report import outlier_treatment
 from station.tui.widgets.residual_bars import ResidualBars, nice_scale
 
 
@@ -97,9 +98,8 @@ def robustness_lines(cal: Any) -> list[str]:
     lines = []
     if flagged:
         share = extra.get("outlier_share", len(flagged) / max(cal.n_poses, 1))
-        how = ("kept in the fit (--keep-outliers)" if kept else
-               "weighted out by the robust fit" if loss not in ("", "linear") else "excluded")
-        lines.append(f"[yellow]{len(flagged)} outlier pose(s)[/yellow] ({share:.1%}), {how}: "
+        lines.append(f"[yellow]{len(flagged)} outlier pose(s)[/yellow] ({share:.1%}), "
+                     f"{outlier_treatment(cal)}: "
                      f"poses {_poses_text(flagged)}")
     else:
         lines.append("no outlier poses" + (f" ({loss} loss)" if loss else ""))
