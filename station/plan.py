@@ -201,10 +201,10 @@ def candidate_pool(settings: PlanSettings, size: int, rng: np.random.Generator,
         count += int(ok.sum())
         if count >= size:
             return np.concatenate(found)[:size]
+    low_mm, high_mm = usable_cable_range_mm(settings)
     raise StationError(
         f"only {count} of {200 * max(4 * size, 1000)} random poses satisfy the workspace, the "
-        f"joint limits and the cable range "
-        f"{usable_cable_range_mm(settings)[0]:g}..{usable_cable_range_mm(settings)[1]:g} mm "
+        f"joint limits and the cable range {low_mm:g}..{high_mm:g} mm "
         f"with the anchor at {','.join(f'{v:g}' for v in settings.anchor_mm)} mm: check them"
     )
 
