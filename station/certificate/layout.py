@@ -106,6 +106,11 @@ class Page:
         self.words = self.fig.add_artist(TextRun())
         self.y = 0.0
 
+    @property
+    def has_content(self) -> bool:
+        """Anything drawn on the page (its TextRun is always there, empty or not)."""
+        return bool(self.words.items) or len(self.fig.artists) > 1 or bool(self.fig.axes)
+
     # ----------------------------------------------------------------- primitives
     @staticmethod
     def fx(x_mm: float) -> float:

@@ -559,7 +559,7 @@ def _render(cert: dict[str, Any], joints_deg: np.ndarray, path: str | Path,
         _remarks(doc, cert)
         _signatures(doc, cert)
         _annex(doc, cert)
-        pages = [p for p in doc.pages if p.words.items or len(p.fig.artists) > 1 or p.fig.axes]
+        pages = [p for p in doc.pages if p.has_content]
         with PdfPages(path, metadata=metadata) as pdf:
             for number, page in enumerate(pages, start=1):
                 _frame(page, cert, number, len(pages))
