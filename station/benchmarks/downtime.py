@@ -81,10 +81,9 @@ def motion_figures(seed: int = 0, n: int = 120) -> dict[str, Any]:
     }
 
 
-def prediction_figures(ns: tuple[int, ...] = (30, 60, 120), seed: int = 0,
-                       measure: bool = True) -> list[dict]:
-    """Per n: the plan's estimated robot time and predicted aligned 3D error, and (measure)
-    the aligned 3D hook error the virtual cell measures for a calibration from that plan.
+def prediction_figures(ns: tuple[int, ...] = (30, 60, 120), seed: int = 0) -> list[dict]:
+    """Per n: the plan's estimated robot time and predicted aligned 3D error, and the
+    aligned 3D hook error the virtual cell measures for a calibration from that plan.
 
     The plan for n is the one `station plan --target-mm X` picks when X is its prediction
     (the same make_plan, seed and pool): measured over predicted is the issue's check of
@@ -116,9 +115,8 @@ def prediction_figures(ns: tuple[int, ...] = (30, 60, 120), seed: int = 0,
                 geometry_sigma=GeometrySigma.from_geometry(config.geometry),
                 workspace_deg=workspace,
                 readout_sigma=readout_sigma_mm(config.sim.flange_resolution_mm)),
+            "measured_3d_mm": measured_3d_mm(n, seed),
         })
-        if measure:
-            rows[-1]["measured_3d_mm"] = measured_3d_mm(n, seed)
     return rows
 
 
@@ -231,8 +229,7 @@ def format_downtime(motion: dict[str, Any], predictions: list[dict],
         "| n | estimated robot time, s | predicted aligned 3D RMS, mm | measured on the "
         "virtual cell, mm | measured / predicted |", "|---|---|---|---|---|",
         *[f"| {r['n']} | {r['robot_time_s']:.0f} | {r['predicted_3d_mm']:.4f} | "
-          + (f"{r['measured_3d_mm']:.4f} | {r['measured_3d_mm'] / r['predicted_3d_mm']:.2f} |"
-             if "measured_3d_mm" in r else "| |")
+          f"{r['measured_3d_mm']:.4f} | {r['measured_3d_mm'] / r['predicted_3d_mm']:.2f} |"
           for r in predictions],
     ]
     if wall is not None:
