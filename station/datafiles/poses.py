@@ -7,10 +7,12 @@ front door: `station.session` builds on `station.model.data`, this builds on bot
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 from station.errors import StationError
 from station.model.data import PoseData, read_csv
+from station.model.digest import sha256_file
 from station.session.schema import SESSION_SUFFIXES
 
 
@@ -20,12 +22,18 @@ def is_session_path(path: str | Path) -> bool:
 
 
 def load_poses(path: str | Path) -> PoseData:
-    """Load poses from a RobotCali-layout CSV or a station HDF5 session (by suffix)."""
+    """Load poses from a RobotCali-layout CSV or a station HDF5 session (by suffix), with
+    the file's SHA-256 (`PoseData.source_sha256`: the calibration names its data by it)."""
     path = Path(path)
     if not path.exists():
         raise StationError(f"{path}: no such file")
+    before = sha256_file(path)
     if is_session_path(path):
         from station.session import read_poses
 
-        return read_poses(path)
-    return read_csv(path)
+        data = read_poses(path)
+    else:
+        data = read_csv(path)
+    if sha256_file(path) != before:
+        raise StationError(f"{path}: the file changed while it was read")
+    return replace(data, source_sha256=before)

@@ -35,6 +35,8 @@ Steps (figures in mm):
 
 from __future__ import annotations
 
+import datetime as dt
+import platform
 import time
 from dataclasses import dataclass, field, replace
 
@@ -512,7 +514,20 @@ def calibrate(data: PoseData, settings: Settings = Settings()) -> Calibration:
                **robust.screening_json(flagged, data.n_poses, settings.loss, screening,
                                        excluded=settings.exclude_outliers),
                "drift": drift.to_json()},
+        source_sha256=measured.source_sha256,
+        provenance=provenance(measured),
     )
+
+
+def provenance(data: PoseData) -> dict[str, str]:
+    """Where and when a calibration was identified, and from which file: kept in CAL.json
+    beside its digest, not in it (station.model.digest)."""
+    return {
+        "host": platform.node(),
+        "identified_utc": dt.datetime.now(dt.UTC).isoformat(timespec="seconds")
+        .replace("+00:00", "Z"),
+        "source_file": data.source,
+    }
 
 
 _SIGMA_SOURCES = {

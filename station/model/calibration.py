@@ -8,8 +8,12 @@ deviation, sigma, unit, identified, reason, prior_sigma, posterior_sigma, determ
 anchor_mm, outliers, condition_number, elapsed_s, plus `values` (the full internal
 parameter vector, for exact reuse), `base_values` (the nominal kinematics with the
 fitted anchor and cable zero: "before"), `envelope` (the joint-space region of the poses
-it was identified on, `station.model.envelope.Envelope.to_json`), and its identity:
-`robot_serial`, `controller` and `digest` (station.model.digest).
+it was identified on, `station.model.envelope.Envelope.to_json`), `sigma_values` and
+`prior_sigma_values` (the same vectors in internal units, so a file reads back exactly),
+and its identity: `source_sha256` (the SHA-256 of the data file it was identified from),
+`robot_serial`, `controller`, `digest_version` and `digest` (station.model.digest: the
+digest covers all of it but `elapsed_s`, `station_version` and `provenance` {host,
+identified_utc, source_file}, which say when, where and how long, not what).
 """
 
 from __future__ import annotations
@@ -26,7 +30,7 @@ from station.errors import StationError
 from station.inputs.files import MAX_JSON_BYTES, read_small_text
 from station.model.calibration_doc import check_calibration_doc
 from station.model.data import PoseData
-from station.model.digest import with_digest
+from station.model.digest import DIGEST_VERSION, check_digest, with_digest
 from station.model.envelope import Envelope
 from station.model.measurement import CableModel
 from station.model.parameters import ANCHOR, ParameterLayout
@@ -66,7 +70,21 @@ class Calibration:
     extra: dict[str, Any] = field(default_factory=dict)
     robot_serial: str = ""  # identity of the robot measured ("" = not recorded)
     controller: str = ""
+    source_sha256: str = ""  # SHA-256 of the data file it was identified from ("" = unknown)
+    provenance: dict[str, Any] = field(default_factory=dict)  # host, time, file: not digested
     digest: str = ""  # as read from CAL.json (station.model.digest); to_json() computes it afresh
+    digest_warning: str = ""  # read_calibration's one-line warning ("" = the digest checked)
+
+    @property
+    def content_digest(self) -> str:
+        """The digest of this calibration's content as `to_json` writes it."""
+        return self.to_json()["digest"]
+
+    @property
+    def names(self) -> set[str]:
+        """The digests this calibration goes by: its content's, and the one its file stored
+        (the same for a file this station wrote; another for a file from before issue 24)."""
+        return {self.content_digest, *([self.digest] if self.digest else [])}
 
     @property
     def layout(self) -> ParameterLayout:
@@ -111,6 +129,8 @@ class Calibration:
             "format": FORMAT,
             "version": VERSION,
             "station_version": __version__,
+            "digest_version": DIGEST_VERSION,
+            "source_sha256": self.source_sha256,
             "robot_serial": self.robot_serial,
             "controller": self.controller,
             "method": self.method,
@@ -135,6 +155,9 @@ class Calibration:
             },
             "values": [float(v) for v in self.values],
             "base_values": [float(v) for v in self.base_values],
+            "sigma_values": _internal(self.sigma),
+            "prior_sigma_values": None if self.prior_sigma is None else _internal(self.prior_sigma),
+            "provenance": dict(self.provenance),
             "correction": None if self.correction is None else self.correction.to_json(),
             "envelope": None if self.envelope is None else self.envelope.to_json(),
             **self.extra,
@@ -163,6 +186,7 @@ def read_calibration(path: str | Path) -> Calibration:
     if doc.get("version") != VERSION:
         raise StationError(f"{path}: calibration version {doc.get('version')!r} is not supported")
     check_calibration_doc(doc, str(path))
+    identity = check_digest(doc, str(path))  # exit 2 when edited; a warning when missing
     try:
         params = doc["parameters"]
         residuals = doc.get("residuals_mm") or {}
@@ -178,8 +202,7 @@ def read_calibration(path: str | Path) -> Calibration:
             n_poses=int(doc["n_poses"]),
             values=np.array(doc["values"], float),
             base_values=np.array(doc["base_values"], float),
-            sigma=np.array([np.nan if p["sigma"] is None else p["sigma"] for p in params], float)
-            / ParameterLayout.for_robot(load_robot(doc.get("robot", "irb120"))).display_scale,
+            sigma=_read_sigma(doc),
             identified=np.array([p["identified"] for p in params], bool),
             reasons={k: p["reason"] for k, p in enumerate(params) if p.get("reason")},
             metrics=doc["metrics"],
@@ -196,7 +219,7 @@ def read_calibration(path: str | Path) -> Calibration:
             message=doc.get("message", ""),
             correction=correction,
             envelope=_read_envelope(path, doc.get("envelope")),
-            prior_sigma=_read_prior_sigma(params, doc.get("robot", "irb120")),
+            prior_sigma=_read_prior_sigma(doc),
             determined=[p["determined"] for p in params]
             if all(p.get("determined") for p in params)
             else None,
@@ -205,7 +228,10 @@ def read_calibration(path: str | Path) -> Calibration:
                    if key in doc},
             robot_serial=str(doc.get("robot_serial") or ""),
             controller=str(doc.get("controller") or ""),
-            digest=str(doc.get("digest") or ""),
+            source_sha256=str(doc.get("source_sha256") or ""),
+            provenance=dict(doc.get("provenance") or {}),
+            digest=identity.digest,
+            digest_warning=identity.warning,
         )
     except (KeyError, TypeError, ValueError) as exc:
         raise StationError(f"{path}: calibration file is incomplete or malformed ({exc})") from None
@@ -215,10 +241,32 @@ def _display(value: float, scale: float) -> float | None:
     return None if not np.isfinite(value) else float(value * scale)
 
 
-def _read_prior_sigma(params: list[dict], robot: str) -> np.ndarray | None:
+def _internal(vector: np.ndarray) -> list[float | None]:
+    """A parameter vector in internal units as JSON (NaN, not identified: null)."""
+    return [float(v) if np.isfinite(v) else None for v in vector]
+
+
+def _vector_back(values: list[Any]) -> np.ndarray:
+    return np.array([np.nan if v is None else v for v in values], float)
+
+
+def _read_sigma(doc: dict[str, Any]) -> np.ndarray:
+    """The posterior sigma in internal units: `sigma_values` as written, or (files from
+    before issue 24) the parameters' display sigma scaled back."""
+    if doc.get("sigma_values") is not None:
+        return _vector_back(doc["sigma_values"])
+    params = doc["parameters"]
+    scale = ParameterLayout.for_robot(load_robot(doc.get("robot", "irb120"))).display_scale
+    return _vector_back([p["sigma"] for p in params]) / scale
+
+
+def _read_prior_sigma(doc: dict[str, Any]) -> np.ndarray | None:
+    if doc.get("prior_sigma_values") is not None:
+        return _vector_back(doc["prior_sigma_values"])
+    params = doc["parameters"]
     if not all(p.get("prior_sigma") is not None for p in params):
         return None
-    scale = ParameterLayout.for_robot(load_robot(robot)).display_scale
+    scale = ParameterLayout.for_robot(load_robot(doc.get("robot", "irb120"))).display_scale
     return np.array([p["prior_sigma"] for p in params], float) / scale
 
 

@@ -36,6 +36,8 @@ class PoseData:
     time_s: (N,) mid-time of each pose, s since the epoch (NaN unknown), or None.
     reference: (N,) bool, the reference-pose visits (`station plan --reference-every`), or
         None when the source marks none. Both feed the drift fit of the cable zero.
+    source_sha256: SHA-256 of the file the poses were read from ("" when not from a file,
+        or not known): a calibration names the data it was identified from by it.
     """
 
     joints_deg: np.ndarray
@@ -44,6 +46,7 @@ class PoseData:
     source: str = ""
     time_s: np.ndarray | None = None
     reference: np.ndarray | None = None
+    source_sha256: str = ""
 
     @property
     def n_poses(self) -> int:
@@ -55,7 +58,7 @@ class PoseData:
         time_s = None if self.time_s is None else self.time_s[rows]
         reference = None if self.reference is None else self.reference[rows]
         return PoseData(self.joints_deg[rows], self.length_mm[rows], cart, self.source,
-                        time_s, reference)
+                        time_s, reference, self.source_sha256)
 
 
 def read_csv(path: str | Path) -> PoseData:

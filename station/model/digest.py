@@ -1,30 +1,57 @@
-"""Identity of a calibration: its digest, and the check that it belongs to the robot at hand.
+"""Identity of a calibration: its digest, the checks every consumer makes with it, and the
+check that it belongs to the robot at hand.
 
 A calibration (CAL.json) carries the robot serial and controller it was measured on and a
-SHA-256 digest of its own content, so a certificate, the registry and a drift check can name
-exactly which calibration they used, and `evaluate`, `compensate` and `validate` can refuse
-to apply one robot's calibration to another robot's poses.
+SHA-256 digest of its content, so a certificate, the registry, a drift check, a validation
+and a RAPID module can name exactly which calibration they used, and `evaluate`,
+`compensate`, `validate`, `check` and `certify` can refuse an edited file or one robot's
+calibration applied to another robot's poses.
 
-The digest is the SHA-256 (hex) of the document without its `digest` key, serialised as
-canonical JSON: `json.dumps(doc, sort_keys=True, separators=(",", ":"))`. Any change to
-a value (or adding a key) changes the digest; re-indenting the file does not.
+The digest is the SHA-256 (hex) of canonical JSON, `json.dumps(content, sort_keys=True,
+separators=(",", ":"))`, of the document's content:
+
+- `digest_version` 2 (written since issue 24): everything the calibration *is* (the
+  SHA-256 of the data it was identified from, the settings, the parameters, the figures,
+  the residuals, the envelope, the robot identity), without `OUTSIDE_DIGEST`: how long the
+  fit took (`elapsed_s`), the station version, and the host and wall-clock time it ran at
+  (`provenance`). The same data and settings give the same digest on every run, from the
+  CLI and the TUI alike.
+- no `digest_version` (files written before): the whole document without `digest`, as
+  those files computed it, so an old file still verifies as it was written.
+
+Any change of a covered value (or adding a key) changes the digest; re-indenting does not.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+from collections.abc import Iterable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from station.errors import StationError
 
 UNKNOWN_SERIALS = frozenset({"", "unknown", "none", "not given", "n/a"})
+DIGEST_VERSION = 2
+# What a version 2 digest leaves out: how long the fit took, which station version, host and
+# wall-clock time made it. They are kept in the file, beside the digest.
+OUTSIDE_DIGEST = ("digest", "elapsed_s", "station_version", "provenance")
+SHOWN = 12  # hex digits of a digest in messages
 
 
 def calibration_digest(doc: dict[str, Any]) -> str:
-    """SHA-256 hex of the calibration document without its `digest` key (canonical JSON)."""
-    content = {k: v for k, v in doc.items() if k != "digest"}
+    """SHA-256 hex of the calibration document's content (module docstring)."""
+    version = doc.get("digest_version")
+    if version is None:
+        left_out: tuple[str, ...] = ("digest",)  # files from before issue 24: all of it
+    elif version == DIGEST_VERSION:
+        left_out = OUTSIDE_DIGEST
+    else:
+        raise StationError(f"calibration digest_version {version!r} is not known to this "
+                           f"station (it knows {DIGEST_VERSION}); update the station")
+    content = {k: v for k, v in doc.items() if k not in left_out}
     canonical = json.dumps(content, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(canonical.encode("utf-8")).hexdigest()
 
@@ -40,6 +67,51 @@ def digest_matches(doc: dict[str, Any]) -> bool | None:
     if not stored:
         return None
     return stored == calibration_digest(doc)
+
+
+@dataclass(frozen=True)
+class DigestCheck:
+    """What `check_digest` found: the calibration's name (its stored digest, or the digest of
+    its content when none is stored), whether one was stored, and the warning to show when
+    not ("" when it was)."""
+
+    digest: str
+    stored: bool
+    warning: str = ""
+
+
+def check_digest(doc: dict[str, Any], where: str) -> DigestCheck:
+    """The one check every consumer of a calibration makes (`read_calibration` calls it):
+    a stored digest that does not match the content is a StationError (exit 2: the file was
+    changed after it was written); a missing one is a one-line warning, and the calibration
+    is named by the digest of its content."""
+    computed = calibration_digest(doc)
+    stored = doc.get("digest")
+    if not stored:
+        return DigestCheck(computed, False, (
+            f"warning: {where} has no digest (written before digests, or the key was "
+            f"removed): its content cannot be checked; it is named {computed[:SHOWN]} by "
+            "its content"))
+    if stored != computed:
+        raise StationError(
+            f"{where}: the calibration's content does not match its digest "
+            f"{str(stored)[:SHOWN]} (the file was changed after it was written); use the file "
+            "as identify or certify wrote it, or identify again")
+    return DigestCheck(str(stored), True)
+
+
+def require_same_calibration(used: str, certified: str, *, what: str,
+                             certified_what: str = "the certified calibration",
+                             aliases: Iterable[str] = ()) -> None:
+    """StationError (exit 2) naming both digests unless `used` (the digest a validation or a
+    check was made with) is `certified`, the digest of the calibration at hand, or one of
+    its `aliases` (the digest an older file of the same calibration stored)."""
+    if used and used in {certified, *aliases}:
+        return
+    raise StationError(
+        f"{what} was made with calibration {used[:SHOWN] or '(no digest)'}, not with "
+        f"{certified_what} {certified[:SHOWN] or '(no digest)'}; use one made with "
+        f"{certified_what}")
 
 
 def known_serial(serial: object) -> str | None:
