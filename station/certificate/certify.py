@@ -1,8 +1,12 @@
 """Issue a certificate: identify from the session (or take a given calibration after
 checking it belongs to the session), build the certificate dict, render the PDF, write
 the JSON and the calibration it certifies (calibration.json, stamped with the session's
-robot serial and controller). `station certify`, `station run` and the TUI all call
-`write_certificate`.
+robot serial, controller and SHA-256). `station certify`, `station run` and the TUI all
+call `write_certificate`.
+
+A certificate is a record (station.inputs.outputs): a folder that holds one is refused
+before any work, unless `overwrite` (--force), which moves the old certificate into
+`archived/<UTC time>/` of the folder first (`Issued.archived` says where).
 """
 
 from __future__ import annotations
@@ -10,17 +14,23 @@ from __future__ import annotations
 import datetime as dt
 import json
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from station.certificate.document import validate_certificate, write_json_atomic
-from station.certificate.model import SessionFile, build_certificate, content_digest
+from station.certificate.model import (
+    SessionFile,
+    build_certificate,
+    content_digest,
+    stamp_identity,
+)
 from station.errors import StationError
 from station.identify.calibrate import Settings, calibrate, prior_settings_from_json
 from station.identify.drift import apply_recorded
+from station.inputs.outputs import ARCHIVE_FOLDER, archive
 from station.model.calibration import Calibration
 from station.model.data import PoseData, validate
 from station.model.digest import sha256_file
@@ -44,6 +54,7 @@ class Issued:
     certificate: dict[str, Any]
     registry_shown: str = ""  # where it was recorded ("" = not recorded)
     registry_id: int | None = None
+    archived: tuple[tuple[Path, Path], ...] = ()  # (old, new) of the certificate it replaced
 
     @property
     def verdict(self) -> str:
@@ -77,7 +88,7 @@ def load_session_checked(
             f"{session.plan_joints_deg.shape[0]} planned poses); finish or resume it, or pass "
             "--allow-incomplete"
         )
-    data = session.pose_data()
+    data = replace(session.pose_data(), source_sha256=file.sha256)
     validate(data)
     if sha256_file(session_path) != file.sha256:
         raise StationError(f"{session_path}: the file changed while it was read")
@@ -114,10 +125,16 @@ def check_settings_match(cal: Calibration, settings: Settings) -> None:
 
 
 def check_made_from(cal: Calibration, data: PoseData, where: str) -> None:
-    """StationError unless `cal` was identified from exactly these poses: same count, and
-    its parameters reproduce its stored per-pose residuals (after) on them. (The residuals
-    before are not checked: with outliers, `calibrate` computes them with the anchor fitted
-    before the outliers were excluded, which the calibration JSON does not keep.)"""
+    """StationError unless `cal` was identified from exactly these poses: from this file
+    (when it names the file's SHA-256), the same count, and its parameters reproduce its
+    stored per-pose residuals (after) on them. (The residuals before are not checked: with
+    outliers, `calibrate` computes them with the anchor fitted before the outliers were
+    excluded, which the calibration JSON does not keep.)"""
+    if cal.source_sha256 and data.source_sha256 and cal.source_sha256 != data.source_sha256:
+        raise StationError(
+            f"{where}: the calibration was identified from another file (SHA-256 "
+            f"{cal.source_sha256[:12]}), not from this session ({data.source_sha256[:12]}); "
+            "certify it with the session it was made from")
     if cal.n_poses != data.n_poses:
         raise StationError(
             f"{where}: the calibration was made from {cal.n_poses} poses, "
@@ -161,9 +178,9 @@ def write_certificate(
     model, robot and hook with 10 folds, seed 0; StationError if they disagree with it);
     unless check_reproducible is False the identification is rerun to prove that
     `station verify` will reproduce it.
-    issued: the issue time (default now, UTC); it and the session hash make the id.
-    overwrite: replace a different certificate already in out_dir (the same certificate
-    id, a reissue, is always replaced).
+    issued: the issue time (default now, UTC); its date and the content make the id.
+    overwrite: a certificate already in out_dir is archived (module docstring); without
+    it, StationError before any work.
     validation: the validation section (station validate's figures) or None (verdict.py).
     validation_session: a validation session (V.h5) to compute that section from
     (station.certificate.validation; it must have applied this calibration).
@@ -171,6 +188,8 @@ def write_certificate(
     """
     session_path, out_dir = Path(session_path), Path(out_dir)
     issued = (issued or dt.datetime.now(dt.UTC)).astimezone(dt.UTC).replace(microsecond=0)
+    outputs = certificate_files(out_dir)
+    _refuse_existing(outputs, overwrite)  # before the identification: fail fast
     session, data, file = load_session_checked(session_path, allow_incomplete)
     given = calibration is not None
     if calibration is None:
@@ -197,13 +216,12 @@ def write_certificate(
                 "the calibration has no cross-validated figures; the verdict needs them "
                 "(identify with --cv 2 or more)"
             )
+    names = calibration.names  # before stamping: the digest its own file stored, too
+    stamp_identity(calibration, session, file.sha256)
     if validation_session is not None:
         from station.certificate.validation import validation_section
 
-        validation = validation_section(validation_session, calibration)
-    robot = session.identity.get("robot") or {}
-    calibration.robot_serial = str(robot.get("serial") or "")
-    calibration.controller = str(robot.get("controller") or "")
+        validation = validation_section(validation_session, calibration, aliases=names)
     cert = build_certificate(session, file, calibration, settings, accept_rmse_mm, issued,
                              validation=validation)
     if given and check_reproducible:
@@ -213,15 +231,9 @@ def write_certificate(
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise StationError(f"{out_dir}: cannot create directory ({exc.strerror or exc})") from None
-    json_path, pdf_path = out_dir / "certificate.json", out_dir / "certificate.pdf"
-    if json_path.exists() and not overwrite:
-        existing = _existing_id(json_path)
-        if existing != cert["certificate_id"]:
-            raise StationError(
-                f"{json_path}: already holds certificate {existing or '(unreadable)'}; "
-                "choose another --out directory or pass --force to replace it"
-            )
-    cal_path = out_dir / CALIBRATION_FILE
+    json_path, pdf_path, cal_path = outputs
+    _refuse_existing(outputs, overwrite)  # again: another writer may have been quicker
+    archived = tuple(archive(outputs, issued))
     _write_calibration(calibration, cal_path)
     cert["calibration"].update(file=CALIBRATION_FILE, file_sha256=sha256_file(cal_path))
     tmp_pdf = out_dir / f".certificate.pdf.{os.getpid()}.tmp"
@@ -237,8 +249,25 @@ def write_certificate(
     cert["digest_sha256"] = content_digest(cert)
     validate_certificate(cert, str(json_path))
     write_json_atomic(cert, json_path)
-    issued_doc = Issued(json_path, pdf_path, cert)
-    return issued_doc
+    return Issued(json_path, pdf_path, cert, archived=archived)
+
+
+def certificate_files(out_dir: Path) -> tuple[Path, Path, Path]:
+    """certificate.json, certificate.pdf and calibration.json in `out_dir`."""
+    return out_dir / "certificate.json", out_dir / "certificate.pdf", out_dir / CALIBRATION_FILE
+
+
+def _refuse_existing(outputs: tuple[Path, Path, Path], overwrite: bool) -> None:
+    """StationError when the folder holds a certificate (or part of one) and not overwrite,
+    naming the certificate it holds."""
+    json_path = outputs[0]
+    if overwrite or not any(p.exists() for p in outputs):
+        return
+    held = _existing_id(json_path) if json_path.exists() else ""
+    raise StationError(
+        f"{json_path.parent}: already holds certificate {held or '(files of one)'}; a "
+        "certificate is never replaced: choose another --out, or pass --force to move it into "
+        f"{json_path.parent / ARCHIVE_FOLDER}/ and write the new one")
 
 
 def _write_calibration(calibration: Calibration, path: Path) -> None:
@@ -273,10 +302,10 @@ def _check_reproducible(
     """Only for a given calibration: rerun it as `station verify` will and compare."""
     from station.certificate.verify import compare
 
-    rerun = build_certificate(
-        session, file, calibrate(data, settings), settings, accept_rmse_mm, issued,
-        validation=validation,
-    )
+    again = calibrate(data, settings)
+    stamp_identity(again, session, file.sha256)
+    rerun = build_certificate(session, file, again, settings, accept_rmse_mm, issued,
+                              validation=validation)
     differences = compare(cert, rerun)
     if differences:
         raise StationError(

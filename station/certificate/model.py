@@ -4,7 +4,8 @@ Everything a customer keeps is in this dict; the PDF is a rendering of it and
 `station verify` rebuilds it from the session and compares. Layout (docs/certificate.md,
 and the schema in `schema/certificate.schema.json`):
 
-  certificate_id, date, issued_utc, station_version, software{...}
+  certificate_id (from the content: `certificate_id`), certificate_id_rule, date,
+              issued_utc, station_version, software{...}
   identity    robot{model, serial, controller, robotware}, sensor{model, serial},
               indicator{model, serial, register_map}, operator
   provenance  session file, SHA-256, size, created/completed, pose counts, time span,
@@ -17,7 +18,8 @@ and the schema in `schema/certificate.schema.json`):
               INCOMPLETE and the rules it rests on, each held or not (`verdict`)
   uncertainty the expanded uncertainty (k = 2) of the stated figures and its budget
   envelope    the joint ranges the calibration is valid in (station.model.envelope)
-  calibration the calibration's robot serial, controller and digest (station.model.digest)
+  calibration the calibration's robot serial, controller, digest and digest_version
+              (station.model.digest)
   validation  (when a validation session is attached) its figures, as given
   formats     the resolution of each kind of figure (see `figures`)
 
@@ -45,7 +47,7 @@ from station.errors import StationError
 from station.identify import robust
 from station.identify.calibrate import Settings, prior_settings_from_json
 from station.model.calibration import Calibration
-from station.model.digest import sha256_file
+from station.model.digest import DIGEST_VERSION, sha256_file
 from station.model.parameters import ANCHOR, CABLE_ZERO, HOOK
 from station.robots import load_robot
 from station.session import PoseFlag, Session
@@ -135,13 +137,39 @@ def settings_from_json(doc: dict[str, Any]) -> Settings:
     )
 
 
-def certificate_id(
+# The rule a certificate's id was made by (`certificate_id_rule`): "content" since issue 24;
+# a certificate without the key was issued with `legacy_certificate_id`.
+ID_RULE = "content"
+# Not part of what a certificate says, so not part of its id: when in the day it was issued
+# and with which software (the date is in the id; the content digest covers the rest).
+OUTSIDE_ID = ("certificate_id", "issued_utc", "software", "station_version", "pdf_sha256",
+              "digest_sha256")
+
+
+def certificate_id(cert: dict[str, Any], date: str) -> str:
+    """`SC-YYYYMMDD-XXXXXXXXXX`: the issue date and 10 hex digits of SHA-256 over the
+    certificate's content (everything but `OUTSIDE_ID`, and the calibration file's name and
+    hash added on writing): the session, the calibration's digest, the settings, the
+    identity, the validation, the threshold and the verdict. Two certificates that say
+    anything different have different ids; the same certificate issued again the same day
+    has the same one (and is refused in a folder that holds it, unless --force archives it)."""
+    body = {k: v for k, v in cert.items() if k not in OUTSIDE_ID}
+    calibration = body.get("calibration")
+    if isinstance(calibration, dict):
+        body["calibration"] = {k: v for k, v in calibration.items()
+                               if k not in ("file", "file_sha256")}
+    key = json.dumps({"content": body, "date": date}, sort_keys=True,
+                     separators=(",", ":"), ensure_ascii=True)
+    return f"SC-{date.replace('-', '')}-{hashlib.sha256(key.encode()).hexdigest()[:10].upper()}"
+
+
+def legacy_certificate_id(
     session_sha256: str, settings: Settings, date: str, threshold_mm: float
 ) -> str:
-    """`SC-YYYYMMDD-XXXXXXXXXX`: the issue date and 10 hex digits of SHA-256 over the session
-    hash, the identification settings, the acceptance threshold and the date. Stable (the
-    same session certified the same way on the same day gets the same id) and unique across
-    sessions, settings and thresholds."""
+    """The id of a certificate issued before issue 24 (no `certificate_id_rule`): the date
+    and SHA-256 over the session hash, the settings, the threshold and the date only (so an
+    INCOMPLETE and a later PASS certificate of one session shared it). `station verify`
+    checks such a certificate by this rule."""
     key = json.dumps(
         {
             "session_sha256": session_sha256,
@@ -152,6 +180,16 @@ def certificate_id(
         sort_keys=True,
     )
     return f"SC-{date.replace('-', '')}-{hashlib.sha256(key.encode()).hexdigest()[:10].upper()}"
+
+
+def stamp_identity(cal: Calibration, session: Session, session_sha256: str) -> None:
+    """Give a calibration the identity its certificate states: the session's robot serial
+    and controller and the session file's SHA-256 (what `station identify` stamps on it from
+    the same session, so both name it by the same digest)."""
+    robot = session.identity.get("robot") or {}
+    cal.robot_serial = str(robot.get("serial") or "")
+    cal.controller = str(robot.get("controller") or "")
+    cal.source_sha256 = session_sha256
 
 
 def content_digest(doc: dict[str, Any]) -> str:
@@ -513,7 +551,8 @@ def build_certificate(
     cert = {
         "format": FORMAT,
         "version": VERSION,
-        "certificate_id": certificate_id(file.sha256, settings, date, accept_rmse_mm),
+        "certificate_id": "",  # from the content, below
+        "certificate_id_rule": ID_RULE,
         "date": date,
         "issued_utc": issued.isoformat().replace("+00:00", "Z"),
         "station_version": __version__,
@@ -530,12 +569,14 @@ def build_certificate(
         "calibration": {
             "robot_serial": identity["robot"]["serial"],
             "controller": identity["robot"]["controller"],
-            "digest": cal.to_json()["digest"],
+            "digest": cal.content_digest,
+            "digest_version": DIGEST_VERSION,
         },
         "formats": dict(FORMATS),
     }
     if validation is not None:
         cert["validation"] = validation
+    cert["certificate_id"] = certificate_id(cert, date)
     return cert
 
 

@@ -10,41 +10,40 @@ returns the section certificate.json holds under `validation`:
      errors_mm {uncompensated: [per pose], compensated: [per pose]}}
 
 (measured minus expected cable length, mm). The session must have applied this
-certificate's calibration: its recorded kinematic values must equal the calibration's
-(StationError otherwise). `station verify --validation V.h5` rebuilds the section and
-compares it; `render(doc, cert)` draws the before/after table, the per-pose plot of both
-errors and the session's hash into the PDF.
+certificate's calibration: the digest it records must be the calibration's
+(`station.model.digest.require_same_calibration`: StationError naming both otherwise).
+`station verify --validation V.h5` rebuilds the section and compares it; `render(doc,
+cert)` draws the before/after table, the per-pose plot of both errors and the session's
+hash into the PDF.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-
-from station.errors import StationError
 
 FIGURES = ("rmse_mm", "mean_abs_mm", "max_mm", "n_measured", "repeatability_mm")
 UNCOMPENSATED = "#d9822b"
 COMPENSATED = "#1f5fa8"
 
 
-def validation_section(path: str | Path, calibration: Any = None) -> dict[str, Any]:
-    """The section for the validation session at `path` (module docstring)."""
-    from station.model.digest import sha256_file
+def validation_section(path: str | Path, calibration: Any = None,
+                       aliases: Iterable[str] = ()) -> dict[str, Any]:
+    """The section for the validation session at `path` (module docstring); `aliases`:
+    other digests the calibration goes by (`Calibration.names`)."""
+    from station.model.digest import require_same_calibration, sha256_file
     from station.validate.evaluation import evaluate_session
 
     path = Path(path)
     plan, figures = evaluate_session(path)
-    if calibration is not None and plan.calibration_values is not None and not np.allclose(
-        plan.calibration_values, calibration.values, rtol=0, atol=1e-12
-    ):
-        raise StationError(
-            f"{path}: the validation applied another calibration (digest "
-            f"{plan.calibration_digest[:12]}) than this certificate's; validate the certified "
-            "calibration"
-        )
+    if calibration is not None:
+        require_same_calibration(plan.calibration_digest, calibration.content_digest,
+                                 what=f"the validation session {path}",
+                                 certified_what="the calibration certified",
+                                 aliases=(*aliases, *calibration.names))
     return {
         "session_file": path.name,
         "session_sha256": sha256_file(path),

@@ -9,12 +9,16 @@ rounded by the same rule on both sides (`figures`), so they are compared exactly
 Not compared (notes only): the software versions and the session's file name. Also checked:
 the certificate's content digest (any edit of the JSON after issue) and, when
 certificate.pdf lies next to the JSON, that it is the PDF issued with it.
+
+A certificate issued before issue 24 (no `certificate_id_rule`) is checked as it was made:
+its id by `legacy_certificate_id`, and its calibration digest, which covered the fit's run
+time and so never reproduces, is not compared (a note says so).
 """
 
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -23,8 +27,10 @@ from station.certificate.model import (
     SessionFile,
     build_certificate,
     content_digest,
+    legacy_certificate_id,
     parse_issued,
     settings_from_json,
+    stamp_identity,
 )
 from station.errors import StationError
 from station.model.digest import sha256_file
@@ -36,8 +42,6 @@ NOT_COMPARED = {
     ("station_version",),
     ("provenance", "session_file"),
     ("provenance", "session_sha256"),  # checked first, on its own line
-    # the calibration's digest covers its run time (elapsed_s): a rerun never matches it
-    ("calibration", "digest"),
     ("calibration", "file"),
     ("calibration", "file_sha256"),
 }
@@ -153,6 +157,20 @@ def _is_station_session(path: Path) -> bool:
     return value == "station-session"
 
 
+def _as_issued_before_content_ids(cert: dict[str, Any], rebuilt: dict[str, Any],
+                                  settings: Any, result: Verification) -> None:
+    """A certificate from before issue 24: the rebuilt one gets its id rule and keeps its
+    calibration digest (a digest of the run time too), with a note."""
+    rebuilt.pop("certificate_id_rule", None)
+    rebuilt["certificate_id"] = legacy_certificate_id(
+        rebuilt["provenance"]["session_sha256"], settings, rebuilt["date"],
+        rebuilt["acceptance"]["threshold_mm"])
+    rebuilt["calibration"].pop("digest_version", None)
+    rebuilt["calibration"]["digest"] = cert["calibration"]["digest"]
+    result.notes.append("issued before content digests: its calibration digest covers the "
+                        "fit's run time and was not compared")
+
+
 def verify_certificate(
     cert_path: str | Path, session_path: str | Path, validation_session: str | Path | None = None
 ) -> Verification:
@@ -206,8 +224,9 @@ def verify_certificate(
         return result
     settings = settings_from_json(cert["method"]["settings"])
     try:
-        data = session.pose_data()
+        data = replace(session.pose_data(), source_sha256=sha)
         calibration = calibrate(data, settings)
+        stamp_identity(calibration, session, sha)
         validation = cert.get("validation")
         if validation_session is not None:
             from station.certificate.validation import validation_section
@@ -227,6 +246,8 @@ def verify_certificate(
         return result
     if cert.get("validation") is not None and validation_session is None:
         result.notes.append("the validation section was taken as recorded, not recomputed")
+    if "certificate_id_rule" not in cert:
+        _as_issued_before_content_ids(cert, rebuilt, settings, result)
     result.differences.extend(compare(cert, rebuilt))
     result.figures_compared = count_figures(rebuilt)
     for key in sorted(set(cert["software"]) | set(rebuilt["software"])):

@@ -86,13 +86,19 @@ def connect(location: RegistryLocation, lock_timeout_s: float) -> tuple[Any, Dia
     """An autocommit connection to the registry and its dialect; StationError if the
     database cannot be reached (the message names it, never its password)."""
     if location.dialect == "sqlite":
-        return _connect_sqlite(Path(location.shown), lock_timeout_s)
+        return _connect_sqlite(Path(location.shown), lock_timeout_s, location.default)
     return _connect_postgresql(location)
 
 
-def _connect_sqlite(path: Path, lock_timeout_s: float) -> tuple[Any, Dialect]:
+def _connect_sqlite(path: Path, lock_timeout_s: float, default: bool) -> tuple[Any, Dialect]:
+    """An SQLite file; its folder is created only at the default location (a folder that
+    does not exist elsewhere is a mistyped path, not a new history)."""
     import sqlite3
 
+    if not default and not path.parent.is_dir():
+        raise StationError(
+            f"registry {path}: folder {path.parent} does not exist (a mistyped --registry or "
+            "STATION_REGISTRY?); create it first for a new history")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

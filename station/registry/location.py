@@ -6,6 +6,9 @@
   4. an SQLite file in the user's data folder: $XDG_DATA_HOME/station/registry.sqlite
      (default ~/.local/share/station/registry.sqlite).
 
+An SQLite file named by 1-3 must be in a folder that exists (a mistyped path is exit 2,
+not a new empty history); only the default location's folder is created.
+
 Several cells that share one history use a PostgreSQL server, `postgresql://user@host/db`:
 never an SQLite file on a network share (SQLite's documentation warns that its file
 locking is unreliable there). The password is never in the URL or the config: it comes from
@@ -37,6 +40,7 @@ class RegistryLocation:
     shown: str  # for people: the file's path, or the URL
     dialect: str  # "sqlite" | "postgresql"
     password: str | None = field(default=None, repr=False)  # PostgreSQL: from password_env
+    default: bool = False  # the user's data folder (its folder is created when missing)
 
 
 def user_data_dir() -> Path:
@@ -49,7 +53,7 @@ def resolve(given: str | None = None, *, config_url: str = "",
     """The registry to use (see the module docstring for the order)."""
     text = given or os.environ.get(ENV_URL) or config_url
     if not text:
-        return _sqlite(user_data_dir() / DEFAULT_FILE)
+        return _sqlite(user_data_dir() / DEFAULT_FILE, default=True)
     return parse(text, password_env=password_env)
 
 
@@ -91,6 +95,6 @@ def _without_password(url: SplitResult) -> str:
     return urlunsplit((url.scheme, netloc, url.path, url.query, ""))
 
 
-def _sqlite(path: Path) -> RegistryLocation:
+def _sqlite(path: Path, default: bool = False) -> RegistryLocation:
     path = path.expanduser().resolve()
-    return RegistryLocation(f"sqlite:///{path}", str(path), "sqlite")
+    return RegistryLocation(f"sqlite:///{path}", str(path), "sqlite", default=default)

@@ -9,7 +9,12 @@ Tables:
                    calibration.json, the session)
   current          per robot serial, the certificate chosen as the current calibration
                    (`station history --make-current ID`: rolling back is choosing another)
+  file_moves       where a recorded file went when `--force` archived it (the entry and
+                   its files stay as recorded: rows are only ever added)
   reference_poses  per calibration digest, the drift check's reference poses, chosen once
+
+The current calibration of a robot is its latest PASS certificate, unless
+`--make-current` chose another after it: recording a PASS certificate ends that choice.
 
 An entry and its files are written in one transaction: a writer killed at any moment leaves
 the entry complete or absent. Two writers at once both land (SQLite waits on its lock for
@@ -20,8 +25,9 @@ from __future__ import annotations
 
 import datetime as dt
 import json
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -51,7 +57,7 @@ ENTRY_COLUMNS = (
     ("n_files", "INTEGER NOT NULL"),
     ("detail", "TEXT NOT NULL"),
 )
-TABLES = {"entries", "entry_files", "current", "reference_poses"}
+TABLES = {"entries", "entry_files", "current", "file_moves", "reference_poses"}
 ENTRY_FIELDS = tuple(name for name, _ in ENTRY_COLUMNS if name != "n_files")
 
 
@@ -70,6 +76,10 @@ def schema(id_column: str) -> list[str]:
         "  robot_serial VARCHAR(128) PRIMARY KEY,\n"
         "  entry_id INTEGER NOT NULL REFERENCES entries (id),\n"
         "  set_utc VARCHAR(32) NOT NULL)",
+        f"CREATE TABLE IF NOT EXISTS file_moves (\n  id {id_column},\n"
+        "  entry_id INTEGER NOT NULL REFERENCES entries (id),\n"
+        "  name VARCHAR(128) NOT NULL,\n  path TEXT NOT NULL,\n"
+        "  moved_utc VARCHAR(32) NOT NULL)",
         "CREATE TABLE IF NOT EXISTS reference_poses (\n"
         "  calibration_digest VARCHAR(64) PRIMARY KEY,\n"
         "  joints_deg TEXT NOT NULL,\n"  # JSON (N, 6)
@@ -138,8 +148,12 @@ class Registry:
 
     # -- writing ---------------------------------------------------------------------------
     def record(self, entry: dict[str, Any], files: list[dict[str, Any]],
-               on_before_commit: Callable[[], None] | None = None) -> int:
-        """Insert one entry and its files in one transaction; return its id.
+               on_before_commit: Callable[[], None] | None = None,
+               moves: Sequence[tuple[Path, Path, str]] = ()) -> int:
+        """Insert one entry and its files in one transaction; return its id. A PASS
+        certificate becomes its robot's current calibration (it ends a --make-current
+        choice). `moves`: (old path, new path, SHA-256) of recorded files that --force
+        archived to make room for this entry (`record_moves`), in the same transaction.
         `on_before_commit` runs inside the transaction, after the inserts (tests kill the
         writer there)."""
         if entry.get("kind") not in KINDS:
@@ -159,9 +173,31 @@ class Registry:
                              [{"entry_id": entry_id, "name": f["name"], "path": f["path"],
                                "sha256": f["sha256"], "size_bytes": int(f["size_bytes"])}
                               for f in files])
+            self._record_moves(moves)
+            if row["kind"] == "certificate" and row["verdict"] == "PASS":
+                self.conn.execute(self.dialect.sql(
+                    "DELETE FROM current WHERE robot_serial = :serial"),
+                    {"serial": row["robot_serial"]})
             if on_before_commit is not None:
                 on_before_commit()
         return entry_id
+
+    def _record_moves(self, moves: Sequence[tuple[Path, Path, str]]) -> None:
+        """Note where archived files went, for every entry that recorded them (same path
+        and SHA-256, or already moved there), inside the caller's transaction."""
+        for old, new, sha256 in moves:
+            old_path = str(Path(old).resolve())
+            found = self._query(
+                "SELECT f.entry_id, f.name FROM entry_files f WHERE f.sha256 = :sha AND "
+                "(f.path = :old OR EXISTS (SELECT 1 FROM file_moves m WHERE m.entry_id = "
+                "f.entry_id AND m.name = f.name AND m.path = :old))",
+                {"sha": sha256, "old": old_path})
+            for hit in found:
+                self.conn.execute(self.dialect.sql(
+                    "INSERT INTO file_moves (entry_id, name, path, moved_utc) "
+                    "VALUES (:entry_id, :name, :path, :moved_utc)"),
+                    {"entry_id": hit["entry_id"], "name": hit["name"],
+                     "path": str(Path(new).resolve()), "moved_utc": now_utc()})
 
     def make_current(self, entry_id: int) -> dict[str, Any]:
         """Make certificate `entry_id` the current calibration of its robot."""
@@ -208,8 +244,24 @@ class Registry:
         with self._errors("read the history"):
             found = self._query(f"SELECT * FROM entries{clause} ORDER BY id",
                                 {"robot_serial": robot_serial, "kind": kind})
-            currents = {r["entry_id"] for r in self._query("SELECT entry_id FROM current")}
+        currents = set(self._current_ids().values())
         return [self._entry(r, r["id"] in currents) for r in found]
+
+    def _current_ids(self, robot_serial: str | None = None) -> dict[str, int]:
+        """Per robot serial, the id of its current calibration (module docstring): the
+        --make-current choice, else its latest PASS certificate."""
+        where = "" if robot_serial is None else " AND robot_serial = :serial"
+        with self._errors("read the current calibration"):
+            chosen = self._query("SELECT robot_serial, entry_id FROM current"
+                                 + ("" if robot_serial is None
+                                    else " WHERE robot_serial = :serial"),
+                                 {"serial": robot_serial})
+            latest = self._query("SELECT robot_serial, MAX(id) AS id FROM entries WHERE "
+                                 f"kind = 'certificate' AND verdict = 'PASS'{where} "
+                                 "GROUP BY robot_serial", {"serial": robot_serial})
+        current = {r["robot_serial"]: int(r["id"]) for r in latest}
+        current.update({r["robot_serial"]: int(r["entry_id"]) for r in chosen})
+        return current
 
     def entry(self, entry_id: int) -> dict[str, Any]:
         """One entry with its files; StationError if there is none with that id."""
@@ -220,24 +272,22 @@ class Registry:
                 raise StationError(f"registry {self.location.shown}: no entry {entry_id}")
             files = self._query("SELECT name, path, sha256, size_bytes FROM entry_files "
                                 "WHERE entry_id = :id ORDER BY name", key)
-            is_current = bool(self._query("SELECT entry_id FROM current WHERE entry_id = :id",
-                                          key))
-        out = self._entry(found[0], is_current)
+            moves = self._query("SELECT name, path, moved_utc FROM file_moves "
+                                "WHERE entry_id = :id ORDER BY id", key)
+        serial = found[0]["robot_serial"]
+        out = self._entry(found[0], self._current_ids(serial).get(serial) == int(entry_id))
+        for move in moves:  # the latest move of a file says where it is now
+            for f in files:
+                if f["name"] == move["name"]:
+                    f.setdefault("recorded_path", f["path"])
+                    f.update(path=move["path"], archived_utc=move["moved_utc"])
         out["files"] = files
         return out
 
     def current(self, robot_serial: str) -> dict[str, Any] | None:
-        """The robot's current calibration: the one chosen with make_current, else its latest
-        PASS certificate, else its latest certificate; None if it has none."""
-        with self._errors("read the current calibration"):
-            chosen = self._query("SELECT entry_id FROM current WHERE robot_serial = :serial",
-                                 {"serial": robot_serial})
-        if chosen:
-            return self.entry(int(chosen[0]["entry_id"]))
-        certificates = self.entries(robot_serial, kind="certificate")
-        passed = [e for e in certificates if e["verdict"] == "PASS"]
-        pick = (passed or certificates or [None])[-1]
-        return None if pick is None else self.entry(pick["id"])
+        """The robot's current calibration (module docstring); None if it has none."""
+        chosen = self._current_ids(robot_serial).get(robot_serial)
+        return None if chosen is None else self.entry(chosen)
 
     def reference_poses(self, digest: str) -> np.ndarray | None:
         with self._errors("read reference poses"):

@@ -36,20 +36,23 @@ def certify(session_path: Path, calibration: Any, settings: Any, out: Path, *,
 
 
 def record_certificate(issued: Any, session_path: Path, registry: Any = None) -> Any:
-    """Record an issued certificate in the registry (one transaction); the `Issued` with
-    its entry. registry: a RegistryLocation, a URL or path, or None (STATION_REGISTRY or
-    the user's data folder). A failure is a StationError naming the files written."""
+    """Record an issued certificate in the registry (one transaction, with where the
+    certificate it archived went); the `Issued` with its entry. registry: a
+    RegistryLocation, a URL or path, or None (STATION_REGISTRY or the user's data folder).
+    A failure is a StationError naming the files written."""
     import dataclasses
 
+    from station.model.digest import sha256_file
     from station.registry import Registry, RegistryLocation, resolve
     from station.registry.records import certificate_record
 
     location = registry if isinstance(registry, RegistryLocation) else resolve(registry)
     entry, files = certificate_record(issued.certificate, issued.json_path, issued.pdf_path,
                                       issued.calibration_path, session_path)
+    moves = [(old, new, sha256_file(new)) for old, new in issued.archived]  # --force
     try:
         with Registry.open(location) as reg:
-            entry_id = reg.record(entry, files)
+            entry_id = reg.record(entry, files, moves=moves)
         return dataclasses.replace(issued, registry_shown=f"{location.shown}, entry {entry_id}",
                                    registry_id=entry_id)
     except StationError as exc:
