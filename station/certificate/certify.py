@@ -34,11 +34,12 @@ from station.inputs.outputs import ARCHIVE_FOLDER, archive
 from station.model.calibration import Calibration
 from station.model.data import PoseData, validate
 from station.model.digest import sha256_file
+from station.model.measurement import DEFAULT_MODEL
 from station.model.parameters import HOOK
 from station.session import Session, read_session
 
 DEFAULT_ACCEPT_RMSE_MM = 0.3
-DEFAULT_SETTINGS = Settings(method="ukf-slm", model="cartesian", cv_folds=10, seed=0)
+DEFAULT_SETTINGS = Settings(method="ukf-slm", model=DEFAULT_MODEL, cv_folds=10, seed=0)
 # How closely a given calibration must reproduce its own residuals on the session's poses
 # to count as made from them (float noise only; any different pose moves them far more).
 MATCH_TOLERANCE_MM = 1e-6
@@ -55,6 +56,7 @@ class Issued:
     registry_shown: str = ""  # where it was recorded ("" = not recorded)
     registry_id: int | None = None
     archived: tuple[tuple[Path, Path], ...] = ()  # (old, new) of the certificate it replaced
+    archived_id: str = ""  # that certificate's id ("" when none, or unreadable)
 
     @property
     def verdict(self) -> str:
@@ -233,7 +235,8 @@ def write_certificate(
         raise StationError(f"{out_dir}: cannot create directory ({exc.strerror or exc})") from None
     json_path, pdf_path, cal_path = outputs
     _refuse_existing(outputs, overwrite)  # again: another writer may have been quicker
-    archived = tuple(archive(outputs, issued))
+    archived_id = _existing_id(json_path) if json_path.exists() else ""
+    archived = tuple(archive(outputs))
     _write_calibration(calibration, cal_path)
     cert["calibration"].update(file=CALIBRATION_FILE, file_sha256=sha256_file(cal_path))
     tmp_pdf = out_dir / f".certificate.pdf.{os.getpid()}.tmp"
@@ -249,7 +252,7 @@ def write_certificate(
     cert["digest_sha256"] = content_digest(cert)
     validate_certificate(cert, str(json_path))
     write_json_atomic(cert, json_path)
-    return Issued(json_path, pdf_path, cert, archived=archived)
+    return Issued(json_path, pdf_path, cert, archived=archived, archived_id=archived_id)
 
 
 def certificate_files(out_dir: Path) -> tuple[Path, Path, Path]:

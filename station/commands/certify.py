@@ -18,7 +18,7 @@ from station.commands.history import add_registry_option
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     from station.identify import METHODS
-    from station.model.measurement import MODELS
+    from station.model.measurement import MODEL_HELP, MODELS
 
     parser = subparsers.add_parser(
         "certify",
@@ -40,8 +40,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--method", default="ukf-slm", choices=METHODS, metavar="METHOD",
                         help=f"estimator: {', '.join(METHODS)} (default ukf-slm)")
-    parser.add_argument("--model", default="cartesian", choices=MODELS,
-                        help="cable-length model (default cartesian)")
+    parser.add_argument("--model", choices=MODELS, help=MODEL_HELP)
     parser.add_argument("--cv", type=int, default=10, metavar="K",
                         help="k-fold cross-validation folds, at least 2 (default 10)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the CV folds (default 0)")
@@ -59,7 +58,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--allow-incomplete", action="store_true",
                         help="certify a session that was not closed complete")
     parser.add_argument("--force", action="store_true",
-                        help="replace another certificate already in DIR")
+                        help="a certificate already in DIR is moved into DIR/archived/<UTC "
+                        "time>/ first (without it, DIR holding one is exit 2: a certificate "
+                        "is never replaced)")
     parser.add_argument("--out", type=Path, required=True, metavar="DIR",
                         help="directory for certificate.pdf and certificate.json")
     add_registry_option(parser)
@@ -95,14 +96,22 @@ def run_certify(args: argparse.Namespace) -> int:
     check_output_dir(args.out, "certificate")
     hook = None if args.hook is None else parse_triple(args.hook, "--hook")
     geometry = geometry_for(args.session, robot=args.robot, hook_mm=hook)
+    model, note = args.model, ""
+    if model is None and not args.cal:
+        from station.datafiles.poses import load_poses
+        from station.model.measurement import default_model
+
+        model, note = default_model(load_poses(args.session))
     # the session's geometry: robot, hook and the prior sigmas of its [geometry]
-    settings = geometry.settings(method=args.method, model=args.model, cv_folds=args.cv,
+    settings = geometry.settings(method=args.method, model=model, cv_folds=args.cv,
                                  seed=args.seed, prior=args.prior)
     calibration = None
     if args.cal:
         from station.certificate.certify import settings_for
 
-        calibration = read_calibration(args.cal)
+        calibration = read_calibration(args.cal)  # exit 2 when edited after it was written
+        if calibration.digest_warning:
+            print(calibration.digest_warning, file=sys.stderr)
         # method, model, robot and hook are the calibration's; folds and seed as given
         settings = settings_for(calibration, args.cv, args.seed)
     issued = certify(args.session, calibration, settings, args.out,
@@ -115,12 +124,18 @@ def run_certify(args: argparse.Namespace) -> int:
     acc = cert["acceptance"]
     if not args.cal:
         print(f"geometry: {geometry.describe()}")
+    if note:
+        print(note)
     print(f"certificate {cert['certificate_id']}: {acc['verdict']} (cross-validated RMSE "
           f"{acc['value_mm']:.4f} mm, threshold {acc['threshold_mm']:.4f} mm)")
     for rule in acc["rules"]:
         print(f"  {rule['id']:<11} {outcome_text(rule):<7} {rule['detail']}")
     if acc["verdict"] != "PASS":
         print(verdict_line(acc))
+    if issued.archived:
+        from station.inputs.outputs import archived_line
+
+        print(archived_line(issued.archived, f"certificate {issued.archived_id}".strip()))
     print(f"wrote {issued.pdf_path}")
     print(f"wrote {issued.json_path}")
     print(f"wrote {issued.calibration_path}")

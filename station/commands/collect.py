@@ -85,8 +85,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     r.add_argument("--validate", type=int, metavar="N", default=0,
                    help="after identification, a validation run on N fresh poses "
                         "(DIR/validation.json, DIR/validation.h5; station validate)")
-    r.add_argument("--model", choices=("joints", "cartesian"), default="cartesian",
-                   help="the calibration --validate applies (default cartesian)")
+    from station.model.measurement import DEFAULT_MODEL, MODELS
+
+    r.add_argument("--model", choices=MODELS, default=DEFAULT_MODEL,
+                   help=f"the calibration --validate applies (default {DEFAULT_MODEL}, as "
+                   "every command's)")
     add_sim_options(r)
     r.set_defaults(run=run_run)
 

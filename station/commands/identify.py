@@ -8,7 +8,7 @@ from pathlib import Path
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     from station.identify import DEFAULT_METHOD, METHODS
-    from station.model.measurement import MODELS
+    from station.model.measurement import MODEL_HELP, MODELS
 
     parser = subparsers.add_parser(
         "identify",
@@ -23,9 +23,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="METHOD",
         help=f"estimator: {', '.join(METHODS)} (default {DEFAULT_METHOD})",
     )
-    parser.add_argument(
-        "--model", default="joints", choices=MODELS, help="cable-length model (default joints)"
-    )
+    parser.add_argument("--model", choices=MODELS, help=MODEL_HELP)
     parser.add_argument(
         "--cv",
         type=int,
@@ -82,7 +80,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="report outliers but do not exclude or down-weight them (a plain fit)",
     )
     parser.add_argument("--out", type=Path, required=True, help="calibration JSON to write")
+    from station.inputs.outputs import add_force_option
+
+    add_force_option(parser, "CAL.json")
     parser.set_defaults(run=run)
+
 
 
 def parse_triple(text: str, what: str) -> tuple[float, float, float]:
@@ -103,11 +105,15 @@ def run(args: argparse.Namespace) -> int:
     from station.errors import StationError
     from station.identify.calibrate import calibrate
     from station.inputs.files import check_output_file
+    from station.inputs.outputs import refuse_existing
+    from station.model.measurement import default_model
     from station.model.report import print_calibration
     from station.run.geometry import geometry_for
 
     check_output_file(args.out, "calibration JSON")
+    refuse_existing([args.out], "calibration JSON", force=args.force, record=False)
     data = load_poses(args.data)
+    model, note = (args.model, "") if args.model else default_model(data)
     hook = None if args.hook is None else parse_triple(args.hook, "--hook")
     for flag, value in (("--anchor-sigma", args.anchor_sigma), ("--hook-sigma", args.hook_sigma),
                         ("--cable-zero-sigma", args.cable_zero_sigma)):
@@ -117,7 +123,7 @@ def run(args: argparse.Namespace) -> int:
         anchor_mm=args.anchor_sigma, hook_mm=args.hook_sigma, cable_zero_mm=args.cable_zero_sigma)
     settings = geometry.settings(
         method=args.method,
-        model=args.model,
+        model=model,
         cv_folds=args.cv,
         seed=args.seed,
         exclude_outliers=not args.keep_outliers,
@@ -126,6 +132,8 @@ def run(args: argparse.Namespace) -> int:
         length_sigma_mm=args.length_sigma,
     )
     print(f"geometry: {geometry.describe()}")
+    if note:
+        print(note)
     calibration = calibrate(data, settings)
     identity = robot_identity(args.data)  # the session's robot: serial and controller
     calibration.robot_serial, calibration.controller = identity.robot_serial, identity.controller

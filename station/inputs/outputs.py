@@ -18,6 +18,7 @@ import datetime as dt
 import os
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from station.errors import StationError
 
@@ -67,3 +68,12 @@ def archived_line(moves: Sequence[tuple[Path, Path]], what: str) -> str:
     if not moves:
         return ""
     return f"archived the old {what} to {moves[0][1].parent}/"
+
+
+def add_force_option(parser: Any, what: str, *, record: bool = False) -> None:
+    """--force, worded by the rule in every command (an argparse parser)."""
+    parser.add_argument(
+        "--force", action="store_true",
+        help=f"an existing {what} is moved into archived/<UTC time>/ beside it first "
+        "(without --force: exit 2, a record is never replaced)" if record else
+        f"replace an existing {what} (without --force: exit 2)")

@@ -28,6 +28,22 @@ from station.model.parameters import ANCHOR, CABLE_ZERO, HOOK, N_PARAMETERS, Par
 
 ModelKind = Literal["joints", "cartesian"]
 MODELS: tuple[ModelKind, ...] = ("joints", "cartesian")
+# The one default of every command and the TUI: the controller's positions are not rounded
+# as the joint readout is, so the cartesian model reaches below the readout's floor. Data
+# without controller positions (a CSV without x,y,z) can only be fitted by the joints model.
+DEFAULT_MODEL: ModelKind = "cartesian"
+MODEL_HELP = ("cable-length model (default cartesian: from the controller's flange "
+              "positions; data without them, a CSV without x,y,z, gets joints and the "
+              "output says so)")
+
+
+def default_model(data: PoseData) -> tuple[ModelKind, str]:
+    """The default model for these poses and the note to show when it is not
+    DEFAULT_MODEL ("" when it is)."""
+    if data.cartesian_mm is not None:
+        return DEFAULT_MODEL, ""
+    return "joints", (f"model: joints ({data.source or 'the data'} has no controller "
+                      "positions x,y,z, which the default cartesian model needs)")
 
 
 class CableModel:

@@ -23,6 +23,7 @@ import numpy as np
 
 from station.config.cell import CellConfig
 from station.errors import StationError
+from station.model.measurement import DEFAULT_MODEL
 from station.run.certify import certify_line, registry_location
 from station.run.collection import CollectOutcome, CollectRequest, SimRequest, collect_session
 from station.run.identify import identify_session
@@ -43,7 +44,7 @@ class PipelineRequest:
     cv_folds: int = 10
     reference_every: int | None = None  # visit the first pose again after every N poses
     validate_poses: int = 0  # > 0: a validation run of this many fresh poses (run.validate)
-    validate_model: str = "cartesian"  # the calibration the validation applies
+    validate_model: str = DEFAULT_MODEL  # the calibration the validation applies
     registry: str | None = None  # --registry (None: STATION_REGISTRY, the cell's [registry])
 
 

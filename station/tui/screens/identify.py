@@ -148,7 +148,7 @@ class IdentifyScreen(Screen):
 
     def compose(self) -> ComposeResult:
         from station.identify import DEFAULT_METHOD, METHODS
-        from station.model.measurement import MODELS
+        from station.model.measurement import DEFAULT_MODEL, MODELS
 
         yield Header(icon="")
         with Vertical(id="identify-body"):
@@ -158,7 +158,7 @@ class IdentifyScreen(Screen):
                 yield Select([(m, m) for m in METHODS], value=DEFAULT_METHOD, allow_blank=False,
                              compact=True, id="method")
                 yield Label("  Model ", classes="inline-label")
-                yield Select([(m, m) for m in MODELS], value="cartesian", allow_blank=False,
+                yield Select([(m, m) for m in MODELS], value=DEFAULT_MODEL, allow_blank=False,
                              compact=True, id="model")
             with Horizontal(id="id-progress"):
                 yield ProgressBar(total=None, show_eta=False, show_percentage=False, id="id-bar")
