@@ -12,6 +12,7 @@ from pathlib import Path
 
 from station.commands.collect import add_sim_options
 from station.commands.history import add_registry_option
+from station.inputs.outputs import add_force_option
 from station.model.digest import add_other_robot_flag
 
 
@@ -37,9 +38,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--out", type=Path, required=True, metavar="CHECK.json",
                         help="the check's JSON (its session is written next to it, .h5)")
     parser.add_argument("--plot", type=Path, metavar="PNG",
-                        help="write the robot's check trend from the registry as a PNG")
+                        help="write the robot's check trend from the registry as a PNG (a "
+                        "derived file: an existing one is replaced with --force only)")
     add_registry_option(parser)
     add_other_robot_flag(parser)
+    add_force_option(parser, "CHECK.json and its session", record=True)
     parser.set_defaults(run=run)
 
 
@@ -49,10 +52,16 @@ def run(args: argparse.Namespace) -> int:
     from station.commands.collect import sim_request
     from station.config.cell import load_config
     from station.errors import StationError
-    from station.run.check import CheckRequest, run_check
+    from station.inputs.files import check_output_file
+    from station.inputs.outputs import refuse_existing
+    from station.run.check import CheckRequest, check_outputs, run_check
 
     if args.drift is not None and not args.sim:
         raise StationError("--drift needs --sim")
+    check_outputs(args.out, args.out.with_suffix(".h5"), args.force)  # before the cell starts
+    if args.plot is not None:
+        check_output_file(args.plot, "trend plot")
+        refuse_existing([args.plot], "trend plot", force=args.force, record=False)
     sim = sim_request(args)  # refuses --seed, --faults and --time-scale without --sim
     cell = load_config(args.config)  # None: the virtual cell's fixtures/cells/sim.toml
     if sim is not None:
@@ -62,7 +71,8 @@ def run(args: argparse.Namespace) -> int:
         sim = replace(sim, faults=faults)
     n = cell.check.n_poses if args.n is None else args.n
     doc = run_check(CheckRequest(cell=cell, calibration_path=args.cal, sim=sim, n_poses=n,
-                                 registry=args.registry, other_robot=args.other_robot),
+                                 registry=args.registry, other_robot=args.other_robot,
+                                 force=args.force),
                     args.out)
     t = doc["thresholds_mm"]
     print(f"check of robot {doc['robot_serial'] or '(no serial)'}, calibration "

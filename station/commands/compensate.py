@@ -40,9 +40,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--robot-serial", metavar="SERIAL",
                    help="serial of the robot the program runs on, checked against the "
                         "calibration's")
+    from station.inputs.outputs import add_force_option
     from station.model.digest import add_other_robot_flag
 
     add_other_robot_flag(p)
+    add_force_option(p, "compensated.csv, Compensated.mod and compensation.json in DIR")
     p.set_defaults(run=run_compensate)
 
 
@@ -55,16 +57,18 @@ def run_compensate(args: argparse.Namespace) -> int:
     from station.model.digest import check_same_robot
     from station.model.parameters import HOOK
 
-    check_output_dir(args.out)
+    check_output_dir(args.out, args.force)
     calibration, identity = load_calibration(args.calibration, robot=args.robot)
+    if calibration.digest_warning:
+        print(calibration.digest_warning, file=sys.stderr)
     robot_check = check_same_robot(identity["robot_serial"], args.robot_serial,
                                    other_robot=args.other_robot, target="robot")
     targets = read_targets(args.targets)
     robot = calibration.layout.robot
-    tool = parse_tool(args.tool, calibration.values[HOOK], robot.tool0_rz_rad)
+    tool = parse_tool(args.tool, calibration.values[HOOK], robot.tool0_rz_rad, robot.reach_mm)
     result = compensate(calibration, targets, tool)
     write_outputs(args.out, result, {"calibration": identity, "robot_check": robot_check,
-                                     "targets": str(args.targets)})
+                                     "targets": str(args.targets)}, force=args.force)
     for row, status, message in result.problems:
         print(f"station: {targets.names[row]} (row {row + 2}): {status}: {message}",
               file=sys.stderr)

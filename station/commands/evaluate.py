@@ -3,7 +3,9 @@
 Per pose: nominal and calibrated residual (predicted minus measured, mm) and whether the
 pose lies inside the calibration's validity envelope (station.model.envelope: the joint region
 it was identified on). A calibration is only known to hold inside it; when any pose is
-outside, one warning line on stderr gives the figures inside and outside.
+outside, one warning line on stderr gives the figures inside and outside. Poses of another
+cell (the calibration's anchor, fitted to them, moves far: station.identify.anchor) and a
+calibration without a digest get one warning line each.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ import json
 import sys
 from pathlib import Path
 
+from station.inputs.outputs import add_force_option
 from station.model.digest import add_other_robot_flag
 
 
@@ -27,6 +30,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("data", type=Path, help="RobotCali-layout CSV or station HDF5 session")
     parser.add_argument("--out", type=Path, required=True, help="evaluation JSON to write")
     add_other_robot_flag(parser)
+    add_force_option(parser, "EVAL.json")
     parser.set_defaults(run=run)
 
 
@@ -42,16 +46,18 @@ def evaluate(calibration_path: Path, data_path: Path, *, other_robot: bool = Fal
 
     from station.datafiles.identity import robot_identity
     from station.datafiles.poses import load_poses
+    from station.identify.anchor import refit_anchor
     from station.identify.metrics import length_metrics
     from station.model.calibration import read_calibration
     from station.model.digest import check_same_robot
 
-    calibration = read_calibration(calibration_path)
+    calibration = read_calibration(calibration_path)  # exit 2 when edited after written
     robot_check = check_same_robot(
         calibration.robot_serial, robot_identity(data_path).robot_serial,
         other_robot=other_robot, target=f"session {data_path}",
     )
     data = load_poses(data_path)
+    refit = refit_anchor(calibration, data)
     nominal = calibration.predict_mm(data, calibrated=False) - data.length_mm
     calibrated = calibration.predict_mm(data) - data.length_mm
     envelope = calibration.envelope
@@ -86,7 +92,11 @@ def evaluate(calibration_path: Path, data_path: Path, *, other_robot: bool = Fal
         "envelope_radius": None if envelope is None else envelope.radius,
         "poses": poses,
         "calibration_digest": calibration.digest,
+        "digest_stored": not calibration.digest_warning,
         "robot_check": robot_check,
+        "anchor_refit": None if refit is None else refit.to_json(),
+        "warnings": [w for w in (calibration.digest_warning,
+                                 "" if refit is None else refit.warning()) if w],
     }
 
 
@@ -111,9 +121,11 @@ def envelope_warning(result: dict) -> str | None:
 
 def run(args: argparse.Namespace) -> int:
     from station.inputs.files import check_output_file
+    from station.inputs.outputs import refuse_existing
     from station.model.report import metrics_table
 
     check_output_file(args.out, "evaluation JSON")
+    refuse_existing([args.out], "evaluation JSON", force=args.force, record=False)
     result = evaluate(args.calibration, args.data, other_robot=args.other_robot)
     args.out.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
     print(f"{args.data}: {result['n_poses']} poses, calibration {args.calibration}")
@@ -127,8 +139,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(f"envelope: {result['n_poses'] - result['outside_envelope']} inside, "
               f"{result['outside_envelope']} outside")
-    warning = envelope_warning(result)
-    if warning:
-        print(warning, file=sys.stderr)
+    for warning in (*result["warnings"], envelope_warning(result)):
+        if warning:
+            print(warning, file=sys.stderr)
     print(f"wrote {args.out}")
     return 0

@@ -38,6 +38,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--accept-rmse", type=float, metavar="MM",
                    help="exit 1 when the compensated RMSE is above this (mm)")
     add_other_robot_flag(p)
+    from station.inputs.outputs import add_force_option
+
+    add_force_option(p, "V.json and its session", record=True)
     p.set_defaults(run=run_validate)
 
 
@@ -52,11 +55,14 @@ def run_validate(args: argparse.Namespace) -> int:
         raise StationError("validate needs --sim or --config CELL.toml")
     if args.n < 3:
         raise StationError(f"--n {args.n}: a validation needs at least 3 poses")
+    from station.run.validate import check_outputs
+
     sim = sim_request(args)
     session = args.session or args.out.with_suffix(".h5")
+    check_outputs(args.out, session, args.force)  # before the cell starts
     request = ValidationRequest(calibration=args.calibration, cell=load_config(args.config),
                                 sim=sim, n_poses=args.n, seed=args.pose_seed,
-                                other_robot=args.other_robot)
+                                other_robot=args.other_robot, force=args.force)
     doc = run_validation(request, args.out, session, subscribers=[ProgressPrinter()])
     for line in format_report(doc):
         print(line)

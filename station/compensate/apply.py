@@ -175,11 +175,13 @@ def compensate(calibration: Calibration, targets: Targets, tool: Tool) -> Compen
         in_envelope = np.zeros(n, bool)
         if rows.size:
             in_envelope[rows] = envelope.contains(corrected[rows])
+        failed = {row for row, status, _ in problems if status in NOT_COMPENSATED}
         for row in rows:
             if not in_envelope[row]:
-                problems.append((int(row), "outside_envelope",
-                                 "outside the calibration's envelope (compensated, but the "
-                                 "calibration was not measured there)"))
+                problems.append((int(row), "outside_envelope", "outside the calibration's "
+                                 "envelope (" + ("not compensated, and " if row in failed else
+                                                 "compensated, but ")
+                                 + "the calibration was not measured there)"))
 
     correction = corrected - q_deg
     for row in rows:

@@ -113,9 +113,12 @@ def normalised_quaternion(wxyz: np.ndarray, where: str) -> np.ndarray:
     return q / norm
 
 
-def parse_tool(text: str | None, hook_dh_mm: np.ndarray, tool0_rz_rad: float) -> Tool:
+def parse_tool(text: str | None, hook_dh_mm: np.ndarray, tool0_rz_rad: float,
+               reach_mm: float | None = None) -> Tool:
     """`--tool`: None or "flange" (tool0), "hook" (the calibration's hook), or
-    "X,Y,Z[,QW,QX,QY,QZ]" in tool0 (mm, unit quaternion)."""
+    "X,Y,Z[,QW,QX,QY,QZ]" in tool0 (mm, unit quaternion). A TCP farther from the flange
+    than `reach_mm` (the robot's reach, `Robot.reach_mm`) is refused: no tool is longer
+    than the arm that carries it."""
     if text is None or text.strip().lower() in ("", "flange", "tool0"):
         return Tool.flange()
     if text.strip().lower() == "hook":
@@ -130,6 +133,11 @@ def parse_tool(text: str | None, hook_dh_mm: np.ndarray, tool0_rz_rad: float) ->
         raise StationError(
             f"--tool {text!r}: expected 3 or 7 finite numbers X,Y,Z[,QW,QX,QY,QZ]"
         )
+    offset_mm = float(np.linalg.norm(values[:3]))
+    if reach_mm is not None and offset_mm > reach_mm:
+        raise StationError(
+            f"--tool {text!r}: the TCP is {offset_mm:.6g} mm from the flange, beyond the "
+            f"robot's reach ({reach_mm:.0f} mm); give X,Y,Z in mm")
     quaternion = np.array([1.0, 0.0, 0.0, 0.0]) if len(values) == 3 else normalised_quaternion(
         np.array(values[3:]), "--tool"
     )

@@ -30,6 +30,7 @@ import numpy as np
 from station.compensate.apply import Compensation
 from station.compensate.rapid import module_text
 from station.errors import StationError
+from station.inputs.files import check_output_dir as check_writable_dir
 
 CSV_NAME = "compensated.csv"
 MODULE_FILE = "Compensated.mod"
@@ -38,12 +39,16 @@ ROBTARGET_COLUMNS = ("x_c", "y_c", "z_c", "qw_c", "qx_c", "qy_c", "qz_c",
                      "cf1_c", "cf4_c", "cf6_c", "cfx_c")
 
 
-def check_output_dir(out: Path) -> None:
-    """StationError if `out` exists and is not an empty directory."""
-    if out.exists() and (not out.is_dir() or any(out.iterdir())):
-        raise StationError(f"{out}: already exists and is not empty; choose another --out")
-    if not out.resolve().parent.is_dir():
-        raise StationError(f"{out.parent}: no such directory")
+def check_output_dir(out: Path, force: bool = False) -> None:
+    """StationError if `out` exists and is not an empty directory (with `force`: if it is
+    not a directory; its compensation files are then replaced), or cannot be written."""
+    if out.exists() and not out.is_dir():
+        raise StationError(f"{out}: is a file, expected a folder for the compensation files")
+    if out.exists() and any(out.iterdir()) and not force:
+        raise StationError(f"{out}: already exists and is not empty (the compensation files "
+                           "are derived); choose another --out, or pass --force to replace "
+                           "them")
+    check_writable_dir(out, "compensation files")
 
 
 def _number(value: float) -> str:
@@ -117,10 +122,12 @@ def summary(c: Compensation, identity: dict[str, Any], written_at: dt.datetime) 
 
 
 def write_outputs(
-    out: Path, c: Compensation, identity: dict[str, Any], written_at: dt.datetime | None = None
+    out: Path, c: Compensation, identity: dict[str, Any], written_at: dt.datetime | None = None,
+    force: bool = False,
 ) -> None:
-    """compensated.csv, Compensated.mod and compensation.json into `out`, atomically."""
-    check_output_dir(out)
+    """compensated.csv, Compensated.mod and compensation.json into `out`, atomically (with
+    `force` into a folder that holds files: each of the three replaced in turn)."""
+    check_output_dir(out, force)
     written_at = written_at or dt.datetime.now(dt.UTC)
     module = module_text(
         c,
@@ -135,6 +142,9 @@ def write_outputs(
         MODULE_FILE: module,
         JSON_NAME: json.dumps(summary(c, identity, written_at), indent=2) + "\n",
     }
+    if out.is_dir() and any(out.iterdir()):
+        _replace_files(out, files)
+        return
     parent = out.resolve().parent
     try:
         staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=parent))
@@ -150,3 +160,15 @@ def write_outputs(
     except OSError as exc:
         shutil.rmtree(staging, ignore_errors=True)
         raise StationError(f"{out}: cannot write the results ({exc})") from None
+
+
+def _replace_files(out: Path, files: dict[str, str]) -> None:
+    """Each file written beside its old self and renamed over it (--force)."""
+    for name, text in files.items():
+        tmp = out / f".{name}.{os.getpid()}.tmp"
+        try:
+            tmp.write_text(text, encoding="utf-8")
+            os.replace(tmp, out / name)
+        except OSError as exc:
+            tmp.unlink(missing_ok=True)
+            raise StationError(f"{out / name}: cannot write ({exc.strerror or exc})") from None

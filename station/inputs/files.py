@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import stat
+import tempfile
 from pathlib import Path
 
 from station.errors import StationError
@@ -83,7 +84,7 @@ def check_output_dir(path: str | Path, what: str) -> Path:
     if path.exists():
         if not path.is_dir():
             raise StationError(f"{path}: is a file, expected a folder for the {what}")
-        if not os.access(path, os.W_OK | os.X_OK):
+        if not _writable(path):
             raise StationError(f"{path}: folder not writable (needed for the {what})")
         return path
     _check_folder(path.parent, path, what)
@@ -96,5 +97,17 @@ def _check_folder(folder: Path, path: Path, what: str) -> None:
         raise StationError(f"{path}: folder {folder} does not exist (for the {what})")
     if not folder.is_dir():
         raise StationError(f"{path}: {folder} is not a folder (for the {what})")
-    if not os.access(folder, os.W_OK | os.X_OK):
+    if not _writable(folder):
         raise StationError(f"{path}: folder {folder} is not writable (for the {what})")
+
+
+def _writable(folder: Path) -> bool:
+    """Whether a file can be created in `folder`: asked of the system, then tried (a
+    read-only mount, or a folder only root may write, can pass `os.access` for root)."""
+    if not os.access(folder, os.W_OK | os.X_OK):
+        return False
+    try:
+        with tempfile.TemporaryFile(dir=folder, prefix=".station-probe-"):
+            return True
+    except OSError:
+        return False

@@ -1,14 +1,14 @@
 """The one rule for an output that already exists (README "Records and overwrites").
 
-Records are what a plant audits: sessions (S.h5, V.h5, CHECK.h5), certificates
-(certificate.json, certificate.pdf and the calibration.json beside them), drift-check
-results (CHECK.json) and the registry's entries. A record is never overwritten: a command
-refuses an existing one (exit 2, before any work) unless `--force`, and then moves the old
-one into `archived/<UTC time>/` in its own folder and says where (`archive`). The registry
-only ever adds rows.
+Records are what a plant audits: sessions (S.h5; V.h5 and CHECK.h5 with the V.json and
+CHECK.json that hold their figures), certificates (certificate.json, certificate.pdf and
+the calibration.json beside them) and the registry's entries. A record is never
+overwritten: a command refuses an existing one (exit 2, before any work) unless `--force`,
+and then moves the old one into `archived/<UTC time>/` in its own folder and says where
+(`archive`). The registry only ever adds rows.
 
 Derived files are made again from the records at will: CAL.json (`identify`), EVAL.json,
-the compensation outputs, plan and exported CSVs, V.json, plots. An existing one is refused
+the compensation outputs, plan and exported CSVs, plots. An existing one is refused
 (exit 2) unless `--force`, which replaces it.
 """
 

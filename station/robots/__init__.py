@@ -77,6 +77,12 @@ class Robot:
     capsules: tuple[LinkCapsule, ...] = ()  # [[capsules]]
 
     @property
+    def reach_mm(self) -> float:
+        """An upper bound of the flange's distance from the base origin: the sum of the
+        link lengths and offsets |a_i| + |d_i| (mm). A tool longer than this is a typo."""
+        return float(np.sum(np.abs(self.a_mm)) + np.sum(np.abs(self.d_mm)))
+
+    @property
     def n_joints(self) -> int:
         return int(self.a_mm.shape[0])
 

@@ -1,5 +1,12 @@
 """A drift check's run: measure the reference poses of the current calibration, compare,
-write CHECK.json and record the check in the history (`station check`, the TUI)."""
+write CHECK.json and record the check in the history (`station check`, the TUI).
+
+The calibration is the robot's current one in the registry (station.registry.store: its
+latest PASS certificate, or the one --make-current chose), and the check says which entry
+that is. A calibration file given instead (--cal) must be that same calibration when the
+robot has a current one (`require_same_calibration`: both digests named otherwise), so
+the history never records a verdict on a calibration the robot is not using.
+"""
 
 from __future__ import annotations
 
@@ -13,6 +20,7 @@ import numpy as np
 
 from station.check.compare import choose_reference_poses, compare, thresholds
 from station.errors import StationError
+from station.inputs.outputs import archive, archived_line
 from station.model.calibration import Calibration
 
 
@@ -26,24 +34,52 @@ class CheckRequest:
     n_poses: int = 10
     registry: str | None = None
     other_robot: bool = False
+    force: bool = False  # archive an existing CHECK.json and its session (records)
 
 
-def _calibration(request: CheckRequest, registry: Any) -> tuple[Calibration, Path]:
+def _calibration(request: CheckRequest, registry: Any
+                 ) -> tuple[Calibration, Path, dict[str, Any] | None]:
+    """The calibration to check, its file, and the registry entry of the robot's current
+    calibration (None when it has none)."""
     from station.model.calibration import read_calibration
+    from station.model.digest import require_same_calibration
 
-    if request.calibration_path is not None:
-        return read_calibration(request.calibration_path), Path(request.calibration_path)
     serial = request.cell.identity.robot_serial
     entry = registry.current(serial)
+    if request.calibration_path is not None:
+        calibration = read_calibration(request.calibration_path)  # exit 2 when edited
+        if entry is not None:
+            require_same_calibration(
+                entry["calibration_digest"], calibration.content_digest,
+                what=f"robot {serial or '(no serial)'}'s current calibration (registry entry "
+                f"{entry['id']}, {entry['certificate_id']})",
+                certified_what=f"--cal {request.calibration_path}", aliases=calibration.names)
+        return calibration, Path(request.calibration_path), entry
     if entry is None:
-        raise StationError(f"registry {registry.location.shown}: no calibration of robot "
-                           f"{serial or '(no serial)'}; certify one, or give --cal CAL.json")
+        raise StationError(f"registry {registry.location.shown}: no current calibration of "
+                           f"robot {serial or '(no serial)'} (no PASS certificate, none chosen "
+                           "with station history --make-current ID); give --cal CAL.json")
     path = next((Path(f["path"]) for f in entry["files"] if f["name"] == "calibration.json"),
                 None)
     if path is None or not path.is_file():
         raise StationError(f"registry entry {entry['id']}: its calibration.json is not at "
                            f"{path}; give --cal CAL.json")
-    return read_calibration(path), path
+    calibration = read_calibration(path)
+    require_same_calibration(entry["calibration_digest"], calibration.content_digest,
+                             what=f"registry entry {entry['id']} ({entry['certificate_id']})",
+                             certified_what=f"its file {path}", aliases=calibration.names)
+    return calibration, path, entry
+
+
+def check_outputs(out_json: Path, session_path: Path, force: bool = False) -> None:
+    """CHECK.json and its session (records) can be written, and do not exist unless
+    `force` (then they are archived when the check starts): before any device starts."""
+    from station.inputs.files import check_output_file
+    from station.inputs.outputs import refuse_existing
+
+    for path, what in ((out_json, "check JSON"), (session_path, "check session")):
+        check_output_file(path, what)
+    refuse_existing([out_json, session_path], "drift check", force=force, record=True)
 
 
 def run_check(request: CheckRequest, out_json: Path, *, report: Any = print,
@@ -57,16 +93,23 @@ def run_check(request: CheckRequest, out_json: Path, *, report: Any = print,
 
     cell = request.cell
     session_path = out_json.with_suffix(".h5")
-    for path in (out_json, session_path):
-        if path.exists():
-            raise StationError(f"{path}: already exists; choose another --out")
+    check_outputs(out_json, session_path, request.force)
     location = resolve(request.registry, config_url=cell.registry.url,
                        password_env=cell.registry.password_env)
     with Registry.open(location) as registry:
-        calibration, cal_path = _calibration(request, registry)
+        calibration, cal_path, current = _calibration(request, registry)
         robot_check = check_same_robot(calibration.robot_serial, cell.identity.robot_serial,
                                        other_robot=request.other_robot, target="cell")
-        digest = calibration.digest or calibration.to_json()["digest"]
+        if calibration.digest_warning:
+            report(calibration.digest_warning)
+        if current is not None:
+            report(f"check: calibration of registry entry {current['id']} "
+                   f"({current['certificate_id']}, recorded {current['recorded_utc']}), the "
+                   f"current calibration of robot {current['robot_serial'] or '(no serial)'}")
+        archived = archive([out_json, session_path]) if request.force else []
+        if archived:
+            report(archived_line(archived, "check"))
+        digest = calibration.digest
         limits = thresholds(calibration, cell.check.watch_mm, cell.check.recalibrate_mm)
         stored = registry.reference_poses(digest)
         poses = stored if stored is not None and stored.shape[0] == request.n_poses else None
@@ -97,6 +140,7 @@ def run_check(request: CheckRequest, out_json: Path, *, report: Any = print,
             "robot_serial": cell.identity.robot_serial or calibration.robot_serial,
             "calibration_digest": digest,
             "calibration_file": str(cal_path),
+            "registry_current_entry": None if current is None else current["id"],
             "robot_check": robot_check,
             "session_path": str(session_path),
             "session_sha256": sha256_file(session_path),

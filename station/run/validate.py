@@ -29,14 +29,20 @@ class ValidationRequest:
     n_poses: int = 30
     seed: int | None = None  # pose choice (default: the virtual cell's seed, else 0)
     other_robot: bool = False
+    force: bool = False  # archive an existing V.json and V.h5 (records) first
 
 
-def check_outputs(out_json: Path, session_path: Path) -> None:
-    for path in (out_json, session_path):
-        if path.exists():
-            raise StationError(f"{path}: already exists; choose another --out/--session")
+def check_outputs(out_json: Path, session_path: Path, force: bool = False) -> None:
+    """V.json and V.h5 can be written (folder there, writable, not a folder) and do not
+    exist unless `force`: before any device starts."""
+    from station.inputs.files import check_output_file
+    from station.inputs.outputs import refuse_existing
+
     if out_json.resolve() == session_path.resolve():
         raise StationError(f"--out and --session are the same file ({out_json})")
+    check_output_file(out_json, "validation JSON")
+    check_output_file(session_path, "validation session")
+    refuse_existing([out_json, session_path], "validation", force=force, record=True)
 
 
 @dataclass(frozen=True)
@@ -48,6 +54,7 @@ class PreparedValidation:
     plan: ValidationPlan
     seed: int
     has_envelope: bool
+    warning: str = ""  # the calibration's digest warning ("" when its digest checked)
 
     def describe(self, session_path: Path) -> str:
         p = self.plan
@@ -73,7 +80,7 @@ def prepare_validation(request: ValidationRequest) -> PreparedValidation:
     settings = cell.plan_settings(n=request.n_poses, seed=int(seed))
     plan = choose_poses(calibration, settings, request.n_poses, int(seed), identity["digest"])
     return PreparedValidation(identity, robot_check, plan, int(seed),
-                              calibration.envelope is not None)
+                              calibration.envelope is not None, calibration.digest_warning)
 
 
 def finish_validation(
@@ -125,10 +132,15 @@ def run_validation(
 ) -> dict[str, Any]:
     """Choose the poses, collect both passes into `session_path`, write V.json to
     `out_json`; returns its content."""
+    from station.inputs.outputs import archive, archived_line
     from station.run.collection import CollectRequest, collect_session
 
-    check_outputs(out_json, session_path)
+    check_outputs(out_json, session_path, request.force)
     prepared = prepare_validation(request)
+    if prepared.warning:
+        report(prepared.warning)
+    if request.force and (archived := archive([out_json, session_path])):
+        report(archived_line(archived, "validation"))
     report(prepared.describe(session_path))
     outcome = collect_session(
         CollectRequest(cell=request.cell, plan_joints_deg=prepared.plan.joints_deg(),
