@@ -218,7 +218,7 @@ def write_certificate(
                 "the calibration has no cross-validated figures; the verdict needs them "
                 "(identify with --cv 2 or more)"
             )
-    names = calibration.names  # before stamping: the digest its own file stored, too
+    names = calibration.names if given else ()  # before stamping: the digests of its file
     stamp_identity(calibration, session, file.sha256)
     if validation_session is not None:
         from station.certificate.validation import validation_section

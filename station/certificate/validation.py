@@ -19,7 +19,7 @@ hash into the PDF.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -31,19 +31,21 @@ COMPENSATED = "#1f5fa8"
 
 
 def validation_section(path: str | Path, calibration: Any = None,
-                       aliases: Iterable[str] = ()) -> dict[str, Any]:
+                       aliases: Sequence[str] = ()) -> dict[str, Any]:
     """The section for the validation session at `path` (module docstring); `aliases`:
-    other digests the calibration goes by (`Calibration.names`)."""
+    other digests the calibration went by (`Calibration.names` before it was stamped with
+    the session's identity)."""
     from station.model.digest import require_same_calibration, sha256_file
     from station.validate.evaluation import evaluate_session
 
     path = Path(path)
     plan, figures = evaluate_session(path)
     if calibration is not None:
-        require_same_calibration(plan.calibration_digest, calibration.content_digest,
-                                 what=f"the validation session {path}",
-                                 certified_what="the calibration certified",
-                                 aliases=(*aliases, *calibration.names))
+        require_same_calibration(
+            plan.calibration_digest, (*calibration.names, *aliases),
+            used_what=f"the validation session {path} applied calibration",
+            certified_what="the calibration certified is",
+            advice="validate the certified calibration (its calibration.json)")
     return {
         "session_file": path.name,
         "session_sha256": sha256_file(path),

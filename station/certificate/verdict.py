@@ -116,3 +116,16 @@ def verdict_line(acceptance: dict[str, Any]) -> str:
     if not bad:
         return acceptance["verdict"]
     return acceptance["verdict"] + ": " + "; ".join(f"{r['id']}: {r['detail']}" for r in bad)
+
+
+def verdict_report(cert: dict[str, Any]) -> list[str]:
+    """What `station certify` and `station run` print of a certificate's verdict: the id,
+    the verdict with its figure, one line per rule and, unless PASS, what did not hold."""
+    acc = cert["acceptance"]
+    lines = [f"certificate {cert['certificate_id']}: {acc['verdict']} (cross-validated RMSE "
+             f"{acc['value_mm']:.4f} mm, threshold {acc['threshold_mm']:.4f} mm)"]
+    lines += [f"  {rule['id']:<11} {outcome_text(rule):<7} {rule['detail']}"
+              for rule in acc["rules"]]
+    if acc["verdict"] != "PASS":
+        lines.append(verdict_line(acc))
+    return lines

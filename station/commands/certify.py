@@ -118,20 +118,14 @@ def run_certify(args: argparse.Namespace) -> int:
                      accept_rmse_mm=args.accept_rmse, allow_incomplete=args.allow_incomplete,
                      overwrite=args.force, registry=args.registry,
                      validation_session=args.validation)
-    from station.certificate.verdict import outcome_text, verdict_line
+    from station.certificate.verdict import verdict_report
 
-    cert = issued.certificate
-    acc = cert["acceptance"]
     if not args.cal:
         print(f"geometry: {geometry.describe()}")
     if note:
         print(note)
-    print(f"certificate {cert['certificate_id']}: {acc['verdict']} (cross-validated RMSE "
-          f"{acc['value_mm']:.4f} mm, threshold {acc['threshold_mm']:.4f} mm)")
-    for rule in acc["rules"]:
-        print(f"  {rule['id']:<11} {outcome_text(rule):<7} {rule['detail']}")
-    if acc["verdict"] != "PASS":
-        print(verdict_line(acc))
+    for line in verdict_report(issued.certificate):
+        print(line)
     if issued.archived:
         from station.inputs.outputs import archived_line
 

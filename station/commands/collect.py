@@ -2,7 +2,8 @@
 
     station collect --plan PLAN.csv --out S.h5 [--config CELL.toml] [--unattended]
                     [--sim [--seed S] [--faults SPEC] [--time-scale X]] [--resume]
-    station run --sim [--seed S] --out DIR [--n 120] [--faults SPEC] [--time-scale X]
+    station run --sim [--seed S] --out DIR [--operator NAME] [--validate N] [--n 120]
+                [--faults SPEC] [--time-scale X]
 
 `collect` prints one progress line per pose (pose k of N, elapsed, time left, last
 spread) on stderr, rewritten in place on a terminal. Ctrl-C stops after the current pose
@@ -65,7 +66,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="the whole calibration on the virtual cell: plan, collect, identify, certify",
         description="Plan, collect unattended, identify with ukf-slm (joints and cartesian "
         "models), write the calibrations (and the certificate) into DIR, and check the "
-        "calibration against the virtual cell's hidden truth on fresh poses.",
+        "calibration against the virtual cell's hidden truth on fresh poses. Exit as "
+        "certify: 0 for a PASS certificate (it needs --operator and --validate N), 1 "
+        "otherwise, 2 bad input.",
     )
     r.add_argument("--sim", action="store_true", required=True,
                    help="run on the virtual cell (the only cell `run` supports)")
@@ -82,6 +85,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     r.add_argument("--cv", type=int, default=10, help="cross-validation folds (default 10)")
     r.add_argument("--reference-every", type=int, metavar="N",
                    help="visit the first pose again after every N poses (cable-zero drift)")
+    r.add_argument("--operator", default="",
+                   help="operator name for the session and the certificate (without it the "
+                   "certificate is INCOMPLETE: exit 1)")
     r.add_argument("--validate", type=int, metavar="N", default=0,
                    help="after identification, a validation run on N fresh poses "
                         "(DIR/validation.json, DIR/validation.h5; station validate)")
@@ -292,10 +298,9 @@ def run_run(args: argparse.Namespace) -> int:
                               truth_poses=args.truth_poses, method=args.method, cv_folds=args.cv,
                               reference_every=args.reference_every,
                               validate_poses=args.validate, validate_model=args.model,
-                              registry=args.registry)
+                              registry=args.registry, operator=args.operator)
     result = run_pipeline(request, args.out, subscribers=[ProgressPrinter()])
     if not result.complete:
         print(f"collection was stopped; continue with: station collect --out "
               f"{result.session_path} --resume --sim")
-        return 1
-    return 0
+    return result.exit_code

@@ -81,10 +81,11 @@ class Calibration:
         return self.to_json()["digest"]
 
     @property
-    def names(self) -> set[str]:
-        """The digests this calibration goes by: its content's, and the one its file stored
-        (the same for a file this station wrote; another for a file from before issue 24)."""
-        return {self.content_digest, *([self.digest] if self.digest else [])}
+    def names(self) -> tuple[str, ...]:
+        """The digests this calibration goes by: its content's, then the one its file
+        stored when that is another (a file from before issue 24)."""
+        content = self.content_digest
+        return (content,) if self.digest in ("", content) else (content, self.digest)
 
     @property
     def layout(self) -> ParameterLayout:

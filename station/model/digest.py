@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-from collections.abc import Iterable
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -100,18 +100,19 @@ def check_digest(doc: dict[str, Any], where: str) -> DigestCheck:
     return DigestCheck(str(stored), True)
 
 
-def require_same_calibration(used: str, certified: str, *, what: str,
-                             certified_what: str = "the certified calibration",
-                             aliases: Iterable[str] = ()) -> None:
-    """StationError (exit 2) naming both digests unless `used` (the digest a validation or a
-    check was made with) is `certified`, the digest of the calibration at hand, or one of
-    its `aliases` (the digest an older file of the same calibration stored)."""
-    if used and used in {certified, *aliases}:
+def require_same_calibration(used: str | Sequence[str], certified: str | Sequence[str], *,
+                             used_what: str, certified_what: str, advice: str) -> None:
+    """StationError (exit 2) naming both digests unless the calibration a validation or a
+    check was made with (`used`) is the calibration at hand (`certified`). Each is a digest,
+    or the digests one calibration goes by, its own first (`Calibration.names`: a file from
+    before issue 24 stored another). The message: "{used_what} D1, but {certified_what} D2;
+    {advice}"."""
+    a = [used] if isinstance(used, str) else [d for d in used if d]
+    b = [certified] if isinstance(certified, str) else [d for d in certified if d]
+    if set(a) & set(b) - {""}:
         return
-    raise StationError(
-        f"{what} was made with calibration {used[:SHOWN] or '(no digest)'}, not with "
-        f"{certified_what} {certified[:SHOWN] or '(no digest)'}; use one made with "
-        f"{certified_what}")
+    first = lambda names: names[0][:SHOWN] if names and names[0] else "(no digest)"  # noqa: E731
+    raise StationError(f"{used_what} {first(a)}, but {certified_what} {first(b)}; {advice}")
 
 
 def known_serial(serial: object) -> str | None:

@@ -61,15 +61,24 @@ def record_certificate(issued: Any, session_path: Path, registry: Any = None) ->
             f"NOT recorded in the history: {exc}") from None
 
 
-def certify_line(session_path: Path, calibration: Any, settings: Any, out: Path,
-                 **options: Any) -> str:
-    """`certify`, told in one line for the run's report (a failure is said, not raised:
-    the calibrations are already written)."""
+def certify_reported(session_path: Path, calibration: Any, settings: Any, out: Path, *,
+                     report: Any = print, **options: Any) -> Any:
+    """`certify` for the run: its verdict and files told to `report`, as `station
+    certify` prints them; the `Issued`, or None when it could not be written (said, not
+    raised: the calibrations are already written)."""
+    from station.certificate.verdict import verdict_report
+
     try:
         issued = certify(session_path, calibration, settings, out, **options)
     except StationError as exc:
-        return f"certificate: not written ({exc})"
-    return f"certificate: {issued.pdf_path} and {issued.json_path}"
+        report(f"certificate: not written ({exc})")
+        return None
+    for line in verdict_report(issued.certificate):
+        report(line)
+    report(f"certificate: {issued.pdf_path} and {issued.json_path}"
+           + (f", recorded in the history: {issued.registry_shown}"
+              if issued.registry_shown else ""))
+    return issued
 
 
 def validation_session_for(calibration_path: Path | None, validation_json: Path,

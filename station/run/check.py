@@ -50,10 +50,12 @@ def _calibration(request: CheckRequest, registry: Any
         calibration = read_calibration(request.calibration_path)  # exit 2 when edited
         if entry is not None:
             require_same_calibration(
-                entry["calibration_digest"], calibration.content_digest,
-                what=f"robot {serial or '(no serial)'}'s current calibration (registry entry "
-                f"{entry['id']}, {entry['certificate_id']})",
-                certified_what=f"--cal {request.calibration_path}", aliases=calibration.names)
+                calibration.names, entry["calibration_digest"],
+                used_what=f"--cal {request.calibration_path} is calibration",
+                certified_what=f"the current calibration of robot {serial or '(no serial)'} "
+                f"(registry entry {entry['id']}, {entry['certificate_id']}) is",
+                advice="check the current one (leave out --cal), or choose this one's "
+                "certificate with station history --make-current ID")
         return calibration, Path(request.calibration_path), entry
     if entry is None:
         raise StationError(f"registry {registry.location.shown}: no current calibration of "
@@ -65,9 +67,11 @@ def _calibration(request: CheckRequest, registry: Any
         raise StationError(f"registry entry {entry['id']}: its calibration.json is not at "
                            f"{path}; give --cal CAL.json")
     calibration = read_calibration(path)
-    require_same_calibration(entry["calibration_digest"], calibration.content_digest,
-                             what=f"registry entry {entry['id']} ({entry['certificate_id']})",
-                             certified_what=f"its file {path}", aliases=calibration.names)
+    require_same_calibration(
+        calibration.names, entry["calibration_digest"],
+        used_what=f"{path} is calibration",
+        certified_what=f"registry entry {entry['id']} ({entry['certificate_id']}) recorded",
+        advice="the file was replaced after it was recorded; give --cal CAL.json")
     return calibration, path, entry
 
 

@@ -24,7 +24,7 @@ import numpy as np
 from station.config.cell import CellConfig
 from station.errors import StationError
 from station.model.measurement import DEFAULT_MODEL
-from station.run.certify import certify_line, registry_location
+from station.run.certify import certify_reported, registry_location
 from station.run.collection import CollectOutcome, CollectRequest, SimRequest, collect_session
 from station.run.identify import identify_session
 from station.run.plan import cell_plan
@@ -46,6 +46,7 @@ class PipelineRequest:
     validate_poses: int = 0  # > 0: a validation run of this many fresh poses (run.validate)
     validate_model: str = DEFAULT_MODEL  # the calibration the validation applies
     registry: str | None = None  # --registry (None: STATION_REGISTRY, the cell's [registry])
+    operator: str = ""  # who ran it (overrides the cell's [identity] operator)
 
 
 @dataclass
@@ -58,6 +59,13 @@ class PipelineResult:
     calibrations: dict[str, Any] = field(default_factory=dict)  # model -> Calibration
     truth: dict[str, Any] = field(default_factory=dict)
     summary: dict[str, Any] = field(default_factory=dict)
+    certificate: Any = None  # station.certificate.certify.Issued; None: not written
+
+    @property
+    def exit_code(self) -> int:
+        """As `station certify`'s: 0 for a PASS certificate, 1 otherwise (a stopped
+        collection, a FAIL or INCOMPLETE verdict, a certificate that could not be written)."""
+        return 0 if self.certificate is not None and self.certificate.exit_code == 0 else 1
 
     @property
     def complete(self) -> bool:
@@ -97,8 +105,8 @@ def run_pipeline(request: PipelineRequest, out: Path, *, report: Callable[[str],
     sim = SimRequest(seed=seed, faults=request.sim.faults, time_scale=request.sim.time_scale)
     outcome = collect_session(
         CollectRequest(cell=config, plan_joints_deg=plan_joints,
-                       plan_file=str(result.out / "plan.csv"), sim=sim), session_path,
-        subscribers)
+                       plan_file=str(result.out / "plan.csv"), sim=sim,
+                       operator=request.operator), session_path, subscribers)
     result.collect = outcome
     s = outcome.summary
     report(f"collect: {len(s.accepted)} poses stored, {len(s.skipped)} skipped, "
@@ -133,11 +141,11 @@ def run_pipeline(request: PipelineRequest, out: Path, *, report: Callable[[str],
     validation = None
     if request.validate_poses:
         validation = _validate(request, result, sim, report, subscribers)
-    report(certify_line(session_path, result.calibrations["cartesian"],
-                        settings_used["cartesian"], result.out,
-                        validation_session=result.out / "validation.h5"
-                        if validation and request.validate_model == "cartesian" else None,
-                        registry=registry_location(request.registry, request.cell)))
+    result.certificate = certify_reported(
+        session_path, result.calibrations["cartesian"], settings_used["cartesian"], result.out,
+        report=report, validation_session=result.out / "validation.h5"
+        if validation and request.validate_model == "cartesian" else None,
+        registry=registry_location(request.registry, request.cell))
     report(f"truth check on {fresh.n_poses} fresh poses of the same cell (true lengths, mm):")
     report(f"  {'model':10s} {'calibrated RMSE':>16s} {'max':>8s} {'nominal RMSE':>13s} "
            f"{'max':>8s}")
