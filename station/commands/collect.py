@@ -12,7 +12,8 @@ session keeps every pose committed before). A device that stops answering (a pul
 cable) is waited for, up to [collect] max_outage_s, with one line when it goes and one
 when it is back; Ctrl-C during the wait stops after that pose. Attended (without --unattended) the
 operator moves the robot and reviews each pose at the prompt (with --sim the prompt's
-confirmation jogs the virtual robot, standing in for the teach pendant).
+confirmation jogs the virtual robot, standing in for the teach pendant). Exit 0 complete,
+1 stopped early (`q`, end of input), 130 stopped by Ctrl-C (143 by SIGTERM), 2 bad input.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from typing import Any
 
 from station.errors import StationError
 from station.inputs.files import check_output_dir, check_output_file
+from station.inputs.outputs import archive, archived_line, refuse_existing
 
 
 def add_sim_options(p: argparse.ArgumentParser) -> None:
@@ -59,6 +61,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--resume", action="store_true",
                    help="continue a stopped or killed session (--out) where it ended")
     p.add_argument("--operator", default="", help="operator name for the session")
+    from station.inputs.outputs import add_force_option
+
+    add_force_option(p, "session (not with --resume)", record=True)
     p.set_defaults(run=run_collect)
 
     r = subparsers.add_parser(
@@ -150,8 +155,9 @@ class ProgressPrinter:
                        f"after this pose)")
         elif event.kind == EventKind.DEVICE_BACK:
             self._line(event.message)
-        elif event.kind in self.LINES:
-            self._line(f"{event.kind}: {event.message}")
+        elif event.kind in self.LINES:  # "stopped after 16 of 40 poses", not "stopped: stopped"
+            said = event.message.startswith(event.kind)
+            self._line(event.message if said else f"{event.kind}: {event.message}")
         elif event.kind == EventKind.RUN_FINISHED and self._open_line:
             self.stream.write("\n")
             self.stream.flush()
@@ -201,16 +207,20 @@ class ConsoleOperator:
 # -- collect -------------------------------------------------------------------------------
 
 class _Interrupts:
-    """First Ctrl-C (or SIGTERM): stop after the current pose. Second: abort."""
+    """First Ctrl-C (or SIGTERM): stop after the current pose. Second: abort. `exit_code`:
+    128 + the first signal's number (130 for Ctrl-C, as every command exits when
+    interrupted), None when there was none."""
 
     def __init__(self, collector) -> None:
         self.collector = collector
         self.count = 0
+        self.exit_code: int | None = None
         self._previous: dict[int, Any] = {}
 
     def _handler(self, signum, frame) -> None:
         self.count += 1
         if self.count == 1:
+            self.exit_code = 128 + int(signum)
             sys.stderr.write("\nstopping after the current pose (Ctrl-C again to abort)\n")
             sys.stderr.flush()
             self.collector.stop()
@@ -252,6 +262,11 @@ def run_collect(args: argparse.Namespace) -> int:
     if args.resume and not args.out.exists():
         raise StationError(f"{args.out}: no such session to resume")
     check_output_file(args.out, "session")
+    if args.force and args.resume:
+        raise StationError("--force archives an existing session, --resume continues it: "
+                           "give one of them")
+    if not args.resume:
+        refuse_existing([args.out], "session", force=args.force, record=True)
     cell = load_config(args.config) if (args.config or not args.resume) else None
     plan = None
     if args.plan is not None:
@@ -259,6 +274,8 @@ def run_collect(args: argparse.Namespace) -> int:
         plan = read_plan(args.plan, plan_cell.robot)
         if not args.resume:  # a given plan is measured in its order: its cable must clear
             check_plan_clearance(plan, plan_cell.plan_settings(), str(args.plan))
+    if args.force and (moved := archive([args.out])):
+        print(archived_line(moved, f"session {args.out.name}"))
     request = CollectRequest(cell=cell, plan_joints_deg=plan,
                              plan_file=str(args.plan) if args.plan else "", sim=sim,
                              attended=not args.unattended, resume=args.resume,
@@ -268,7 +285,7 @@ def run_collect(args: argparse.Namespace) -> int:
                                       total=len(run.plan)))
         if run.attended:
             run.subscribe(ConsoleOperator(run.collector, virtual_cell))
-        with _Interrupts(run.collector):
+        with _Interrupts(run.collector) as interrupts:
             summary = run.run()
     if summary.stopped and summary.stop_reason != "stop requested":
         raise StationError(f"collection stopped: {summary.stop_reason} (continue with --resume)")
@@ -280,7 +297,8 @@ def run_collect(args: argparse.Namespace) -> int:
     if summary.stopped:
         print(f"stopped before the end of the plan; continue with: station collect --out "
               f"{args.out} --resume{' --sim' if sim is not None else ''}")
-        return 1  # done, but the session is not complete: scripts must not go on to identify
+        # done, but the session is not complete: scripts must not go on to identify
+        return interrupts.exit_code or 1
     return 0
 
 

@@ -50,6 +50,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     action.add_argument("--make-current", type=int, metavar="ID",
                         help="make certificate ID the current calibration of its robot")
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    from station.inputs.outputs import add_force_option
+
+    add_force_option(parser, "--export CSV")
     parser.set_defaults(run=run)
 
 
@@ -90,6 +93,12 @@ def table(rows: list[dict[str, Any]]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.export is not None:
+        from station.inputs.files import check_output_file
+        from station.inputs.outputs import refuse_existing
+
+        check_output_file(args.export, "history CSV")
+        refuse_existing([args.export], "history CSV", force=args.force, record=False)
     with open_registry(args.registry, args.config) as registry:
         if args.show is not None:
             entry = registry.entry(args.show)

@@ -64,12 +64,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "cell's [sim] sensor noise over [collect] n_samples and flange "
                         "resolution)")
     p.add_argument("--out", type=Path, required=True, help="plan CSV to write")
+    from station.inputs.outputs import add_force_option
+
+    add_force_option(p, "plan CSV")
     p.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from station.config.cell import load_config
     from station.inputs.files import check_output_file
+    from station.inputs.outputs import refuse_existing
     from station.plan.design import (
         check_plan_clearance,
         make_plan,
@@ -80,6 +84,7 @@ def run(args: argparse.Namespace) -> int:
     )
 
     check_output_file(args.out, "plan CSV")
+    refuse_existing([args.out], "plan CSV", force=args.force, record=False)
     config = load_config(args.config)
     settings = config.plan_settings(n=args.n, seed=args.seed)
     changes: dict = {"pool_size": args.pool}

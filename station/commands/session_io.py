@@ -10,6 +10,8 @@ from pathlib import Path
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
+    from station.inputs.outputs import add_force_option
+
     imp = subparsers.add_parser(
         "import",
         help="import a RobotCali-layout CSV as a complete session file",
@@ -29,7 +31,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     imp.add_argument("--indicator-model", default="")
     imp.add_argument("--indicator-serial", default="")
     imp.add_argument("--operator", default="")
-    imp.add_argument("--force", action="store_true", help="replace an existing session file")
+    add_force_option(imp, "session file", record=True)
     imp.set_defaults(run=_run_import)
 
     exp = subparsers.add_parser(
@@ -40,7 +42,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     exp.add_argument("session", type=Path, metavar="S.h5")
     exp.add_argument("--out", type=Path, required=True, metavar="CSV")
-    exp.add_argument("--force", action="store_true", help="replace an existing CSV")
+    add_force_option(exp, "CSV")
     exp.set_defaults(run=_run_export)
 
     info = subparsers.add_parser(
@@ -56,9 +58,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def _run_import(args: argparse.Namespace) -> int:
     from station.inputs.files import check_output_file
+    from station.inputs.outputs import archive, archived_line, refuse_existing
+    from station.model.data import read_csv
     from station.session.convert import import_csv
 
     check_output_file(args.out, "session")
+    refuse_existing([args.out], "session", force=args.force, record=True)
+    read_csv(args.csv)  # a bad CSV is refused before an old session is archived
+    moved = archive([args.out]) if args.force else []
     identity = {
         "robot": {
             "model": args.robot_model,
@@ -70,16 +77,20 @@ def _run_import(args: argparse.Namespace) -> int:
         "indicator": {"model": args.indicator_model, "serial": args.indicator_serial},
         "operator": args.operator,
     }
-    n = import_csv(args.csv, args.out, identity, overwrite=args.force)
+    n = import_csv(args.csv, args.out, identity)
+    if moved:
+        print(archived_line(moved, f"session {args.out.name}"))
     print(f"{args.out}: {n} poses imported from {args.csv}")
     return 0
 
 
 def _run_export(args: argparse.Namespace) -> int:
     from station.inputs.files import check_output_file
+    from station.inputs.outputs import refuse_existing
     from station.session.convert import export_csv, is_complete
 
     check_output_file(args.out, "CSV")
+    refuse_existing([args.out], "CSV", force=args.force, record=False)
     complete, stored, planned = is_complete(args.session)
     n = export_csv(args.session, args.out, overwrite=args.force)
     if not complete:

@@ -20,19 +20,41 @@ def registry_location(given: str | None, cell: CellConfig) -> Any:
 
 def certify(session_path: Path, calibration: Any, settings: Any, out: Path, *,
             validation_session: Path | None = None, registry: Any = None,
-            issued: Any = None, overwrite: bool = False, **options: Any) -> Any:
+            issued: Any = None, overwrite: bool = False,
+            calibration_file: Path | None = None, **options: Any) -> Any:
     """The certify step: write the certificate of `calibration` (made from the session with
     `settings`; None: identify now) into `out`, with the validation session's section when
     given, recorded in `registry` (`registry_location`; False: not recorded); the
     `station.certificate.certify.Issued`. `issued`: the issue time (default now);
-    `options`: the rest of `write_certificate`'s (accept_rmse_mm, allow_incomplete).
+    `calibration_file`: the file a front end shows the calibration as (the TUI's), which
+    must still hold it (`check_calibration_file`); `options`: the rest of
+    `write_certificate`'s (accept_rmse_mm, allow_incomplete).
     StationError when it cannot be written."""
     from station.certificate import write_certificate
+
+    if calibration is not None and calibration_file is not None:
+        check_calibration_file(calibration, calibration_file)
 
     written = write_certificate(session_path, calibration, out, settings=settings,
                                 issued=issued, validation_session=validation_session,
                                 overwrite=overwrite, **options)
     return written if registry is False else record_certificate(written, session_path, registry)
+
+
+def check_calibration_file(calibration: Any, path: Path) -> None:
+    """StationError unless the calibration file at `path` (when there is one) holds
+    `calibration`: read as every consumer reads it (an edited file is refused), and the
+    same digest, both named otherwise."""
+    from station.model.calibration import read_calibration
+    from station.model.digest import require_same_calibration
+
+    if not Path(path).exists():
+        return
+    on_file = read_calibration(path)
+    require_same_calibration(
+        on_file.names, calibration.names, used_what=f"{path} holds calibration",
+        certified_what="the calibration identified is",
+        advice="identify again, or certify the file with station certify --cal")
 
 
 def record_certificate(issued: Any, session_path: Path, registry: Any = None) -> Any:

@@ -3,7 +3,9 @@ calibration just identified (the pipeline's certify step, `station.run.pipeline.
 which reruns the identification to prove it reproduces, records the certificate in the
 registry and adds the validation screen's run of this calibration), and show where they
 went. A
-certificate already in the folder is replaced only after the operator says yes.
+certificate already in the folder is archived (moved into its archived/ folder) only
+after the operator says yes; the calibration file shown must still hold the calibration
+(`station.run.certify.check_calibration_file`, as every consumer checks it).
 """
 
 from __future__ import annotations
@@ -90,9 +92,10 @@ class CertificateScreen(Screen):
             from station.tui.screens.confirm import ConfirmScreen
 
             question = ConfirmScreen(
-                "Replace the certificate?",
+                "Write a new certificate?",
                 f"{escape(self.out_dir.name)}/ already holds a certificate.pdf and "
-                f"certificate.json; writing again replaces both (the old ones are gone).")
+                f"certificate.json; writing again moves them into {escape(self.out_dir.name)}"
+                "/archived/ first (a certificate is never overwritten).")
             self.app.push_screen(question, self._replace_answered)
             return
         self._start_writing(overwrite=False)
@@ -128,7 +131,7 @@ class CertificateScreen(Screen):
                                                 *validation_paths(session_path))
             issued = certify(session_path, cal, settings, out_dir, issued=when,
                              registry=registry, validation_session=validation,
-                             overwrite=overwrite)
+                             overwrite=overwrite, calibration_file=state.calibration_path)
         except (StationError, Exception) as exc:
             self.app.call_from_thread(self._failed, str(exc))
             return
@@ -166,6 +169,9 @@ class CertificateScreen(Screen):
             f"             {escape(issued.pdf_path.name)}  (the certificate to print or send)",
             f"             {escape(issued.json_path.name)}  (the same, machine-readable)",
         ]
+        if issued.archived:
+            lines.append(f"[b]Archived[/b]     the certificate it replaces: "
+                         f"{escape(str(issued.archived[0][1].parent))}/")
         self.query_one("#cert-result", Static).update("\n".join(lines))
         self.next_step("print or send the PDF. station verify checks the JSON against the "
                        "session. Ctrl+Q quits")
