@@ -132,16 +132,16 @@ def check_made_from(cal: Calibration, data: PoseData, where: str) -> None:
     stored per-pose residuals (after) on them. (The residuals before are not checked: with
     outliers, `calibrate` computes them with the anchor fitted before the outliers were
     excluded, which the calibration JSON does not keep.)"""
-    if cal.source_sha256 and data.source_sha256 and cal.source_sha256 != data.source_sha256:
-        raise StationError(
-            f"{where}: the calibration was identified from another file (SHA-256 "
-            f"{cal.source_sha256[:12]}), not from this session ({data.source_sha256[:12]}); "
-            "certify it with the session it was made from")
     if cal.n_poses != data.n_poses:
         raise StationError(
             f"{where}: the calibration was made from {cal.n_poses} poses, "
             f"the session has {data.n_poses}"
         )
+    if cal.source_sha256 and data.source_sha256 and cal.source_sha256 != data.source_sha256:
+        raise StationError(
+            f"{where}: the calibration was identified from another file (SHA-256 "
+            f"{cal.source_sha256[:12]}), not from this session ({data.source_sha256[:12]}); "
+            "certify it with the session it was made from")
     if cal.model == "cartesian" and data.cartesian_mm is None:
         raise StationError(f"{where}: cartesian calibration, but the session has no x,y,z")
     data = apply_recorded(data, cal.extra.get("drift"))  # its residuals are after the drift

@@ -408,7 +408,7 @@ def test_calibration_of_other_poses_is_refused(
     cal = work / "cal.json"
     assert_one_line_error(
         cli(capsys, "certify", imported, "--cal", cal, "--cv", "2", "--out", tmp_path / "x"),
-        "not made from this session's poses")
+        "identified from another file")
 
 
 def test_calibration_that_does_not_reproduce_is_refused(rich, cal_json, tmp_path, capsys):
@@ -425,17 +425,18 @@ def test_api_issue_has_a_stable_id_and_a_fail_verdict(rich, tmp_path):
     a = write_certificate(rich, None, tmp_path / "a", settings=FAST_SETTINGS, issued=issued,
                           accept_rmse_mm=0.01)
     assert a.verdict == "FAIL" and a.json_path.is_file() and a.pdf_path.is_file()
-    # the id depends on the session's bytes, the settings, the threshold and the date only
-    session_sha = a.certificate["provenance"]["session_sha256"]
-    assert a.certificate_id == certificate_id(session_sha, FAST_SETTINGS, "2026-05-09", 0.01)
+    # the id derives from the content and the date (issue 24)
+    assert a.certificate_id == certificate_id(a.certificate, "2026-05-09")
     assert a.certificate["issued_utc"] == "2026-05-09T12:00:00Z"
     assert "cv_rmse" in a.certificate["acceptance"]["failed"]
     text = pdf_text(a.pdf_path)
     assert "FAIL" in text and "threshold 0.0100 mm" in text and "cv_rmse: FAILED" in text
-    # another certificate into the same directory is refused unless asked for
-    with pytest.raises(StationError, match="already holds certificate " + a.certificate_id):
-        write_certificate(rich, None, tmp_path / "a", settings=FAST_SETTINGS, issued=issued,
-                          accept_rmse_mm=0.02)
+    # another certificate into the same directory is refused unless asked for, and so is
+    # the same one again: a certificate is never replaced (issue 24)
+    for threshold in (0.02, 0.01):
+        with pytest.raises(StationError, match="already holds certificate " + a.certificate_id):
+            write_certificate(rich, None, tmp_path / "a", settings=FAST_SETTINGS,
+                              issued=issued, accept_rmse_mm=threshold)
 
 
 def test_incomplete_session_needs_the_flag(rich, tmp_path, capsys):

@@ -6,6 +6,7 @@ two writers at once, and a failure to record being reported."""
 from __future__ import annotations
 
 import csv
+import os
 import signal
 import subprocess
 import sys
@@ -132,6 +133,49 @@ def test_make_current_chooses_the_calibration(registry_url, capsys):
     assert code == 0 and "current calibration of robot robot-a" in out
     code, _, err = cli(capsys, "history", "--registry", registry_url, "--make-current", "99")
     assert code == 2 and "no entry 99" in err
+
+
+def test_history_marks_the_latest_pass_and_the_next_pass_ends_a_rollback(registry_url,
+                                                                        capsys):
+    """Issue 24: the latest PASS certificate is current unless --make-current chose another
+    after it; `history` marks it; a FAIL or INCOMPLETE one is current only when chosen."""
+    from tests.system.registry.registry_writer import entry, files
+
+    verdicts = ["PASS", "INCOMPLETE", "PASS", "FAIL"]
+    with Registry.open(resolve(registry_url)) as registry:
+        for k, verdict in enumerate(verdicts):
+            registry.record({**entry("b", k), "verdict": verdict}, files(k))
+        registry.record({**entry("c", 0), "verdict": "FAIL"}, files(0))
+        assert [e["current"] for e in registry.entries("robot-b")] == [False, False, True, False]
+        assert registry.current("robot-c") is None  # only a FAIL: nothing is current
+        assert registry.entry(3)["current"] and not registry.entry(4)["current"]
+    code, listed, _ = cli(capsys, "history", "--registry", registry_url, "--robot", "robot-b")
+    assert code == 0
+    marked = [line.split()[0] for line in listed.splitlines() if " PASS *" in line]
+    assert marked == ["3"], listed
+    with Registry.open(resolve(registry_url)) as registry:
+        registry.make_current(2)  # a rollback may choose an INCOMPLETE one
+        assert [e["current"] for e in registry.entries("robot-b")] == [False, True, False, False]
+        registry.record({**entry("b", 9), "verdict": "FAIL"}, files(9))
+        assert registry.current("robot-b")["id"] == 2  # a FAIL does not end the choice
+        newest = registry.record({**entry("b", 10), "verdict": "PASS"}, files(10))
+        assert registry.current("robot-b")["id"] == newest  # a new PASS does
+        assert [e["id"] for e in registry.entries("robot-b") if e["current"]] == [newest]
+
+
+def test_a_registry_folder_that_does_not_exist_is_refused_unless_default(tmp_path):
+    from tests.cli import assert_clean_error, station
+
+    missing = tmp_path / "no" / "such" / "reg.sqlite"
+    result = station("history", "--registry", missing)
+    assert_clean_error(result, str(missing.parent), "does not exist")
+    assert not missing.parent.exists()
+    env = {k: v for k, v in os.environ.items() if k != "STATION_REGISTRY"}
+    env["XDG_DATA_HOME"] = str(tmp_path / "xdg")  # the default location: created
+    result = station("history", env=env)
+    assert result.returncode == 0, result.stderr
+    assert (tmp_path / "xdg" / "station" / "registry.sqlite").is_file()
+    assert "(no entries)" in result.stdout
 
 
 def test_writer_killed_inside_its_transaction_leaves_no_half_entry(registry_url):

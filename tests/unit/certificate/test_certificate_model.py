@@ -21,6 +21,7 @@ from station.certificate.model import (
     build_certificate,
     certificate_id,
     content_digest,
+    legacy_certificate_id,
     settings_from_json,
     settings_json,
 )
@@ -150,15 +151,37 @@ def test_no_negative_zero_and_none():
 # ----------------------------------------------------------------- id and digest
 
 
-def test_certificate_id_is_stable_and_unique():
-    a = certificate_id(SHA, FAST, "2026-05-09", 0.3)
+def test_legacy_certificate_id_is_the_rule_old_certificates_were_issued_with():
+    a = legacy_certificate_id(SHA, FAST, "2026-05-09", 0.3)
     assert re.fullmatch(r"SC-20260509-[0-9A-F]{10}", a)
-    assert certificate_id(SHA, FAST, "2026-05-09", 0.3) == a
-    assert certificate_id("cd" * 32, FAST, "2026-05-09", 0.3) != a
+    assert legacy_certificate_id(SHA, FAST, "2026-05-09", 0.3) == a
+    assert legacy_certificate_id("cd" * 32, FAST, "2026-05-09", 0.3) != a
     lm = Settings(method="lm", model="cartesian", cv_folds=2)
-    assert certificate_id(SHA, lm, "2026-05-09", 0.3) != a
-    assert certificate_id(SHA, FAST, "2026-05-10", 0.3) != a
-    assert certificate_id(SHA, FAST, "2026-05-09", 0.25) != a
+    assert legacy_certificate_id(SHA, lm, "2026-05-09", 0.3) != a
+    assert legacy_certificate_id(SHA, FAST, "2026-05-10", 0.3) != a
+    assert legacy_certificate_id(SHA, FAST, "2026-05-09", 0.25) != a
+
+
+def test_certificate_id_derives_from_the_content(cert):
+    """Issue 24: two certificates that say anything different never share an id (the
+    INCOMPLETE one and the later PASS one of a session did); the same content issued
+    again the same day has the same id, whatever the time of day or the software."""
+    a = cert["certificate_id"]
+    assert re.fullmatch(r"SC-20260509-[0-9A-F]{10}", a)
+    assert cert["certificate_id_rule"] == "content"
+    assert certificate_id(cert, "2026-05-09") == a
+    same = copy.deepcopy(cert)
+    same.update(issued_utc="2026-05-09T23:59:59Z", software={"station": "9.9"},
+                station_version="9.9")
+    same["calibration"].update(file="calibration.json", file_sha256="0" * 64)
+    assert certificate_id(same, "2026-05-09") == a
+    assert certificate_id(cert, "2026-05-10") != a
+    for change in ({"validation": {"n_poses": 30}},
+                   {"identity": {**cert["identity"], "operator": "Someone Else"}},
+                   {"calibration": {**cert["calibration"], "digest": "cd" * 32}},
+                   {"acceptance": {**cert["acceptance"], "verdict": "PASS"}},
+                   {"provenance": {**cert["provenance"], "session_sha256": "cd" * 32}}):
+        assert certificate_id({**cert, **change}, "2026-05-09") != a, change
 
 
 def test_digest_covers_everything_but_itself(cert):
@@ -203,7 +226,7 @@ def test_identity_and_provenance(cert, session):
     assert [o["row"] for o in prov["outliers"]] == [OUTLIER_ROW]
     assert prov["outliers"][0]["plan_index"] == OUTLIER_ROW
     assert prov["outliers"][0]["residual_mm"] < -3.0  # predicted - measured, measured +4 mm
-    assert cert["certificate_id"] == certificate_id(SHA, FAST, "2026-05-09", 0.3)
+    assert cert["certificate_id"] == certificate_id(cert, "2026-05-09")
     assert cert["issued_utc"] == "2026-05-09T07:35:25Z"
 
 

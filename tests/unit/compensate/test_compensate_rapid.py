@@ -177,3 +177,31 @@ def test_targets_outside_the_envelope_are_compensated_and_flagged(tmp_path):
     rows = list(csv.DictReader(io.StringIO(csv_text(result))))
     assert [r["in_envelope"] for r in rows] == ["true", "false"]
     assert [p[1] for p in result.problems] == ["outside_envelope"]
+
+
+def test_a_target_that_was_not_compensated_is_not_called_compensated(tmp_path):
+    """Issue 24: "outside the envelope (compensated, but ...)" was said of targets that were
+    not compensated (here: beyond axis 1's limit)."""
+    from station.model.envelope import Envelope
+
+    training = np.concatenate([np.array([[0, 0, 0, 0, 30, 0]], float) + d
+                               for d in np.linspace(-3, 3, 7)])
+    calibration = truth_calibration(seed=2, envelope=Envelope.from_joints(training))
+    path = tmp_path / "t.csv"
+    path.write_text("name,q1,q2,q3,q4,q5,q6\nfar,170,0,0,0,30,0\nnear,40,10,0,0,30,0\n",
+                    encoding="utf-8")
+    result = compensate(calibration, read_targets(path), Tool.flange())
+    assert result.compensated.tolist() == [False, True]
+    said = {(row, status): text for row, status, text in result.problems}
+    assert "not compensated" in said[(0, "outside_envelope")]
+    assert "compensated, but" in said[(1, "outside_envelope")]
+
+
+def test_a_tool_beyond_the_robots_reach_is_refused():
+    from station.errors import StationError
+
+    hook = np.zeros(3)
+    tool = parse_tool("0,0,150", hook, ROBOT.tool0_rz_rad, ROBOT.reach_mm)
+    assert tool.position_mm.tolist() == [0.0, 0.0, 150.0]
+    with pytest.raises(StationError, match=r"--tool '0,0,1e9'.*beyond the robot's reach"):
+        parse_tool("0,0,1e9", hook, ROBOT.tool0_rz_rad, ROBOT.reach_mm)

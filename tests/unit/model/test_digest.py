@@ -7,10 +7,13 @@ import pytest
 
 from station.errors import StationError
 from station.model.digest import (
+    DIGEST_VERSION,
     calibration_digest,
+    check_digest,
     check_same_robot,
     digest_matches,
     known_serial,
+    require_same_calibration,
     with_digest,
 )
 
@@ -30,6 +33,49 @@ def test_digest_changes_with_any_value_and_survives_reindenting():
     reread["values"][1] = 0.2000001
     assert digest_matches(reread) is False
     assert digest_matches({"values": []}) is None
+
+
+def test_version_2_digest_leaves_out_run_time_station_version_and_provenance():
+    doc = {"digest_version": DIGEST_VERSION, "values": [0.1], "source_sha256": "ab" * 32,
+           "elapsed_s": 1.5, "station_version": "0.1.0",
+           "provenance": {"host": "a", "identified_utc": "2026-12-21T10:00:00Z"}}
+    first = calibration_digest(doc)
+    later = {**doc, "elapsed_s": 7.25, "station_version": "0.2.0",
+             "provenance": {"host": "b", "identified_utc": "2027-01-01T00:00:00Z"}}
+    assert calibration_digest(later) == first
+    for key, value in (("values", [0.1000001]), ("source_sha256", "cd" * 32),
+                       ("settings", {"model": "joints"})):
+        assert calibration_digest({**doc, key: value}) != first, key
+    # a version 1 file (before issue 24) covers everything but the digest, its run time too
+    old = {k: v for k, v in doc.items() if k != "digest_version"}
+    assert calibration_digest({**old, "elapsed_s": 7.25}) != calibration_digest(old)
+    with pytest.raises(StationError, match="digest_version 3"):
+        calibration_digest({**doc, "digest_version": 3})
+
+
+def test_check_digest_refuses_an_edit_and_warns_without_one():
+    doc = with_digest({"digest_version": DIGEST_VERSION, "values": [0.1]})
+    assert check_digest(doc, "CAL.json").digest == doc["digest"]
+    assert check_digest(doc, "CAL.json").warning == ""
+    with pytest.raises(StationError, match=r"CAL.json: .*does not match its digest "
+                       + doc["digest"][:12]):
+        check_digest({**doc, "values": [0.2]}, "CAL.json")
+    bare = {k: v for k, v in doc.items() if k != "digest"}
+    found = check_digest(bare, "CAL.json")
+    assert not found.stored and found.digest == doc["digest"]
+    assert found.warning.startswith("warning: CAL.json has no digest") and "\n" not in found.warning
+
+
+def test_require_same_calibration_names_both_digests():
+    a, b = "a" * 64, "b" * 64
+    require_same_calibration(a, (a, "c" * 64), used_what="V.h5 applied calibration",
+                             certified_what="the certified one is", advice="x")
+    require_same_calibration(("c" * 64, a), a, used_what="u", certified_what="c", advice="x")
+    with pytest.raises(StationError) as found:
+        require_same_calibration(a, b, used_what="V.h5 applied calibration",
+                                 certified_what="the certified one is", advice="validate it")
+    assert str(found.value) == ("V.h5 applied calibration aaaaaaaaaaaa, but the certified one "
+                                "is bbbbbbbbbbbb; validate it")
 
 
 def test_check_same_robot_refuses_another_serial():

@@ -72,6 +72,7 @@ def test_a_calibration_records_its_envelope_in_cal_json(tmp_path, robotcali_csv)
     from station.datafiles.poses import load_poses
     from station.identify.calibrate import Settings, calibrate
     from station.model.calibration import read_calibration
+    from station.model.digest import with_digest
 
     data = load_poses(robotcali_csv)
     cal = calibrate(data, Settings(method="lm", cv_folds=0))
@@ -83,5 +84,8 @@ def test_a_calibration_records_its_envelope_in_cal_json(tmp_path, robotcali_csv)
     assert again.envelope is not None and again.envelope.contains(data.joints_deg).all()
     doc["envelope"]["radius"] = "wide"
     path.write_text(json.dumps(doc))
+    with pytest.raises(StationError, match="cal.json: the calibration's content does not match"):
+        read_calibration(path)  # an edited file is refused by its digest first (issue 24)
+    path.write_text(json.dumps(with_digest(doc)))  # edited and digested anew: the check itself
     with pytest.raises(StationError, match="cal.json: envelope record is malformed"):
         read_calibration(path)
