@@ -142,3 +142,80 @@ def test_drift_fault_lengthens_the_links_slowly():
     q = np.array([[10.0, 20.0, -10.0, 30.0, 40.0, 0.0]])
     assert drift.length_mm(q, 0)[0] == pytest.approx(truth.length_mm(q)[0])
     assert abs(drift.length_mm(q, 9)[0] - truth.length_mm(q)[0]) > 0.05
+
+
+def certified(registry, cal_path, serial: str = "virtual-0") -> int:
+    """Record `cal_path` as the robot's PASS certificate (its calibration.json), as certify
+    would; the entry's id."""
+    from station.model.calibration import read_calibration
+    from station.model.digest import sha256_file
+
+    cal = read_calibration(cal_path)
+    entry = {"kind": "certificate", "recorded_utc": "2026-12-15T08:00:00Z",
+             "measured_utc": "2026-12-15T07:00:00Z", "robot_serial": serial,
+             "controller": "virtual IRC5", "method": cal.method, "model": cal.model,
+             "verdict": "PASS", "rmse_mm": CV_RMSE_MM, "max_mm": 0.03, "threshold_mm": 0.3,
+             "certificate_id": "SC-20261215-0123456789", "calibration_digest": cal.digest,
+             "station_version": "test", "detail": {}}
+    files = [{"name": "calibration.json", "path": str(cal_path.resolve()),
+              "sha256": sha256_file(cal_path), "size_bytes": cal_path.stat().st_size}]
+    with Registry.open(resolve(str(registry))) as reg:
+        return reg.record(entry, files)
+
+
+def test_check_refuses_an_edited_or_another_calibration_before_the_cell_starts(tmp_path,
+                                                                               capsys):
+    """Issue 24: `check --cal EDITED.json` ran and recorded a verdict under the original
+    digest; a calibration other than the robot's current one is refused too."""
+    registry, cal = tmp_path / "h.sqlite", tmp_path / "cal.json"
+    truth_calibration().write(cal)
+    certified(registry, cal)
+    doc = json.loads(cal.read_text())
+    doc["values"][0] += 0.01
+    edited = tmp_path / "edited.json"
+    edited.write_text(json.dumps(doc))
+    code, _, err = cli(capsys, "check", *SIM, "--cal", edited, "--out", tmp_path / "e.json",
+                       "--registry", registry)
+    assert code == 2 and "does not match its digest" in err, err
+    other = truth_calibration()
+    other.values[0] += 0.01
+    other.write(tmp_path / "other.json")
+    code, _, err = cli(capsys, "check", *SIM, "--cal", tmp_path / "other.json", "--out",
+                       tmp_path / "o.json", "--registry", registry)
+    assert code == 2 and other.content_digest[:12] in err and doc["digest"][:12] in err, err
+    assert "registry entry 1" in err and len(err.strip().splitlines()) == 1
+    assert not list(tmp_path.glob("[eo].*"))  # no CHECK.json, no session
+    with Registry.open(resolve(str(registry))) as reg:
+        assert [e["kind"] for e in reg.entries()] == ["certificate"]  # nothing recorded
+
+
+def test_check_says_which_entry_it_used(tmp_path, capsys):
+    registry, cal = tmp_path / "h.sqlite", tmp_path / "cal.json"
+    truth_calibration().write(cal)
+    entry = certified(registry, cal)
+    code, out, err = cli(capsys, "check", "--sim", "--seed", "0", "--time-scale", "0.01",
+                         "--n", "3", "--out", tmp_path / "c.json", "--registry", registry)
+    assert code == 0, err
+    assert (f"check: calibration of registry entry {entry} (SC-20261215-0123456789, "
+            "recorded 2026-12-15T08:00:00Z), the current calibration of robot virtual-0") in out
+    assert json.loads((tmp_path / "c.json").read_text())["registry_current_entry"] == entry
+
+
+def test_read_only_output_folder_is_refused_before_the_cell_starts(tmp_path):
+    """Issue 24: with a read-only --out folder, check and validate started the cell and
+    failed in HDF5 ("Unable to synchronously create file")."""
+    from tests.cli import assert_clean_error
+    from tests.readonly import station_read_only
+
+    cal = tmp_path / "cal.json"
+    truth_calibration().write(cal)
+    out = tmp_path / "out"
+    out.mkdir()
+    for command in (("check", *SIM, "--cal", cal, "--out", out / "c.json", "--registry",
+                     tmp_path / "h.sqlite"),
+                    ("validate", cal, "--sim", "--time-scale", "0.01", "--n", "3", "--out",
+                     out / "V.json")):
+        result = station_read_only(out, *command)
+        assert_clean_error(result, str(out), "not writable")
+        assert list(out.iterdir()) == [], command  # no session was started
+        assert "cell" not in result.stdout  # nothing was planned or measured

@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 from station.cli import main
+from station.model.digest import with_digest
 from tests.cli import assert_clean_error, station
 from tests.compensation import write_truth_calibration
 
@@ -111,8 +112,8 @@ def test_a_calibration_of_another_robot_is_refused(tmp_path, cal, capsys):
                         "--robot", "irb140")
     assert code == 2 and "a calibration of robot 'irb120' (ABB IRB 120), not of 'irb140'" in err
     doc = json.loads(cal.read_text())
-    doc["robot"] = "irb140"
-    other = _write(tmp_path / "other.json", json.dumps(doc))
+    doc["robot"] = "irb140"  # a digest that matches: a file as another station wrote it
+    other = _write(tmp_path / "other.json", json.dumps(with_digest(doc)))
     result = station("compensate", other, targets, "--out", tmp_path / "o")
     assert_clean_error(result, "unknown robot 'irb140'")
     code, _, err = _run(capsys, "compensate", cal, targets, "--out", tmp_path / "o",
@@ -130,7 +131,7 @@ def test_an_edited_calibration_and_an_existing_output_are_refused(tmp_path, cal,
     doc["values"][0] += 0.1
     edited = _write(tmp_path / "edited.json", json.dumps(doc))
     code, _, err = _run(capsys, "compensate", edited, targets, "--out", tmp_path / "o")
-    assert code == 2 and "stored digest does not match" in err
+    assert code == 2 and "does not match its digest" in err
     (tmp_path / "o").mkdir()
     (tmp_path / "o" / "keep.txt").write_text("mine")
     code, _, err = _run(capsys, "compensate", cal, targets, "--out", tmp_path / "o")
@@ -139,3 +140,41 @@ def test_an_edited_calibration_and_an_existing_output_are_refused(tmp_path, cal,
     code, _, err = _run(capsys, "compensate", cal, targets, "--out", tmp_path / "o2",
                         "--tool", "1,2")
     assert code == 2 and "--tool '1,2': expected 3 or 7" in err
+
+
+def test_a_calibration_without_digest_is_one_warning_line(tmp_path, cal):
+    """Issue 24: without its digest key, compensate exited 0 with the only trace in
+    compensation.json; now one line says so (and the file records it)."""
+    targets = _write(tmp_path / "t.csv", JOINTS)
+    doc = json.loads(cal.read_text())
+    del doc["digest"]
+    bare = _write(tmp_path / "bare.json", json.dumps(doc))
+    result = station("compensate", bare, targets, "--out", tmp_path / "o")
+    assert result.returncode == 0, result.stderr
+    lines = result.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"warning: {bare} has no digest"), lines
+    summary = json.loads((tmp_path / "o" / "compensation.json").read_text())
+    assert summary["calibration"]["digest_stored"] is False
+    assert summary["calibration"]["digest"] == json.loads(cal.read_text())["digest"]
+
+
+def test_force_replaces_the_compensation_files_and_keeps_the_rest(tmp_path, cal, capsys):
+    targets = _write(tmp_path / "t.csv", JOINTS)
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "keep.txt").write_text("mine")
+    (out / "Compensated.mod").write_text("old")
+    code, _, err = _run(capsys, "compensate", cal, targets, "--out", out, "--force")
+    assert code == 0, err
+    assert sorted(p.name for p in out.iterdir()) == [
+        "Compensated.mod", "compensated.csv", "compensation.json", "keep.txt"]
+    assert (out / "keep.txt").read_text() == "mine"
+    assert "CONST jointtarget" in (out / "Compensated.mod").read_text()
+
+
+def test_a_tool_beyond_the_robots_reach_is_bad_input(tmp_path, cal):
+    """Issue 24: --tool 0,0,1e9 was accepted and ended 'not_converged ... 2109641 mm left'."""
+    targets = _write(tmp_path / "t.csv", JOINTS)
+    result = station("compensate", cal, targets, "--out", tmp_path / "o", "--tool", "0,0,1e9")
+    assert_clean_error(result, "--tool '0,0,1e9'", "beyond the robot's reach (1004 mm)")
+    assert not (tmp_path / "o").exists()

@@ -142,8 +142,8 @@ def test_evaluate_flags_poses_just_inside_and_just_outside_the_envelope(
     assert "inside 4: calibrated RMSE" in warning[0]
     for pose in evaluation["poses"]:
         assert set(pose) >= {"nominal_mm", "calibrated_mm", "inside_envelope"}
-    # all training poses are inside: no warning
-    result = station("evaluate", path, robotcali_csv, "--out", out)
+    # all training poses are inside: no warning (an existing EVAL.json: --force replaces it)
+    result = station("evaluate", path, robotcali_csv, "--out", out, "--force")
     assert result.returncode == 0 and "outside the calibration" not in result.stderr
     assert json.loads(out.read_text())["outside_envelope"] == 0
 

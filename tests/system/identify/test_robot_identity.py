@@ -71,5 +71,5 @@ def test_evaluate_same_robot_and_csv(cal, tmp_path):
     out = tmp_path / "eval.json"
     assert cli("evaluate", cal, same, "--out", out)[0] == 0
     assert json.loads(out.read_text())["robot_check"]["same_robot"] is True
-    assert cli("evaluate", cal, TEST10, "--out", out)[0] == 0  # CSV: no serial
+    assert cli("evaluate", cal, TEST10, "--out", out, "--force")[0] == 0  # CSV: no serial
     assert json.loads(out.read_text())["robot_check"]["same_robot"] is None
