@@ -77,8 +77,11 @@ def test_ctrl_c_stops_after_the_current_pose_and_resume_finishes(tmp_path, plan_
     time.sleep(0.5)
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=60)
-    assert proc.returncode == 1, stderr[-2000:]  # done, but the session is not complete
+    # interrupted (130, as the README's exit table says): the session is kept, not complete
+    assert proc.returncode == 130, stderr[-2000:]
     assert "stopping after the current pose" in stderr
+    stopped = [line for line in stderr.splitlines() if "stopped after" in line]
+    assert stopped and "stopped: stopped" not in stderr, stopped
     assert "--resume" in stdout
     partial = read_session(out)
     assert not partial.complete and 0 < partial.n_poses < N_POSES

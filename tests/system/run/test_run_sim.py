@@ -24,10 +24,10 @@ def test_run_sim_calibrates_the_virtual_cell_to_its_truth(tmp_path):
     out = tmp_path / "run"
     proc = subprocess.run(
         [sys.executable, "-m", "station.cli", "run", "--sim", "--seed", "11",
-         "--time-scale", "0.01", "--validate", "3", "--out", str(out)],
+         "--time-scale", "0.01", "--validate", "3", "--operator", "test", "--out", str(out)],
         cwd=ROOT, capture_output=True, text=True, timeout=240,
     )
-    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert proc.returncode == 0, proc.stderr[-3000:]  # issue 24: a PASS certificate is exit 0
     summary = json.loads((out / "run-summary.json").read_text())
     assert summary["collect"]["accepted"] == 120
     assert summary["collect"]["skipped"] == 0
@@ -82,13 +82,12 @@ def test_run_sim_calibrates_the_virtual_cell_to_its_truth(tmp_path):
     assert section["compensated"]["rmse_mm"] == validation["compensated"]["rmse_mm"]
     assert section["session_sha256"] == validation["session_sha256"]
     assert len(section["errors_mm"]["compensated"]) == 3
-    # every measured rule holds (MAP parameters within 5 prior sigmas, CV RMSE, validation);
-    # sim.toml names no operator, so the verdict is INCOMPLETE for that alone
+    # every rule holds (MAP parameters within 5 prior sigmas, CV RMSE, validation, and the
+    # identity: sim.toml's serials and controller, --operator): PASS, printed as certify does
     acc = cert["acceptance"]
-    assert acc["failed"] == [] and acc["incomplete"] == ["identity"], acc
-    assert acc["verdict"] == "INCOMPLETE"
-    assert next(r for r in acc["rules"] if r["id"] == "identity")["detail"] == \
-        "not recorded: operator"
+    assert acc["failed"] == [] and acc["incomplete"] == [], acc
+    assert acc["verdict"] == "PASS" and cert["identity"]["operator"] == "test"
+    assert f"certificate {cert['certificate_id']}: PASS (cross-validated RMSE" in proc.stdout
     verify = subprocess.run(
         [sys.executable, "-m", "station.cli", "verify", str(out / "certificate.json"),
          str(out / "session.h5"), "--validation", str(out / "validation.h5")],
@@ -113,10 +112,34 @@ def assert_command_line_steps_make_the_runs_figures(out, tmp_path, seed: int) ->
     runs = json.loads((out / "calibration-cartesian.json").read_text())
     for key in ("settings", "metrics", "parameters", "values", "residuals_mm", "prior"):
         assert ours[key] == runs[key], key
+    assert ours["digest"] == runs["digest"]  # issue 24: the digest does not change with the clock
     assert main(["certify", str(session), "--seed", str(seed), "--validation",
-                 str(out / "validation.h5"), "--out", str(tmp_path / "cert")]) == 1  # INCOMPLETE
+                 str(out / "validation.h5"), "--out", str(tmp_path / "cert")]) == 0  # PASS
     ours = json.loads((tmp_path / "cert" / "certificate.json").read_text())
     runs = json.loads((out / "certificate.json").read_text())
+    assert ours["calibration"]["digest"] == runs["calibration"]["digest"] == runs_digest(out)
+    if ours["date"] == runs["date"]:  # the same content on the same day: the same id
+        assert ours["certificate_id"] == runs["certificate_id"]
     for key in ("identity", "provenance", "method", "results", "acceptance", "uncertainty",
                 "envelope", "robustness", "validation"):
         assert ours[key] == runs[key], key
+
+
+def runs_digest(out) -> str:
+    return json.loads((out / "calibration-cartesian.json").read_text())["digest"]
+
+
+def test_run_without_operator_is_incomplete_and_exits_1(tmp_path):
+    """Issue 24: `station run --sim` ended INCOMPLETE ("not recorded: operator") and exited
+    0 without printing the verdict; without --operator it now says so and exits 1."""
+    out = tmp_path / "run"
+    proc = subprocess.run(
+        [sys.executable, "-m", "station.cli", "run", "--sim", "--seed", "2", "--n", "30",
+         "--truth-poses", "20", "--time-scale", "0.01", "--out", str(out)],
+        cwd=ROOT, capture_output=True, text=True, timeout=240,
+    )
+    assert proc.returncode == 1, proc.stderr[-3000:]
+    cert = json.loads((out / "certificate.json").read_text())
+    assert f"certificate {cert['certificate_id']}: INCOMPLETE" in proc.stdout
+    assert "identity    missing not recorded: operator" in proc.stdout
+    assert "INCOMPLETE: identity: not recorded: operator; validation: no validation" in proc.stdout

@@ -118,6 +118,14 @@ async def _whole_flow_120_poses(tmp_path):
 
     with Registry.open(resolve(None)) as registry:
         assert registry.entry(issued.registry_id)["certificate_id"] == issued.certificate_id
+    # issue 24: the TUI's calibration is the CLI's, digest for digest (identify twice from
+    # the command line, once from the TUI), and the certificate names that digest
+    from station.cli import main
+
+    for name in ("cli-1.json", "cli-2.json"):
+        assert main(["identify", str(session_path), "--out", str(tmp_path / name)]) == 0
+        assert json.loads((tmp_path / name).read_text())["digest"] == cal["digest"]
+    assert cert["calibration"]["digest"] == cal["digest"]
 
 
 def test_indicator_pulled_mid_collection(tmp_path):
