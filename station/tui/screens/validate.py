@@ -137,6 +137,9 @@ class ValidationScreen(Screen):
             request = ValidationRequest(calibration=state.calibration_path, cell=config,
                                         sim=sim, n_poses=n)
             prepared = prepare_validation(request)
+            if prepared.warning:  # a calibration without a digest, as the CLI warns
+                app.call_from_thread(self.notify, prepared.warning, severity="warning",
+                                     timeout=10)
             identity = cell_identity(config, config.register_map(), controller_url=config.rws.url)
             if state.operator:
                 identity["operator"] = state.operator

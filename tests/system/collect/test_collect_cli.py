@@ -126,8 +126,9 @@ def test_killed_at_a_random_moment_then_resumed_has_every_pose_exactly_once(tmp_
         (["collect", "--plan", "p.csv", "--out", "x.h5", "--config", "nope.toml"],
          "no such cell configuration"),
         (["collect", "--plan", "p.csv", "--out", "x.h5"], "needs --config"),
-        (["plan", "--n", "5", "--out", "p.csv"], "more poses than"),
-        (["plan", "--anchor", "1,2", "--out", "p.csv"], "3 comma-separated"),
+        # (a new plan CSV: p.csv exists, and a derived file is replaced with --force only)
+        (["plan", "--n", "5", "--out", "new.csv"], "more poses than"),
+        (["plan", "--anchor", "1,2", "--out", "new.csv"], "3 comma-separated"),
         (["sim", "serve", "--faults", "egm_loss=3"], "probability"),
     ],
 )

@@ -161,9 +161,10 @@ def _numbers_agree(a: object, b: object, where: str = "") -> None:
     if isinstance(a, dict):
         assert isinstance(b, dict) and a.keys() == b.keys(), where
         for key in a:
-            # the robot's identity and the digest come from the file: a CSV records none
+            # the robot's identity and the digest come from the file: a CSV records none; a
+            # CSV and its session are two files (source_sha256), read at two times
             if "elapsed" not in key and key not in ("source", "robot_serial", "controller",
-                                                    "digest"):
+                                                    "digest", "source_sha256", "provenance"):
                 _numbers_agree(a[key], b[key], f"{where}.{key}")
     elif isinstance(a, list):
         assert isinstance(b, list) and len(a) == len(b), where

@@ -45,7 +45,7 @@ def test_station_identify_takes_the_hook_from_the_session_and_says_so(tmp_path):
     assert json.loads(out.read_text())["settings"]["hook_mm"] == list(CELL_HOOK_MM)
     assert json.loads(out.read_text())["settings"]["geometry_sigma"] == CELL_SIGMA_MM
     given = station("identify", RECORDINGS / "sim_irb120_seed0.h5", "--method", "lm", "--cv",
-                    "0", "--hook", "0,0,0", "--anchor-sigma", "3", "--out", out)
+                    "0", "--hook", "0,0,0", "--anchor-sigma", "3", "--out", out, "--force")
     assert given.returncode == 0, given.stderr
     assert "hook 0, 0, 0 mm (--hook)" in given.stdout
     # --anchor-sigma overrides the cell's anchor sigma only
