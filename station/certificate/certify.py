@@ -200,24 +200,8 @@ def write_certificate(
             raise StationError("a certificate needs cross-validated figures: use --cv 2 or more")
         calibration = calibrate(data, settings)
     else:
-        from station.model.digest import check_same_robot
-
-        check_made_from(calibration, data, str(session_path))
-        same = check_same_robot(calibration.robot_serial,
-                                (session.identity.get("robot") or {}).get("serial"),
-                                other_robot=True)["same_robot"]
-        if same is False:
-            raise StationError(
-                f"{session_path}: the calibration names robot serial "
-                f"{calibration.robot_serial!r}, the session another; certify the calibration "
-                "with the session it was made from")
         settings = settings or settings_for(calibration, 10, 0)
-        check_settings_match(calibration, settings)
-        if calibration.cv_residuals_mm is None:
-            raise StationError(
-                "the calibration has no cross-validated figures; the verdict needs them "
-                "(identify with --cv 2 or more)"
-            )
+        check_given(calibration, settings, session, data, session_path)
     names = calibration.names if given else ()  # before stamping: the digests of its file
     stamp_identity(calibration, session, file.sha256)
     if validation_session is not None:
@@ -229,11 +213,44 @@ def write_certificate(
     if given and check_reproducible:
         _check_reproducible(cert, session, file, data, settings, accept_rmse_mm, issued,
                             validation)
+    return _write_files(cert, calibration, data, outputs, issued, overwrite)
+
+
+def check_given(calibration: Calibration, settings: Settings, session: Session,
+                data: PoseData, session_path: Path) -> None:
+    """StationError unless a given calibration was made from this session's poses, of its
+    robot, with `settings`, and has cross-validated figures for the verdict."""
+    from station.model.digest import check_same_robot
+
+    check_made_from(calibration, data, str(session_path))
+    same = check_same_robot(calibration.robot_serial,
+                            (session.identity.get("robot") or {}).get("serial"),
+                            other_robot=True)["same_robot"]
+    if same is False:
+        raise StationError(
+            f"{session_path}: the calibration names robot serial "
+            f"{calibration.robot_serial!r}, the session another; certify the calibration "
+            "with the session it was made from")
+    check_settings_match(calibration, settings)
+    if calibration.cv_residuals_mm is None:
+        raise StationError(
+            "the calibration has no cross-validated figures; the verdict needs them "
+            "(identify with --cv 2 or more)"
+        )
+
+
+def _write_files(cert: dict[str, Any], calibration: Calibration, data: PoseData,
+                 outputs: tuple[Path, Path, Path], issued: dt.datetime,
+                 overwrite: bool) -> Issued:
+    """calibration.json, certificate.pdf and certificate.json (`outputs`, the JSON last,
+    each via a temporary file renamed into place); a certificate already there is refused,
+    or archived first when `overwrite`."""
+    json_path, pdf_path, cal_path = outputs
+    out_dir = json_path.parent
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise StationError(f"{out_dir}: cannot create directory ({exc.strerror or exc})") from None
-    json_path, pdf_path, cal_path = outputs
     _refuse_existing(outputs, overwrite)  # again: another writer may have been quicker
     archived_id = _existing_id(json_path) if json_path.exists() else ""
     archived = tuple(archive(outputs))

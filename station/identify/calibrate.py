@@ -39,6 +39,7 @@ import datetime as dt
 import platform
 import time
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -49,11 +50,11 @@ from station.identify.drift import DriftFit, remove_drift
 from station.identify.identifiability import base_parameters
 from station.identify.metrics import length_metrics
 from station.identify.prior import (
-    GAUGE_REASON,
     PRIORS,
     GeometrySigma,
     determined,
     gauge_fixed,
+    gauge_held,
     tolerance_sigma,
 )
 from station.identify.problem import OffsetProblem, Problem, Repeats
@@ -63,6 +64,7 @@ from station.inputs.poses import check_pose_count
 from station.model.calibration import Calibration
 from station.model.data import PoseData, validate
 from station.model.envelope import Envelope
+from station.model.held import Held, HoldCause
 from station.model.measurement import CableModel, ModelKind
 from station.model.parameters import ANCHOR, CABLE_ZERO, HOOK, N_PARAMETERS, ParameterLayout
 from station.robots import load_robot
@@ -113,7 +115,7 @@ class Fit:
     base_values: np.ndarray
     problem: Problem
     result: Result
-    reasons: dict[int, str]  # why a parameter was held
+    held: dict[int, Held]  # why a parameter was held at nominal
     condition_number: float
     length_sigma_source: str = ""  # with a prior: "configured" or "estimated"
 
@@ -158,11 +160,11 @@ def _fit(
     base_values = fit_before(model, data.length_mm, np.array(settings.hook_mm, float), start)
     if settings.prior == "tolerance":
         return _fit_map(data, settings, layout, free, model, base_values, warm)
-    reasons: dict[int, str] = {}
+    held: dict[int, Held] = {}
     condition = float("nan")
     fixed_set = free is not None
     if free is None:
-        free, reasons, condition = _base_set(layout, data, base_values)
+        free, held, condition = _base_set(layout, data, base_values)
     problem = _problem(model, data, free, base_values, settings, layout)
     result = get_estimator(settings.method)(problem, problem.x0, seed=settings.seed)
     if not fixed_set and result.correction is None:
@@ -170,14 +172,14 @@ def _fit(
         # when the hook sits on the flange axis) may matter at the estimate. Re-decide the
         # base set there once, keeping what is already free, and refit if it grew.
         estimate = problem.values(result.x)
-        grown, grown_reasons, grown_condition = _base_set(layout, data, estimate, keep=free)
+        grown, grown_held, grown_condition = _base_set(layout, data, estimate, keep=free)
         if grown.size > free.size:
-            free, reasons, condition = grown, grown_reasons, grown_condition
+            free, held, condition = grown, grown_held, grown_condition
             problem = _problem(model, data, free, base_values, settings, layout)
             second = get_estimator(settings.method)(problem, estimate[free], seed=settings.seed)
             second.elapsed_s += result.elapsed_s
             result = second
-    return Fit(model, base_values, problem, result, reasons, condition)
+    return Fit(model, base_values, problem, result, held, condition)
 
 
 def _fit_map(
@@ -191,7 +193,7 @@ def _fit_map(
 ) -> Fit:
     """Step 2-3 with the tolerance prior: every parameter but the gauge-fixed ones."""
     fixed = gauge_fixed(layout)
-    reasons = {int(k): GAUGE_REASON[layout.names[k]] for k in fixed}
+    held = {int(k): gauge_held(layout.names[k]) for k in fixed}
     if free is None:
         free = np.setdiff1d(np.arange(N_PARAMETERS), fixed)
     configured = settings.length_sigma_mm
@@ -207,7 +209,7 @@ def _fit_map(
     # The MAP problem's conditioning: the augmented Jacobian [J / sigma_L; diag(1/sigma)].
     condition = _condition_number(problem.objective_and_jacobian(result.x)[1])
     source = "configured" if configured else "estimated"
-    return Fit(model, base_values, problem, result, reasons, condition, source)
+    return Fit(model, base_values, problem, result, held, condition, source)
 
 
 def map_estimate(
@@ -308,7 +310,7 @@ def _joint_shape_fit(fit: Fit, measured: PoseData, drift: DriftFit, settings: Se
                       f"kinematics by {method}: {result.message}")
     result.elapsed_s += fit.result.elapsed_s
     result.history = fit.result.history + result.history
-    joint = Fit(fit.model, fit.base_values, problem, result, fit.reasons, condition,
+    joint = Fit(fit.model, fit.base_values, problem, result, fit.held, condition,
                 fit.length_sigma_source)
     r = problem.residuals(result.x)
     n_shape = problem.columns.shape[1] + (drift.time_constant is not None)
@@ -333,7 +335,7 @@ def identification_problem(data: PoseData, settings: Settings) -> Problem:
 
 def _base_set(
     layout: ParameterLayout, data: PoseData, values: np.ndarray, keep: np.ndarray | None = None
-) -> tuple[np.ndarray, dict[int, str], float]:
+) -> tuple[np.ndarray, dict[int, Held], float]:
     """Base parameter set at `values` (always holding the anchor, cable zero and `keep`),
     decided on the joints model's Jacobian.
 
@@ -403,8 +405,8 @@ def cross_validate(
     return held_out
 
 
-def calibrate(data: PoseData, settings: Settings = Settings()) -> Calibration:
-    """Identify the robot's parameters from measured poses (see the module docstring)."""
+def check_settings(data: PoseData, settings: Settings) -> None:
+    """StationError, before any fitting, for data or settings `calibrate` cannot use."""
     validate(data, settings.robot)
     check_pose_count(data.n_poses, data.source or "data")
     get_estimator(settings.method)  # fail fast on an unknown method
@@ -419,21 +421,46 @@ def calibrate(data: PoseData, settings: Settings = Settings()) -> Calibration:
         )
     if settings.loss not in robust.LOSSES:
         raise StationError(f"unknown loss {settings.loss!r} (choose {', '.join(robust.LOSSES)})")
+
+
+def _screen(fit: Fit, settings: Settings) -> tuple[np.ndarray, Any]:
+    """The poses the first fit flags as outliers, and the robust screening that found them
+    (None for the plain fit's MAD rule)."""
+    if settings.loss != "linear" and fit.result.correction is None:
+        _, _, screening = robust_estimate(
+            fit.problem, fit.result, settings.method, settings.loss, settings.seed,  # type: ignore
+            estimate_sigma=settings.length_sigma_mm is None)
+        return screening.outliers, screening
+    residuals = fit.problem.residuals(fit.result.x)
+    return robust.outliers_of(residuals, robust.mad_scale(residuals, fit.problem.n_free)), None
+
+
+def _prior_json(settings: Settings, layout: ParameterLayout, fit: Fit) -> dict[str, Any]:
+    """CAL.json's "prior": its kind, the cable-length sigma used and where it came from,
+    the gauge-fixed parameters, where the robot's tolerances came from."""
+    return {
+        "kind": settings.prior,
+        "length_sigma_mm": fit.problem.length_sigma_mm,
+        "length_sigma_source": _SIGMA_SOURCES.get(fit.length_sigma_source, ""),
+        "gauge_fixed": [layout.names[k] for k in gauge_fixed(layout)]
+        if settings.prior == "tolerance"
+        else [],
+        "tolerance_sources": dict(layout.robot.tolerances.source)
+        if layout.robot.tolerances
+        else {},
+    }
+
+
+def calibrate(data: PoseData, settings: Settings = Settings()) -> Calibration:
+    """Identify the robot's parameters from measured poses (see the module docstring)."""
+    check_settings(data, settings)
     layout = ParameterLayout.for_robot(load_robot(settings.robot))
     start = time.perf_counter()
     measured = data
     data, drift = remove_drift(data)
     fit = _fit(data, settings, layout, None)
-    model, reasons, condition = fit.model, fit.reasons, fit.condition_number
-    screening = None
-    residuals = fit.problem.residuals(fit.result.x)
-    if settings.loss != "linear" and fit.result.correction is None:
-        _, _, screening = robust_estimate(
-            fit.problem, fit.result, settings.method, settings.loss, settings.seed,  # type: ignore
-            estimate_sigma=settings.length_sigma_mm is None)
-        flagged = screening.outliers
-    else:
-        flagged = robust.outliers_of(residuals, robust.mad_scale(residuals, fit.problem.n_free))
+    model, held, condition = fit.model, fit.held, fit.condition_number
+    flagged, screening = _screen(fit, settings)
     # --keep-outliers: reported (outlier_share, blocks, warnings), not excluded
     outliers = flagged if settings.exclude_outliers else np.array([], int)
     used = data
@@ -464,24 +491,10 @@ def calibrate(data: PoseData, settings: Settings = Settings()) -> Calibration:
     identified[fitted] = True
     if result.correction is not None:
         compensated = np.setdiff1d(problem.free, NUISANCE)
-        reasons = {
-            **reasons,
-            **{int(k): "compensated by the rbf correction, not identified" for k in compensated},
-        }
+        held = {**held, **{int(k): Held(HoldCause.CORRECTION) for k in compensated}}
     sigma = np.full(N_PARAMETERS, np.nan)
     sigma[problem.free] = result.sigma[: problem.free.size]  # [kinematics; drift shape]
     tolerance = prior_sigma(layout, settings.geometry_sigma)
-    prior_doc = {
-        "kind": settings.prior,
-        "length_sigma_mm": problem.length_sigma_mm,
-        "length_sigma_source": _SIGMA_SOURCES.get(fit.length_sigma_source, ""),
-        "gauge_fixed": [layout.names[k] for k in gauge_fixed(layout)]
-        if settings.prior == "tolerance"
-        else [],
-        "tolerance_sources": dict(layout.robot.tolerances.source)
-        if layout.robot.tolerances
-        else {},
-    }
     return Calibration(
         method=settings.method,
         model=settings.model,
@@ -491,7 +504,7 @@ def calibrate(data: PoseData, settings: Settings = Settings()) -> Calibration:
         base_values=base_values,
         sigma=sigma,
         identified=identified,
-        reasons=reasons,
+        held=held,
         metrics={
             "before": length_metrics(residuals_before[inliers]),
             "after": length_metrics(residuals_after[inliers]),
@@ -510,7 +523,7 @@ def calibrate(data: PoseData, settings: Settings = Settings()) -> Calibration:
         envelope=Envelope.from_joints(used.joints_deg),
         prior_sigma=tolerance,
         determined=[determined(tolerance[k], sigma[k]) for k in range(N_PARAMETERS)],
-        extra={"settings": settings_json(settings), "prior": prior_doc,
+        extra={"settings": settings_json(settings), "prior": _prior_json(settings, layout, fit),
                **robust.screening_json(flagged, data.n_poses, settings.loss, screening,
                                        excluded=settings.exclude_outliers),
                "drift": drift.to_json()},

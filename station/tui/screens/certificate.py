@@ -1,10 +1,9 @@
 """Certificate: write certificate.pdf and certificate.json for the session and the
-calibration just identified (the pipeline's certify step, `station.run.pipeline.certify`,
-which reruns the identification to prove it reproduces, records the certificate in the
-registry and adds the validation screen's run of this calibration), and show where they
-went. A
-certificate already in the folder is archived (moved into its archived/ folder) only
-after the operator says yes; the calibration file shown must still hold the calibration
+calibration just identified (the certify step, `station.run.certify.certify`, which reruns
+the identification to prove it reproduces, records the certificate in the registry and
+adds the validation screen's run of this calibration), and show where they went. A
+certificate already in the folder is archived (moved into its archived/ folder) only after
+the operator says yes; the calibration file shown must still hold the calibration
 (`station.run.certify.check_calibration_file`, as every consumer checks it).
 """
 

@@ -1,9 +1,10 @@
-"""Identification: choose the method and the model, run `calibrate` in a worker, see the
+"""Identification: choose the method and the model, run the identify step
+(`station.run.identify`, the same as `station identify`) in a worker, see the
 figures before and after, the cross-validation, a residual plot per pose and the
 parameter table with sigma and identifiability.
 
 The calibration JSON is written next to the session (`<session>.calibration.json`), as
-`station identify --out` writes it. `calibrate` reports no progress of its own, so the
+`station identify --out` writes it. The fit reports no progress of its own, so the
 screen shows what it is doing and for how long, not a percentage.
 """
 
@@ -33,6 +34,7 @@ from textual.widgets import (
 )
 
 from station.errors import StationError
+from station.model.held import Held, HoldCause
 from station.model.report import outlier_treatment
 from station.tui.widgets.residual_bars import ResidualBars, nice_scale
 
@@ -57,25 +59,29 @@ def metric_rows(cal: Any) -> list[tuple[str, str, str, str]]:
 STATUS_WIDTH = 22  # the status column fits an 80-column terminal
 
 
-def short_reason(reason: str) -> str:
+def short_reason(held: Held | None) -> str:
     """Why a parameter stayed at nominal, short enough for the table's last column (the
     whole reason is shown under the table for the highlighted row)."""
-    if "combination of" in reason:
-        names = [n.strip() for n in reason.split("combination of", 1)[1].split(",")]
-        text = "held ≈ " + names[0] + (f" +{len(names) - 1}" if len(names) > 1 else "")
-    elif "no effect" in reason:
+    if held is None:
+        text = "held at nominal"
+    elif held.cause is HoldCause.COMBINATION and held.partners:
+        more = len(held.partners) - 1
+        text = "held ≈ " + held.partners[0] + (f" +{more}" if more else "")
+    elif held.cause is HoldCause.NO_EFFECT:
         text = "held, no effect"
+    elif held.cause is HoldCause.CONVENTION:
+        text = "held by convention"
     else:
-        text = f"held: {reason}" if reason else "held at nominal"
+        text = f"held: {held.reason}" if held.reason else "held at nominal"
     return text if len(text) <= STATUS_WIDTH else text[: STATUS_WIDTH - 1] + "…"
 
 
 def parameter_rows(cal: Any) -> list[tuple[str, ...]]:
     """name, nominal, deviation, sigma, unit, identified-or-reason (display units)."""
     rows = []
-    for p in cal.to_json()["parameters"]:
+    for k, p in enumerate(cal.to_json()["parameters"]):
         sigma = "-" if p["sigma"] is None else f"{p['sigma']:.4g}"
-        status = "identified" if p["identified"] else short_reason(p["reason"])
+        status = "identified" if p["identified"] else short_reason(cal.held.get(k))
         rows.append((p["name"], f"{p['nominal']:.4f}", f"{p['deviation']:+.5f}", sigma, p["unit"],
                      status))
     return rows
@@ -227,8 +233,8 @@ class IdentifyScreen(Screen):
     def action_run(self) -> None:
         if self.running:
             return
-        method = str(self.query_one("#method", Select).value)
-        model = str(self.query_one("#model", Select).value)
+        request = self.request()
+        method, model = request.method, request.model
         if model == "cartesian" and not self.has_cartesian:
             self.notify("this session has no controller positions: use the joints model",
                         severity="error")
@@ -239,17 +245,25 @@ class IdentifyScreen(Screen):
         bar.display = True
         self.set_status(f"identifying with {method}, model {model} (fit, then 10-fold "
                         "cross-validation) ...")
-        self.identify(method, model)
+        self.identify(request)
+
+    def request(self) -> Any:
+        """The `station.run.identify.IdentifyRequest` of the selectors: the method and the
+        model chosen, everything else as `station identify` defaults it (10 folds, seed 0,
+        the tolerance prior, the robust fit, the session's robot, hook and sigmas)."""
+        from station.run.identify import IdentifyRequest
+
+        return IdentifyRequest(method=str(self.query_one("#method", Select).value),
+                               model=str(self.query_one("#model", Select).value))
 
     @work(thread=True, exclusive=True, group="identify", exit_on_error=False)
-    def identify(self, method: str, model: str) -> None:
+    def identify(self, request: Any) -> None:
         from station.run.identify import identify_session
 
         app = self.app
         out = calibration_path(self.session_path)
         try:  # with the geometry the session's cell records (station.run.geometry)
-            identified = identify_session(self.session_path, method=method, model=model,
-                                          cv_folds=10, seed=0, out=out)
+            identified = identify_session(self.session_path, request, out=out)
         except (StationError, Exception) as exc:
             app.call_from_thread(self._failed, str(exc))
             return
@@ -352,7 +366,8 @@ class IdentifyScreen(Screen):
         names = cal.layout.names
         if not 0 <= k < len(names):
             return
-        reason = cal.reasons.get(k, "") if not cal.identified[k] else ""
+        held = cal.held.get(k) if not cal.identified[k] else None
+        reason = "" if held is None else held.reason
         text = f"[b]{escape(names[k])}[/b]: " + (escape(reason) if reason else
                                                  "identified from the data")
         self.query_one("#param-reason", Static).update(text)

@@ -178,3 +178,23 @@ def test_a_tool_beyond_the_robots_reach_is_bad_input(tmp_path, cal):
     result = station("compensate", cal, targets, "--out", tmp_path / "o", "--tool", "0,0,1e9")
     assert_clean_error(result, "--tool '0,0,1e9'", "beyond the robot's reach (1004 mm)")
     assert not (tmp_path / "o").exists()
+
+
+def test_the_step_previews_without_writing_then_writes_the_same(tmp_path, cal):
+    """`station.run.compensate.compensate_targets` without an output directory is the
+    preview a front end shows: per-target results, nothing on disk; with one it writes
+    what the preview showed."""
+    from station.run.compensate import compensate_targets
+
+    targets = _write(tmp_path / "t.csv", JOINTS + "far,170,0,0,0,30,0\n")
+    preview = compensate_targets(cal, targets, "hook")
+    assert preview.written_to is None and not list(tmp_path.glob("out*"))
+    assert [(t.name, t.status, t.compensated) for t in preview.targets] == [
+        ("home", "ok", True), ("p10", "ok", True), ("far", "outside_limits", False)]
+    assert preview.targets[2].problems[0].startswith("outside_limits: the target is outside")
+    assert 0.05 < preview.targets[1].correction_mm < 5 and preview.exit_code == 1
+    written = compensate_targets(cal, targets, "hook", tmp_path / "out")
+    assert written.written_to == tmp_path / "out"
+    rows = list(csv.DictReader((tmp_path / "out" / "compensated.csv").open()))
+    assert [float(r["q2_c"]) for r in rows[:2]] == pytest.approx(
+        [t.corrected_deg[1] for t in preview.targets[:2]], abs=1e-4)

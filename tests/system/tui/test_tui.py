@@ -205,6 +205,8 @@ async def _attended_review_skip_abort_then_resume(tmp_path):
         await press(pilot, "g")
         await at("review")
         await press(pilot, "r")
+        await wait_for(pilot, lambda: screen.counts.rejected == 1, 30,
+                       "the retake (the key handled before the next review is awaited)")
         await at("review")
         await press(pilot, "a")
         # pose 3: skip with a typed reason
@@ -244,7 +246,7 @@ async def _attended_review_skip_abort_then_resume(tmp_path):
     assert_every_plan_pose_once(session, 32)
     messages = [(e.kind, e.message) for e in session.events]
     assert any(k == "skipped" and "cable rubs" in m for k, m in messages)
-    assert any(k == "reject" and "retake" in m for k, m in messages)
+    assert any(k == "rejected" and "retake" in m for k, m in messages)
     assert any(k == "resume" for k, _ in messages)
     flags = np.asarray(session.poses.flags, int)
     assert int(np.sum(flags & PoseFlag.RESUMED != 0)) == 1
