@@ -1,8 +1,12 @@
 """Issue a certificate: identify from the session (or take a given calibration after
 checking it belongs to the session), build the certificate dict, render the PDF, write
 the JSON and the calibration it certifies (calibration.json, stamped with the session's
-robot serial and controller). `station certify`, `station run` and the TUI all call
-`write_certificate`.
+robot serial, controller and SHA-256). `station certify`, `station run` and the TUI all
+call `write_certificate`.
+
+A certificate is a record (station.inputs.outputs): a folder that holds one is refused
+before any work, unless `overwrite` (--force), which moves the old certificate into
+`archived/<UTC time>/` of the folder first (`Issued.archived` says where).
 """
 
 from __future__ import annotations
@@ -10,25 +14,32 @@ from __future__ import annotations
 import datetime as dt
 import json
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from station.certificate.document import validate_certificate, write_json_atomic
-from station.certificate.model import SessionFile, build_certificate, content_digest
+from station.certificate.model import (
+    SessionFile,
+    build_certificate,
+    content_digest,
+    stamp_identity,
+)
 from station.errors import StationError
 from station.identify.calibrate import Settings, calibrate, prior_settings_from_json
 from station.identify.drift import apply_recorded
+from station.inputs.outputs import ARCHIVE_FOLDER, archive
 from station.model.calibration import Calibration
 from station.model.data import PoseData, validate
 from station.model.digest import sha256_file
+from station.model.measurement import DEFAULT_MODEL
 from station.model.parameters import HOOK
 from station.session import Session, read_session
 
 DEFAULT_ACCEPT_RMSE_MM = 0.3
-DEFAULT_SETTINGS = Settings(method="ukf-slm", model="cartesian", cv_folds=10, seed=0)
+DEFAULT_SETTINGS = Settings(method="ukf-slm", model=DEFAULT_MODEL, cv_folds=10, seed=0)
 # How closely a given calibration must reproduce its own residuals on the session's poses
 # to count as made from them (float noise only; any different pose moves them far more).
 MATCH_TOLERANCE_MM = 1e-6
@@ -44,6 +55,8 @@ class Issued:
     certificate: dict[str, Any]
     registry_shown: str = ""  # where it was recorded ("" = not recorded)
     registry_id: int | None = None
+    archived: tuple[tuple[Path, Path], ...] = ()  # (old, new) of the certificate it replaced
+    archived_id: str = ""  # that certificate's id ("" when none, or unreadable)
 
     @property
     def verdict(self) -> str:
@@ -77,7 +90,7 @@ def load_session_checked(
             f"{session.plan_joints_deg.shape[0]} planned poses); finish or resume it, or pass "
             "--allow-incomplete"
         )
-    data = session.pose_data()
+    data = replace(session.pose_data(), source_sha256=file.sha256)
     validate(data)
     if sha256_file(session_path) != file.sha256:
         raise StationError(f"{session_path}: the file changed while it was read")
@@ -114,15 +127,21 @@ def check_settings_match(cal: Calibration, settings: Settings) -> None:
 
 
 def check_made_from(cal: Calibration, data: PoseData, where: str) -> None:
-    """StationError unless `cal` was identified from exactly these poses: same count, and
-    its parameters reproduce its stored per-pose residuals (after) on them. (The residuals
-    before are not checked: with outliers, `calibrate` computes them with the anchor fitted
-    before the outliers were excluded, which the calibration JSON does not keep.)"""
+    """StationError unless `cal` was identified from exactly these poses: from this file
+    (when it names the file's SHA-256), the same count, and its parameters reproduce its
+    stored per-pose residuals (after) on them. (The residuals before are not checked: with
+    outliers, `calibrate` computes them with the anchor fitted before the outliers were
+    excluded, which the calibration JSON does not keep.)"""
     if cal.n_poses != data.n_poses:
         raise StationError(
             f"{where}: the calibration was made from {cal.n_poses} poses, "
             f"the session has {data.n_poses}"
         )
+    if cal.source_sha256 and data.source_sha256 and cal.source_sha256 != data.source_sha256:
+        raise StationError(
+            f"{where}: the calibration was identified from another file (SHA-256 "
+            f"{cal.source_sha256[:12]}), not from this session ({data.source_sha256[:12]}); "
+            "certify it with the session it was made from")
     if cal.model == "cartesian" and data.cartesian_mm is None:
         raise StationError(f"{where}: cartesian calibration, but the session has no x,y,z")
     data = apply_recorded(data, cal.extra.get("drift"))  # its residuals are after the drift
@@ -161,9 +180,9 @@ def write_certificate(
     model, robot and hook with 10 folds, seed 0; StationError if they disagree with it);
     unless check_reproducible is False the identification is rerun to prove that
     `station verify` will reproduce it.
-    issued: the issue time (default now, UTC); it and the session hash make the id.
-    overwrite: replace a different certificate already in out_dir (the same certificate
-    id, a reissue, is always replaced).
+    issued: the issue time (default now, UTC); its date and the content make the id.
+    overwrite: a certificate already in out_dir is archived (module docstring); without
+    it, StationError before any work.
     validation: the validation section (station validate's figures) or None (verdict.py).
     validation_session: a validation session (V.h5) to compute that section from
     (station.certificate.validation; it must have applied this calibration).
@@ -171,6 +190,8 @@ def write_certificate(
     """
     session_path, out_dir = Path(session_path), Path(out_dir)
     issued = (issued or dt.datetime.now(dt.UTC)).astimezone(dt.UTC).replace(microsecond=0)
+    outputs = certificate_files(out_dir)
+    _refuse_existing(outputs, overwrite)  # before the identification: fail fast
     session, data, file = load_session_checked(session_path, allow_incomplete)
     given = calibration is not None
     if calibration is None:
@@ -181,19 +202,18 @@ def write_certificate(
     else:
         settings = settings or settings_for(calibration, 10, 0)
         check_given(calibration, settings, session, data, session_path)
+    names = calibration.names if given else ()  # before stamping: the digests of its file
+    stamp_identity(calibration, session, file.sha256)
     if validation_session is not None:
         from station.certificate.validation import validation_section
 
-        validation = validation_section(validation_session, calibration)
-    robot = session.identity.get("robot") or {}
-    calibration.robot_serial = str(robot.get("serial") or "")
-    calibration.controller = str(robot.get("controller") or "")
+        validation = validation_section(validation_session, calibration, aliases=names)
     cert = build_certificate(session, file, calibration, settings, accept_rmse_mm, issued,
                              validation=validation)
     if given and check_reproducible:
         _check_reproducible(cert, session, file, data, settings, accept_rmse_mm, issued,
                             validation)
-    return _write_files(cert, calibration, data, out_dir, issued, overwrite)
+    return _write_files(cert, calibration, data, outputs, issued, overwrite)
 
 
 def check_given(calibration: Calibration, settings: Settings, session: Session,
@@ -219,24 +239,21 @@ def check_given(calibration: Calibration, settings: Settings, session: Session,
         )
 
 
-def _write_files(cert: dict[str, Any], calibration: Calibration, data: PoseData, out_dir: Path,
-                 issued: dt.datetime, overwrite: bool) -> Issued:
-    """calibration.json, certificate.pdf and certificate.json into `out_dir` (the JSON last,
-    each via a temporary file renamed into place); refuses another certificate already
-    there unless `overwrite`."""
+def _write_files(cert: dict[str, Any], calibration: Calibration, data: PoseData,
+                 outputs: tuple[Path, Path, Path], issued: dt.datetime,
+                 overwrite: bool) -> Issued:
+    """calibration.json, certificate.pdf and certificate.json (`outputs`, the JSON last,
+    each via a temporary file renamed into place); a certificate already there is refused,
+    or archived first when `overwrite`."""
+    json_path, pdf_path, cal_path = outputs
+    out_dir = json_path.parent
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise StationError(f"{out_dir}: cannot create directory ({exc.strerror or exc})") from None
-    json_path, pdf_path = out_dir / "certificate.json", out_dir / "certificate.pdf"
-    if json_path.exists() and not overwrite:
-        existing = _existing_id(json_path)
-        if existing != cert["certificate_id"]:
-            raise StationError(
-                f"{json_path}: already holds certificate {existing or '(unreadable)'}; "
-                "choose another --out directory or pass --force to replace it"
-            )
-    cal_path = out_dir / CALIBRATION_FILE
+    _refuse_existing(outputs, overwrite)  # again: another writer may have been quicker
+    archived_id = _existing_id(json_path) if json_path.exists() else ""
+    archived = tuple(archive(outputs))
     _write_calibration(calibration, cal_path)
     cert["calibration"].update(file=CALIBRATION_FILE, file_sha256=sha256_file(cal_path))
     tmp_pdf = out_dir / f".certificate.pdf.{os.getpid()}.tmp"
@@ -252,7 +269,25 @@ def _write_files(cert: dict[str, Any], calibration: Calibration, data: PoseData,
     cert["digest_sha256"] = content_digest(cert)
     validate_certificate(cert, str(json_path))
     write_json_atomic(cert, json_path)
-    return Issued(json_path, pdf_path, cert)
+    return Issued(json_path, pdf_path, cert, archived=archived, archived_id=archived_id)
+
+
+def certificate_files(out_dir: Path) -> tuple[Path, Path, Path]:
+    """certificate.json, certificate.pdf and calibration.json in `out_dir`."""
+    return out_dir / "certificate.json", out_dir / "certificate.pdf", out_dir / CALIBRATION_FILE
+
+
+def _refuse_existing(outputs: tuple[Path, Path, Path], overwrite: bool) -> None:
+    """StationError when the folder holds a certificate (or part of one) and not overwrite,
+    naming the certificate it holds."""
+    json_path = outputs[0]
+    if overwrite or not any(p.exists() for p in outputs):
+        return
+    held = _existing_id(json_path) if json_path.exists() else ""
+    raise StationError(
+        f"{json_path.parent}: already holds certificate {held or '(files of one)'}; a "
+        "certificate is never replaced: choose another --out, or pass --force to move it into "
+        f"{json_path.parent / ARCHIVE_FOLDER}/ and write the new one")
 
 
 def _write_calibration(calibration: Calibration, path: Path) -> None:
@@ -287,10 +322,10 @@ def _check_reproducible(
     """Only for a given calibration: rerun it as `station verify` will and compare."""
     from station.certificate.verify import compare
 
-    rerun = build_certificate(
-        session, file, calibrate(data, settings), settings, accept_rmse_mm, issued,
-        validation=validation,
-    )
+    again = calibrate(data, settings)
+    stamp_identity(again, session, file.sha256)
+    rerun = build_certificate(session, file, again, settings, accept_rmse_mm, issued,
+                              validation=validation)
     differences = compare(cert, rerun)
     if differences:
         raise StationError(

@@ -19,7 +19,7 @@ from station.errors import StationError
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     from station.identify import METHODS
-    from station.model.measurement import MODELS
+    from station.model.measurement import MODEL_HELP, MODELS
 
     parser = subparsers.add_parser(
         "certify",
@@ -41,8 +41,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--method", default="ukf-slm", choices=METHODS, metavar="METHOD",
                         help=f"estimator: {', '.join(METHODS)} (default ukf-slm)")
-    parser.add_argument("--model", default="cartesian", choices=MODELS,
-                        help="cable-length model (default cartesian)")
+    parser.add_argument("--model", choices=MODELS, help=MODEL_HELP)
     parser.add_argument("--cv", type=int, default=10, metavar="K",
                         help="k-fold cross-validation folds, at least 2 (default 10)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the CV folds (default 0)")
@@ -60,7 +59,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--allow-incomplete", action="store_true",
                         help="certify a session that was not closed complete")
     parser.add_argument("--force", action="store_true",
-                        help="replace another certificate already in DIR")
+                        help="a certificate already in DIR is moved into DIR/archived/<UTC "
+                        "time>/ first (without it, DIR holding one is exit 2: a certificate "
+                        "is never replaced)")
     parser.add_argument("--out", type=Path, required=True, metavar="DIR",
                         help="directory for certificate.pdf and certificate.json")
     add_registry_option(parser)
@@ -100,18 +101,20 @@ def run_certify(args: argparse.Namespace) -> int:
         allow_incomplete=args.allow_incomplete, overwrite=args.force, registry=args.registry,
         validation_session=args.validation), args.out)
     issued = certified.issued
-    from station.certificate.verdict import outcome_text, verdict_line
+    from station.certificate.verdict import verdict_report
 
-    cert = issued.certificate
-    acc = cert["acceptance"]
+    if certified.warning:
+        print(certified.warning, file=sys.stderr)
     if certified.geometry is not None:
         print(f"geometry: {certified.geometry.describe()}")
-    print(f"certificate {cert['certificate_id']}: {acc['verdict']} (cross-validated RMSE "
-          f"{acc['value_mm']:.4f} mm, threshold {acc['threshold_mm']:.4f} mm)")
-    for rule in acc["rules"]:
-        print(f"  {rule['id']:<11} {outcome_text(rule):<7} {rule['detail']}")
-    if acc["verdict"] != "PASS":
-        print(verdict_line(acc))
+    if certified.note:
+        print(certified.note)
+    for line in verdict_report(issued.certificate):
+        print(line)
+    if issued.archived:
+        from station.inputs.outputs import archived_line
+
+        print(archived_line(issued.archived, f"certificate {issued.archived_id}".strip()))
     print(f"wrote {issued.pdf_path}")
     print(f"wrote {issued.json_path}")
     print(f"wrote {issued.calibration_path}")

@@ -41,9 +41,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--robot-serial", metavar="SERIAL",
                    help="serial of the robot the program runs on, checked against the "
                         "calibration's")
+    from station.inputs.outputs import add_force_option
     from station.model.digest import add_other_robot_flag
 
     add_other_robot_flag(p)
+    add_force_option(p, "compensated.csv, Compensated.mod and compensation.json in DIR")
     p.set_defaults(run=run_compensate)
 
 
@@ -52,7 +54,9 @@ def run_compensate(args: argparse.Namespace) -> int:
 
     outcome = compensate_targets(args.calibration, args.targets, args.tool, args.out,
                                  robot=args.robot, robot_serial=args.robot_serial,
-                                 other_robot=args.other_robot)
+                                 other_robot=args.other_robot, force=args.force)
+    if outcome.warning:
+        print(outcome.warning, file=sys.stderr)
     for name, row, status, message in problem_lines(outcome):
         print(f"station: {name} (row {row + 2}): {status}: {message}", file=sys.stderr)
     print(f"{args.out}: {outcome.n_compensated} of {len(outcome.targets)} targets compensated "

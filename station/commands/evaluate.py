@@ -4,7 +4,9 @@
 Per pose: nominal and calibrated residual (predicted minus measured, mm) and whether the
 pose lies inside the calibration's validity envelope (station.model.envelope: the joint region
 it was identified on). A calibration is only known to hold inside it; when any pose is
-outside, one warning line on stderr gives the figures inside and outside.
+outside, one warning line on stderr gives the figures inside and outside. Poses of another
+cell (the calibration's anchor, fitted to them, moves far: station.identify.anchor) and a
+calibration without a digest get one warning line each.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import json
 import sys
 from pathlib import Path
 
+from station.inputs.outputs import add_force_option
 from station.model.digest import add_other_robot_flag
 
 
@@ -28,6 +31,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("data", type=Path, help="RobotCali-layout CSV or station HDF5 session")
     parser.add_argument("--out", type=Path, required=True, help="evaluation JSON to write")
     add_other_robot_flag(parser)
+    add_force_option(parser, "EVAL.json")
     parser.set_defaults(run=run)
 
 
@@ -52,10 +56,12 @@ def envelope_warning(result: dict) -> str | None:
 
 def run(args: argparse.Namespace) -> int:
     from station.inputs.files import check_output_file
+    from station.inputs.outputs import refuse_existing
     from station.model.report import metrics_table
     from station.run.evaluate import evaluate_poses
 
     check_output_file(args.out, "evaluation JSON")
+    refuse_existing([args.out], "evaluation JSON", force=args.force, record=False)
     result = evaluate_poses(args.calibration, args.data, other_robot=args.other_robot)
     args.out.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
     print(f"{args.data}: {result['n_poses']} poses, calibration {args.calibration}")
@@ -69,8 +75,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(f"envelope: {result['n_poses'] - result['outside_envelope']} inside, "
               f"{result['outside_envelope']} outside")
-    warning = envelope_warning(result)
-    if warning:
-        print(warning, file=sys.stderr)
+    for warning in (*result["warnings"], envelope_warning(result)):
+        if warning:
+            print(warning, file=sys.stderr)
     print(f"wrote {args.out}")
     return 0

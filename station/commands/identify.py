@@ -9,7 +9,7 @@ from typing import Any
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     from station.identify import DEFAULT_METHOD, METHODS
-    from station.model.measurement import MODELS
+    from station.model.measurement import MODEL_HELP, MODELS
 
     parser = subparsers.add_parser(
         "identify",
@@ -24,9 +24,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="METHOD",
         help=f"estimator: {', '.join(METHODS)} (default {DEFAULT_METHOD})",
     )
-    parser.add_argument(
-        "--model", default="joints", choices=MODELS, help="cable-length model (default joints)"
-    )
+    parser.add_argument("--model", choices=MODELS, help=MODEL_HELP)
     parser.add_argument(
         "--cv",
         type=int,
@@ -83,6 +81,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="report outliers but do not exclude or down-weight them (a plain fit)",
     )
     parser.add_argument("--out", type=Path, required=True, help="calibration JSON to write")
+    from station.inputs.outputs import add_force_option
+
+    add_force_option(parser, "CAL.json")
     parser.set_defaults(run=run)
 
 
@@ -118,12 +119,16 @@ def request_from_args(args: argparse.Namespace) -> Any:
 
 def run(args: argparse.Namespace) -> int:
     from station.inputs.files import check_output_file
+    from station.inputs.outputs import refuse_existing
     from station.model.report import print_calibration
     from station.run.identify import identify_session
 
     check_output_file(args.out, "calibration JSON")
+    refuse_existing([args.out], "calibration JSON", force=args.force, record=False)
     identified = identify_session(args.data, request_from_args(args), out=args.out)
     print(f"geometry: {identified.geometry.describe()}")
+    if identified.note:
+        print(identified.note)
     print_calibration(identified.calibration, source=str(args.data))
     print(f"wrote {args.out}")
     return 0

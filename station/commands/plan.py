@@ -64,6 +64,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "cell's [sim] sensor noise over [collect] n_samples and flange "
                         "resolution)")
     p.add_argument("--out", type=Path, required=True, help="plan CSV to write")
+    from station.inputs.outputs import add_force_option
+
+    add_force_option(p, "plan CSV")
     p.set_defaults(run=run)
 
 
@@ -88,10 +91,12 @@ def request_from_args(args: argparse.Namespace, *, predict: bool) -> Any:
 def run(args: argparse.Namespace) -> int:
     from station.config.cell import load_config
     from station.inputs.files import check_output_file
+    from station.inputs.outputs import refuse_existing
     from station.plan.design import plan_condition_number, usable_cable_range_mm, write_plan
     from station.run.plan import cell_plan, plan_from_file
 
     check_output_file(args.out, "plan CSV")
+    refuse_existing([args.out], "plan CSV", force=args.force, record=False)
     config = load_config(args.config)
     request = request_from_args(args, predict=args.source is None)
     if args.source is not None:

@@ -234,11 +234,12 @@ def _check_envelope(calibration: Calibration, corrected: np.ndarray, rows: np.nd
     in_envelope = np.zeros(corrected.shape[0], bool)
     if rows.size:
         in_envelope[rows] = envelope.contains(corrected[rows])
+    failed = {row for row, status, _ in problems if status in NOT_COMPENSATED}
     for row in rows:
         if not in_envelope[row]:
-            problems.append((int(row), "outside_envelope",
-                             "outside the calibration's envelope (compensated, but the "
-                             "calibration was not measured there)"))
+            problems.append((int(row), "outside_envelope", "outside the calibration's envelope ("
+                             + ("not compensated, and " if row in failed else "compensated, but ")
+                             + "the calibration was not measured there)"))
     return in_envelope
 
 

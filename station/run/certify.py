@@ -22,19 +22,41 @@ def registry_location(given: str | None, cell: CellConfig) -> Any:
 
 def certify(session_path: Path, calibration: Any, settings: Any, out: Path, *,
             validation_session: Path | None = None, registry: Any = None,
-            issued: Any = None, overwrite: bool = False, **options: Any) -> Any:
+            issued: Any = None, overwrite: bool = False,
+            calibration_file: Path | None = None, **options: Any) -> Any:
     """The certify step: write the certificate of `calibration` (made from the session with
     `settings`; None: identify now) into `out`, with the validation session's section when
     given, recorded in `registry` (`registry_location`; False: not recorded); the
     `station.certificate.certify.Issued`. `issued`: the issue time (default now);
-    `options`: the rest of `write_certificate`'s (accept_rmse_mm, allow_incomplete).
+    `calibration_file`: the file a front end shows the calibration as (the TUI's), which
+    must still hold it (`check_calibration_file`); `options`: the rest of
+    `write_certificate`'s (accept_rmse_mm, allow_incomplete).
     StationError when it cannot be written."""
     from station.certificate import write_certificate
+
+    if calibration is not None and calibration_file is not None:
+        check_calibration_file(calibration, calibration_file)
 
     written = write_certificate(session_path, calibration, out, settings=settings,
                                 issued=issued, validation_session=validation_session,
                                 overwrite=overwrite, **options)
     return written if registry is False else record_certificate(written, session_path, registry)
+
+
+def check_calibration_file(calibration: Any, path: Path) -> None:
+    """StationError unless the calibration file at `path` (when there is one) holds
+    `calibration`: read as every consumer reads it (an edited file is refused), and the
+    same digest, both named otherwise."""
+    from station.model.calibration import read_calibration
+    from station.model.digest import require_same_calibration
+
+    if not Path(path).exists():
+        return
+    on_file = read_calibration(path)
+    require_same_calibration(
+        on_file.names, calibration.names, used_what=f"{path} holds calibration",
+        certified_what="the calibration identified is",
+        advice="identify again, or certify the file with station certify --cal")
 
 
 @dataclass(frozen=True)
@@ -44,7 +66,7 @@ class CertifyRequest:
     `calibration_path` (made from this session: its method, model, robot and hook, with
     the folds and seed of `identify`)."""
 
-    identify: IdentifyRequest = IdentifyRequest(model="cartesian")
+    identify: IdentifyRequest = IdentifyRequest()
     calibration_path: Path | None = None
     accept_rmse_mm: float = 0.3
     allow_incomplete: bool = False
@@ -56,48 +78,60 @@ class CertifyRequest:
 @dataclass(frozen=True)
 class Certified:
     """The certificate issued (`station.certificate.certify.Issued`, with its registry
-    entry) and the geometry the identification used (None: a given calibration's own)."""
+    entry), the geometry the identification used (None: a given calibration's own), and
+    the lines to show beside the verdict: the default model's note for data without
+    controller positions, a given calibration's missing-digest warning ("" when none)."""
 
     issued: Any
     geometry: Any = None
+    note: str = ""
+    warning: str = ""
 
 
 def certify_session(session_path: Path, request: CertifyRequest, out: Path) -> Certified:
     """The certify step as `station certify` runs it: the settings of the request (or of
     the given calibration), the certificate written into `out`, recorded in the history."""
     # the session's geometry: robot, hook and the prior sigmas of its [geometry]
-    geometry, calibration = request.identify.geometry(session_path), None
-    settings = request.identify.settings(geometry)
+    geometry, calibration, note, warning = request.identify.geometry(session_path), None, "", ""
     if request.calibration_path is not None:
         from station.certificate.certify import settings_for
         from station.model.calibration import read_calibration
 
-        calibration = read_calibration(request.calibration_path)
+        calibration = read_calibration(request.calibration_path)  # exit 2 when edited
+        warning = calibration.digest_warning
         # method, model, robot and hook are the calibration's; folds and seed as given
         settings = settings_for(calibration, request.identify.cv_folds, request.identify.seed)
         geometry = None
+    else:
+        from station.datafiles.poses import load_poses
+
+        identify, note = request.identify.for_data(load_poses(session_path))
+        settings = identify.settings(geometry)
     issued = certify(session_path, calibration, settings, out,
                      accept_rmse_mm=request.accept_rmse_mm,
                      allow_incomplete=request.allow_incomplete, overwrite=request.overwrite,
                      registry=request.registry, validation_session=request.validation_session)
-    return Certified(issued, geometry)
+    return Certified(issued, geometry, note, warning)
 
 
 def record_certificate(issued: Any, session_path: Path, registry: Any = None) -> Any:
-    """Record an issued certificate in the registry (one transaction); the `Issued` with
-    its entry. registry: a RegistryLocation, a URL or path, or None (STATION_REGISTRY or
-    the user's data folder). A failure is a StationError naming the files written."""
+    """Record an issued certificate in the registry (one transaction, with where the
+    certificate it archived went); the `Issued` with its entry. registry: a
+    RegistryLocation, a URL or path, or None (STATION_REGISTRY or the user's data folder).
+    A failure is a StationError naming the files written."""
     import dataclasses
 
+    from station.model.digest import sha256_file
     from station.registry import Registry, RegistryLocation, resolve
     from station.registry.records import certificate_record
 
     location = registry if isinstance(registry, RegistryLocation) else resolve(registry)
     entry, files = certificate_record(issued.certificate, issued.json_path, issued.pdf_path,
                                       issued.calibration_path, session_path)
+    moves = [(old, new, sha256_file(new)) for old, new in issued.archived]  # --force
     try:
         with Registry.open(location) as reg:
-            entry_id = reg.record(entry, files)
+            entry_id = reg.record(entry, files, moves=moves)
         return dataclasses.replace(issued, registry_shown=f"{location.shown}, entry {entry_id}",
                                    registry_id=entry_id)
     except StationError as exc:
@@ -106,15 +140,24 @@ def record_certificate(issued: Any, session_path: Path, registry: Any = None) ->
             f"NOT recorded in the history: {exc}") from None
 
 
-def certify_line(session_path: Path, calibration: Any, settings: Any, out: Path,
-                 **options: Any) -> str:
-    """`certify`, told in one line for the run's report (a failure is said, not raised:
-    the calibrations are already written)."""
+def certify_reported(session_path: Path, calibration: Any, settings: Any, out: Path, *,
+                     report: Any = print, **options: Any) -> Any:
+    """`certify` for the run: its verdict and files told to `report`, as `station
+    certify` prints them; the `Issued`, or None when it could not be written (said, not
+    raised: the calibrations are already written)."""
+    from station.certificate.verdict import verdict_report
+
     try:
         issued = certify(session_path, calibration, settings, out, **options)
     except StationError as exc:
-        return f"certificate: not written ({exc})"
-    return f"certificate: {issued.pdf_path} and {issued.json_path}"
+        report(f"certificate: not written ({exc})")
+        return None
+    for line in verdict_report(issued.certificate):
+        report(line)
+    report(f"certificate: {issued.pdf_path} and {issued.json_path}"
+           + (f", recorded in the history: {issued.registry_shown}"
+              if issued.registry_shown else ""))
+    return issued
 
 
 def validation_session_for(calibration_path: Path | None, validation_json: Path,

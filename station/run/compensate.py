@@ -56,6 +56,7 @@ class CompensationOutcome:
     robot_check: dict[str, Any]
     tool: Any  # station.compensate.frames.Tool
     written_to: Path | None = None
+    warning: str = ""  # the calibration's missing-digest warning ("" when its digest checked)
 
     @property
     def n_compensated(self) -> int:
@@ -73,15 +74,16 @@ class CompensationOutcome:
 
 def compensate_targets(calibration_path: Path, targets: Path | Any, tool: str | Any | None = None,
                        out_dir: Path | None = None, *, robot: str | None = None,
-                       robot_serial: str | None = None,
-                       other_robot: bool = False) -> CompensationOutcome:
+                       robot_serial: str | None = None, other_robot: bool = False,
+                       force: bool = False) -> CompensationOutcome:
     """Compensate `targets` (a TARGETS.csv path, or `station.compensate.targets.Targets`
     already read) with the calibration at `calibration_path` for the TCP `tool` (the
     --tool text "X,Y,Z[,QW,QX,QY,QZ]" or "hook", a `Tool`, or None: the flange, tool0);
-    write the results into `out_dir` when given (it must not exist, or be empty: checked
-    before any work). robot: the model the targets are for (another model's calibration
-    is refused); robot_serial: the robot the program runs on, checked against the
-    calibration's unless other_robot. StationError for bad input."""
+    write the results into `out_dir` when given (it must not exist, or be empty, unless
+    `force` replaces the three files: checked before any work). robot: the model the
+    targets are for (another model's calibration is refused); robot_serial: the robot the
+    program runs on, checked against the calibration's unless other_robot. A TCP beyond
+    the robot's reach is refused. StationError for bad input."""
     from station.compensate.apply import compensate
     from station.compensate.calibration_file import load_calibration
     from station.compensate.frames import Tool, parse_tool
@@ -91,19 +93,21 @@ def compensate_targets(calibration_path: Path, targets: Path | Any, tool: str | 
     from station.model.parameters import HOOK
 
     if out_dir is not None:
-        check_output_dir(out_dir)
+        check_output_dir(out_dir, force)
     calibration, identity = load_calibration(calibration_path, robot=robot)
     robot_check = check_same_robot(identity["robot_serial"], robot_serial,
                                    other_robot=other_robot, target="robot")
     if isinstance(targets, str | Path):
         targets = read_targets(targets)
     if not isinstance(tool, Tool):
-        tool = parse_tool(tool, calibration.values[HOOK], calibration.layout.robot.tool0_rz_rad)
+        arm = calibration.layout.robot
+        tool = parse_tool(tool, calibration.values[HOOK], arm.tool0_rz_rad, arm.reach_mm)
     result = compensate(calibration, targets, tool)
     if out_dir is not None:
         write_outputs(out_dir, result, {"calibration": identity, "robot_check": robot_check,
-                                        "targets": targets.source})
-    return CompensationOutcome(_per_target(result), result, identity, robot_check, tool, out_dir)
+                                        "targets": targets.source}, force=force)
+    return CompensationOutcome(_per_target(result), result, identity, robot_check, tool, out_dir,
+                               calibration.digest_warning)
 
 
 def _per_target(result: Any) -> tuple[TargetResult, ...]:

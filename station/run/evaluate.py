@@ -3,7 +3,9 @@
 Per pose the nominal and the calibrated residual (predicted minus measured cable length,
 mm) and whether the pose lies inside the calibration's validity envelope
 (`station.model.envelope`: the joint region it was identified on), with the figures inside
-and outside it.
+and outside it; the anchor and cable zero fitted to the new poses (`anchor_refit`,
+station.identify.anchor: another cell's poses move the anchor far) and the lines to warn
+with (`warnings`: another cell's poses, a calibration without a digest).
 """
 
 from __future__ import annotations
@@ -16,23 +18,25 @@ import numpy as np
 def evaluate_poses(calibration_path: Path, data_path: Path, *, other_robot: bool = False) -> dict:
     """{n_poses, metrics: {nominal, calibrated}, outside_envelope (a count, None if the
     calibration records no envelope), metrics_by_envelope {inside, outside}, poses [{index,
-    nominal_mm, calibrated_mm, inside_envelope, envelope_distance}], robot_check} for a
-    calibration on new poses.
+    nominal_mm, calibrated_mm, inside_envelope, envelope_distance}], robot_check,
+    anchor_refit, warnings} for a calibration on new poses.
 
     Refuses (StationError) a session of a robot whose serial differs from the calibration's
     unless `other_robot` (station.model.digest.check_same_robot)."""
     from station.datafiles.identity import robot_identity
     from station.datafiles.poses import load_poses
+    from station.identify.anchor import refit_anchor
     from station.identify.metrics import length_metrics
     from station.model.calibration import read_calibration
     from station.model.digest import check_same_robot
 
-    calibration = read_calibration(calibration_path)
+    calibration = read_calibration(calibration_path)  # exit 2 when edited after written
     robot_check = check_same_robot(
         calibration.robot_serial, robot_identity(data_path).robot_serial,
         other_robot=other_robot, target=f"session {data_path}",
     )
     data = load_poses(data_path)
+    refit = refit_anchor(calibration, data)
     nominal = calibration.predict_mm(data, calibrated=False) - data.length_mm
     calibrated = calibration.predict_mm(data) - data.length_mm
     envelope = calibration.envelope
@@ -67,5 +71,9 @@ def evaluate_poses(calibration_path: Path, data_path: Path, *, other_robot: bool
         "envelope_radius": None if envelope is None else envelope.radius,
         "poses": poses,
         "calibration_digest": calibration.digest,
+        "digest_stored": not calibration.digest_warning,
         "robot_check": robot_check,
+        "anchor_refit": None if refit is None else refit.to_json(),
+        "warnings": [w for w in (calibration.digest_warning,
+                                 "" if refit is None else refit.warning()) if w],
     }

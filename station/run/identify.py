@@ -9,7 +9,7 @@ certify` make theirs, so one request gives one CAL.json whichever front end aske
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -18,11 +18,12 @@ from station.identify import DEFAULT_METHOD
 
 @dataclass(frozen=True)
 class IdentifyRequest:
-    """How to identify. robot / hook_mm None: the session's cell, else the defaults
-    (`station.run.geometry`); the *_sigma_mm None: the cell's [geometry] prior sigmas."""
+    """How to identify. model None: the one default of every front end (`for_data`);
+    robot / hook_mm None: the session's cell, else the defaults (`station.run.geometry`);
+    the *_sigma_mm None: the cell's [geometry] prior sigmas."""
 
     method: str = DEFAULT_METHOD
-    model: str = "joints"
+    model: str | None = None
     cv_folds: int = 10
     seed: int = 0
     prior: str = "tolerance"  # "tolerance" (MAP) or "none" (the paper's unregularised fit)
@@ -44,9 +45,24 @@ class IdentifyRequest:
             anchor_mm=self.anchor_sigma_mm, hook_mm=self.hook_sigma_mm,
             cable_zero_mm=self.cable_zero_sigma_mm)
 
+    def for_data(self, data: Any) -> tuple[IdentifyRequest, str]:
+        """This request with its model decided for the poses `data` (PoseData): as asked,
+        else `station.model.measurement.default_model` (cartesian; joints for data without
+        controller positions), and the note that says so ("" for the default itself)."""
+        from station.model.measurement import default_model
+
+        if self.model is not None:
+            return self, ""
+        model, note = default_model(data)
+        return replace(self, model=model), note
+
     def settings(self, geometry: Any) -> Any:
-        """The identification `Settings` (station.identify.calibrate) on `geometry`."""
-        return geometry.settings(method=self.method, model=self.model, cv_folds=self.cv_folds,
+        """The identification `Settings` (station.identify.calibrate) on `geometry` (model
+        None: DEFAULT_MODEL; `for_data` decides it for the poses at hand)."""
+        from station.model.measurement import DEFAULT_MODEL
+
+        return geometry.settings(method=self.method, model=self.model or DEFAULT_MODEL,
+                                 cv_folds=self.cv_folds,
                                  seed=self.seed, exclude_outliers=self.exclude_outliers,
                                  loss=self.loss, prior=self.prior,
                                  length_sigma_mm=self.length_sigma_mm)
@@ -60,6 +76,7 @@ class Identified:
     calibration: Any  # station.model.calibration.Calibration
     settings: Any  # station.identify.calibrate.Settings
     geometry: Any  # station.run.geometry.IdentificationGeometry
+    note: str = ""  # the model the data gave, when not the default ("" otherwise)
 
 
 def identify_session(path: Path, request: IdentifyRequest, *,
@@ -72,6 +89,7 @@ def identify_session(path: Path, request: IdentifyRequest, *,
     from station.identify.calibrate import calibrate
 
     data = load_poses(path)  # a file that is not pose data is refused first
+    request, note = request.for_data(data)
     geometry = request.geometry(path)
     settings = request.settings(geometry)
     calibration = calibrate(data, settings)
@@ -79,4 +97,4 @@ def identify_session(path: Path, request: IdentifyRequest, *,
     calibration.robot_serial, calibration.controller = identity.robot_serial, identity.controller
     if out is not None:
         calibration.write(out)
-    return Identified(calibration, settings, geometry)
+    return Identified(calibration, settings, geometry, note)

@@ -1,6 +1,7 @@
 """The CLI and the TUI identify a session into the same CAL.json: both fill in one
-`station.run.identify.IdentifyRequest` and run one step, so nothing but the run time (and
-the digest that covers it) may differ."""
+`station.run.identify.IdentifyRequest` and run one step, so nothing but when and how long
+it ran (`elapsed_s`, `provenance`) may differ: the digest, which leaves those out (issue
+24), is the same."""
 
 from __future__ import annotations
 
@@ -24,7 +25,7 @@ from tests.system.tui.test_tui_support import press, wait_for
 pytestmark = pytest.mark.system
 
 RECORDING = ROOT / "recordings" / "sim_irb120_seed0.h5"
-TIMING = ("elapsed_s", "digest")  # the fit's run time, and the digest over the whole file
+TIMING = ("elapsed_s", "provenance")  # the fit's run time, its host and clock: not digested
 SETTINGS = IdentifyRequest(method="ukf-slm", model="cartesian")  # the TUI's defaults
 
 
@@ -49,6 +50,7 @@ def test_the_cli_and_the_tui_write_the_same_calibration(tmp_path):
     assert set(cli_doc) == set(tui_doc)
     assert cli_doc["elapsed_s"] > 0 and tui_doc["elapsed_s"] > 0
     assert _without_timing(cli_doc) == _without_timing(tui_doc)
+    assert cli_doc["digest"] == tui_doc["digest"]
     assert (cli_doc["model"], cli_doc["n_poses"]) == ("cartesian", 120)
 
 

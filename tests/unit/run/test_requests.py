@@ -46,3 +46,19 @@ def test_an_identify_request_means_the_settings_of_its_geometry(robotcali_csv):
     assert (settings.prior, settings.loss, settings.exclude_outliers) == ("none", "linear", False)
     assert settings.length_sigma_mm == 0.05 and settings.geometry_sigma.hook_mm == 0.5
     assert settings.hook_mm == (1.0, 2.0, 3.0)
+
+
+def test_one_default_model_decided_by_the_data(robotcali_csv):
+    """Issue 24: cartesian for every front end, joints for data without controller
+    positions, said in a note; a model asked for is kept."""
+    from station.datafiles.poses import load_poses
+    from station.model.data import PoseData
+
+    data = load_poses(robotcali_csv)
+    assert IdentifyRequest().for_data(data) == (IdentifyRequest(model="cartesian"), "")
+    bare = PoseData(data.joints_deg, data.length_mm, source="bare.csv")
+    request, note = IdentifyRequest().for_data(bare)
+    assert request.model == "joints" and note.startswith("model: joints (bare.csv has no "
+                                                         "controller positions x,y,z")
+    asked = IdentifyRequest(model="joints")
+    assert asked.for_data(data) == (asked, "")
