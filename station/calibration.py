@@ -9,7 +9,10 @@ anchor_mm, outliers, condition_number, elapsed_s, plus `values` (the full intern
 parameter vector, for exact reuse), `base_values` (the nominal kinematics with the
 fitted anchor and cable zero: "before"), `envelope` (the joint-space region of the poses
 it was identified on, `station.envelope.Envelope.to_json`), and its identity:
-`robot_serial`, `controller` and `digest` (station.digest).
+`robot_serial`, `controller` and `digest` (station.digest). With term families
+(`station.identify.terms`) `values` and `parameters` carry their parameters after the 31
+geometric ones and `terms` names the families and their inputs; `prior.scale` holds the
+prior's data-chosen scale and `adequacy` the comparison of the residual with the noise.
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ from station.errors import StationError
 from station.inputs.calibration import check_calibration_doc
 from station.inputs.files import MAX_JSON_BYTES, read_small_text
 from station.measurement import CableModel
-from station.parameters import ANCHOR, ParameterLayout
+from station.parameters import ANCHOR, N_PARAMETERS, ParameterLayout
 from station.robots import load_robot
 
 FORMAT = "station-calibration"
@@ -67,6 +70,28 @@ class Calibration:
     robot_serial: str = ""  # identity of the robot measured ("" = not recorded)
     controller: str = ""
     digest: str = ""  # as read from CAL.json (station.digest); to_json() computes it afresh
+    terms: Any = None  # station.identify.terms.termset.TermSet: the term families, or None
+
+    @property
+    def names(self) -> list[str]:
+        """Every parameter's name: the 31 geometric ones, then the terms'."""
+        return [*self.layout.names, *([] if self.terms is None else self.terms.names)]
+
+    @property
+    def units(self) -> list[str]:
+        return [*self.layout.units, *([] if self.terms is None else self.terms.units)]
+
+    @property
+    def display_scale(self) -> np.ndarray:
+        """Internal -> display units of every parameter (rad -> deg, rad/Nm -> urad/Nm, ...)."""
+        extra = np.zeros(0) if self.terms is None else self.terms.display_scale
+        return np.r_[self.layout.display_scale, extra]
+
+    def cable_model(self, data: PoseData) -> CableModel:
+        """This calibration's cable model on `data` (with its term families)."""
+        from station.identify.terms.model import cable_model
+
+        return cable_model(self.layout, data, self.model, self.terms)  # type: ignore[arg-type]
 
     @property
     def layout(self) -> ParameterLayout:
@@ -74,7 +99,7 @@ class Calibration:
 
     def predict_mm(self, data: PoseData, calibrated: bool = True) -> np.ndarray:
         """Cable lengths this calibration predicts for new poses (no refitting)."""
-        model = CableModel(self.layout, data, self.model)  # type: ignore[arg-type]
+        model = self.cable_model(data)
         if not calibrated:
             return model.predict(self.base_values)
         predicted = model.predict(self.values)
@@ -84,11 +109,13 @@ class Calibration:
 
     def to_json(self) -> dict[str, Any]:
         layout = self.layout
-        scale = layout.display_scale
+        scale = self.display_scale
+        units = self.units
         parameters = []
-        for k, name in enumerate(layout.names):
-            kinematic = k < 24
-            nominal = layout.nominal_dh[k] if kinematic else self.base_values[k]
+        for k, name in enumerate(self.names):
+            kinematic = k < 24 or k >= N_PARAMETERS  # deviations from nominal (terms: from 0)
+            nominal = (layout.nominal_dh[k] if k < 24 else 0.0) if kinematic \
+                else self.base_values[k]
             deviation = self.values[k] if kinematic else self.values[k] - self.base_values[k]
             sigma = _display(self.sigma[k], scale[k])
             parameters.append(
@@ -97,7 +124,7 @@ class Calibration:
                     "nominal": float(nominal * scale[k]),
                     "deviation": float(deviation * scale[k]),
                     "sigma": sigma,
-                    "unit": layout.units[k],
+                    "unit": units[k],
                     "identified": bool(self.identified[k]),
                     "reason": self.reasons.get(k, ""),
                     "prior_sigma": None
@@ -162,9 +189,13 @@ def read_calibration(path: str | Path) -> Calibration:
         raise StationError(f"{path}: not a station calibration file (format != {FORMAT!r})")
     if doc.get("version") != VERSION:
         raise StationError(f"{path}: calibration version {doc.get('version')!r} is not supported")
-    check_calibration_doc(doc, str(path))
+    terms = _read_terms(path, doc)
+    check_calibration_doc(doc, str(path), 0 if terms is None else terms.n_parameters)
     try:
         params = doc["parameters"]
+        scale = np.r_[ParameterLayout.for_robot(load_robot(doc.get("robot", "irb120"))
+                                                ).display_scale,
+                      np.zeros(0) if terms is None else terms.display_scale]
         residuals = doc.get("residuals_mm") or {}
         correction = None
         if doc.get("correction"):
@@ -179,7 +210,7 @@ def read_calibration(path: str | Path) -> Calibration:
             values=np.array(doc["values"], float),
             base_values=np.array(doc["base_values"], float),
             sigma=np.array([np.nan if p["sigma"] is None else p["sigma"] for p in params], float)
-            / ParameterLayout.for_robot(load_robot(doc.get("robot", "irb120"))).display_scale,
+            / scale,
             identified=np.array([p["identified"] for p in params], bool),
             reasons={k: p["reason"] for k, p in enumerate(params) if p.get("reason")},
             metrics=doc["metrics"],
@@ -196,16 +227,18 @@ def read_calibration(path: str | Path) -> Calibration:
             message=doc.get("message", ""),
             correction=correction,
             envelope=_read_envelope(path, doc.get("envelope")),
-            prior_sigma=_read_prior_sigma(params, doc.get("robot", "irb120")),
+            prior_sigma=_read_prior_sigma(params, scale),
             determined=[p["determined"] for p in params]
             if all(p.get("determined") for p in params)
             else None,
             extra={key: doc[key] for key in ("settings", "prior", "outlier_share", "outliers_kept",
-                                             "outlier_blocks", "robust", "warnings", "drift")
+                                             "outlier_blocks", "robust", "warnings", "drift",
+                                             "adequacy", "terms")
                    if key in doc},
             robot_serial=str(doc.get("robot_serial") or ""),
             controller=str(doc.get("controller") or ""),
             digest=str(doc.get("digest") or ""),
+            terms=terms,
         )
     except (KeyError, TypeError, ValueError) as exc:
         raise StationError(f"{path}: calibration file is incomplete or malformed ({exc})") from None
@@ -215,11 +248,20 @@ def _display(value: float, scale: float) -> float | None:
     return None if not np.isfinite(value) else float(value * scale)
 
 
-def _read_prior_sigma(params: list[dict], robot: str) -> np.ndarray | None:
+def _read_prior_sigma(params: list[dict], scale: np.ndarray) -> np.ndarray | None:
     if not all(p.get("prior_sigma") is not None for p in params):
         return None
-    scale = ParameterLayout.for_robot(load_robot(robot)).display_scale
     return np.array([p["prior_sigma"] for p in params], float) / scale
+
+
+def _read_terms(path: Path, doc: dict) -> Any:
+    """The calibration's TermSet (None: no term families, or a file from before them)."""
+    record = doc.get("terms")
+    if not isinstance(record, dict) or not record.get("families"):
+        return None
+    from station.identify.terms.termset import TermSet
+
+    return TermSet.from_json(record, load_robot(doc.get("robot", "irb120")), str(path))
 
 
 def _read_envelope(path: Path, record: Any) -> Envelope | None:

@@ -8,8 +8,10 @@ subscribe to its events and in who answers its questions.
 Per pose (attempts up to `max_attempts`, then the pose is skipped with the reason):
 
 1. Move. Unattended: `mover.move_to(target)` (StationMove over RWS) and wait for
-   arrival. Attended: emit `awaiting_move` and wait until the front end calls
-   `confirm_moved()` (or `skip()` / `stop()`).
+   arrival; with `approach_deg`, by way of the target less that angle on every joint, so
+   every joint arrives moving up (its backlash always on the same side). Attended: emit
+   `awaiting_move` and wait until the front end calls `confirm_moved()` (or `skip()` /
+   `stop()`).
 2. Settle. Read length and joints until, over the last `settle_window_s` and at least
    `settle_min_readings` readings, the length's standard deviation is within
    `settle_length_std_mm` and every joint's peak-to-peak within `settle_joint_ptp_deg`;
@@ -110,6 +112,10 @@ class CollectSettings:
     max_consecutive_skips: int = 5
     retry_pause_s: float = 0.2  # after a device error, before the next attempt
     max_outage_s: float = 300.0  # longest wait for a device that stopped answering (outage)
+    # Approach every pose from below: first to the target less this on every joint, then
+    # up to it, so each joint's lost motion (backlash) always takes the same side. 0: a
+    # straight move (unattended only; the operator jogs as taught).
+    approach_deg: float = 0.0
 
     def __post_init__(self) -> None:
         if self.robust not in ("median", "trimmed"):
@@ -122,6 +128,8 @@ class CollectSettings:
             raise StationError("collect settle_min_readings must be at least 2")
         if self.max_attempts < 1:
             raise StationError("collect max_attempts must be at least 1")
+        if not 0 <= self.approach_deg <= 10:
+            raise StationError(f"collect approach_deg={self.approach_deg!r} must be 0..10 deg")
         if not self.max_outage_s >= 0:
             raise StationError(f"collect max_outage_s={self.max_outage_s!r} must be >= 0")
         low, high = self.cable_range_mm
@@ -619,7 +627,11 @@ class Collector:
     def _move(self, target: np.ndarray, common: dict, attempt: int) -> None:
         if self.mover is not None:
             self._emit(Moving(target), attempt=attempt, **common)
-            self.mover.move_to([float(v) for v in target], timeout_s=self.settings.move_timeout_s)
+            timeout = self.settings.move_timeout_s
+            if self.settings.approach_deg > 0:  # from below: backlash on one side
+                self.mover.move_to([float(v) - self.settings.approach_deg for v in target],
+                                   timeout_s=timeout)
+            self.mover.move_to([float(v) for v in target], timeout_s=timeout)
             return
         self._begin_wait("move")
         self._emit(AwaitingMove(target), attempt=attempt, **common,

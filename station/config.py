@@ -13,7 +13,10 @@ Sections (fixtures/cells/sim.toml and irb120-cell.toml are complete examples):
   [joints]     source: "egm" or "rws" (where joint angles are sampled from)
   [geometry]   anchor_mm, hook_mm, cable_zero_mm, cable_range_mm (nominal values), and
                anchor_sigma_mm, hook_sigma_mm, cable_zero_sigma_mm (1-sigma uncertainty
-               of those nominal values: the identification prior)
+               of those nominal values: the identification prior); the loads on the
+               joints (joint compliance): payload_kg and payload_com_mm (the hook bracket,
+               flange frame), cable_force_n (the sensor's spring force at the two ends of
+               cable_range_mm, N)
   [workspace]  station.plan.Workspace fields
   [collect]    station.collect.CollectSettings fields
   [identity]   what the certificate names (all optional strings): robot_serial, controller
@@ -32,6 +35,10 @@ Sections (fixtures/cells/sim.toml and irb120-cell.toml are complete examples):
   [sim]        the virtual cell: seed, time_scale, length_noise_mm, joint_resolution_deg,
                flange_resolution_mm, rws_dialect, egm_rate_hz, speed_deg_s,
                min_duration_s, vibration_deg, vibration_hz, vibration_tau_s, faults
+  [errors]     the virtual cell's non-geometric errors (`station.sim.errors`), all off by
+               default: compliance, stiffness_spread, link_mass_error, cable_force_error,
+               backlash_deg, thermal_rise_k, expansion_per_k, sensor_scale_ppm, exit_mm,
+               repeatability_mm (fixtures/cells/sim-real.toml sets them, with sources)
 
 Unknown sections and keys are errors (they are usually typos). Every problem is one
 `StationError` line naming the file and the key.
@@ -100,6 +107,10 @@ class GeometryConfig:
     anchor_sigma_mm: float = 10.0
     hook_sigma_mm: float = 5.0
     cable_zero_sigma_mm: float = 5.0
+    # loads on the joints (station.identify.terms.statics): 0 = not known / none
+    payload_kg: float = 0.0
+    payload_com_mm: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    cable_force_n: tuple[float, float] = (0.0, 0.0)
 
     def range_margin_mm(self) -> float:
         """How far inside the sensor's range the plan keeps the nominal cable length: 3
@@ -172,6 +183,36 @@ class SimConfig:
 
 
 @dataclass(frozen=True)
+class ErrorsConfig:
+    """[errors]: the virtual cell's non-geometric errors (`station.sim.errors`); 0 = off."""
+
+    compliance: float = 0.0  # joint compliance, x the robot file's typical 1 / stiffness
+    stiffness_spread: float = 0.3  # each joint's stiffness within +-this of the typical
+    link_mass_error: float = 0.0  # 1-sigma relative error of the link masses (robot file)
+    cable_force_error: float = 0.0  # 1-sigma relative error of [geometry] cable_force_n
+    backlash_deg: float = 0.0  # lost motion per joint, drawn in [0.5, 1] x this
+    thermal_rise_k: float = 0.0  # link temperature rise over a collection, K
+    expansion_per_k: float = 23.0e-6  # linear expansion of the links, 1/K (aluminium)
+    sensor_scale_ppm: float = 0.0  # sensor scale error, drawn in [0.5, 1] x this, +-
+    exit_mm: float = 0.0  # the exit point's motion on its guide, 1-sigma per entry, mm
+    repeatability_mm: float = 0.0  # ISO 9283 pose repeatability RP of the robot, mm
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if not (isinstance(value, float) and math.isfinite(value) and value >= 0):
+                raise ValueError(f"{f.name} must be a finite number >= 0, got {value!r}")
+        if self.stiffness_spread >= 1.0:
+            raise ValueError("stiffness_spread must be below 1")
+
+    @property
+    def active(self) -> bool:
+        return any(getattr(self, name) for name in (
+            "compliance", "backlash_deg", "thermal_rise_k", "sensor_scale_ppm", "exit_mm",
+            "repeatability_mm"))
+
+
+@dataclass(frozen=True)
 class CellConfig:
     """A whole cell configuration (see the module docstring)."""
 
@@ -185,6 +226,7 @@ class CellConfig:
     workspace: Workspace = field(default_factory=Workspace)
     collect: CollectSettings = field(default_factory=CollectSettings)
     sim: SimConfig = field(default_factory=SimConfig)
+    errors: ErrorsConfig = field(default_factory=ErrorsConfig)
     identity: IdentityConfig = field(default_factory=IdentityConfig)
     registry: RegistryConfig = field(default_factory=RegistryConfig)
     check: CheckConfig = field(default_factory=CheckConfig)
@@ -232,6 +274,7 @@ _SECTIONS: dict[str, type] = {
     "workspace": Workspace,
     "collect": CollectSettings,
     "sim": SimConfig,
+    "errors": ErrorsConfig,
     "identity": IdentityConfig,
     "registry": RegistryConfig,
     "check": CheckConfig,

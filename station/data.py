@@ -36,6 +36,8 @@ class PoseData:
     time_s: (N,) mid-time of each pose, s since the epoch (NaN unknown), or None.
     reference: (N,) bool, the reference-pose visits (`station plan --reference-every`), or
         None when the source marks none. Both feed the drift fit of the cable zero.
+    approach: (N, 6) +-1, the direction each joint last moved in towards the pose (the
+        backlash term, `station.identify.terms`), or None: not decided yet.
     """
 
     joints_deg: np.ndarray
@@ -44,6 +46,7 @@ class PoseData:
     source: str = ""
     time_s: np.ndarray | None = None
     reference: np.ndarray | None = None
+    approach: np.ndarray | None = None
 
     @property
     def n_poses(self) -> int:
@@ -54,8 +57,9 @@ class PoseData:
         cart = None if self.cartesian_mm is None else self.cartesian_mm[rows]
         time_s = None if self.time_s is None else self.time_s[rows]
         reference = None if self.reference is None else self.reference[rows]
+        approach = None if self.approach is None else self.approach[rows]
         return PoseData(self.joints_deg[rows], self.length_mm[rows], cart, self.source,
-                        time_s, reference)
+                        time_s, reference, approach)
 
 
 def read_csv(path: str | Path) -> PoseData:

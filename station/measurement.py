@@ -53,6 +53,15 @@ class CableModel:
     def n_poses(self) -> int:
         return int(self.q_rad.shape[0])
 
+    @property
+    def n_values(self) -> int:
+        """Length of the parameter vector (the 31 of `station.parameters`; more with terms)."""
+        return N_PARAMETERS
+
+    def for_data(self, data: PoseData) -> CableModel:
+        """The same model (kind, and any terms of a subclass) on other poses."""
+        return CableModel(self.layout, data, self.kind)
+
     def hook_positions_mm(self, values: np.ndarray) -> np.ndarray:
         """P_i for every pose (N, 3)."""
         return self._base_mm + self._chain.positions_mm(self.layout.geometry(values))

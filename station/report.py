@@ -31,6 +31,18 @@ def outlier_treatment(cal: Calibration) -> str:
     return "weighted out by the robust fit" if loss not in ("", "linear") else "excluded"
 
 
+def terms_line(terms: dict) -> str:
+    """The term families used and, for `auto`, the comparison behind them, in one line."""
+    used = ", ".join(terms.get("families") or []) or "none"
+    selection = terms.get("selection") or {}
+    if selection.get("requested") != "auto":
+        return f"{used} (as asked)"
+    gains = [row for row in selection.get("comparison", []) if len(row["families"]) == 1]
+    tried = "; ".join(f"+{row['families'][0]} {row['gain']:+.1f}" for row in gains)
+    return (f"{used} (auto: kept where the {selection.get('score', 'score')} rises by more "
+            f"than {selection.get('threshold', 0):g}; first round {tried})")
+
+
 def print_calibration(cal: Calibration, source: str = "", out: TextIO | None = None) -> None:
     """What `station identify` prints: figures, base set, outliers, warnings (to `out`,
     default the current sys.stdout, looked up at call time)."""
@@ -62,6 +74,16 @@ def print_calibration(cal: Calibration, source: str = "", out: TextIO | None = N
         )
     elif prior.get("kind") == "none":
         p("prior: none (unregularised least squares on the numerical base set)")
+    scale = prior.get("scale") or {}
+    if scale.get("factors"):
+        p("prior scale (chosen by the evidence): " + ", ".join(
+            f"{g} x{v:.3g}" for g, v in scale["factors"].items()))
+    terms = cal.extra.get("terms")
+    if terms is not None:
+        p(f"terms: {terms_line(terms)}")
+    adequacy = cal.extra.get("adequacy")
+    if adequacy:
+        p(f"adequacy: {adequacy['message']}")
     if cal.outliers:
         share = cal.extra.get("outlier_share", 0)
         p(f"{outlier_treatment(cal)}: {len(cal.outliers)} outlier pose(s) ({share:.1%}), poses "
@@ -71,6 +93,8 @@ def print_calibration(cal: Calibration, source: str = "", out: TextIO | None = N
     if drift:
         p(f"drift: {drift['message']}")
     for warning in cal.extra.get("warnings", []):
+        if adequacy and warning == adequacy.get("message"):
+            continue  # said above
         p(f"warning: {warning}")
     if prior.get("kind") == "tolerance":
         rest = cal.determined_counts()["prior"]

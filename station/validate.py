@@ -439,7 +439,7 @@ def run_validation(
         raise StationError(f"{session_path}: the validation collection stopped "
                            f"({outcome.summary.stop_reason}); run it again")
     return finish_validation(prepared, session_path, out_json, sim=outcome.config.sim,
-                             truth=None if outcome.cell is None else outcome.cell.truth)
+                             truth=None if outcome.cell is None else outcome.cell.settled_truth)
 
 
 def format_report(doc: dict[str, Any]) -> list[str]:

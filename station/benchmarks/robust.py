@@ -30,7 +30,6 @@ from station.calibration import Calibration
 from station.data import PoseData
 from station.identify.calibrate import Settings, calibrate
 from station.identify.metrics import length_metrics
-from station.measurement import CableModel
 from station.sim.truth_check import aligned_distances_mm
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -98,7 +97,7 @@ def truth_figures(cal: Calibration, cell, fresh: PoseData, true_joints: np.ndarr
     """The calibration against the cell's truth on fresh poses (module docstring)."""
     error = cal.predict_mm(fresh) - fresh.length_mm
     lengths = length_metrics(error)
-    model = CableModel(cal.layout, fresh, cal.model)  # type: ignore[arg-type]
+    model = cal.cable_model(fresh)
     hook = length_metrics(aligned_distances_mm(model.hook_positions_mm(cal.values),
                                                cell.truth.hook_position_mm(true_joints)))["rmse_mm"]
     return {"truth_rmse_mm": lengths["rmse_mm"], "truth_max_mm": lengths["max_mm"],

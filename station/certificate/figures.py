@@ -12,6 +12,8 @@ Resolutions (the `formats` block of every certificate repeats them):
   percent     ".1f"  shares (joint-range coverage), %
   ratio       ".3g"  condition number, 3 significant digits
   duration_s  ".1f"  time spans, s
+  compliance_urad_nm  ".3f"  joint compliance terms, urad/(N m)
+  ppm         ".2f"  the sensor's scale term, ppm
 """
 
 from __future__ import annotations
@@ -25,9 +27,12 @@ FORMATS: dict[str, str] = {
     "percent": ".1f",
     "ratio": ".3g",
     "duration_s": ".1f",
+    "compliance_urad_nm": ".3f",
+    "ppm": ".2f",
 }
 
-UNIT_FORMAT = {"mm": "length_mm", "deg": "angle_deg"}
+UNIT_FORMAT = {"mm": "length_mm", "deg": "angle_deg", "urad/Nm": "compliance_urad_nm",
+               "ppm": "ppm"}
 
 
 def round_figure(value: float | None, kind: str) -> float | None:

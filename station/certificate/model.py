@@ -446,7 +446,8 @@ def _acceptance(
     threshold = round_figure(threshold_mm, "length_mm")
     assert value is not None and threshold is not None
     judged = verdict.judge(identity, provenance["time_span"], parameters, value, threshold,
-                           validation)
+                           validation, cal.extra.get("adequacy"),
+                           cal.extra.get("outlier_blocks") or [])
     return {
         "quantity": "cross-validated RMSE of the cable length",
         "rule": ACCEPTANCE_RULE,

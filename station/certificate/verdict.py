@@ -8,8 +8,12 @@ Rules (the first page prints them with the outcome of each):
   cv_rmse      the cross-validated RMSE of the cable length <= the acceptance threshold
   validation   a validation session is attached and its compensated distance error (RMSE of
                measured minus expected cable length at fresh poses) <= the same threshold
+  adequacy     the model explains the data (CAL.json `adequacy`: residual within the
+               measurement's noise, `station.identify.adequacy`) and no block of
+               consecutive outlier poses says the set-up changed during the collection
 
-Verdict: FAIL when a measurable rule (parameters, cv_rmse, validation) fails, naming each;
+Verdict: FAIL when a measurable rule (parameters, cv_rmse, validation, adequacy) fails,
+naming each;
 otherwise INCOMPLETE when the identity is incomplete or no validation is attached (an
 engineering run); otherwise PASS. `station certify` exits 0 on PASS, 1 on FAIL or INCOMPLETE.
 """
@@ -19,7 +23,7 @@ from __future__ import annotations
 from typing import Any
 
 PRIOR_SIGMAS = 5.0
-MEASURABLE_RULES = ("parameters", "cv_rmse", "validation")
+MEASURABLE_RULES = ("parameters", "cv_rmse", "validation", "adequacy")
 
 RULE_TEXT = {
     "identity": "robot serial, controller, sensor serial, date and time of measurement and "
@@ -29,6 +33,8 @@ RULE_TEXT = {
     "cv_rmse": "cross-validated RMSE of the cable length <= the acceptance threshold",
     "validation": "a validation session is attached and its compensated distance error "
     "(RMSE) <= the acceptance threshold",
+    "adequacy": "the model explains the data (residual within the measurement's noise) and "
+    "no block of outlier poses shows a set-up change",
 }
 
 
@@ -61,9 +67,13 @@ def judge(
     cv_rmse_mm: float,
     threshold_mm: float,
     validation: dict[str, Any] | None,
+    adequacy: dict[str, Any] | None = None,
+    outlier_blocks: list | None = None,
 ) -> dict[str, Any]:
     """{verdict, rules: [{id, rule, held (True/False/None = not applicable), detail}],
-    failed: [rule ids], incomplete: [rule ids]}."""
+    failed: [rule ids], incomplete: [rule ids]}. `adequacy`: CAL.json's (None: a
+    calibration from before the test, not judged); `outlier_blocks`: its [first, last]
+    rows."""
     rules = []
     missing = missing_identity(identity, time_span)
     rules.append(_rule("identity", not missing,
@@ -83,10 +93,25 @@ def judge(
         ok = figure <= threshold_mm
         rules.append(_rule("validation", ok, f"compensated distance error {figure:.4f} mm "
                                              f"{'<=' if ok else '>'} {threshold_mm:.4f} mm"))
+    rules.append(_adequacy_rule(adequacy, outlier_blocks or []))
     failed = [r["id"] for r in rules if r["id"] in MEASURABLE_RULES and r["held"] is False]
     incomplete = [r["id"] for r in rules if r["held"] is not True and r["id"] not in failed]
     verdict = "FAIL" if failed else "INCOMPLETE" if incomplete else "PASS"
     return {"verdict": verdict, "rules": rules, "failed": failed, "incomplete": incomplete}
+
+
+def _adequacy_rule(adequacy: dict[str, Any] | None, blocks: list) -> dict[str, Any]:
+    if adequacy is None:
+        return _rule("adequacy", None, "not assessed (a calibration from before the test)")
+    problems = []
+    if not adequacy.get("adequate"):
+        problems.append(str(adequacy.get("message", "the model does not explain the data")))
+    if blocks:
+        problems.append("the set-up changed during the collection: outlier block(s) at rows "
+                        + ", ".join(f"{a}-{b}" for a, b in blocks))
+    if problems:
+        return _rule("adequacy", False, "; ".join(problems))
+    return _rule("adequacy", True, str(adequacy.get("message", "")))
 
 
 def validation_figure_mm(validation: dict[str, Any] | None) -> float | None:

@@ -87,6 +87,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "(DIR/validation.json, DIR/validation.h5; station validate)")
     r.add_argument("--model", choices=("joints", "cartesian"), default="cartesian",
                    help="the calibration --validate applies (default cartesian)")
+    r.add_argument("--terms", default="auto", metavar="auto|none|LIST",
+                   help="non-geometric terms of the model (station identify --terms; default "
+                        "auto)")
     add_sim_options(r)
     r.set_defaults(run=run_run)
 
@@ -285,11 +288,14 @@ def run_run(args: argparse.Namespace) -> int:
     if args.validate and args.validate < 3:
         raise StationError(f"--validate {args.validate}: a validation needs at least 3 poses")
     check_output_dir(args.out, "run's files")
+    from station.identify.terms.families import parse_terms
+
+    terms = parse_terms(args.terms)
     request = PipelineRequest(cell=load_config(args.config), sim=sim, n_poses=args.n,
                               truth_poses=args.truth_poses, method=args.method, cv_folds=args.cv,
                               reference_every=args.reference_every,
                               validate_poses=args.validate, validate_model=args.model,
-                              registry=args.registry)
+                              registry=args.registry, terms=terms)
     result = run_pipeline(request, args.out, subscribers=[ProgressPrinter()])
     if not result.complete:
         print(f"collection was stopped; continue with: station collect --out "

@@ -53,6 +53,29 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "numerical base set (the paper's method)",
     )
     parser.add_argument(
+        "--terms",
+        default="auto",
+        metavar="auto|none|LIST",
+        help="non-geometric terms of the model: auto (default: each family the data support, "
+        "by the evidence), none (geometric only), or a list of compliance, backlash, scale, "
+        "exit",
+    )
+    parser.add_argument(
+        "--prior-scale",
+        default="evidence",
+        choices=("evidence", "fixed"),
+        help="evidence (default): the prior's scale per kind (DH lengths, DH angles, each term "
+        "family) chosen by the data (type-II maximum likelihood); fixed: the tolerances as "
+        "they are",
+    )
+    parser.add_argument(
+        "--sensor-sigma",
+        type=float,
+        metavar="MM",
+        help="noise of one pose's cable length for the adequacy test, mm (default: a "
+        "session's repeated readings; a CSV has none)",
+    )
+    parser.add_argument(
         "--length-sigma",
         type=float,
         metavar="MM",
@@ -115,6 +138,13 @@ def run(args: argparse.Namespace) -> int:
             raise StationError(f"{flag} must be > 0 mm, got {value:g}")
     geometry = geometry_for(args.data, robot=args.robot, hook_mm=hook).with_sigma(
         anchor_mm=args.anchor_sigma, hook_mm=args.hook_sigma, cable_zero_mm=args.cable_zero_sigma)
+    from station.identify.terms.families import parse_terms
+
+    terms = parse_terms(args.terms)
+    if args.sensor_sigma is not None and not args.sensor_sigma > 0:
+        raise StationError(f"--sensor-sigma must be > 0 mm, got {args.sensor_sigma:g}")
+    sensor = {} if args.sensor_sigma is None else {
+        "sensor_sigma_mm": args.sensor_sigma, "sensor_sigma_source": "--sensor-sigma"}
     settings = geometry.settings(
         method=args.method,
         model=args.model,
@@ -124,6 +154,9 @@ def run(args: argparse.Namespace) -> int:
         loss=args.loss,
         prior=args.prior,
         length_sigma_mm=args.length_sigma,
+        terms=terms,
+        prior_scale=args.prior_scale,
+        **sensor,
     )
     print(f"geometry: {geometry.describe()}")
     calibration = calibrate(data, settings)

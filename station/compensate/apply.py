@@ -6,7 +6,9 @@ the nominal closed-form IK), the intended TCP pose is the nominal one,
     T* = FK_nominal(q) * tool,
 
 and the corrected joints q' solve FK_calibrated(q') * tool = T* in position and
-orientation (`calibrated_ik`, Newton from q). The controller, which only knows the
+orientation (`calibrated_ik`, Newton from q): the link angles, less the offsets of the
+joint term families (compliance, backlash: `terms`) when the calibration has them. The
+controller, which only knows the
 nominal model, is then given q' (a jointtarget for MoveAbsJ) or its nominal pose
 FK_nominal(q') * tool with the confdata of q' (a robtarget: the controller's own inverse
 kinematics turns it back into q'). This is how commercial tools filter programs (RoboDK's
@@ -34,6 +36,7 @@ from station.compensate.calibrated_ik import solve_pose
 from station.compensate.frames import Tool, matrix_to_quaternion, quaternion_to_matrix
 from station.compensate.pose import forward_pose, with_tool
 from station.compensate.targets import Targets
+from station.compensate.terms import commanded_joints_rad
 from station.errors import StationError
 from station.kinematics import Geometry
 from station.robots import Robot
@@ -142,7 +145,8 @@ def compensate(calibration: Calibration, targets: Targets, tool: Tool) -> Compen
     rows = np.flatnonzero(reachable)
     if rows.size:
         result = solve_pose(calibrated, target_p[rows], target_r[rows], np.radians(q_deg[rows]))
-        corrected[rows] = np.degrees(result.joints_rad)
+        # with joint term families: the motor angles whose links reach the IK's (terms.py)
+        corrected[rows] = np.degrees(commanded_joints_rad(calibration, result.joints_rad))
         residual_mm[rows] = result.position_error_mm
         residual_deg[rows] = np.degrees(result.rotation_error_rad)
         converged[rows] = result.converged

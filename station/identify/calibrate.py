@@ -31,6 +31,16 @@ Steps (figures in mm):
 5. k-fold cross-validation (seeded): fit (1, 3) on k-1 folds with the full data's base
    set, predict the held-out fold with the training fold's parameters, anchor and cable
    zero; the pooled held-out residuals give the `cv` figures.
+
+With the prior, step 3 also chooses the prior's scale (`prior_scale` "evidence", the
+default: one factor for the DH lengths, one for the DH angles and one per term family,
+type-II maximum likelihood with sigma_L, `station.identify.prior_scale`); the CV folds
+keep the full data's factors and re-estimate sigma_L. Term families
+(`station.identify.terms`: `terms` a tuple of families, or "auto") extend the model
+after step 4: "auto" compares, on the poses step 4 kept, the evidence of the geometric
+model and of models with each family added (forward selection, `terms.select`), keeps
+the families the data support, then repeats step 4 with them. Finally the fit's
+residual is compared with the measurement's noise (`station.identify.adequacy`).
 """
 
 from __future__ import annotations
@@ -44,8 +54,10 @@ from station.calibration import Calibration
 from station.data import PoseData, validate
 from station.envelope import Envelope
 from station.errors import StationError
+from station.identify import adequacy as adequacy_test
 from station.identify import drift as drift_fit
 from station.identify import gauss_newton_stage, get_estimator, robust
+from station.identify import prior_scale as scale_fit
 from station.identify.drift import DriftFit, remove_drift
 from station.identify.identifiability import base_parameters
 from station.identify.metrics import length_metrics
@@ -60,6 +72,11 @@ from station.identify.prior import (
 from station.identify.problem import OffsetProblem, Problem, Repeats
 from station.identify.result import Result
 from station.identify.robust_fit import robust_estimate
+from station.identify.terms import families as term_families
+from station.identify.terms import select as term_select
+from station.identify.terms.model import cable_model
+from station.identify.terms.statics import Loads
+from station.identify.terms.termset import TermSet
 from station.inputs.poses import check_pose_count
 from station.measurement import CableModel, ModelKind
 from station.parameters import ANCHOR, CABLE_ZERO, HOOK, N_PARAMETERS, ParameterLayout
@@ -75,6 +92,8 @@ LENGTH_SIGMA_START_MM = 0.1
 LENGTH_SIGMA_FLOOR_MM = 1e-3
 LENGTH_SIGMA_RTOL = 0.05
 LENGTH_SIGMA_ROUNDS = 6
+SCALE_ROUNDS = 10  # refits while the prior's scale factors settle (within LENGTH_SIGMA_RTOL)
+PRIOR_SCALES = ("evidence", "fixed")
 # Later sigma_L rounds only refine a good estimate: the method's converging stage does it.
 REFINED_BY = {"ukf-slm": "slm", "ukf": "slm", "ekf": "slm"}
 # Methods whose answer is the minimum their last stage converges to, and that stage: the
@@ -95,12 +114,32 @@ class Settings:
     prior: str = "tolerance"  # "tolerance" (MAP) or "none" (unregularised, the paper's)
     length_sigma_mm: float | None = None  # MAP weight of the cable lengths; None: estimated
     geometry_sigma: GeometrySigma = field(default_factory=GeometrySigma)
+    terms: str | tuple[str, ...] = "auto"  # "auto" or the term families (): none
+    prior_scale: str = "evidence"  # "evidence": chosen per kind by the data; "fixed": 1
+    approach: str = "row order"  # how the poses were approached ("fixed": from below)
+    payload_kg: float = 0.0  # the loads on the joints (compliance); 0: none known
+    payload_com_mm: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    cable_force_n: tuple[float, float] = (0.0, 0.0)
+    cable_range_mm: tuple[float, float] = (100.0, 1000.0)
+    sensor_sigma_mm: float | None = None  # noise of one pose's length (adequacy); None: unknown
+    sensor_sigma_source: str = "not known"
+
+    def loads(self, robot: object) -> Loads:
+        """The loads on the joints: the robot's link masses and the cell's payload and
+        cable pull."""
+        return Loads(getattr(robot, "masses", None), self.payload_kg, self.payload_com_mm,
+                     self.cable_force_n, self.cable_range_mm)
 
 
-def prior_sigma(layout: ParameterLayout, geometry: GeometrySigma | None = None) -> np.ndarray:
+def prior_sigma(layout: ParameterLayout, geometry: GeometrySigma | None = None,
+                terms: TermSet | None = None) -> np.ndarray:
     """Plausible size of each parameter's deviation (internal units): the tolerance prior
-    and the Kalman filters' initial covariance (`prior.tolerance_sigma`)."""
-    return tolerance_sigma(layout, geometry or GeometrySigma())
+    and the Kalman filters' initial covariance (`prior.tolerance_sigma`), then each term
+    family's prior (`terms.families`)."""
+    sigma = tolerance_sigma(layout, geometry or GeometrySigma())
+    if terms is None or not terms.families:
+        return sigma
+    return np.r_[sigma, terms.prior_sigma(layout.robot)]
 
 
 @dataclass
@@ -114,6 +153,8 @@ class Fit:
     reasons: dict[int, str]  # why a parameter was held
     condition_number: float
     length_sigma_source: str = ""  # with a prior: "configured" or "estimated"
+    terms: TermSet | None = None  # the term families of the model
+    scale: scale_fit.ScaleFit | None = None  # the prior's scale the evidence chose
 
     @property
     def values(self) -> np.ndarray:
@@ -124,7 +165,7 @@ def fit_before(model: CableModel, measured_mm: np.ndarray, hook_mm: np.ndarray,
                start: np.ndarray | None = None) -> np.ndarray:
     """Full parameter vector: nominal kinematics, configured hook, fitted anchor and l0
     (the nonlinear fit from `start`, the anchor and l0 of a nearby fit, if given)."""
-    values = np.zeros(N_PARAMETERS)
+    values = np.zeros(model.n_values)
     values[HOOK] = hook_mm
     if start is not None:
         values[NUISANCE] = start
@@ -139,43 +180,46 @@ def fit_before(model: CableModel, measured_mm: np.ndarray, hook_mm: np.ndarray,
     # cost its import, a third of a second at the command line, for four parameters)
     from station.identify.slm import estimate
 
-    problem = Problem(model, measured_mm, NUISANCE, values, np.ones(N_PARAMETERS))
+    problem = Problem(model, measured_mm, NUISANCE, values, np.ones(model.n_values))
     values[NUISANCE] = estimate(problem, values[NUISANCE]).x
     return values
 
 
 def _fit(
     data: PoseData, settings: Settings, layout: ParameterLayout, free: np.ndarray | None,
-    warm: Fit | None = None,
+    warm: Fit | None = None, terms: TermSet | None = None, start: Fit | None = None,
 ) -> Fit:
-    """Steps 1-3 on `data`; `free` given skips the choice of free parameters (CV); `warm`
-    (a MAP fit of overlapping data, see `cross_validate`) starts every stage from its
-    answer."""
-    model = CableModel(layout, data, settings.model)
-    start = None if warm is None else warm.base_values[NUISANCE]
-    base_values = fit_before(model, data.length_mm, np.array(settings.hook_mm, float), start)
+    """Steps 1-3 on `data` with the term families of `terms`; `free` given skips the
+    choice of free parameters (CV); `warm` (a MAP fit of overlapping data, see
+    `cross_validate`) starts every stage from its answer and keeps its prior scale;
+    `start` (a fit of the same data with fewer families, `terms.select`) starts the
+    converging stage from its answer, the new families at their prior mean."""
+    model = cable_model(layout, data, settings.model, terms)
+    begin = None if warm is None else warm.base_values[NUISANCE]
+    base_values = fit_before(model, data.length_mm, np.array(settings.hook_mm, float), begin)
     if settings.prior == "tolerance":
-        return _fit_map(data, settings, layout, free, model, base_values, warm)
+        return _fit_map(data, settings, layout, free, model, base_values, warm, terms, start)
     reasons: dict[int, str] = {}
     condition = float("nan")
     fixed_set = free is not None
     if free is None:
-        free, reasons, condition = _base_set(layout, data, base_values)
-    problem = _problem(model, data, free, base_values, settings, layout)
+        free, reasons, condition = _base_set(layout, data, base_values, terms=terms)
+    problem = _problem(model, data, free, base_values, settings, layout, terms=terms)
     result = get_estimator(settings.method)(problem, problem.x0, seed=settings.seed)
     if not fixed_set and result.correction is None:
         # Identifiability is local: a parameter with no effect at nominal (the wrist roll
         # when the hook sits on the flange axis) may matter at the estimate. Re-decide the
         # base set there once, keeping what is already free, and refit if it grew.
         estimate = problem.values(result.x)
-        grown, grown_reasons, grown_condition = _base_set(layout, data, estimate, keep=free)
+        grown, grown_reasons, grown_condition = _base_set(layout, data, estimate, keep=free,
+                                                          terms=terms)
         if grown.size > free.size:
             free, reasons, condition = grown, grown_reasons, grown_condition
-            problem = _problem(model, data, free, base_values, settings, layout)
+            problem = _problem(model, data, free, base_values, settings, layout, terms=terms)
             second = get_estimator(settings.method)(problem, estimate[free], seed=settings.seed)
             second.elapsed_s += result.elapsed_s
             result = second
-    return Fit(model, base_values, problem, result, reasons, condition)
+    return Fit(model, base_values, problem, result, reasons, condition, terms=terms)
 
 
 def _fit_map(
@@ -186,48 +230,108 @@ def _fit_map(
     model: CableModel,
     base_values: np.ndarray,
     warm: Fit | None = None,
+    terms: TermSet | None = None,
+    start: Fit | None = None,
 ) -> Fit:
-    """Step 2-3 with the tolerance prior: every parameter but the gauge-fixed ones."""
+    """Step 2-3 with the tolerance prior: every parameter but the gauge-fixed ones, the
+    prior's scale chosen by the evidence unless `settings.prior_scale` is "fixed" (or the
+    fit is a CV fold, `warm`, which keeps the full data's)."""
     fixed = gauge_fixed(layout)
     reasons = {int(k): GAUGE_REASON[layout.names[k]] for k in fixed}
     if free is None:
-        free = np.setdiff1d(np.arange(N_PARAMETERS), fixed)
+        free = np.setdiff1d(np.arange(model.n_values), fixed)
     configured = settings.length_sigma_mm
     start_sigma = configured or LENGTH_SIGMA_START_MM
     method, x0 = settings.method, None
     if warm is not None:  # the converging stage alone, from the overlapping fit's answer
         start_sigma = configured or warm.problem.length_sigma_mm
         method, x0 = WARM_CV[settings.method], warm.values[free]
+    elif start is not None:  # a nested model's answer, the new families at their mean
+        start_sigma = configured or start.problem.length_sigma_mm
+        begin = base_values.copy()
+        begin[: start.values.size] = start.values
+        method, x0 = gauss_newton_stage(settings.method), begin[free]
     problem = _problem(
         model, data, free, base_values, settings, layout, length_sigma_mm=start_sigma,
+        terms=terms,
     )
-    problem, result = map_estimate(problem, method, settings.seed, configured is None, x0)
+    groups = None
+    factors: dict[str, float] = {}
+    if settings.prior_scale == "evidence":
+        groups = scale_groups(problem, terms)
+        source = warm if warm is not None else start
+        if source is not None and source.scale is not None:
+            factors = dict(source.scale.factors)
+        if warm is not None:  # a CV fold keeps the full data's factors
+            problem = problem.with_prior_scale(scale_vector(groups, factors))
+            groups = None
+    problem, result, found = map_estimate(problem, method, settings.seed, configured is None,
+                                          x0, groups=groups, factors=factors)
+    if found is None and warm is not None:
+        found = warm.scale
     # The MAP problem's conditioning: the augmented Jacobian [J / sigma_L; diag(1/sigma)].
     condition = _condition_number(problem.objective_and_jacobian(result.x)[1])
-    source = "configured" if configured else "estimated"
-    return Fit(model, base_values, problem, result, reasons, condition, source)
+    source_text = "configured" if configured else "estimated"
+    return Fit(model, base_values, problem, result, reasons, condition, source_text, terms,
+               found)
+
+
+def scale_groups(problem: Problem, terms: TermSet | None) -> list[str | None]:
+    """The prior-scale group of each free parameter of a MAP problem (`prior_scale`)."""
+    layout = problem.model.layout
+    names = [*layout.names, *([] if terms is None else terms.names)]
+    units = [*layout.units, *([] if terms is None else terms.units)]
+    family = [None] * N_PARAMETERS + ([] if terms is None else terms.family_of)
+    free = problem.free
+    return scale_fit.groups_of([names[k] for k in free], [units[k] for k in free],
+                               [family[k] for k in free])
+
+
+def scale_vector(groups: list[str | None], factors: dict[str, float]) -> np.ndarray:
+    """The per-parameter multiplier of the prior sigma for group factors."""
+    return np.array([1.0 if g is None else float(factors.get(g, 1.0)) for g in groups])
 
 
 def map_estimate(
     problem: Problem, method: str, seed: int = 0, estimate_sigma: bool = True,
-    x0: np.ndarray | None = None,
-) -> tuple[Problem, Result]:
+    x0: np.ndarray | None = None, *, groups: list[str | None] | None = None,
+    factors: dict[str, float] | None = None,
+) -> tuple[Problem, Result, scale_fit.ScaleFit | None]:
     """Run `method` on a MAP problem from x0 (default the prior mean); with
     `estimate_sigma`, iterate sigma_L to the fixed point sigma_L^2 = RSS / (N - gamma)
-    (module doc, step 3), each round from the last estimate. Returns the problem with the
-    sigma_L used and the estimator's result."""
+    (module doc, step 3), each round from the last estimate; with `groups` (one per free
+    parameter, `scale_groups`), the prior's scale factors too, by the evidence
+    (`prior_scale.maximise` on the linearisation at each round's answer), from `factors`.
+    Returns the problem with the sigma_L (and prior scale) used, the estimator's result and
+    the evidence's optimum (None without `groups`)."""
     start = time.perf_counter()
+    if groups is not None:
+        problem = problem.with_prior_scale(scale_vector(groups, factors or {}))
     result = get_estimator(method)(problem, problem.x0 if x0 is None else x0, seed=seed)
     refine = get_estimator(REFINED_BY.get(method, method))
     first_message, history, iterations = result.message, list(result.history), result.n_iterations
     rounds = 1
-    while estimate_sigma and rounds < LENGTH_SIGMA_ROUNDS:
-        rss = float(result.residuals_mm @ result.residuals_mm)
-        dof = max(problem.n_poses - problem.effective_parameters(result.x), 1.0)
-        sigma = max(float(np.sqrt(rss / dof)), LENGTH_SIGMA_FLOOR_MM)
-        if abs(sigma / problem.length_sigma_mm - 1.0) <= LENGTH_SIGMA_RTOL:
+    found = None
+    current = dict(factors or {})
+    limit = SCALE_ROUNDS if groups is not None else LENGTH_SIGMA_ROUNDS
+    while (estimate_sigma or groups is not None) and rounds <= limit:
+        if groups is not None:
+            found = _scale_at(problem, result.x, groups, current, estimate_sigma)
+            sigma = found.length_sigma_mm
+            change = max([abs(found.factors[g] / current.get(g, 1.0) - 1.0)
+                          for g in found.factors] + [abs(sigma / problem.length_sigma_mm - 1.0)])
+            settled = change <= LENGTH_SIGMA_RTOL
+            current = dict(found.factors)
+        else:
+            rss = float(result.residuals_mm @ result.residuals_mm)
+            dof = max(problem.n_poses - problem.effective_parameters(result.x), 1.0)
+            sigma = max(float(np.sqrt(rss / dof)), LENGTH_SIGMA_FLOOR_MM)
+            settled = abs(sigma / problem.length_sigma_mm - 1.0) <= LENGTH_SIGMA_RTOL
+        if settled or rounds == limit:
             break
         problem = problem.with_length_sigma(sigma)
+        if groups is not None:
+            problem = problem.with_prior_scale(scale_vector(groups, current))
         result = refine(problem, result.x, seed=seed)
         history += result.history
         iterations += result.n_iterations
@@ -239,7 +343,29 @@ def map_estimate(
         result.message = f"{first_message}; then {refined} ({result.message})"
     if estimate_sigma:
         result.message += f"; sigma_L {problem.length_sigma_mm:.4g} mm after {rounds} round(s)"
-    return problem, result
+    if found is not None:
+        result.message += "; prior scale " + ", ".join(
+            f"{g} x{v:.3g}" for g, v in sorted(found.factors.items()))
+    return problem, result, found
+
+
+def _scale_at(problem: Problem, x: np.ndarray, groups: list[str | None],
+              factors: dict[str, float], estimate_sigma: bool) -> scale_fit.ScaleFit:
+    """The evidence's optimum on the linearisation of `problem` at x."""
+    r, jac = problem.residuals_and_jacobian(x)
+    r_m = scale_fit.linearised(r, jac, x, problem.prior_mean)
+    return scale_fit.maximise(jac, r_m, problem.unscaled_prior_sigma, groups,
+                              problem.length_sigma_mm, factors, estimate_sigma=estimate_sigma,
+                              sigma_floor_mm=LENGTH_SIGMA_FLOOR_MM)
+
+
+def evidence_of(fit: Fit) -> float:
+    """ln E of a MAP fit at its answer (`prior_scale.log_evidence` on its linearisation,
+    at the prior scale and sigma_L it was solved with): what `auto` compares."""
+    problem, x = fit.problem, fit.result.x
+    r, jac = problem.residuals_and_jacobian(x)
+    r_m = scale_fit.linearised(r, jac, x, problem.prior_mean)
+    return scale_fit.log_evidence(jac, r_m, problem.prior_sigma, problem.length_sigma_mm)
 
 
 def _joint_drift_fit(fit: Fit, measured: PoseData, drift: DriftFit, settings: Settings
@@ -282,7 +408,7 @@ def _joint_shape_fit(fit: Fit, measured: PoseData, drift: DriftFit, settings: Se
         problem = OffsetProblem(fit.problem, shape.columns(clock), DRIFT_PRIOR_SIGMA_MM,
                                 measured.length_mm, repeats)
         if problem.has_prior:
-            return map_estimate(problem, method, settings.seed, estimate_sigma, x0)  # type: ignore
+            return map_estimate(problem, method, settings.seed, estimate_sigma, x0)[:2]  # type: ignore
         return problem, get_estimator(method)(problem, x0, seed=settings.seed)
 
     if drift.time_constant is not None:
@@ -307,7 +433,7 @@ def _joint_shape_fit(fit: Fit, measured: PoseData, drift: DriftFit, settings: Se
     result.elapsed_s += fit.result.elapsed_s
     result.history = fit.result.history + result.history
     joint = Fit(fit.model, fit.base_values, problem, result, fit.reasons, condition,
-                fit.length_sigma_source)
+                fit.length_sigma_source, fit.terms, fit.scale)
     r = problem.residuals(result.x)
     n_shape = problem.columns.shape[1] + (drift.time_constant is not None)
     bic = r.size * np.log(max(float(r @ r), 1e-18) / r.size) + n_shape * np.log(r.size)
@@ -330,19 +456,42 @@ def identification_problem(data: PoseData, settings: Settings) -> Problem:
 
 
 def _base_set(
-    layout: ParameterLayout, data: PoseData, values: np.ndarray, keep: np.ndarray | None = None
+    layout: ParameterLayout, data: PoseData, values: np.ndarray, keep: np.ndarray | None = None,
+    terms: TermSet | None = None,
 ) -> tuple[np.ndarray, dict[int, str], float]:
     """Base parameter set at `values` (always holding the anchor, cable zero and `keep`),
-    decided on the joints model's Jacobian.
+    decided on the joints model's Jacobian; term parameters after the geometric ones.
 
     The base set is a property of the kinematics and the poses. In the cartesian model the
     controller's rounded positions are slightly inconsistent with FK, which would make
     exact dependencies look merely ill-conditioned (condition numbers ~1e5, not ~1e1).
     """
-    jac = CableModel(layout, data, "joints").predict_and_jacobian(values)[1]
+    model = cable_model(layout, data, "joints", terms)
+    jac = model.predict_and_jacobian(values)[1]
+    names = [*layout.names, *([] if terms is None else terms.names)]
     forced = NUISANCE if keep is None else np.union1d(NUISANCE, keep)
-    found = base_parameters(jac, list(layout.names), np.arange(N_PARAMETERS), forced=forced)
-    return found.base, found.dropped, found.condition_number
+    found = base_parameters(jac, names, np.arange(N_PARAMETERS), forced=forced)
+    base, dropped = found.base, dict(found.dropped)
+    if model.n_values > N_PARAMETERS:  # terms: tested after the geometric base set
+        extra = base_parameters(jac, names, np.arange(N_PARAMETERS, model.n_values),
+                                forced=base)
+        base, dropped = extra.base, {**dropped, **extra.dropped}
+        return base, dropped, extra.condition_number
+    return base, dropped, found.condition_number
+
+
+def term_identifiability(fit: Fit) -> dict[str, str]:
+    """For each term parameter of a fit: "" when the poses identify it beside the
+    geometric base set (`identifiability.base_parameters` with that set forced, on the
+    joints model's Jacobian at the estimate), else why not."""
+    terms = fit.terms
+    if terms is None or not terms.families:
+        return {}
+    layout = fit.model.layout
+    data = fit.model.data  # type: ignore[attr-defined]
+    _, dropped, _ = _base_set(layout, data, fit.values, terms=terms)
+    names = [*layout.names, *terms.names]
+    return {names[k]: dropped.get(k, "") for k in range(N_PARAMETERS, fit.model.n_values)}
 
 
 def _problem(
@@ -353,6 +502,7 @@ def _problem(
     settings: Settings,
     layout: ParameterLayout,
     length_sigma_mm: float | None = None,
+    terms: TermSet | None = None,
 ) -> Problem:
     """The estimators' problem; MAP (prior mean "before") when length_sigma_mm is given."""
     if data.n_poses <= free.size:
@@ -367,7 +517,7 @@ def _problem(
         data.length_mm,
         free,
         base_values,
-        prior_sigma(layout, settings.geometry_sigma),
+        prior_sigma(layout, settings.geometry_sigma, terms),
         prior_mean=None if length_sigma_mm is None else base_values,
         length_sigma_mm=length_sigma_mm,
     )
@@ -390,11 +540,12 @@ def cross_validate(
     held_out = np.empty(data.n_poses)
     warm = full if (full is not None and settings.prior == "tolerance"
                     and settings.method in WARM_CV) else None
+    terms = None if full is None else full.terms
     for fold in np.array_split(order, folds):
         train = np.setdiff1d(order, fold)
-        fit = _fit(data.subset(train), settings, layout, free, warm)
+        fit = _fit(data.subset(train), settings, layout, free, warm, terms)
         test = data.subset(fold)
-        predicted = CableModel(layout, test, settings.model).predict(fit.values)
+        predicted = cable_model(layout, test, settings.model, terms).predict(fit.values)
         if fit.result.correction is not None:
             predicted = predicted + fit.result.correction.predict_mm(test.joints_deg)
         held_out[fold] = predicted - test.length_mm
@@ -408,8 +559,13 @@ def calibrate(data: PoseData, settings: Settings = Settings()) -> Calibration:
     get_estimator(settings.method)  # fail fast on an unknown method
     if settings.prior not in PRIORS:
         raise StationError(f"unknown prior {settings.prior!r} (choose {', '.join(PRIORS)})")
+    if settings.prior_scale not in PRIOR_SCALES:
+        raise StationError(f"unknown prior scale {settings.prior_scale!r} (choose "
+                           f"{', '.join(PRIOR_SCALES)})")
     if settings.length_sigma_mm is not None and not settings.length_sigma_mm > 0:
         raise StationError("--length-sigma must be > 0 mm")
+    if settings.sensor_sigma_mm is not None and not settings.sensor_sigma_mm > 0:
+        raise StationError("--sensor-sigma must be > 0 mm")
     if settings.cv_folds and not 2 <= settings.cv_folds <= data.n_poses:
         raise StationError(
             f"--cv {settings.cv_folds}: {data.n_poses} poses allow 2 to {data.n_poses} "
@@ -417,27 +573,42 @@ def calibrate(data: PoseData, settings: Settings = Settings()) -> Calibration:
         )
     if settings.loss not in robust.LOSSES:
         raise StationError(f"unknown loss {settings.loss!r} (choose {', '.join(robust.LOSSES)})")
+    if settings.approach not in term_families.APPROACHES:
+        raise StationError(f"unknown approach {settings.approach!r} (choose "
+                           f"{', '.join(term_families.APPROACHES)})")
+    requested = (settings.terms if settings.terms == "auto"
+                 else term_families.parse_terms(",".join(settings.terms)))
     layout = ParameterLayout.for_robot(load_robot(settings.robot))
     start = time.perf_counter()
+    if data.approach is None:  # the approach of each pose, from the whole collection's order
+        data = replace(data, approach=term_families.approach_signs(data.joints_deg,
+                                                                   settings.approach))
     measured = data
     data, drift = remove_drift(data)
     fit = _fit(data, settings, layout, None)
-    model, reasons, condition = fit.model, fit.reasons, fit.condition_number
-    screening = None
-    residuals = fit.problem.residuals(fit.result.x)
-    if settings.loss != "linear" and fit.result.correction is None:
-        _, _, screening = robust_estimate(
-            fit.problem, fit.result, settings.method, settings.loss, settings.seed,  # type: ignore
-            estimate_sigma=settings.length_sigma_mm is None)
-        flagged = screening.outliers
-    else:
-        flagged = robust.outliers_of(residuals, robust.mad_scale(residuals, fit.problem.n_free))
-    # --keep-outliers: reported (outlier_share, blocks, warnings), not excluded
+    screening, flagged = _screen(fit, settings)
     outliers = flagged if settings.exclude_outliers else np.array([], int)
+    inputs = _term_inputs(settings, layout, fit)
+    selection: dict = {"requested": requested if requested == "auto" else list(requested)}
+    chosen: tuple[str, ...] = () if requested == "auto" else tuple(requested)
+    if requested == "auto" and fit.result.correction is None:
+        kept = np.setdiff1d(np.arange(data.n_poses), outliers)
+        chosen, selection = _select_terms(data.subset(kept), settings, layout, inputs, fit)
+    elif chosen:
+        for name in chosen:
+            why = term_families.unavailable(name, layout.robot, inputs.loads)
+            if why:
+                raise StationError(f"--terms {name}: {why}")
+    terms = inputs.with_families(chosen) if chosen else None
+    if terms is not None:  # step 4 again with the chosen model
+        fit = _fit(data, settings, layout, None, terms=terms, start=fit)
+        screening, flagged = _screen(fit, settings)
+        outliers = flagged if settings.exclude_outliers else np.array([], int)
+    model, reasons, condition = fit.model, fit.reasons, fit.condition_number
     used = data
     if outliers.size:
         used = data.subset(np.setdiff1d(np.arange(data.n_poses), outliers))
-        fit = _fit(used, settings, layout, fit.problem.free)
+        fit = _fit(used, settings, layout, fit.problem.free, terms=terms, start=fit)
         if settings.prior == "tolerance":
             condition = fit.condition_number  # of the MAP problem actually solved
     kept = np.setdiff1d(np.arange(data.n_poses), outliers)
@@ -456,7 +627,8 @@ def calibrate(data: PoseData, settings: Settings = Settings()) -> Calibration:
     cv_residuals = None
     if settings.cv_folds:
         cv_residuals = cross_validate(used, settings, layout, problem.free, fit)
-    identified = np.zeros(N_PARAMETERS, bool)
+    n_values = model.n_values
+    identified = np.zeros(n_values, bool)
     # A non-parametric correction (rbf) leaves the kinematics at the "before" fit.
     fitted = problem.free if result.correction is None else np.intersect1d(problem.free, NUISANCE)
     identified[fitted] = True
@@ -466,9 +638,17 @@ def calibrate(data: PoseData, settings: Settings = Settings()) -> Calibration:
             **reasons,
             **{int(k): "compensated by the rbf correction, not identified" for k in compensated},
         }
-    sigma = np.full(N_PARAMETERS, np.nan)
+    if terms is not None:
+        names = [*layout.names, *terms.names]
+        for name, why in term_identifiability(fit).items():
+            if why:
+                reasons = {**reasons, names.index(name): why}
+    sigma = np.full(n_values, np.nan)
     sigma[problem.free] = result.sigma[: problem.free.size]  # [kinematics; drift shape]
-    tolerance = prior_sigma(layout, settings.geometry_sigma)
+    tolerance = prior_sigma(layout, settings.geometry_sigma, terms)
+    chosen_sigma = tolerance.copy()  # the prior as the data scaled it
+    if settings.prior == "tolerance":
+        chosen_sigma[problem.free] = problem.prior_sigma[: problem.free.size]
     prior_doc = {
         "kind": settings.prior,
         "length_sigma_mm": problem.length_sigma_mm,
@@ -479,7 +659,16 @@ def calibrate(data: PoseData, settings: Settings = Settings()) -> Calibration:
         "tolerance_sources": dict(layout.robot.tolerances.source)
         if layout.robot.tolerances
         else {},
+        "scale": _scale_json(fit, settings),
     }
+    adequacy = _adequacy(fit, used, settings, layout, drift)
+    extra = {"settings": settings_json(settings), "prior": prior_doc,
+             **robust.screening_json(flagged, data.n_poses, settings.loss, screening,
+                                     excluded=settings.exclude_outliers),
+             "drift": drift.to_json(), "adequacy": adequacy,
+             "terms": _terms_json(terms, selection)}
+    if not adequacy["adequate"] and adequacy["chi2_per_dof"] is not None:
+        extra["warnings"] = [*extra["warnings"], adequacy["message"]]
     return Calibration(
         method=settings.method,
         model=settings.model,
@@ -507,12 +696,116 @@ def calibrate(data: PoseData, settings: Settings = Settings()) -> Calibration:
         correction=result.correction,
         envelope=Envelope.from_joints(used.joints_deg),
         prior_sigma=tolerance,
-        determined=[determined(tolerance[k], sigma[k]) for k in range(N_PARAMETERS)],
-        extra={"settings": settings_json(settings), "prior": prior_doc,
-               **robust.screening_json(flagged, data.n_poses, settings.loss, screening,
-                                       excluded=settings.exclude_outliers),
-               "drift": drift.to_json()},
+        determined=[determined(chosen_sigma[k], sigma[k]) for k in range(n_values)],
+        extra=extra,
+        terms=terms,
     )
+
+
+def _screen(fit: Fit, settings: Settings) -> tuple[robust.RobustFit | None, np.ndarray]:
+    """Step 4's outliers of a fit: (the robust fit, the flagged rows)."""
+    residuals = fit.problem.residuals(fit.result.x)
+    if settings.loss != "linear" and fit.result.correction is None:
+        _, _, screening = robust_estimate(
+            fit.problem, fit.result, settings.method, settings.loss, settings.seed,  # type: ignore
+            estimate_sigma=settings.length_sigma_mm is None)
+        return screening, screening.outliers
+    return None, robust.outliers_of(residuals, robust.mad_scale(residuals, fit.problem.n_free))
+
+
+def _term_inputs(settings: Settings, layout: ParameterLayout, fit: Fit) -> TermSet:
+    """Every term family's inputs, no family chosen yet: the loads, the cable's pull
+    towards the "before" fit's anchor, the configured hook, the approach."""
+    anchor = tuple(float(v) for v in fit.base_values[ANCHOR])
+    return TermSet((), settings.loads(layout.robot), anchor,  # type: ignore[arg-type]
+                   tuple(float(v) for v in settings.hook_mm), settings.approach)  # type: ignore[arg-type]
+
+
+def _select_terms(data: PoseData, settings: Settings, layout: ParameterLayout, inputs: TermSet,
+                  geometric: Fit) -> tuple[tuple[str, ...], dict]:
+    """`auto`: forward selection of the families the data support (`terms.select`), on the
+    kept poses; the geometric fit of those poses starts every candidate."""
+    base = _fit(data, settings, layout, None, start=geometric)
+    available = [f for f in term_families.FAMILY_ORDER
+                 if not term_families.unavailable(f, layout.robot, inputs.loads)]
+    skipped = {f: term_families.unavailable(f, layout.robot, inputs.loads)
+               for f in term_families.FAMILY_ORDER if f not in available}
+    score = "log_evidence" if settings.prior == "tolerance" else "bic"
+
+    def fit_of(families: tuple[str, ...], start: Fit) -> tuple[float, Fit]:
+        candidate = _fit(data, settings, layout, None, terms=inputs.with_families(families),
+                         start=start)
+        return _score(candidate, settings), candidate
+
+    chosen, table = term_select.forward_selection(tuple(available), (_score(base, settings), base),
+                                                  fit_of)
+    return chosen, {"requested": "auto", "score": score,
+                    "threshold": term_select.THRESHOLD, "n_poses": data.n_poses,
+                    "comparison": table, "unavailable": skipped}
+
+
+def _score(fit: Fit, settings: Settings) -> float:
+    """What `auto` maximises: ln E with the prior, -BIC / 2 without one."""
+    if settings.prior == "tolerance":
+        return evidence_of(fit)
+    r = fit.problem.residuals(fit.result.x)
+    n = r.size
+    return float(-0.5 * (n * np.log(max(float(r @ r), 1e-18) / n) + fit.problem.n_free * np.log(n)))
+
+
+def _scale_json(fit: Fit, settings: Settings) -> dict:
+    """CAL.json `prior.scale`: the factors, how they were chosen, and the evidence's curve."""
+    if settings.prior != "tolerance":
+        return {"method": "none (no prior)"}
+    if fit.scale is None:
+        return {"method": "fixed", "factors": {}}
+    groups = scale_groups(fit.problem, fit.terms)
+    problem, x = fit.problem, fit.result.x
+    r, jac = problem.residuals_and_jacobian(x)
+    r_m = scale_fit.linearised(r, jac, x, problem.prior_mean)
+    base = problem.unscaled_prior_sigma[: jac.shape[1]]
+    return {
+        "method": "type-II maximum likelihood: the Laplace evidence of the linearised model "
+                  "at the MAP estimate, MacKay's fixed point (station.identify.prior_scale)",
+        "factors": {g: float(v) for g, v in sorted(fit.scale.factors.items())},
+        "bounds": list(scale_fit.SCALE_BOUNDS),
+        "log_evidence": evidence_of(fit),
+        "effective_parameters": fit.scale.gamma,
+        "curve": scale_fit.curve(jac, r_m, base, groups[: jac.shape[1]], fit.scale),
+        "curve_note": "ln E against each factor, the others at their optimum",
+    }
+
+
+def _adequacy(fit: Fit, used: PoseData, settings: Settings, layout: ParameterLayout,
+              drift: DriftFit) -> dict:
+    """CAL.json `adequacy` (`station.identify.adequacy`) of the final fit on the kept poses."""
+    model = fit.model
+    values = fit.values
+    r = model.predict(values) - used.length_mm
+    if fit.result.correction is not None:
+        r = r + fit.result.correction.predict_mm(used.joints_deg)
+    def predict(joints_deg: np.ndarray) -> np.ndarray:  # the same poses, other joint readings
+        moved = replace(used, joints_deg=joints_deg)
+        return cable_model(layout, moved, settings.model, fit.terms).predict(values)
+
+    jac = adequacy_test.joint_reading_jacobian(predict, used.joints_deg)
+    readout, resolutions = adequacy_test.readout_variance(
+        settings.model, used.joints_deg, used.cartesian_mm, used.length_mm, jac)
+    gamma = (fit.problem.effective_parameters(fit.result.x) if fit.problem.has_prior
+             else float(fit.problem.n_free))
+    sensor = adequacy_test.SensorNoise(settings.sensor_sigma_mm, settings.sensor_sigma_source)
+    visits = drift.noise_mm if drift.n_visits else None
+    return adequacy_test.assess(r, gamma, sensor, layout.robot.repeatability_mm, readout,
+                                resolutions, visits, drift.n_visits)
+
+
+def _terms_json(terms: TermSet | None, selection: dict) -> dict:
+    """CAL.json `terms`: the families used (their parameters are in `parameters[]`), their
+    inputs, and how they were chosen."""
+    doc = {"families": [] if terms is None else list(terms.families), "selection": selection}
+    if terms is not None:
+        doc.update(terms.to_json())
+    return doc
 
 
 _SIGMA_SOURCES = {
@@ -541,6 +834,15 @@ def settings_json(settings: Settings) -> dict:
             "hook_mm": g.hook_mm,
             "cable_zero_mm": g.cable_zero_mm,
         },
+        "terms": settings.terms if settings.terms == "auto" else list(settings.terms),
+        "prior_scale": settings.prior_scale,
+        "approach": settings.approach,
+        "payload_kg": settings.payload_kg,
+        "payload_com_mm": [float(v) for v in settings.payload_com_mm],
+        "cable_force_n": [float(v) for v in settings.cable_force_n],
+        "cable_range_mm": [float(v) for v in settings.cable_range_mm],
+        "sensor_sigma_mm": settings.sensor_sigma_mm,
+        "sensor_sigma_source": settings.sensor_sigma_source,
     }
 
 
@@ -548,12 +850,24 @@ def prior_settings_from_json(doc: dict) -> dict:
     """The prior's Settings fields from a recorded settings dict (`settings_json`, or
     dataclasses.asdict of Settings). Records from before the prior existed were made
     without one: prior "none"; from before the robust fit, with the plain one: loss
-    "linear" (their capped z-score screening is gone)."""
+    "linear" (their capped z-score screening is gone); from before the term families and
+    the data-chosen prior scale: no terms, the prior scale "fixed"."""
     sigma = doc.get("geometry_sigma")
     length = doc.get("length_sigma_mm")
+    terms = doc.get("terms", [])
+    sensor = doc.get("sensor_sigma_mm")
     return {
         "loss": str(doc.get("loss", "linear")),
         "prior": str(doc.get("prior", "none")),
+        "terms": "auto" if terms == "auto" else tuple(str(f) for f in terms or ()),
+        "prior_scale": str(doc.get("prior_scale", "fixed")),
+        "approach": str(doc.get("approach", "row order")),
+        "payload_kg": float(doc.get("payload_kg", 0.0)),
+        "payload_com_mm": tuple(float(v) for v in doc.get("payload_com_mm", (0.0, 0.0, 0.0))),
+        "cable_force_n": tuple(float(v) for v in doc.get("cable_force_n", (0.0, 0.0))),
+        "cable_range_mm": tuple(float(v) for v in doc.get("cable_range_mm", (100.0, 1000.0))),
+        "sensor_sigma_mm": None if sensor is None else float(sensor),
+        "sensor_sigma_source": str(doc.get("sensor_sigma_source", "not known")),
         "length_sigma_mm": None if length is None else float(length),
         "geometry_sigma": GeometrySigma()
         if not sigma

@@ -28,7 +28,6 @@ from station.identify.problem import Problem
 from station.identify.result import Result
 from station.identify.ukf import MEASUREMENT_SIGMA_MM
 from station.kinematics import Geometry, forward_position_mm
-from station.measurement import CableModel
 
 PASSES = 1
 
@@ -52,12 +51,13 @@ def pose_problems(problem: Problem) -> list[Problem]:
     full_prior[problem.free] = problem.prior_sigma
     problems = []
     for i in range(problem.n_poses):
-        one = PoseData(
+        source = getattr(model, "data", None)  # a TermModel keeps its poses
+        one = source.subset(np.array([i])) if source is not None else PoseData(
             joints_deg=joints_deg[i : i + 1],
             length_mm=problem.measured_mm[i : i + 1],
             cartesian_mm=None if cartesian is None else cartesian[i : i + 1],
         )
-        pose_model = CableModel(model.layout, one, model.kind)
+        pose_model = model.for_data(one)
         problems.append(
             Problem(pose_model, np.zeros(1), problem.free, problem.base_values, full_prior)
         )

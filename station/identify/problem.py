@@ -46,6 +46,7 @@ class Problem:
         self.free = np.asarray(free, int)
         self.base_values = np.asarray(base_values, float)
         self.prior_sigma = np.asarray(prior_sigma, float)[self.free]  # plausible size of each x
+        self.unscaled_prior_sigma = self.prior_sigma  # before `with_prior_scale`
         self.prior_mean = None if prior_mean is None else np.asarray(prior_mean, float)[self.free]
         if self.prior_mean is not None and not (length_sigma_mm and length_sigma_mm > 0):
             raise ValueError("a MAP problem needs a positive length_sigma_mm")
@@ -60,6 +61,14 @@ class Problem:
         other = type(self).__new__(type(self))
         other.__dict__.update(self.__dict__)
         other.length_sigma_mm = float(length_sigma_mm)
+        return other
+
+    def with_prior_scale(self, scale: np.ndarray) -> Problem:
+        """The same MAP problem with each free parameter's prior sigma multiplied by
+        `scale` (k,) (the data-chosen scale per kind, `station.identify.prior_scale`)."""
+        other = type(self).__new__(type(self))
+        other.__dict__.update(self.__dict__)
+        other.prior_sigma = self.unscaled_prior_sigma * np.asarray(scale, float)
         return other
 
     @property
@@ -234,6 +243,7 @@ class OffsetProblem(Problem):
         m = self.columns.shape[1]
         self.n_kinematic = int(problem.free.size)
         self.prior_sigma = np.r_[problem.prior_sigma, np.full(m, float(offset_sigma))]
+        self.unscaled_prior_sigma = self.prior_sigma
         if problem.prior_mean is not None:
             self.prior_mean = np.r_[problem.prior_mean, np.zeros(m)]
 

@@ -12,10 +12,14 @@ prior rows stay as they are, so the fixed point of IRLS minimises
 with rho Huber's, then Tukey's loss at the robust scale s: a MAP estimate with a robust
 likelihood. The cable-length sigma_L that weighs the data against the prior is, at each
 step, the one the plain MAP fit estimates, sigma_L^2 = RSS / (N - gamma), taken over the
-poses the weights keep (w > 0): the same figure as without gross errors once the
-biweight has rejected them. (The robust scale s itself as sigma_L, tried, let a fit with
-few poses to spare follow them more closely and flag twice as many good poses: 40
-synthetic poses, joints model, 17 against 8 over 10 sessions.)
+inliers at the robust scale, the poses with |r| < REJECT_U s (s the normalised MAD):
+the same figure as without gross errors, in the Huber phase too, whose weights keep
+every pose (an RSS over all of them lets a large block inflate sigma_L, so that the
+prior holds the fit where it explains neither the block nor the rest: issue 22 reports
+sigma_L 1.84 mm and 1 pose flagged on a 1,042-pose real collection). (The robust
+scale s itself as sigma_L, tried, let a fit with few poses to spare follow them more
+closely and flag twice as many good poses: 40 synthetic poses, joints model, 17 against
+8 over 10 sessions.)
 
 The chosen method gives the start (the unweighted fit); each IRLS step is a warm-started
 SLM (LM when the method is `lm`), the Gauss-Newton family IRLS is built on. A method with
@@ -217,10 +221,10 @@ def _irls(problem: Problem, start: Result, method: str, loss: Loss, seed: int,
     state = {"problem": problem, "result": start, "residuals": residuals}
 
     def fit(weights: np.ndarray, scale_mm: float) -> np.ndarray:
-        del scale_mm  # the weights carry it; sigma_L is the kept poses' RMS (module doc)
         scaled = problem
-        if estimate_sigma:
-            kept = state["residuals"][weights > 0]
+        if estimate_sigma:  # from the inliers at the robust scale (module doc)
+            r = state["residuals"]
+            kept = r[np.abs(r) < REJECT_U * scale_mm]
             sigma = np.sqrt(np.sum(kept**2) / max(kept.size - gamma, 1))
             scaled = _with_sigma(problem, max(float(sigma), SCALE_FLOOR_MM))
         weighted = WeightedProblem(scaled, weights)

@@ -19,14 +19,16 @@ from station.parameters import ANCHOR, N_PARAMETERS
 ANCHOR_TOLERANCE_MM = 1e-6  # anchor_mm repeats values[anchor] (display units are mm)
 
 
-def check_calibration_doc(doc: dict[str, Any], where: str) -> None:
-    """Raise StationError naming the first malformed field of a calibration document."""
+def check_calibration_doc(doc: dict[str, Any], where: str, n_terms: int = 0) -> None:
+    """Raise StationError naming the first malformed field of a calibration document
+    (`n_terms`: the parameters its term families add to the 31 geometric ones)."""
+    size = N_PARAMETERS + n_terms
     for key in ("values", "base_values"):
-        _vector(doc, key, N_PARAMETERS, where)
+        _vector(doc, key, size, where)
     params = doc.get("parameters")
-    if not isinstance(params, list) or len(params) != N_PARAMETERS:
+    if not isinstance(params, list) or len(params) != size:
         got = len(params) if isinstance(params, list) else type(params).__name__
-        raise StationError(f"{where}: parameters must list {N_PARAMETERS} entries, got {got}")
+        raise StationError(f"{where}: parameters must list {size} entries, got {got}")
     for k, entry in enumerate(params):
         if not isinstance(entry, dict):
             raise StationError(f"{where}: parameters[{k}] is not an object")

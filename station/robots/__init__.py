@@ -1,6 +1,8 @@
 """Robot definitions as data: one TOML file per robot model (nominal DH, joint limits,
 the 1-sigma tolerances of its parameters `[tolerances]`, axis speeds and accelerations
-`[motion]`, link capsules `[[capsules]]`).
+`[motion]`, link capsules `[[capsules]]`, and for the statics of joint compliance the
+link masses `[masses]`, typical joint stiffness `[stiffness]` and the position
+repeatability `[repeatability]`).
 
 Adding a 6-axis robot is adding `<key>.toml` here (or passing a path), not new code.
 """
@@ -53,6 +55,16 @@ class LinkCapsule:
 
 
 @dataclass(frozen=True)
+class LinkMasses:
+    """[masses]: each moving link's mass (6,) kg and centre of mass (6, 3) mm in the DH
+    frame of that link (frame i moves with joint i)."""
+
+    mass_kg: np.ndarray
+    com_mm: np.ndarray
+    source: str = ""
+
+
+@dataclass(frozen=True)
 class Robot:
     """A serial 6-axis robot in the standard DH convention (see irb120.toml).
 
@@ -75,6 +87,9 @@ class Robot:
     max_speed_deg_s: np.ndarray | None = None
     max_accel_deg_s2: np.ndarray | None = None
     capsules: tuple[LinkCapsule, ...] = ()  # [[capsules]]
+    masses: LinkMasses | None = None  # [masses]
+    stiffness_nm_per_rad: np.ndarray | None = None  # [stiffness] typical_nm_per_rad (6,)
+    repeatability_mm: float | None = None  # [repeatability] pose_mm (ISO 9283 RP)
 
     @property
     def n_joints(self) -> int:
@@ -106,6 +121,7 @@ def load_robot(name_or_path: str | Path = "irb120") -> Robot:
             tool0_rz_rad=float(np.radians(spec.get("flange", {}).get("tool0_rz_deg", 0.0))),
             **_motion(spec.get("motion")),
             capsules=tuple(_capsule(c) for c in spec.get("capsules", [])),
+            **_statics(spec),
         )
     except (KeyError, TypeError, ValueError, tomllib.TOMLDecodeError) as exc:
         raise StationError(f"{path}: not a valid robot definition ({exc})") from None
@@ -117,6 +133,16 @@ def load_robot(name_or_path: str | Path = "irb120") -> Robot:
         value = getattr(robot, name)
         if value is not None and (value.shape != (6,) or not np.all(value > 0)):
             raise StationError(f"{path}: [motion] {name} must be 6 positive numbers")
+    masses = robot.masses
+    if masses is not None and (masses.mass_kg.shape != (6,) or masses.com_mm.shape != (6, 3)
+                               or not np.all(masses.mass_kg >= 0)):
+        raise StationError(f"{path}: [masses] mass_kg must be 6 numbers >= 0 and com_mm 6 "
+                           f"points of 3 numbers")
+    stiffness = robot.stiffness_nm_per_rad
+    if stiffness is not None and (stiffness.shape != (6,) or not np.all(stiffness > 0)):
+        raise StationError(f"{path}: [stiffness] typical_nm_per_rad must be 6 numbers > 0")
+    if robot.repeatability_mm is not None and not robot.repeatability_mm > 0:
+        raise StationError(f"{path}: [repeatability] pose_mm must be > 0")
     for capsule in robot.capsules:
         if not 0 <= capsule.link <= n or capsule.start_mm.shape != (3,) or (
                 capsule.end_mm.shape != (3,)) or not capsule.radius_mm >= 0:
@@ -130,6 +156,21 @@ def _motion(table: dict | None) -> dict:
         return {}
     return {"max_speed_deg_s": np.array(table["max_speed_deg_s"], float),
             "max_accel_deg_s2": np.array(table["max_accel_deg_s2"], float)}
+
+
+def _statics(spec: dict) -> dict:
+    """[masses], [stiffness] and [repeatability], each optional."""
+    out: dict = {}
+    if "masses" in spec:
+        table = spec["masses"]
+        out["masses"] = LinkMasses(np.array(table["mass_kg"], float),
+                                   np.array(table["com_mm"], float),
+                                   str(table.get("source", "")))
+    if "stiffness" in spec:
+        out["stiffness_nm_per_rad"] = np.array(spec["stiffness"]["typical_nm_per_rad"], float)
+    if "repeatability" in spec:
+        out["repeatability_mm"] = float(spec["repeatability"]["pose_mm"])
+    return out
 
 
 def _capsule(table: dict) -> LinkCapsule:

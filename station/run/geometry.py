@@ -6,15 +6,20 @@ CSV, an imported session or a session without a cell gives the defaults (irb120,
 0, 0, 0 mm). `--hook` / `--robot` override either, and `describe()` says which was used
 so the output never hides it. `sigma` is the prior's 1-sigma of the anchor, hook and
 cable zero: the cell's [geometry] *_sigma_mm, or "not known" without a cell
-(station.identify.prior.GeometrySigma).
+(station.identify.prior.GeometrySigma). The cell also gives the term families' inputs
+(`station.identify.terms`): the loads on the joints ([geometry] payload and cable pull)
+and how the poses were approached (from below when the session ran unattended with
+[collect] approach_deg, else in the order they follow each other); and a session's
+repeated readings give the sensor's noise (`station.identify.adequacy`).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from station.identify.adequacy import SensorNoise
 from station.identify.prior import GeometrySigma
 from station.run.session_config import SessionConfig
 
@@ -32,14 +37,22 @@ class IdentificationGeometry:
     hook_origin: str
     robot_origin: str
     sigma: GeometrySigma = GeometrySigma()  # the identification prior of anchor, hook, l0
+    loads: dict[str, Any] = field(default_factory=dict)  # Settings' payload and cable pull
+    approach: str = "row order"  # "fixed": every pose approached from below
+    sensor: SensorNoise = SensorNoise()  # the sensor's noise on a pose's length
 
     def settings(self, **fields: object) -> Any:
-        """The identification `Settings` on this geometry (robot, hook, its prior sigma)
-        with the other `fields` as given (method, model, cv_folds, seed, ...)."""
+        """The identification `Settings` on this geometry (robot, hook, its prior sigma,
+        loads, approach, sensor noise) with the other `fields` as given (method, model,
+        cv_folds, seed, ...; they override)."""
         from station.identify.calibrate import Settings
 
-        return Settings(robot=self.robot, hook_mm=self.hook_mm, geometry_sigma=self.sigma,
-                        **fields)  # type: ignore[arg-type]
+        given: dict[str, Any] = {
+            "robot": self.robot, "hook_mm": self.hook_mm, "geometry_sigma": self.sigma,
+            "approach": self.approach, "sensor_sigma_mm": self.sensor.sigma_mm,
+            "sensor_sigma_source": self.sensor.source, **self.loads}
+        given.update(fields)
+        return Settings(**given)
 
     def with_sigma(self, *, anchor_mm: float | None = None, hook_mm: float | None = None,
                    cable_zero_mm: float | None = None) -> IdentificationGeometry:
@@ -59,7 +72,8 @@ class IdentificationGeometry:
 
 def identification_geometry(config: SessionConfig | None, *,
                             hook_mm: tuple[float, float, float] | None = None,
-                            robot: str | None = None) -> IdentificationGeometry:
+                            robot: str | None = None,
+                            sensor: SensorNoise | None = None) -> IdentificationGeometry:
     """The rule (module docstring) for a session's config (None: not a session)."""
     cell = None if config is None else config.cell
     if hook_mm is not None:
@@ -75,8 +89,17 @@ def identification_geometry(config: SessionConfig | None, *,
     else:
         name, robot_origin = DEFAULT_ROBOT, "default"
     sigma = GeometrySigma() if cell is None else GeometrySigma.from_geometry(cell.geometry)
+    loads: dict[str, Any] = {}
+    approach = "row order"
+    if cell is not None:
+        g = cell.geometry
+        loads = {"payload_kg": g.payload_kg, "payload_com_mm": g.payload_com_mm,
+                 "cable_force_n": g.cable_force_n, "cable_range_mm": g.cable_range_mm}
+        collect = config.collect if config is not None else None
+        if collect is not None and collect.approach_deg > 0 and not config.attended:
+            approach = "fixed"
     return IdentificationGeometry(name, hook, hook_origin, robot_origin,  # type: ignore[arg-type]
-                                  sigma)
+                                  sigma, loads, approach, sensor or SensorNoise())
 
 
 def geometry_for(path: str | Path, *, hook_mm: tuple[float, float, float] | None = None,
@@ -84,7 +107,10 @@ def geometry_for(path: str | Path, *, hook_mm: tuple[float, float, float] | None
     """`identification_geometry` for the data file at `path` (a session is read for its
     configuration; a CSV has none)."""
     from station.datafile import is_session_path
+    from station.identify.adequacy import session_sensor_noise
     from station.run.session_config import read_session_config
 
-    config = read_session_config(path) if is_session_path(path) else None
-    return identification_geometry(config, hook_mm=hook_mm, robot=robot)
+    session = is_session_path(path)
+    config = read_session_config(path) if session else None
+    sensor = session_sensor_noise(path) if session else None
+    return identification_geometry(config, hook_mm=hook_mm, robot=robot, sensor=sensor)

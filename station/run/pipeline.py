@@ -42,6 +42,7 @@ class PipelineRequest:
     validate_poses: int = 0  # > 0: a validation run on this many fresh poses (station.validate)
     validate_model: str = "cartesian"  # the calibration the validation applies
     registry: str | None = None  # --registry (None: STATION_REGISTRY, the cell's [registry])
+    terms: str | tuple[str, ...] = "auto"  # --terms (station.identify.terms)
 
 
 @dataclass
@@ -91,7 +92,8 @@ def cell_plan(cell: CellConfig, n_poses: int, seed: int, *, compare_random: bool
 
 
 def identify_session(path: Path, *, method: str, model: str, cv_folds: int = 10,
-                     seed: int = 0, out: Path | None = None) -> Identified:
+                     seed: int = 0, out: Path | None = None,
+                     terms: str | tuple[str, ...] = "auto") -> Identified:
     """The identify step on a session file: the geometry it records, the robot identity
     stamped on the calibration, written to `out` when given."""
     from station.datafile import load_poses
@@ -100,7 +102,8 @@ def identify_session(path: Path, *, method: str, model: str, cv_folds: int = 10,
     from station.run.geometry import geometry_for
 
     geometry = geometry_for(path)
-    settings = geometry.settings(method=method, model=model, cv_folds=cv_folds, seed=seed)
+    settings = geometry.settings(method=method, model=model, cv_folds=cv_folds, seed=seed,
+                                 terms=terms)
     calibration = calibrate(load_poses(path), settings)
     identity = robot_identity(path)
     calibration.robot_serial, calibration.controller = identity.robot_serial, identity.controller
@@ -113,6 +116,7 @@ def run_pipeline(request: PipelineRequest, out: Path, *, report: Callable[[str],
                  subscribers: Sequence[Callable] = ()) -> PipelineResult:
     """Plan, collect, identify, certify, check against the truth (module docstring)."""
     from station.plan import write_plan
+    from station.report import terms_line
     from station.sim.truth_check import truth_check, truth_joints
 
     config = request.cell
@@ -151,13 +155,14 @@ def run_pipeline(request: PipelineRequest, out: Path, *, report: Callable[[str],
     rng = np.random.default_rng(seed + 7919)
     fresh_joints = truth_joints(plan_settings, request.truth_poses, rng)  # reachable workspace
     fresh = outcome.cell.fresh_poses(fresh_joints)
-    true_hook_mm = outcome.cell.truth.hook_position_mm(fresh_joints)
+    true_hook_mm = outcome.cell.settled_truth.hook_position_mm(fresh_joints)
     truth: dict[str, Any] = {"n_poses": int(fresh.n_poses)}
     settings_used = {}
     for model in MODELS:
         path = result.out / f"calibration-{model}.json"
         identified = identify_session(session_path, method=request.method, model=model,
-                                      cv_folds=request.cv_folds, seed=seed, out=path)
+                                      cv_folds=request.cv_folds, seed=seed, out=path,
+                                      terms=request.terms)
         if not geometry_noted:
             report(f"geometry: {identified.geometry.describe()}")
             geometry_noted = True
@@ -169,6 +174,8 @@ def run_pipeline(request: PipelineRequest, out: Path, *, report: Callable[[str],
         report(f"identify {model:9s}: in-sample RMSE {cal.metrics['after']['rmse_mm']:.4f} mm, "
                f"CV {cv.get('rmse_mm', float('nan')):.4f} mm, condition number "
                f"{cal.condition_number:.3g} -> {path}")
+        report(f"  terms: {terms_line(cal.extra['terms'])}")
+        report(f"  adequacy: {cal.extra['adequacy']['message']}")
     result.truth = truth
 
     validation = None

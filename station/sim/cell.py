@@ -5,7 +5,10 @@ and pushes values into the drivers' fakes, which only speak protocol:
 
   - `FakeIndicator` (Modbus RTU on a pty) serves the true cable length at the moment of
     each read: true kinematics, true anchor and hook, the ring-down after a move, plus
-    Gaussian measurement noise (`length_noise_mm`).
+    Gaussian measurement noise (`length_noise_mm`); with [errors] (`station.sim.errors`)
+    the joints bend under their loads and lag by their lost motion against the direction
+    each last moved in, the links warm up, each visit of a pose scatters by the robot's
+    repeatability, and the sensor reads with its scale error and moving exit point.
   - `FakeController` (RWS 1.0 or 2.0 on loopback HTTP) reports the joint angles rounded
     to `joint_resolution_deg` and the flange position its nominal model computes from the
     unrounded angles, rounded to `flange_resolution_mm`, with tool0's orientation and
@@ -24,13 +27,18 @@ import logging
 import threading
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from drivers.abb.robot_state import RobotState
+from station.config import ErrorsConfig
 from station.data import PoseData
 from station.errors import StationError
+from station.identify.terms.statics import Loads
+from station.parameters import HOOK
+from station.robots import load_robot
+from station.sim.errors import draw_errors, scatter_mm
 from station.sim.link_drift import LinkDrift
 from station.sim.motion import Motion, MotionSettings
 from station.sim.reading_faults import ReadingFaults
@@ -41,15 +49,18 @@ log = logging.getLogger("station.sim")
 HOME_DEG = (0.0, 0.0, 0.0, 0.0, 30.0, 0.0)  # StationMove's initial sm_target
 
 # Keys of a --faults spec that the cell handles; the rest go to the indicator's FaultSpec.
-CELL_FAULT_KEYS = ("rws503", "egm_loss", "rws503_after", "gross", "creep", "drift")
+CELL_FAULT_KEYS = ("rws503", "egm_loss", "rws503_after", "gross", "creep", "drift", "hook",
+                   "hook_after")
 
 
 @dataclass(frozen=True)
 class CellFaults:
     """Faults the cell injects: indicator line faults, RWS 503 answers, EGM packet loss,
     and faults of the cable reading itself (`station.sim.reading_faults`): blocks of gross
-    errors covering `gross` of the poses, and the cable zero creeping by `creep_mm`; and the
-    robot's link lengths drifting by `drift_mm` (`station.sim.link_drift`)."""
+    errors covering `gross` of the poses, and the cable zero creeping by `creep_mm`; the
+    robot's link lengths drifting by `drift_mm` (`station.sim.link_drift`); and the hook
+    moved on the flange by `hook_mm` (in a seeded random direction) from pose
+    `hook_after` on (default: half the collection), as after a bracket knocked loose."""
 
     indicator: str = ""  # drivers.indicator.FaultSpec text, e.g. "crc=0.1,drop=0.05"
     rws503: int = 0  # this many requests answered 503, injected when move `rws503_after` starts
@@ -58,6 +69,8 @@ class CellFaults:
     gross: float = 0.0  # fraction of the poses in blocks of readings off by 0.5..5 mm
     creep_mm: float = 0.0  # the cable zero creeps by this much over the collection
     drift_mm: float = 0.0  # the longest link lengthens by this much over the run
+    hook_mm: float = 0.0  # the hook moves by this much on the flange ...
+    hook_after: int | None = None  # ... from this pose on (None: half the collection)
 
     @classmethod
     def parse(cls, text: str) -> CellFaults:
@@ -102,8 +115,14 @@ class CellFaults:
         drift = values.get("drift", 0.0)
         if abs(drift) > 10.0:
             raise StationError(f"--faults: drift={drift:g} mm is not a drift (at most 10 mm)")
+        hook = values.get("hook", 0.0)
+        if not 0.0 <= hook <= 50.0:
+            raise StationError(f"--faults: hook={hook:g} mm must be 0..50 mm")
+        after = values.get("hook_after")
+        if after is not None and (after < 0 or after != int(after)):
+            raise StationError(f"--faults: hook_after={after:g} must be a pose number >= 0")
         return cls(spec, int(values.get("rws503", 0)), int(values.get("rws503_after", 1)), loss,
-                   gross, creep, drift)
+                   gross, creep, drift, hook, None if after is None else int(after))
 
     def __str__(self) -> str:
         parts = [self.indicator] if self.indicator else []
@@ -117,6 +136,10 @@ class CellFaults:
             parts.append(f"creep={self.creep_mm:g}")
         if self.drift_mm:
             parts.append(f"drift={self.drift_mm:g}")
+        if self.hook_mm:
+            parts.append(f"hook={self.hook_mm:g}")
+            if self.hook_after is not None:
+                parts.append(f"hook_after={self.hook_after}")
         return ",".join(parts) or "none"
 
 
@@ -137,6 +160,8 @@ class SimSettings:
     egm_rate_hz: float = 250.0
     faults: CellFaults = field(default_factory=CellFaults)
     n_poses: int = 120  # poses the collection will take: the gross and creep faults' layout
+    errors: ErrorsConfig = field(default_factory=ErrorsConfig)  # [errors]: station.sim.errors
+    loads: Loads = field(default_factory=lambda: Loads(None))  # [geometry] payload, cable pull
 
 
 def quantize(values: np.ndarray, resolution: float) -> np.ndarray:
@@ -153,13 +178,30 @@ class VirtualCell:
         from drivers.indicator import GENERIC_FLOAT32
 
         self.settings = s = settings or SimSettings()
-        self.truth: CellTruth = make_truth(s.seed, s.anchor_mm, s.hook_mm, s.cable_zero_mm, s.robot)
+        robot = load_robot(s.robot)
+        loads = replace(s.loads, masses=robot.masses)
+        try:
+            errors = draw_errors(s.errors, robot, loads, s.seed)
+        except ValueError as exc:
+            raise StationError(f"virtual cell: {exc}") from None
+        self.truth: CellTruth = make_truth(s.seed, s.anchor_mm, s.hook_mm, s.cable_zero_mm, robot,
+                                           errors)
         self.motion = Motion(HOME_DEG, s.motion)
         self.register_map = register_map or GENERIC_FLOAT32
         self._noise = np.random.default_rng(s.seed + 1_000_003)
         self._noise_lock = threading.Lock()
         self.reading_faults = ReadingFaults(s.faults.gross, s.faults.creep_mm, s.n_poses, s.seed)
-        self.link_drift = LinkDrift(self.truth, s.faults.drift_mm, s.n_poses)
+        thermal = 0.0 if errors is None else errors.thermal_mm
+        self.link_drift = LinkDrift(self.truth, s.faults.drift_mm + thermal, s.n_poses)
+        self._approach: list[np.ndarray] = []  # per move: sign of each joint's last motion
+        # The faults and the warm-up are laid out over the poses visited: move -> visit, a
+        # move the indicator was read after (a station's approach move is none).
+        self._visits: dict[int, int] = {}
+        hook_rng = np.random.default_rng(s.seed + 3_100_007)
+        direction = hook_rng.standard_normal(3)
+        self.hook_shift_mm = s.faults.hook_mm * direction / np.linalg.norm(direction)
+        self.hook_after = (s.faults.hook_after if s.faults.hook_after is not None
+                           else s.n_poses // 2)
         self.indicator = None
         self.controller = None
         self.egm = None
@@ -167,16 +209,59 @@ class VirtualCell:
         self._record_reads = False
 
     # -- values the devices report ---------------------------------------------------------
+    def truth_at(self, visit: int) -> CellTruth:
+        """The truth at visit (pose) `visit`: its links drifted (thermal, `drift=`), its hook
+        moved (`hook=`) once the collection reached pose `hook_after`."""
+        truth = self.link_drift.truth_at(visit) if self.link_drift.active else self.truth
+        if self.settings.faults.hook_mm and visit >= self.hook_after:
+            values = truth.values.copy()
+            values[HOOK] += self.hook_shift_mm
+            truth = replace(truth, values=values)
+        return truth
+
+    @property
+    def settled_truth(self) -> CellTruth:
+        """The truth as the robot stands after the moves made so far (warm links): what
+        the truth check and a validation compare with, every joint approached from below."""
+        return self.truth_at(max(len(self._visits) - 1, 0))
+
+    def approach_at(self, move: int) -> np.ndarray:
+        """(6,) sign of each joint's last motion up to move `move` (+1 before any)."""
+        moves = self.motion.moves
+        while len(self._approach) < len(moves):
+            k = len(self._approach)
+            last = self._approach[-1] if self._approach else np.ones(6)
+            delta = moves[k].to_deg - moves[k].from_deg
+            self._approach.append(np.where(np.abs(delta) > 1e-9, np.sign(delta), last))
+        return self._approach[move].copy() if 0 <= move < len(self._approach) else np.ones(6)
+
+    def visit_of(self, move: int, register: bool = False) -> int:
+        """The visit (pose) index of move `move`: the moves the indicator was read after,
+        counted (an approach move, read at no time, is none); -1 before any move. With
+        `register` an unread move becomes the next visit; without, it reads as that one."""
+        if move < 0:
+            return -1
+        if move in self._visits:
+            return self._visits[move]
+        visit = len(self._visits)
+        if register:
+            self._visits[move] = visit
+        return visit
+
     def indicator_length_mm(self) -> float:
         """What the indicator shows now: true length (with ring-down) plus noise."""
         t = time.monotonic()
-        if self.link_drift.active:
-            true = float(self.link_drift.length_mm(self.motion.joints_at(t),
-                                                   self.motion.index_at(t))[0])
+        move = self.motion.index_at(t)
+        visit = self.visit_of(move, register=True)
+        truth = self.truth_at(visit)
+        joints = self.motion.joints_at(t)
+        if truth.errors is not None:
+            true = float(truth.length_mm(joints, self.approach_at(move),
+                                         scatter_mm(truth.errors, self.settings.seed, move))[0])
         else:
-            true = float(self.truth.length_mm(self.motion.joints_at(t))[0])
+            true = float(truth.length_mm(joints)[0])
         if self.reading_faults.active:
-            true += self.reading_faults.offset_mm(self.motion.index_at(t))
+            true += self.reading_faults.offset_mm(visit)
         with self._noise_lock:
             value = true + float(self._noise.normal(0.0, self.settings.length_noise_mm))
             if self._record_reads:
@@ -204,12 +289,17 @@ class VirtualCell:
     def true_length_at(self, t_wall_s: float) -> float:
         """Noise-free true cable length at an epoch time (ring-down included)."""
         t = t_wall_s - self.motion.wall_offset_s
-        return float(self.truth.length_mm(self.motion.joints_at(t))[0])
+        move = self.motion.index_at(t)
+        truth = self.truth_at(self.visit_of(move))
+        if truth.errors is None:
+            return float(truth.length_mm(self.motion.joints_at(t))[0])
+        return float(truth.length_mm(self.motion.joints_at(t), self.approach_at(move),
+                                     scatter_mm(truth.errors, self.settings.seed, move))[0])
 
     def reading_fault_mm_at(self, t_wall_s: float) -> float:
         """What the reading at an epoch time is off by (gross block plus creep), mm."""
         move = self.motion.index_at(t_wall_s - self.motion.wall_offset_s)
-        return self.reading_faults.offset_mm(move)
+        return self.reading_faults.offset_mm(self.visit_of(move))
 
     def fresh_poses(self, joints_deg: np.ndarray) -> PoseData:
         """Poses at rest at `joints_deg` (N, 6) as the station would read them, with their
@@ -218,7 +308,7 @@ class VirtualCell:
         s = self.settings
         read_q = quantize(joints_deg, s.joint_resolution_deg)
         flange = quantize(self.truth.controller_flange_mm(joints_deg), s.flange_resolution_mm)
-        true_mm = self.truth.length_mm(joints_deg)
+        true_mm = self.settled_truth.length_mm(joints_deg)
         return PoseData(read_q, true_mm, flange, source="virtual cell truth")
 
     # -- the fakes -------------------------------------------------------------------------

@@ -12,6 +12,7 @@ moves k of a run of n_moves poses (held at MM after the last). The controller's 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -56,8 +57,7 @@ class LinkDrift:
         if key not in self._cache:
             values = self.truth.values.copy()
             values[:24] += self.link_change_mm(key)
-            self._cache[key] = CellTruth(self.truth.layout, values, self.truth.nominal_values,
-                                         self.truth.seed)
+            self._cache[key] = dataclasses.replace(self.truth, values=values)
         return self._cache[key]
 
     def length_mm(self, joints_deg: np.ndarray, move: int) -> np.ndarray:

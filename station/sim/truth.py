@@ -7,7 +7,10 @@ configuration says it is, and a hook a fraction of a mm off its drawing position
 
 What the devices report is derived from it (`station.sim.cell` adds time, noise and
 rounding):
-  - true cable length   L = |FK(q; theta_true) - P0_true| + l0_true
+  - true cable length   L = |FK(q; theta_true) - P0_true| + l0_true, or with the
+    non-geometric errors of the cell's [errors] (`errors`, `station.sim.errors`) the
+    link angles q + dq (compliance, lost motion), a scatter at the hook and the sensor's
+    own reading, L = (1 + s) |p - E(u)| + l0_true
   - controller flange   x_ctrl = FK(q; theta_nominal, hook = 0)   (its nominal model,
     computed from the unrounded joint angles, as a controller does)
 
@@ -23,6 +26,7 @@ import numpy as np
 from station.kinematics import Geometry, forward_position_mm
 from station.parameters import ANCHOR, CABLE_ZERO, HOOK, N_PARAMETERS, ParameterLayout
 from station.robots import Robot, load_robot
+from station.sim.errors import RealErrors
 from station.sim.tool0 import tool0_pose
 
 # Sizes of the hidden deviations (uniform magnitude in [low, high], random sign).
@@ -41,6 +45,7 @@ class CellTruth:
     values: np.ndarray  # (31,) true parameters, internal units (mm, rad)
     nominal_values: np.ndarray  # (31,) zeros for kinematics, configured anchor/hook/l0
     seed: int = 0
+    errors: RealErrors | None = None  # the non-geometric errors (None: a geometric robot)
     _nominal_geometry: Geometry = field(init=False, repr=False, compare=False)
     _true_geometry: Geometry = field(init=False, repr=False, compare=False)
 
@@ -64,13 +69,28 @@ class CellTruth:
     def cable_zero_mm(self) -> float:
         return float(self.values[CABLE_ZERO])
 
-    def hook_position_mm(self, joints_deg: np.ndarray) -> np.ndarray:
-        """True hook positions (N, 3) in the base frame for true joint angles (N, 6)."""
-        return forward_position_mm(np.radians(np.atleast_2d(joints_deg)), self._true_geometry)
+    def hook_position_mm(self, joints_deg: np.ndarray, approach: np.ndarray | None = None,
+                         scatter_mm: np.ndarray | None = None) -> np.ndarray:
+        """True hook positions (N, 3) in the base frame for the joint angles (N, 6) the
+        motors hold; with errors, at the link angles they bend and lag to (approach: the
+        sign of each joint's last motion, default +1, from below) plus `scatter_mm` (3,)."""
+        q = np.radians(np.atleast_2d(np.asarray(joints_deg, float)))
+        if self.errors is None:
+            return forward_position_mm(q, self._true_geometry)
+        rigid = forward_position_mm(q, self._true_geometry)
+        anchor = self.values[ANCHOR]
+        length = np.linalg.norm(rigid - anchor, axis=1) + self.values[CABLE_ZERO]
+        offsets = self.errors.joint_offsets_rad(q, self._true_geometry, self.values[HOOK],
+                                                anchor, length, approach)
+        p = forward_position_mm(q + offsets, self._true_geometry)
+        return p if scatter_mm is None else p + scatter_mm
 
-    def length_mm(self, joints_deg: np.ndarray) -> np.ndarray:
+    def length_mm(self, joints_deg: np.ndarray, approach: np.ndarray | None = None,
+                  scatter_mm: np.ndarray | None = None) -> np.ndarray:
         """True cable lengths (N,) as the indicator would show them without noise."""
-        p = self.hook_position_mm(joints_deg)
+        p = self.hook_position_mm(joints_deg, approach, scatter_mm)
+        if self.errors is not None:
+            return self.errors.reading_mm(p, self.values[ANCHOR], float(self.values[CABLE_ZERO]))
         return np.linalg.norm(p - self.values[ANCHOR], axis=1) + self.values[CABLE_ZERO]
 
     def controller_flange_mm(self, joints_deg: np.ndarray) -> np.ndarray:
@@ -100,8 +120,10 @@ def make_truth(
     hook_mm: np.ndarray,
     cable_zero_mm: float = 0.0,
     robot: str | Robot = "irb120",
+    errors: RealErrors | None = None,
 ) -> CellTruth:
-    """A seeded random cell around the configured (nominal) anchor, hook and cable zero."""
+    """A seeded random cell around the configured (nominal) anchor, hook and cable zero,
+    with the non-geometric `errors` (`station.sim.errors.draw_errors`) if given."""
     robot = robot if isinstance(robot, Robot) else load_robot(robot)
     layout = ParameterLayout.for_robot(robot)
     rng = np.random.default_rng(seed)
@@ -117,4 +139,5 @@ def make_truth(
     values[ANCHOR] += rng.normal(0.0, ANCHOR_DEVIATION_MM, 3)
     values[HOOK] += rng.uniform(-HOOK_DEVIATION_MM, HOOK_DEVIATION_MM, 3)
     values[CABLE_ZERO] += rng.normal(0.0, CABLE_ZERO_DEVIATION_MM)
-    return CellTruth(layout=layout, values=values, nominal_values=nominal, seed=seed)
+    return CellTruth(layout=layout, values=values, nominal_values=nominal, seed=seed,
+                     errors=errors)

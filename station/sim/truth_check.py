@@ -34,7 +34,6 @@ from scipy.spatial.transform import Rotation
 from station.calibration import Calibration
 from station.data import PoseData
 from station.identify.metrics import length_metrics
-from station.measurement import CableModel
 from station.plan import PlanSettings, candidate_pool
 
 UNBOUNDED_BOX_MM = ((-math.inf,) * 3, (math.inf,) * 3)
@@ -70,7 +69,7 @@ def position_3d_mm(
 ) -> dict[str, dict[str, float]]:
     """{"nominal", "calibrated"}: {rmse_mm, mean_abs_mm, max_mm} of the aligned 3D hook
     error on the fresh poses ("nominal": the "before" fit, nominal kinematics)."""
-    model = CableModel(calibration.layout, fresh, calibration.model)  # type: ignore[arg-type]
+    model = calibration.cable_model(fresh)
     return {
         name: length_metrics(aligned_distances_mm(model.hook_positions_mm(values), true_hook_mm))
         for name, values in (

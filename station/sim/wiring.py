@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 
 from station.config import CellConfig
+from station.identify.terms.statics import Loads
 from station.plan_motion import MotionProfile
 from station.robots import load_robot
 from station.run.devices import Devices, open_devices
@@ -50,6 +51,8 @@ def sim_settings(config: CellConfig, *, seed: int | None = None, faults: str | N
         egm_rate_hz=s.egm_rate_hz,
         faults=CellFaults.parse(s.faults if faults is None else faults),
         **({} if n_poses is None else {"n_poses": int(n_poses)}),
+        errors=config.errors,
+        loads=Loads(None, g.payload_kg, g.payload_com_mm, g.cable_force_n, g.cable_range_mm),
     )
 
 

@@ -165,7 +165,7 @@ class ValidationScreen(Screen):
                 run.close(complete=summary is not None and not summary.stopped)
             if summary.stopped:
                 raise StationError(f"the validation stopped: {summary.stop_reason}")
-            truth = None if state.cell is None else state.cell.truth
+            truth = None if state.cell is None else state.cell.settled_truth
             doc = finish_validation(prepared, session_path, out_json, sim=sim, truth=truth)
         except (StationError, Exception) as exc:
             app.call_from_thread(self._failed, str(exc))

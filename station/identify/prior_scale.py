@@ -1,0 +1,156 @@
+r"""The prior's scale chosen by the data: type-II maximum likelihood (the Laplace evidence).
+
+The tolerance prior keeps its shape (each parameter's sigma s_j, `station.identify.prior`)
+but each kind g of parameter gets a scale factor alpha_g: the DH lengths, the DH angles,
+and each term family (the cell's anchor, hook and cable zero keep their measured sigmas).
+The factors and the cable-length sigma sigma_L maximise the evidence p(L | alpha,
+sigma_L), the probability of the measured lengths with the parameters integrated out
+(MacKay, "Bayesian interpolation", Neural Computation 4, 1992; Bishop, "Pattern
+Recognition and Machine Learning", 2006, sec. 3.5). Linearised at the MAP estimate
+x_hat, r(m + delta) ~ r_m + J delta with r_m = r(x_hat) - J (x_hat - m), the evidence
+is Gaussian and exact for that linear model:
+
+    A = J^T J / sigma_L^2 + diag(1 / (alpha s)^2)            (the posterior precision)
+    delta = -A^-1 J^T r_m / sigma_L^2                        (the MAP step)
+    ln E = -1/2 [ |r_m + J delta|^2 / sigma_L^2 + sum_j (delta_j / (alpha s_j))^2 ]
+           - 1/2 ln |A| - sum_j ln(alpha s_j) - N ln sigma_L - N/2 ln 2 pi.
+
+It is maximised by MacKay's fixed point: with gamma_j = 1 - (A^-1)_jj / (alpha s_j)^2
+(how much the data determine parameter j),
+
+    alpha_g^2 = sum_{j in g} (delta_j / s_j)^2 / sum_{j in g} gamma_j,
+    sigma_L^2 = |r_m + J delta|^2 / (N - sum_j gamma_j),
+
+iterated to convergence on the linear model; `calibrate` then refits the nonlinear
+model at the new factors and repeats until they settle. The factors are bounded to
+SCALE_BOUNDS. `curve` gives ln E on a grid of each factor (the others at their
+optimum, sigma_L re-estimated), CAL.json's `prior.scale.curve`. With ln E the same for
+any model, `auto` compares term families by it (`station.identify.terms.select`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+SCALE_BOUNDS = (0.05, 100.0)
+INNER_ITERATIONS = 500
+INNER_RTOL = 1e-6
+CURVE_FACTORS = np.geomspace(0.1, 100.0, 16)
+LENGTHS, ANGLES = "lengths", "angles"
+
+
+@dataclass
+class ScaleFit:
+    """The evidence's optimum on one linearisation: a factor per group, sigma_L, ln E."""
+
+    factors: dict[str, float]
+    length_sigma_mm: float
+    log_evidence: float
+    gamma: float  # the parameters the data determine, sum_j gamma_j
+    curve: dict[str, list[list[float]]] = field(default_factory=dict)
+
+
+def groups_of(names: list[str], units: list[str], families: list[str | None]) -> list[str | None]:
+    """The scale group of each free parameter: "lengths" / "angles" for the 24 DH entries
+    (by unit), the family name for a term, None (not scaled) for anchor, hook, cable zero
+    and anything else. `families[k]` is the term family of parameter k (None: geometric)."""
+    out: list[str | None] = []
+    for name, unit, family in zip(names, units, families, strict=True):
+        if family is not None:
+            out.append(family)
+        elif name.startswith(("anchor", "hook", "cable_zero")) or name.startswith("offset"):
+            out.append(None)
+        else:
+            out.append(LENGTHS if unit == "mm" else ANGLES)
+    return out
+
+
+def _posterior(jac: np.ndarray, r_m: np.ndarray, prior: np.ndarray, sigma: float
+               ) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """delta, diag(A^-1), the cost at delta and ln |A| for prior sigmas `prior` (k,)."""
+    information = jac.T @ jac / sigma**2
+    precision = information + np.diag(1.0 / prior**2)
+    chol = np.linalg.cholesky(precision)
+    rhs = -jac.T @ r_m / sigma**2
+    delta = np.linalg.solve(chol.T, np.linalg.solve(chol, rhs))
+    inverse = np.linalg.inv(chol)
+    diag = np.sum(inverse**2, axis=0)
+    fitted = r_m + jac @ delta
+    cost = float(fitted @ fitted) / sigma**2 + float(np.sum((delta / prior) ** 2))
+    return delta, diag, cost, 2.0 * float(np.sum(np.log(np.diag(chol))))
+
+
+def log_evidence(jac: np.ndarray, r_m: np.ndarray, prior: np.ndarray, sigma: float) -> float:
+    """ln E of the linear model (module docstring) at prior sigmas `prior` and sigma_L."""
+    _, _, cost, logdet = _posterior(jac, r_m, prior, sigma)
+    n = r_m.size
+    return float(-0.5 * cost - 0.5 * logdet - np.sum(np.log(prior)) - n * np.log(sigma)
+                 - 0.5 * n * np.log(2.0 * np.pi))
+
+
+def maximise(jac: np.ndarray, r_m: np.ndarray, base_sigma: np.ndarray,
+             groups: list[str | None], length_sigma_mm: float, factors: dict[str, float],
+             *, estimate_sigma: bool = True, sigma_floor_mm: float = 1e-3) -> ScaleFit:
+    """MacKay's fixed point for the factors of `groups` (and sigma_L) on the linear model
+    r_m + J delta (module docstring), from `factors` (missing: 1)."""
+    names = sorted({g for g in groups if g is not None})
+    member = {g: np.array([k for k, h in enumerate(groups) if h == g]) for g in names}
+    current = {g: float(factors.get(g, 1.0)) for g in names}
+    sigma = float(length_sigma_mm)
+    n = r_m.size
+
+    def prior_of(values: dict[str, float]) -> np.ndarray:
+        prior = np.asarray(base_sigma, float).copy()
+        for g in names:
+            prior[member[g]] *= values[g]
+        return prior
+
+    for _ in range(INNER_ITERATIONS):
+        prior = prior_of(current)
+        delta, diag, _, _ = _posterior(jac, r_m, prior, sigma)
+        gamma = np.clip(1.0 - diag / prior**2, 0.0, 1.0)
+        updated = {}
+        for g in names:
+            k = member[g]
+            determined = float(gamma[k].sum())
+            z2 = float(np.sum((delta[k] / base_sigma[k]) ** 2))
+            value = np.sqrt(z2 / determined) if determined > 1e-9 else SCALE_BOUNDS[0]
+            updated[g] = float(np.clip(value, *SCALE_BOUNDS))
+        new_sigma = sigma
+        if estimate_sigma:
+            fitted = r_m + jac @ delta
+            new_sigma = max(float(np.sqrt(fitted @ fitted / max(n - gamma.sum(), 1.0))),
+                            sigma_floor_mm)
+        change = max([abs(np.log(updated[g] / current[g])) for g in names]
+                     + [abs(np.log(new_sigma / sigma))])
+        current, sigma = updated, new_sigma
+        if change < INNER_RTOL:
+            break
+    prior = prior_of(current)
+    _, diag, _, _ = _posterior(jac, r_m, prior, sigma)
+    gamma_total = float(np.clip(1.0 - diag / prior**2, 0.0, 1.0).sum())
+    return ScaleFit(current, sigma, log_evidence(jac, r_m, prior, sigma), gamma_total)
+
+
+def curve(jac: np.ndarray, r_m: np.ndarray, base_sigma: np.ndarray, groups: list[str | None],
+          fit: ScaleFit) -> dict[str, list[list[float]]]:
+    """[factor, ln E] on CURVE_FACTORS for each group, the other groups at their optimum
+    and sigma_L at its own (the evidence's profile in that factor)."""
+    out: dict[str, list[list[float]]] = {}
+    for g in fit.factors:
+        rows = []
+        for value in CURVE_FACTORS:
+            prior = np.asarray(base_sigma, float).copy()
+            for h, factor in fit.factors.items():
+                prior[[k for k, x in enumerate(groups) if x == h]] *= value if h == g else factor
+            rows.append([float(value), log_evidence(jac, r_m, prior, fit.length_sigma_mm)])
+        out[g] = rows
+    return out
+
+
+def linearised(residuals_mm: np.ndarray, jac: np.ndarray, x: np.ndarray, mean: np.ndarray
+               ) -> np.ndarray:
+    """r_m = r(x) - J (x - m): the residuals of the linear model at the prior mean."""
+    return np.asarray(residuals_mm, float) - jac @ (np.asarray(x, float) - mean)
