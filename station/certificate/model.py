@@ -132,7 +132,9 @@ class SessionFile:
 def settings_json(settings: Settings) -> dict[str, Any]:
     """The identification settings as recorded (enough to rerun `calibrate` exactly)."""
     doc = asdict(settings)
-    doc["hook_mm"] = [float(v) for v in settings.hook_mm]
+    for key, value in doc.items():  # tuples (hook, loads, terms) as the JSON arrays they become
+        if isinstance(value, tuple):
+            doc[key] = [float(v) if isinstance(v, int | float) else v for v in value]
     return doc
 
 

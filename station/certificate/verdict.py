@@ -11,6 +11,7 @@ Rules (the first page prints them with the outcome of each):
   adequacy     the model explains the data (CAL.json `adequacy`: residual within the
                measurement's noise, `station.identify.adequacy`) and no block of
                consecutive outlier poses says the set-up changed during the collection
+               (noise not known and no block: not judged, INCOMPLETE)
 
 Verdict: FAIL when a measurable rule (parameters, cv_rmse, validation, adequacy) fails,
 naming each;
@@ -103,8 +104,10 @@ def judge(
 def _adequacy_rule(adequacy: dict[str, Any] | None, blocks: list) -> dict[str, Any]:
     if adequacy is None:
         return _rule("adequacy", None, "not assessed (a calibration from before the test)")
+    if adequacy.get("chi2_per_dof") is None and not blocks:  # no noise figure: not judged
+        return _rule("adequacy", None, str(adequacy.get("message", "sensor noise not known")))
     problems = []
-    if not adequacy.get("adequate"):
+    if adequacy.get("chi2_per_dof") is not None and not adequacy.get("adequate"):
         problems.append(str(adequacy.get("message", "the model does not explain the data")))
     if blocks:
         problems.append("the set-up changed during the collection: outlier block(s) at rows "

@@ -71,7 +71,7 @@ from station.identify.prior import (
 )
 from station.identify.problem import OffsetProblem, Problem, Repeats
 from station.identify.result import Result
-from station.identify.robust_fit import robust_estimate
+from station.identify.robust_fit import robust_estimate, robust_from
 from station.identify.terms import families as term_families
 from station.identify.terms import select as term_select
 from station.identify.terms.model import cable_model
@@ -188,17 +188,20 @@ def fit_before(model: CableModel, measured_mm: np.ndarray, hook_mm: np.ndarray,
 def _fit(
     data: PoseData, settings: Settings, layout: ParameterLayout, free: np.ndarray | None,
     warm: Fit | None = None, terms: TermSet | None = None, start: Fit | None = None,
+    factors: dict[str, float] | None = None,
 ) -> Fit:
     """Steps 1-3 on `data` with the term families of `terms`; `free` given skips the
     choice of free parameters (CV); `warm` (a MAP fit of overlapping data, see
     `cross_validate`) starts every stage from its answer and keeps its prior scale;
     `start` (a fit of the same data with fewer families, `terms.select`) starts the
-    converging stage from its answer, the new families at their prior mean."""
+    converging stage from its answer, the new families at their prior mean; `factors`
+    given fixes the prior's scale factors (missing groups: 1) instead of estimating them."""
     model = cable_model(layout, data, settings.model, terms)
     begin = None if warm is None else warm.base_values[NUISANCE]
     base_values = fit_before(model, data.length_mm, np.array(settings.hook_mm, float), begin)
     if settings.prior == "tolerance":
-        return _fit_map(data, settings, layout, free, model, base_values, warm, terms, start)
+        return _fit_map(data, settings, layout, free, model, base_values, warm, terms, start,
+                        factors)
     reasons: dict[int, str] = {}
     condition = float("nan")
     fixed_set = free is not None
@@ -232,10 +235,12 @@ def _fit_map(
     warm: Fit | None = None,
     terms: TermSet | None = None,
     start: Fit | None = None,
+    fixed_factors: dict[str, float] | None = None,
 ) -> Fit:
     """Step 2-3 with the tolerance prior: every parameter but the gauge-fixed ones, the
-    prior's scale chosen by the evidence unless `settings.prior_scale` is "fixed" (or the
-    fit is a CV fold, `warm`, which keeps the full data's)."""
+    prior's scale chosen by the evidence unless `settings.prior_scale` is "fixed", the
+    factors are given (`fixed_factors`) or the fit is a CV fold (`warm`, which keeps the
+    full data's)."""
     fixed = gauge_fixed(layout)
     reasons = {int(k): GAUGE_REASON[layout.names[k]] for k in fixed}
     if free is None:
@@ -257,18 +262,22 @@ def _fit_map(
     )
     groups = None
     factors: dict[str, float] = {}
+    kept_scale = None
     if settings.prior_scale == "evidence":
         groups = scale_groups(problem, terms)
         source = warm if warm is not None else start
         if source is not None and source.scale is not None:
             factors = dict(source.scale.factors)
-        if warm is not None:  # a CV fold keeps the full data's factors
+        if fixed_factors is not None:
+            factors = dict(fixed_factors)
+        if warm is not None or fixed_factors is not None:  # kept, not re-estimated
             problem = problem.with_prior_scale(scale_vector(groups, factors))
             groups = None
+            kept_scale = warm.scale if warm is not None else None
     problem, result, found = map_estimate(problem, method, settings.seed, configured is None,
                                           x0, groups=groups, factors=factors)
-    if found is None and warm is not None:
-        found = warm.scale
+    if found is None:
+        found = kept_scale
     # The MAP problem's conditioning: the augmented Jacobian [J / sigma_L; diag(1/sigma)].
     condition = _condition_number(problem.objective_and_jacobian(result.x)[1])
     source_text = "configured" if configured else "estimated"
@@ -585,25 +594,42 @@ def calibrate(data: PoseData, settings: Settings = Settings()) -> Calibration:
                                                                    settings.approach))
     measured = data
     data, drift = remove_drift(data)
-    fit = _fit(data, settings, layout, None)
+    # Steps 1-4 at the prior as given (scale 1): a block of gross errors would bend the
+    # evidence's choice of the scale, so the scale and the terms are chosen on the poses
+    # this first screening keeps, and step 4 is repeated with the model they make.
+    fit = _fit(data, settings, layout, None, factors={})
     screening, flagged = _screen(fit, settings)
     outliers = flagged if settings.exclude_outliers else np.array([], int)
     inputs = _term_inputs(settings, layout, fit)
     selection: dict = {"requested": requested if requested == "auto" else list(requested)}
     chosen: tuple[str, ...] = () if requested == "auto" else tuple(requested)
-    if requested == "auto" and fit.result.correction is None:
-        kept = np.setdiff1d(np.arange(data.n_poses), outliers)
-        chosen, selection = _select_terms(data.subset(kept), settings, layout, inputs, fit)
-    elif chosen:
-        for name in chosen:
-            why = term_families.unavailable(name, layout.robot, inputs.loads)
-            if why:
-                raise StationError(f"--terms {name}: {why}")
-    terms = inputs.with_families(chosen) if chosen else None
-    if terms is not None:  # step 4 again with the chosen model
-        fit = _fit(data, settings, layout, None, terms=terms, start=fit)
-        screening, flagged = _screen(fit, settings)
+    for name in chosen:
+        why = term_families.unavailable(name, layout.robot, inputs.loads)
+        if why:
+            raise StationError(f"--terms {name}: {why}")
+    kept = np.setdiff1d(np.arange(data.n_poses), outliers)
+    chooses = settings.prior == "tolerance" and settings.prior_scale == "evidence"
+    if fit.result.correction is None and (requested == "auto" or chooses):
+        if requested == "auto":
+            chosen, selection, model_fit = _select_terms(data.subset(kept), settings, layout,
+                                                         inputs, fit)
+        else:
+            terms_given = inputs.with_families(chosen) if chosen else None
+            model_fit = _fit(data.subset(kept), settings, layout, None, terms=terms_given,
+                             start=fit)
+        terms = inputs.with_families(chosen) if chosen else None
+        factors = None if model_fit.scale is None else dict(model_fit.scale.factors)
+        # step 4 again with the chosen model (terms, prior scale) on every pose
+        fit = _fit(data, settings, layout, None, terms=terms, start=fit, factors=factors)
+        fit.scale = fit.scale or model_fit.scale
+        screening, flagged = _screen(fit, settings, from_values=model_fit.values)
         outliers = flagged if settings.exclude_outliers else np.array([], int)
+    else:
+        terms = inputs.with_families(chosen) if chosen else None
+        if terms is not None:
+            fit = _fit(data, settings, layout, None, terms=terms, start=fit)
+            screening, flagged = _screen(fit, settings)
+            outliers = flagged if settings.exclude_outliers else np.array([], int)
     model, reasons, condition = fit.model, fit.reasons, fit.condition_number
     used = data
     if outliers.size:
@@ -702,13 +728,22 @@ def calibrate(data: PoseData, settings: Settings = Settings()) -> Calibration:
     )
 
 
-def _screen(fit: Fit, settings: Settings) -> tuple[robust.RobustFit | None, np.ndarray]:
-    """Step 4's outliers of a fit: (the robust fit, the flagged rows)."""
+def _screen(fit: Fit, settings: Settings, from_values: np.ndarray | None = None
+            ) -> tuple[robust.RobustFit | None, np.ndarray]:
+    """Step 4's outliers of a fit: (the robust fit, the flagged rows). `from_values`: the
+    parameters of a fit of the poses a first screening kept, from which IRLS starts
+    (`robust_fit.robust_from`)."""
     residuals = fit.problem.residuals(fit.result.x)
     if settings.loss != "linear" and fit.result.correction is None:
-        _, _, screening = robust_estimate(
-            fit.problem, fit.result, settings.method, settings.loss, settings.seed,  # type: ignore
-            estimate_sigma=settings.length_sigma_mm is None)
+        estimate_sigma = settings.length_sigma_mm is None
+        if from_values is not None:
+            _, _, screening = robust_from(
+                fit.problem, from_values[fit.problem.free], settings.method,
+                settings.loss, settings.seed, estimate_sigma=estimate_sigma)  # type: ignore
+        else:
+            _, _, screening = robust_estimate(
+                fit.problem, fit.result, settings.method, settings.loss,  # type: ignore
+                settings.seed, estimate_sigma=estimate_sigma)
         return screening, screening.outliers
     return None, robust.outliers_of(residuals, robust.mad_scale(residuals, fit.problem.n_free))
 
@@ -722,9 +757,10 @@ def _term_inputs(settings: Settings, layout: ParameterLayout, fit: Fit) -> TermS
 
 
 def _select_terms(data: PoseData, settings: Settings, layout: ParameterLayout, inputs: TermSet,
-                  geometric: Fit) -> tuple[tuple[str, ...], dict]:
+                  geometric: Fit) -> tuple[tuple[str, ...], dict, Fit]:
     """`auto`: forward selection of the families the data support (`terms.select`), on the
-    kept poses; the geometric fit of those poses starts every candidate."""
+    kept poses; the geometric fit of those poses starts every candidate. Returns the
+    families, the comparison and the chosen model's fit."""
     base = _fit(data, settings, layout, None, start=geometric)
     available = [f for f in term_families.FAMILY_ORDER
                  if not term_families.unavailable(f, layout.robot, inputs.loads)]
@@ -737,11 +773,11 @@ def _select_terms(data: PoseData, settings: Settings, layout: ParameterLayout, i
                          start=start)
         return _score(candidate, settings), candidate
 
-    chosen, table = term_select.forward_selection(tuple(available), (_score(base, settings), base),
-                                                  fit_of)
+    chosen, table, best = term_select.forward_selection(
+        tuple(available), (_score(base, settings), base), fit_of)
     return chosen, {"requested": "auto", "score": score,
                     "threshold": term_select.THRESHOLD, "n_poses": data.n_poses,
-                    "comparison": table, "unavailable": skipped}
+                    "comparison": table, "unavailable": skipped}, best
 
 
 def _score(fit: Fit, settings: Settings) -> float:

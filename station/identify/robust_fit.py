@@ -190,6 +190,22 @@ def robust_estimate(
     return chosen
 
 
+def robust_from(problem: Problem, x: np.ndarray, method: str, loss: Loss, seed: int = 0, *,
+                estimate_sigma: bool = True) -> tuple[Problem, Result, RobustFit]:
+    """IRLS of `problem` from the parameters x of a fit that did not see its outliers (the
+    model fitted to the poses a first screening kept): the biweight at once, as from a
+    window start (an MM-estimate), so a block the first screening found stays out even
+    where a more flexible model could bend towards it."""
+    residuals = problem.residuals(x)
+    start = Result(np.asarray(x, float), np.full(problem.n_free, np.nan), residuals,
+                   message="the fit of the poses a first screening kept")
+    clock = time.perf_counter()
+    found = _irls(problem, start, method, loss, seed, estimate_sigma,
+                  robust_start=loss == "tukey")
+    found[1].elapsed_s = time.perf_counter() - clock
+    return found
+
+
 def _run_is_gross(problem: Problem, x: np.ndarray, run: tuple[int, int], method: str,
                   seed: int) -> bool:
     """Whether the poses of `run` (first, last row) are gross errors: refitted without

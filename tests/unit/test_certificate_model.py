@@ -33,7 +33,7 @@ from station.session import Event, PoseFlag, PoseTable, RawSamples, Session
 
 ISSUED = dt.datetime(2026, 5, 9, 7, 35, 25, tzinfo=dt.UTC)
 # The unregularised fit (--prior none): its kinematic parameters run far beyond tolerance.
-FAST = Settings(method="slm", model="cartesian", cv_folds=2, seed=0, prior="none")
+FAST = Settings(method="slm", model="cartesian", cv_folds=2, seed=0, prior="none", terms=())
 SHA = "ab" * 32
 OUTLIER_ROW = 30
 T0_S = 1_778_312_125.0  # 2026-05-09T07:35:25Z
@@ -111,9 +111,13 @@ def calibration(session):
 
 @pytest.fixture(scope="module")
 def tame(calibration):
-    """The calibration with every kinematic deviation at zero: all parameters plausible."""
+    """The calibration with every kinematic deviation at zero: all parameters plausible;
+    and, as if its session's noise were known, a model that explains the data."""
     out = copy.deepcopy(calibration)
     out.values[:24] = 0.0
+    out.extra["adequacy"] = {"chi2_per_dof": 1.0, "sensor_sigma_mm": 0.3,
+                             "residual_sigma_mm": 0.3, "adequate": True,
+                             "message": "the model explains the data (set by the test)"}
     return out
 
 
@@ -243,7 +247,7 @@ def test_results_method_and_acceptance(cert, calibration):
     # an unregularised fit of the RobotCali poses moves most kinematic parameters far
     # beyond their tolerance: FAIL, whatever the cable RMSE says; no validation attached
     assert acc["threshold_mm"] == 0.3 and acc["verdict"] == "FAIL"
-    assert acc["failed"] == ["parameters"] and acc["incomplete"] == ["validation"]
+    assert acc["failed"] == ["parameters"] and acc["incomplete"] == ["validation", "adequacy"]
     coverage = cert["provenance"]["joint_coverage"]
     assert [c["joint"] for c in coverage] == ["q1", "q2", "q3", "q4", "q5", "q6"]
     assert coverage[0]["limit_min_deg"] == -165.0 and 0 < coverage[0]["coverage_percent"] < 100
@@ -266,7 +270,7 @@ def test_verdict_passes_with_identity_and_a_good_validation(session, tame):
                             ISSUED, validation=good)
     assert doc["acceptance"]["verdict"] == "PASS", doc["acceptance"]
     assert rules(doc) == {"identity": True, "parameters": True, "cv_rmse": True,
-                          "validation": True}
+                          "validation": True, "adequacy": True}
     assert doc["validation"] == good and "validation" in doc["uncertainty"]
     bad = {"compensated": {"rmse_mm": 0.5}, "n_poses": 30}
     doc = build_certificate(session, SessionFile("m.h5", SHA, 1), tame, FAST, 0.3,

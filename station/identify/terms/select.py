@@ -29,10 +29,10 @@ THRESHOLD = 3.0
 
 def forward_selection(candidates: tuple[str, ...], base: tuple[float, Any],
                       fit_of: Callable[[tuple[str, ...], Any], tuple[float, Any]]
-                      ) -> tuple[tuple[str, ...], list[dict]]:
-    """(the families kept, the comparison table). `base` = (score, fit) of the model
-    without families; fit_of(families, start_fit) -> (score, fit) fits a model from the
-    fit of the model it extends."""
+                      ) -> tuple[tuple[str, ...], list[dict], Any]:
+    """(the families kept, the comparison table, the kept model's fit). `base` = (score,
+    fit) of the model without families; fit_of(families, start_fit) -> (score, fit) fits a
+    model from the fit of the model it extends."""
     chosen: tuple[str, ...] = ()
     best_score, best_fit = base
     table: list[dict] = [{"families": [], "score": best_score, "gain": 0.0, "kept": True}]
@@ -53,4 +53,4 @@ def forward_selection(candidates: tuple[str, ...], base: tuple[float, Any],
                 row["kept"] = True
         chosen, best_score, best_fit = families, score, fit
         remaining.remove(family)
-    return chosen, table
+    return chosen, table, best_fit
