@@ -75,6 +75,7 @@ class ValidationPlan:
     robot: str
     calibration_digest: str
     calibration_values: np.ndarray | None = None  # (31,) the kinematics applied
+    sensor_terms: dict[str, Any] | None = None  # the calibration's scale and exit terms
 
     @property
     def n_poses(self) -> int:
@@ -104,8 +105,16 @@ class ValidationPlan:
         return forward_pose(np.radians(self.intended_deg), nominal).position_mm
 
     def expected_length_mm(self) -> np.ndarray:
-        """|p_i - P0| + l0 (n,)."""
-        return np.linalg.norm(self.intended_mm() - self.anchor_mm, axis=1) + self.cable_zero_mm
+        """|p_i - P0| + l0 (n,), as the sensor reads it: with the calibration's scale and
+        exit-point terms, (1 + s) |p_i - P0| - u^T S u + l0 (`terms.families`)."""
+        from station.identify.terms.families import sensor_reading_mm
+
+        terms = self.sensor_terms or {}
+        exit_t = terms.get("exit")
+        return sensor_reading_mm(self.intended_mm() - self.anchor_mm,
+                                 float(terms.get("scale") or 0.0),
+                                 None if exit_t is None else np.asarray(exit_t, float),
+                                 self.cable_zero_mm)
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -122,6 +131,7 @@ class ValidationPlan:
             "passes": list(PASSES),
             "calibration_values": None if self.calibration_values is None
             else [float(v) for v in self.calibration_values],
+            "sensor_terms": self.sensor_terms,
         }
 
     @classmethod
@@ -141,6 +151,7 @@ class ValidationPlan:
                 calibration_digest=str(doc["calibration_digest"]),
                 calibration_values=None if doc.get("calibration_values") is None
                 else np.array(doc["calibration_values"], float),
+                sensor_terms=_sensor_terms(doc.get("sensor_terms")),
             )
         except (KeyError, TypeError, ValueError) as exc:
             raise StationError(f"{where}: validation plan is malformed ({exc})") from None
@@ -150,6 +161,16 @@ class ValidationPlan:
         ):
             raise StationError(f"{where}: validation plan is malformed (inconsistent shapes)")
         return plan
+
+
+def _sensor_terms(record: Any) -> dict[str, Any] | None:
+    """A plan's recorded sensor terms, checked (None: none recorded)."""
+    if record is None:
+        return None
+    scale, exit_t = float(record["scale"]), record.get("exit")
+    if exit_t is not None and len(exit_t) != 5:
+        raise ValueError("sensor_terms.exit must hold 5 numbers")
+    return {"scale": scale, "exit": None if exit_t is None else [float(v) for v in exit_t]}
 
 
 def choose_poses(
@@ -201,6 +222,8 @@ def choose_poses(
         robot=calibration.robot,
         calibration_digest=digest,
         calibration_values=calibration.values.copy(),
+        sensor_terms=None if calibration.terms is None
+        else calibration.terms.sensor_terms(calibration.values),
     )
 
 

@@ -1,5 +1,7 @@
-"""`station bench paper|speed|ik|extrapolation`: the paper's Table II re-run,
-identification and IK speed, and calibrations checked beyond the poses they saw.
+"""`station bench paper|speed|ik|extrapolation|realistic`: the paper's Table II re-run,
+identification and IK speed, calibrations checked beyond the poses they saw, and the
+realistic virtual cell (`station bench realistic [--seeds 0,1,2,3] [--configs LIST]
+[--time-scale 0.01] [--validate 30] [--out-dir DIR]`).
 
 `station bench paper [--data CSV] [--cv 10] [--seed 0] [--models joints,cartesian]
 [--out-dir DIR]` prints one table per model and writes DIR/bench-paper.md and
@@ -91,6 +93,25 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     extrapolation.add_argument("--out-dir", type=Path, default=Path("."),
                                help="where to write the files (default: here)")
     extrapolation.set_defaults(run=run_extrapolation)
+    realistic = which.add_parser(
+        "realistic",
+        help="the clean and the realistic virtual cell: geometric fits against term families",
+        description="`station run --sim --validate N` on fixtures/cells/sim.toml and "
+        "sim-real.toml (the errors a real robot adds), identified with --terms auto and "
+        "again with --terms none; truth checks, adequacy, prior scale, validation per seed. "
+        "Prints the table and writes bench-realistic.md/.json.",
+    )
+    realistic.add_argument("--seeds", default="0,1,2,3", metavar="LIST",
+                           help="virtual cell seeds (default 0,1,2,3)")
+    realistic.add_argument("--configs", default=None, metavar="LIST",
+                           help="cell configurations (default: sim.toml,sim-real.toml)")
+    realistic.add_argument("--time-scale", type=float, default=0.01, metavar="X",
+                           help="virtual cell time scale (default 0.01)")
+    realistic.add_argument("--validate", type=int, default=30, metavar="N",
+                           help="validation poses per run (default 30)")
+    realistic.add_argument("--out-dir", type=Path, default=Path("."),
+                           help="where to write bench-realistic.md/.json (default: here)")
+    realistic.set_defaults(run=run_realistic)
 
 
 def _data_argument(parser: argparse.ArgumentParser) -> None:
@@ -209,6 +230,33 @@ def run_extrapolation(args: argparse.Namespace) -> int:
         path = out_dir / f"extrapolation-{model}-{prior}.json"
         cal.write(path)
         print(f"wrote {path} (seed {seeds[0]}; try: station evaluate {path} {wide} --out E.json)")
+    return 0
+
+
+def run_realistic(args: argparse.Namespace) -> int:
+    from station.benchmarks.realistic import CONFIGS, format_markdown, run_realistic
+    from station.errors import StationError
+
+    try:
+        seeds = tuple(int(s) for s in args.seeds.split(",") if s.strip())
+    except ValueError:
+        seeds = ()
+    if not seeds:
+        raise StationError(f"--seeds {args.seeds!r}: comma-separated integers")
+    if not args.time_scale > 0 or args.validate < 3:
+        raise StationError("--time-scale must be > 0 and --validate at least 3")
+    configs = CONFIGS if args.configs is None else tuple(
+        c.strip() for c in args.configs.split(",") if c.strip())
+    for path in configs:
+        if not Path(path).is_file():
+            raise StationError(f"--configs: {path}: no such cell configuration file")
+    out_dir = _out_dir(args.out_dir)
+    doc = run_realistic(seeds, configs, time_scale=args.time_scale, validate=args.validate,
+                        log=_log)
+    markdown = format_markdown(doc)
+    print(markdown, end="")
+    for path in _write(out_dir, "bench-realistic", markdown, doc):
+        print(f"wrote {path}")
     return 0
 
 

@@ -36,7 +36,7 @@ from station.compensate.calibrated_ik import solve_pose
 from station.compensate.frames import Tool, matrix_to_quaternion, quaternion_to_matrix
 from station.compensate.pose import forward_pose, with_tool
 from station.compensate.targets import Targets
-from station.compensate.terms import commanded_joints_rad
+from station.compensate.terms import commanded_joints_rad, terms_note
 from station.errors import StationError
 from station.kinematics import Geometry
 from station.robots import Robot
@@ -67,6 +67,7 @@ class Compensation:
     robtarget_quaternion: np.ndarray  # (N, 4) w, x, y, z of the TCP frame
     robtarget_conf: np.ndarray  # (N, 4) int confdata of q'
     problems: list[tuple[int, str, str]] = field(default_factory=list)  # (row, status, text)
+    terms_note: str = ""  # what the joint term families compensate, and how to approach
 
     @property
     def correction_deg(self) -> np.ndarray:
@@ -214,5 +215,5 @@ def compensate(calibration: Calibration, targets: Targets, tool: Tool) -> Compen
         correction_mm=correction_mm, residual_mm=residual_mm, residual_deg=residual_deg,
         reachable=reachable, converged=converged, within_limits=within_limits,
         in_envelope=in_envelope, robtarget_mm=robtarget_mm, robtarget_quaternion=robtarget_q,
-        robtarget_conf=robtarget_conf, problems=problems,
+        robtarget_conf=robtarget_conf, problems=problems, terms_note=terms_note(calibration),
     )

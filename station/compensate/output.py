@@ -113,6 +113,7 @@ def summary(c: Compensation, identity: dict[str, Any], written_at: dt.datetime) 
                      for row, kind, text in c.problems],
         "orientation_note": "orientation comes from the kinematic model; a single cable does "
                             "not measure it",
+        "terms_note": c.terms_note or None,
     }
 
 

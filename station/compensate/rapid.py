@@ -81,7 +81,10 @@ def module_text(
         "    ! Positions are compensated within the calibration's envelope; orientation comes "
         "from the",
         "    ! kinematic model (a single cable does not measure it); payload deflection and "
-        "temperature are not compensated.",
+        "temperature are not compensated." if not compensation.terms_note else
+        "    ! kinematic model (a single cable does not measure it); temperature is not "
+        "compensated.",
+        *([f"    ! {compensation.terms_note}"] if compensation.terms_note else []),
         f"    ! {int(ok.sum())} of {len(names)} targets compensated",
     ]
     for row in np.flatnonzero(~ok):

@@ -47,3 +47,21 @@ def commanded_joints_rad(calibration: Any, link_rad: np.ndarray) -> np.ndarray:
         model = TermModel(calibration.layout, data, "joints", calibration.terms)
         q = link - model.joint_offsets_rad(values)
     return q
+
+
+def terms_note(calibration: Any) -> str:
+    """One sentence for the compensated targets: what the joint families compensate and
+    the approach they assume ("" without joint families)."""
+    if not has_joint_terms(calibration):
+        return ""
+    terms = calibration.terms
+    parts = []
+    if "compliance" in terms.families:
+        loads = terms.loads
+        pull = "the cable's pull" if any(loads.cable_force_n) else "no cable"
+        parts.append(f"joint compliance under gravity, a {loads.payload_kg:g} kg payload and "
+                     f"{pull} (the calibration's loads)")
+    if "backlash" in terms.families:
+        parts.append("lost motion")
+    return ("compensated for " + " and ".join(parts) + "; approach every target from below "
+            "on every joint (moving up), as the calibration assumes")

@@ -67,6 +67,16 @@ def mad_scale(residuals_mm: np.ndarray, n_parameters: int = 0,
     return max(mad, floor_mm)
 
 
+def inlier_sigma(residuals_mm: np.ndarray, scale_mm: float, n_parameters: float = 0.0,
+                 floor_mm: float = SCALE_FLOOR_MM) -> float:
+    """sqrt(RSS / (m - p)) over the m inliers at the robust scale, |r| < REJECT_U s: the
+    noise of the poses a biweight would keep, whatever the outliers' size (their RMS
+    would count them), at least `floor_mm`."""
+    r = np.asarray(residuals_mm, float)
+    kept = r[np.abs(r) < REJECT_U * scale_mm]
+    return max(float(np.sqrt(np.sum(kept**2) / max(kept.size - n_parameters, 1.0))), floor_mm)
+
+
 def huber_weights(u: np.ndarray, k: float = HUBER_K) -> np.ndarray:
     """IRLS weights psi(u)/u of Huber's loss: 1 inside |u| <= k, k/|u| outside."""
     a = np.abs(np.asarray(u, float))

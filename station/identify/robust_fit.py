@@ -62,6 +62,7 @@ from station.identify.robust import (
     Loss,
     RobustFit,
     blocks,
+    inlier_sigma,
     irls,
     mad_scale,
 )
@@ -239,10 +240,7 @@ def _irls(problem: Problem, start: Result, method: str, loss: Loss, seed: int,
     def fit(weights: np.ndarray, scale_mm: float) -> np.ndarray:
         scaled = problem
         if estimate_sigma:  # from the inliers at the robust scale (module doc)
-            r = state["residuals"]
-            kept = r[np.abs(r) < REJECT_U * scale_mm]
-            sigma = np.sqrt(np.sum(kept**2) / max(kept.size - gamma, 1))
-            scaled = _with_sigma(problem, max(float(sigma), SCALE_FLOOR_MM))
+            scaled = _with_sigma(problem, inlier_sigma(state["residuals"], scale_mm, gamma))
         weighted = WeightedProblem(scaled, weights)
         result = inner(weighted, state["result"].x, seed=seed)
         state["problem"], state["result"] = weighted, result

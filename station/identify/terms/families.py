@@ -174,3 +174,16 @@ def exit_matrix(t: np.ndarray) -> np.ndarray:
     """S (3, 3) from its 5 parameters [xx, yy, xy, xz, yz]."""
     xx, yy, xy, xz, yz = np.asarray(t, float)
     return np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, -xx - yy]])
+
+
+def sensor_reading_mm(offset_mm: np.ndarray, scale: float, exit_t: np.ndarray | None,
+                      cable_zero_mm: float) -> np.ndarray:
+    """L = (1 + s) d - u^T S u + l0 for hook-minus-anchor offsets (N, 3): what the sensor
+    reads with the length families (`scale`, `exit`; exit_t None: no exit term)."""
+    offset = np.atleast_2d(np.asarray(offset_mm, float))
+    d = np.linalg.norm(offset, axis=1)
+    length = (1.0 + scale) * d + cable_zero_mm
+    if exit_t is not None:
+        u = offset / d[:, None]
+        length -= np.einsum("nk,kl,nl->n", u, exit_matrix(exit_t), u)
+    return length

@@ -98,6 +98,22 @@ class TermSet:
     def has_joint_terms(self) -> bool:
         return any(fam.FAMILIES[f].kind == "joint" for f in self.families)
 
+    def sensor_terms(self, values: np.ndarray) -> dict[str, Any]:
+        """The length families' values in a full parameter vector: {"scale": s, "exit":
+        [5] or None} (what a validation's expected length needs)."""
+        from station.parameters import N_PARAMETERS
+
+        values = np.asarray(values, float)
+        scale = 0.0
+        if "scale" in self.families:
+            scale = float(values[N_PARAMETERS + self.slice_of("scale").start])
+        exit_t = None
+        if "exit" in self.families:
+            inner = self.slice_of("exit")
+            exit_t = [float(v) for v in values[N_PARAMETERS + inner.start:
+                                               N_PARAMETERS + inner.stop]]
+        return {"scale": scale, "exit": exit_t}
+
     # -- CAL.json -------------------------------------------------------------------------
     def to_json(self) -> dict[str, Any]:
         return {

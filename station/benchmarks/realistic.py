@@ -1,0 +1,125 @@
+"""The realistic virtual cell against the clean one: geometric fits, term families, adequacy.
+
+For each cell configuration (fixtures/cells/sim.toml, and sim-real.toml with the errors a
+real robot and sensor add: `station.sim.errors`) and seed, `station run --sim
+--validate N` (`run.pipeline.run_pipeline`: plan, collection, identification with
+`--terms auto`, the truth check, a validation run of the cartesian calibration); then the
+same session identified again with `--terms none` and checked against the same truth.
+Per model and fit: the terms chosen, the prior's scale factors, the adequacy test, the
+in-sample and cross-validated RMSE, the length error against the true lengths and the
+aligned 3D hook error on fresh poses; per run the validation's compensated distance error
+and true 3D error. Figures, not pass/fail (the issue's acceptance is read off them).
+"""
+
+from __future__ import annotations
+
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from station.config import FIXTURES_DIR, CellConfig, load_config
+from station.run.collection import SimRequest
+from station.run.pipeline import PipelineRequest, identify_session, run_pipeline
+
+CONFIGS = (str(FIXTURES_DIR / "cells" / "sim.toml"), str(FIXTURES_DIR / "cells" / "sim-real.toml"))
+MODELS = ("joints", "cartesian")
+
+
+def _figures(cal: Any, truth: dict[str, Any]) -> dict[str, Any]:
+    adequacy = cal.extra.get("adequacy") or {}
+    cv = cal.metrics.get("cv") or {}
+    return {
+        "terms": list((cal.extra.get("terms") or {}).get("families") or []),
+        "prior_scale": dict(((cal.extra.get("prior") or {}).get("scale") or {}).get("factors")
+                            or {}),
+        "adequate": adequacy.get("adequate"),
+        "chi2_per_dof": adequacy.get("chi2_per_dof"),
+        "residual_sigma_mm": adequacy.get("residual_sigma_mm"),
+        "sensor_sigma_mm": adequacy.get("sensor_sigma_mm"),
+        "in_sample_rmse_mm": cal.metrics["after"]["rmse_mm"],
+        "cv_rmse_mm": cv.get("rmse_mm"),
+        "outliers": len(cal.outliers),
+        "truth_length_rmse_mm": truth["calibrated"]["rmse_mm"],
+        "truth_3d_rmse_mm": truth["position_3d_mm"]["calibrated"]["rmse_mm"],
+    }
+
+
+def run_one(config: CellConfig, seed: int, out: Path, *, time_scale: float, validate: int,
+            cv_folds: int = 10, truth_poses: int = 300) -> dict[str, Any]:
+    """One seed of one cell: the pipeline with `auto`, then `none` on its session."""
+    from station.sim.truth_check import truth_check, truth_joints
+
+    request = PipelineRequest(cell=config, sim=SimRequest(seed=seed, time_scale=time_scale),
+                              cv_folds=cv_folds, truth_poses=truth_poses,
+                              validate_poses=validate)
+    result = run_pipeline(request, out, report=lambda _: None)
+    cell = result.collect.cell  # type: ignore[union-attr]
+    settings = config.plan_settings(n=request.n_poses, seed=seed)
+    fresh_joints = truth_joints(settings, truth_poses, np.random.default_rng(seed + 7919))
+    fresh = cell.fresh_poses(fresh_joints)
+    true_hook = cell.settled_truth.hook_position_mm(fresh_joints)
+    row: dict[str, Any] = {"seed": seed, "fits": {}}
+    for model in MODELS:
+        auto = result.calibrations[model]
+        row["fits"][f"{model} auto"] = _figures(auto, result.truth[model])
+        none = identify_session(result.session_path, method=request.method, model=model,
+                                cv_folds=cv_folds, seed=seed, terms=()).calibration
+        row["fits"][f"{model} none"] = _figures(none, truth_check(none, fresh, true_hook))
+    validation = result.summary.get("validation") or {}
+    truth_3d = validation.get("truth_3d_rmse_mm") or {}
+    row["validation"] = {"compensated_mm": validation.get("compensated"),
+                         "uncompensated_mm": validation.get("uncompensated"),
+                         "true_3d_compensated_mm": truth_3d.get("compensated"),
+                         "true_3d_uncompensated_mm": truth_3d.get("uncompensated")}
+    return row
+
+
+def run_realistic(seeds: tuple[int, ...], configs: tuple[str, ...] = CONFIGS, *,
+                  time_scale: float = 0.01, validate: int = 30,
+                  log: Callable[[str], None] = print) -> dict[str, Any]:
+    """Every configuration and seed (module docstring)."""
+    doc: dict[str, Any] = {"time_scale": time_scale, "validate_poses": validate, "cells": {}}
+    with tempfile.TemporaryDirectory(prefix="bench-realistic-") as tmp:
+        for path in configs:
+            config = load_config(path)
+            rows = []
+            for seed in seeds:
+                log(f"{Path(path).name} seed {seed} ...")
+                rows.append(run_one(config, seed, Path(tmp) / f"{Path(path).stem}-{seed}",
+                                    time_scale=time_scale, validate=validate))
+            doc["cells"][Path(path).name] = rows
+    return doc
+
+
+def _f(value: Any, digits: int = 4) -> str:
+    return "-" if value is None else f"{value:.{digits}f}"
+
+
+def format_markdown(doc: dict[str, Any]) -> str:
+    lines = [f"# The realistic virtual cell (time scale {doc['time_scale']:g}, validation "
+             f"{doc['validate_poses']} poses)", ""]
+    for name, rows in doc["cells"].items():
+        lines += [f"## {name}", "",
+                  "| seed | fit | terms | prior scale | adequate (chi2/dof) | in-sample / CV "
+                  "RMSE mm | truth length RMSE mm | aligned 3D RMSE mm |",
+                  "|---|---|---|---|---|---|---|---|"]
+        for row in rows:
+            for fit, f in row["fits"].items():
+                scale = ", ".join(f"{g} {v:.2f}" for g, v in f["prior_scale"].items())
+                lines.append(
+                    f"| {row['seed']} | {fit} | {', '.join(f['terms']) or 'none'} | {scale} | "
+                    f"{f['adequate']} ({_f(f['chi2_per_dof'], 2)}) | "
+                    f"{_f(f['in_sample_rmse_mm'])} / {_f(f['cv_rmse_mm'])} | "
+                    f"{_f(f['truth_length_rmse_mm'])} | {_f(f['truth_3d_rmse_mm'])} |")
+        lines += ["", "| seed | validation distance RMSE uncompensated / compensated mm | "
+                  "true 3D RMSE uncompensated / compensated mm |", "|---|---|---|"]
+        for row in rows:
+            v = row["validation"]
+            lines.append(f"| {row['seed']} | {_f(v['uncompensated_mm'])} / "
+                         f"{_f(v['compensated_mm'])} | {_f(v['true_3d_uncompensated_mm'])} / "
+                         f"{_f(v['true_3d_compensated_mm'])} |")
+        lines.append("")
+    return "\n".join(lines)
