@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from station.config import FIXTURES_DIR, CellConfig, load_config
+from station.config.cell import FIXTURES_DIR, CellConfig, load_config
 from station.run.collection import SimRequest
 from station.run.pipeline import PipelineRequest, identify_session, run_pipeline
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     from station.identify import DEFAULT_METHOD, METHODS
-    from station.measurement import MODELS
+    from station.model.measurement import MODELS
 
     parser = subparsers.add_parser(
         "identify",
@@ -121,12 +121,12 @@ def parse_triple(text: str, what: str) -> tuple[float, float, float]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from station.datafile import load_poses
+    from station.datafiles.identity import robot_identity
+    from station.datafiles.poses import load_poses
     from station.errors import StationError
     from station.identify.calibrate import calibrate
-    from station.identity import robot_identity
     from station.inputs.files import check_output_file
-    from station.report import print_calibration
+    from station.model.report import print_calibration
     from station.run.geometry import geometry_for
 
     check_output_file(args.out, "calibration JSON")
@@ -138,7 +138,7 @@ def run(args: argparse.Namespace) -> int:
             raise StationError(f"{flag} must be > 0 mm, got {value:g}")
     geometry = geometry_for(args.data, robot=args.robot, hook_mm=hook).with_sigma(
         anchor_mm=args.anchor_sigma, hook_mm=args.hook_sigma, cable_zero_mm=args.cable_zero_sigma)
-    from station.identify.terms.families import parse_terms
+    from station.model.terms.families import parse_terms
 
     terms = parse_terms(args.terms)
     if args.sensor_sigma is not None and not args.sensor_sigma > 0:

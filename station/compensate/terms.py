@@ -2,7 +2,7 @@ r"""The joint angles to command when a calibration has joint term families (comp
 
 The calibrated inverse kinematics (`calibrated_ik`) gives the link angles q_link that put
 the TCP on target. With joint families the links sit at q_link = q + dq(q) for the
-commanded (motor) angles q (`station.identify.terms`: the compliance of joints 2, 3 and 5
+commanded (motor) angles q (`station.model.terms`: the compliance of joints 2, 3 and 5
 under the loads the calibration recorded, the lost motion of a joint approached from
 below), so the command solves q = q_link - dq(q), by fixed-point iteration from q_link:
 dq changes by |d dq / dq| ~ 1e-4 of a change in q, so each round gains four digits and
@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from station.data import PoseData
+from station.model.data import PoseData
 
 FIXED_POINT_ROUNDS = 4
 
@@ -30,7 +30,7 @@ def has_joint_terms(calibration: Any) -> bool:
 
 def commanded_joints_rad(calibration: Any, link_rad: np.ndarray) -> np.ndarray:
     """Motor angles q (N, 6) rad whose links reach `link_rad` (N, 6) (module docstring)."""
-    from station.identify.terms.model import TermModel, cable_model
+    from station.model.terms.model import TermModel, cable_model
 
     link = np.atleast_2d(np.asarray(link_rad, float))
     if not has_joint_terms(calibration) or link.shape[0] == 0:

@@ -36,9 +36,9 @@ With the prior, step 3 also chooses the prior's scale (`prior_scale` "evidence",
 default: one factor for the DH lengths, one for the DH angles and one per term family,
 type-II maximum likelihood with sigma_L, `station.identify.prior_scale`); the CV folds
 keep the full data's factors and re-estimate sigma_L. Term families
-(`station.identify.terms`: `terms` a tuple of families, or "auto") extend the model
+(`station.model.terms`: `terms` a tuple of families, or "auto") extend the model
 after step 4: "auto" compares, on the poses step 4 kept, the evidence of the geometric
-model and of models with each family added (forward selection, `terms.select`), keeps
+model and of models with each family added (forward selection, `term_select`), keeps
 the families the data support, then repeats step 4 with them. Finally the fit's
 residual is compared with the measurement's noise (`station.identify.adequacy`).
 """
@@ -50,13 +50,10 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from station.calibration import Calibration
-from station.data import PoseData, validate
-from station.envelope import Envelope
 from station.errors import StationError
 from station.identify import adequacy as adequacy_test
 from station.identify import drift as drift_fit
-from station.identify import gauss_newton_stage, get_estimator, robust
+from station.identify import gauss_newton_stage, get_estimator, robust, term_select
 from station.identify import prior_scale as scale_fit
 from station.identify.drift import DriftFit, remove_drift
 from station.identify.identifiability import base_parameters
@@ -72,14 +69,16 @@ from station.identify.prior import (
 from station.identify.problem import OffsetProblem, Problem, Repeats
 from station.identify.result import Result
 from station.identify.robust_fit import robust_estimate, robust_from
-from station.identify.terms import families as term_families
-from station.identify.terms import select as term_select
-from station.identify.terms.model import cable_model
-from station.identify.terms.statics import Loads
-from station.identify.terms.termset import TermSet
 from station.inputs.poses import check_pose_count
-from station.measurement import CableModel, ModelKind
-from station.parameters import ANCHOR, CABLE_ZERO, HOOK, N_PARAMETERS, ParameterLayout
+from station.model.calibration import Calibration
+from station.model.data import PoseData, validate
+from station.model.envelope import Envelope
+from station.model.measurement import CableModel, ModelKind
+from station.model.parameters import ANCHOR, CABLE_ZERO, HOOK, N_PARAMETERS, ParameterLayout
+from station.model.terms import families as term_families
+from station.model.terms.model import cable_model
+from station.model.terms.statics import Loads
+from station.model.terms.termset import TermSet
 from station.robots import load_robot
 
 NUISANCE = np.r_[np.arange(24, 27), CABLE_ZERO]  # anchor and cable zero: fitted "before"
@@ -193,7 +192,7 @@ def _fit(
     """Steps 1-3 on `data` with the term families of `terms`; `free` given skips the
     choice of free parameters (CV); `warm` (a MAP fit of overlapping data, see
     `cross_validate`) starts every stage from its answer and keeps its prior scale;
-    `start` (a fit of the same data with fewer families, `terms.select`) starts the
+    `start` (a fit of the same data with fewer families, `term_select`) starts the
     converging stage from its answer, the new families at their prior mean; `factors`
     given fixes the prior's scale factors (missing groups: 1) instead of estimating them."""
     model = cable_model(layout, data, settings.model, terms)
@@ -758,7 +757,7 @@ def _term_inputs(settings: Settings, layout: ParameterLayout, fit: Fit) -> TermS
 
 def _select_terms(data: PoseData, settings: Settings, layout: ParameterLayout, inputs: TermSet,
                   geometric: Fit) -> tuple[tuple[str, ...], dict, Fit]:
-    """`auto`: forward selection of the families the data support (`terms.select`), on the
+    """`auto`: forward selection of the families the data support (`term_select`), on the
     kept poses; the geometric fit of those poses starts every candidate. Returns the
     families, the comparison and the chosen model's fit."""
     base = _fit(data, settings, layout, None, start=geometric)

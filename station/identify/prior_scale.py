@@ -25,7 +25,7 @@ iterated to convergence on the linear model; `calibrate` then refits the nonline
 model at the new factors and repeats until they settle. The factors are bounded to
 SCALE_BOUNDS. `curve` gives ln E on a grid of each factor (the others at their
 optimum, sigma_L re-estimated), CAL.json's `prior.scale.curve`. With ln E the same for
-any model, `auto` compares term families by it (`station.identify.terms.select`).
+any model, `auto` compares term families by it (`station.identify.term_select`).
 """
 
 from __future__ import annotations

@@ -7,7 +7,7 @@ CSV, an imported session or a session without a cell gives the defaults (irb120,
 so the output never hides it. `sigma` is the prior's 1-sigma of the anchor, hook and
 cable zero: the cell's [geometry] *_sigma_mm, or "not known" without a cell
 (station.identify.prior.GeometrySigma). The cell also gives the term families' inputs
-(`station.identify.terms`): the loads on the joints ([geometry] payload and cable pull)
+(`station.model.terms`): the loads on the joints ([geometry] payload and cable pull)
 and how the poses were approached (from below when the session ran unattended with
 [collect] approach_deg, else in the order they follow each other); and a session's
 repeated readings give the sensor's noise (`station.identify.adequacy`).
@@ -19,9 +19,9 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from station.config.session import SessionConfig
 from station.identify.adequacy import SensorNoise
 from station.identify.prior import GeometrySigma
-from station.run.session_config import SessionConfig
 
 DEFAULT_ROBOT = "irb120"
 DEFAULT_HOOK_MM = (0.0, 0.0, 0.0)
@@ -106,9 +106,9 @@ def geometry_for(path: str | Path, *, hook_mm: tuple[float, float, float] | None
                  robot: str | None = None) -> IdentificationGeometry:
     """`identification_geometry` for the data file at `path` (a session is read for its
     configuration; a CSV has none)."""
-    from station.datafile import is_session_path
+    from station.config.session import read_session_config
+    from station.datafiles.poses import is_session_path
     from station.identify.adequacy import session_sensor_noise
-    from station.run.session_config import read_session_config
 
     session = is_session_path(path)
     config = read_session_config(path) if session else None

@@ -32,11 +32,11 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from drivers.abb.robot_state import RobotState
-from station.config import ErrorsConfig
-from station.data import PoseData
+from station.config.cell import ErrorsConfig
 from station.errors import StationError
-from station.identify.terms.statics import Loads
-from station.parameters import HOOK
+from station.model.data import PoseData
+from station.model.parameters import HOOK
+from station.model.terms.statics import Loads
 from station.robots import load_robot
 from station.sim.errors import draw_errors, scatter_mm
 from station.sim.link_drift import LinkDrift

@@ -7,7 +7,7 @@ cable does, through the true hook position and the sensor's own reading:
 
 - Joint compliance: each joint deflects by dq_j = tau_j / k_j under the torque of
   gravity on the links and the payload and of the cable's pull
-  (`station.identify.terms.statics`), k_j = the robot file's typical stiffness divided
+  (`station.model.terms.statics`), k_j = the robot file's typical stiffness divided
   by `compliance` and spread by a factor in [1 - s, 1 + s] (s `stiffness_spread`); the
   true link masses differ from the robot file's by `link_mass_error` (relative 1-sigma)
   and the spring force from the configured one by `cable_force_error`.
@@ -37,10 +37,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from station.config import ErrorsConfig
+from station.config.cell import ErrorsConfig
 from station.identify.adequacy import RP_PER_SIGMA
-from station.identify.terms.statics import Loads, joint_torques_nm
-from station.kinematics import Geometry
+from station.model.kinematics import Geometry
+from station.model.terms.statics import Loads, joint_torques_nm
 from station.robots import LinkMasses, Robot
 
 ERRORS_SEED = 5_150_011
