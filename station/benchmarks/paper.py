@@ -150,8 +150,8 @@ def run_paper(
             if log:
                 log(f"{model}: {key} {label} ...")
             settings = Settings(method=method or "lm", model=model, cv_folds=cv_folds, seed=seed,
-                                prior="none", loss="linear",
-                                geometry_sigma=PAPER_GEOMETRY_SIGMA)
+                                prior="none", loss="linear", terms=(),
+                                geometry_sigma=PAPER_GEOMETRY_SIGMA)  # the paper's model
             row = before_row(data, settings) if method is None else method_row(data, settings)
             rows.append({"key": key, "label": label, "method": method, **row, "paper": _paper(key)})
         tables[model] = rows

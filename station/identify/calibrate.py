@@ -721,6 +721,7 @@ def calibrate(data: PoseData, settings: Settings = Settings()) -> Calibration:
         correction=result.correction,
         envelope=Envelope.from_joints(used.joints_deg),
         prior_sigma=tolerance,
+        chosen_prior_sigma=chosen_sigma if settings.prior == "tolerance" else None,
         determined=[determined(chosen_sigma[k], sigma[k]) for k in range(n_values)],
         extra=extra,
         terms=terms,

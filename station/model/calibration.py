@@ -3,7 +3,8 @@
 The JSON (`station identify --out CAL.json`) holds method, model, n_poses, metrics
 {before, after, cv} each {rmse_mm, mean_abs_mm, max_mm}, parameters [{name, nominal,
 deviation, sigma, unit, identified, reason, prior_sigma, posterior_sigma, determined}]
-(sigma = posterior_sigma; determined "data" | "partly" | "prior", see
+(sigma = posterior_sigma; chosen_prior_sigma: prior_sigma times the data-chosen prior
+scale; determined "data" | "partly" | "prior" against it, see
 `station.identify.prior`), prior {kind, length_sigma_mm, length_sigma_source, ...},
 anchor_mm, outliers, condition_number, elapsed_s, plus `values` (the full internal
 parameter vector, for exact reuse), `base_values` (the nominal kinematics with the
@@ -65,6 +66,7 @@ class Calibration:
     correction: Any = None  # optional non-parametric compensation (rbf)
     envelope: Envelope | None = None  # where the calibration was identified (joint space)
     prior_sigma: np.ndarray | None = None  # (31,) tolerance 1-sigma, internal units
+    chosen_prior_sigma: np.ndarray | None = None  # the same with the data-chosen prior scale
     determined: list[str] | None = None  # per parameter: "data", "partly" or "prior"
     extra: dict[str, Any] = field(default_factory=dict)
     robot_serial: str = ""  # identity of the robot measured ("" = not recorded)
@@ -131,6 +133,8 @@ class Calibration:
                     if self.prior_sigma is None
                     else _display(self.prior_sigma[k], scale[k]),
                     "posterior_sigma": sigma,
+                    "chosen_prior_sigma": None if self.chosen_prior_sigma is None
+                    else _display(self.chosen_prior_sigma[k], scale[k]),
                     "determined": None if self.determined is None else self.determined[k],
                 }
             )
@@ -228,6 +232,7 @@ def read_calibration(path: str | Path) -> Calibration:
             correction=correction,
             envelope=_read_envelope(path, doc.get("envelope")),
             prior_sigma=_read_prior_sigma(params, scale),
+            chosen_prior_sigma=_read_prior_sigma(params, scale, "chosen_prior_sigma"),
             determined=[p["determined"] for p in params]
             if all(p.get("determined") for p in params)
             else None,
@@ -248,10 +253,11 @@ def _display(value: float, scale: float) -> float | None:
     return None if not np.isfinite(value) else float(value * scale)
 
 
-def _read_prior_sigma(params: list[dict], scale: np.ndarray) -> np.ndarray | None:
-    if not all(p.get("prior_sigma") is not None for p in params):
+def _read_prior_sigma(params: list[dict], scale: np.ndarray, key: str = "prior_sigma"
+                      ) -> np.ndarray | None:
+    if not all(p.get(key) is not None for p in params):
         return None
-    return np.array([p["prior_sigma"] for p in params], float) / scale
+    return np.array([p[key] for p in params], float) / scale
 
 
 def _read_terms(path: Path, doc: dict) -> Any:

@@ -111,7 +111,7 @@ def test_short_values_array(capsys, tmp_path: Path, calibration: dict,
                             robotcali_csv: Path) -> None:
     cal = _edited(calibration, tmp_path / "short.json", values=calibration["values"][:5])
     one_line(cli(capsys, "evaluate", cal, robotcali_csv, "--out", tmp_path / "e.json"),
-             "values has 5 numbers, expected 31")
+             f"values has 5 numbers, expected {len(calibration['parameters'])}")
     one_line(cli(capsys, "certify", RECORDING, "--cal", cal, "--out", tmp_path / "cert"),
              "values has 5 numbers")
     assert not (tmp_path / "e.json").exists() and not (tmp_path / "cert").exists()

@@ -12,10 +12,11 @@ from tests.cli import assert_clean_error, station
 pytestmark = pytest.mark.system
 
 # Issue #2 acceptance, unregularised (--prior none): (after RMSE, cv RMSE) upper bounds in
-# mm for ukf-slm. Issue #11, the default MAP fit (--prior tolerance): cv RMSE bounds, both
-# below the paper's in-sample 0.43 mm, and no parameter beyond 5 prior sigmas.
+# mm for ukf-slm. Issues #11 and #22, the default MAP fit (--prior tolerance, its scale
+# chosen by the evidence, --terms auto): cv RMSE bounds, and no parameter beyond 5 sigmas
+# of the chosen prior.
 TARGETS = {"joints": (0.24, 0.30), "cartesian": (0.08, 0.12)}
-MAP_CV_MM = {"joints": 0.40, "cartesian": 0.30}
+MAP_CV_MM = {"joints": 0.33, "cartesian": 0.20}
 PAPER_RMSE_MM = {"lm": 0.50, "slm": 0.45, "ukf-slm": 0.43}
 
 
@@ -54,11 +55,16 @@ def test_map_fit_is_plausible_and_cross_validates(calibrations, model):
     assert "estimated" in doc["prior"]["length_sigma_source"]
     assert doc["metrics"]["cv"]["rmse_mm"] <= MAP_CV_MM[model] < PAPER_RMSE_MM["ukf-slm"]
     assert doc["metrics"]["after"]["rmse_mm"] < doc["metrics"]["before"]["rmse_mm"]
+    scale = doc["prior"]["scale"]
+    assert set(scale["factors"]) >= {"lengths", "angles"} and scale["curve"]
     for p in doc["parameters"]:
         assert p["determined"] in ("data", "partly", "prior"), p
-        assert abs(p["deviation"]) <= 5 * p["prior_sigma"], p
+        assert abs(p["deviation"]) <= 5 * p["chosen_prior_sigma"], p
         if p["identified"]:
-            assert p["posterior_sigma"] <= p["prior_sigma"] * (1 + 1e-9), p
+            assert p["posterior_sigma"] <= p["chosen_prior_sigma"] * (1 + 1e-9), p
+    assert doc["terms"]["selection"]["requested"] == "auto"
+    assert doc["adequacy"]["adequate"] is False  # a CSV: the sensor's noise is not known
+    assert doc["adequacy"]["message"].startswith("sensor noise not known")
     held = {p["name"] for p in doc["parameters"] if not p["identified"]}
     assert held == {"theta1", "d1", "a6", "d6", "alpha6", "theta6"}  # the gauge convention
 
@@ -80,9 +86,13 @@ def test_calibration_json_has_the_documented_fields(calibrations):
     for stage in ("before", "after", "cv"):
         assert set(doc["metrics"][stage]) == {"rmse_mm", "mean_abs_mm", "max_mm"}
     names = [p["name"] for p in doc["parameters"]]
-    assert len(names) == 31 and "beta2" in names and "anchor_x" in names
+    assert "beta2" in names[:31] and "anchor_x" in names[:31]
+    assert names[31:] == doc["terms"]["parameters"]  # each family's parameters after the 31
+    assert len(doc["values"]) == len(names)
+    for key in ("chi2_per_dof", "sensor_sigma_mm", "residual_sigma_mm", "adequate", "message"):
+        assert key in doc["adequacy"]
     for p in doc["parameters"]:
-        assert p["unit"] in ("mm", "deg")
+        assert p["unit"] in ("mm", "deg", "urad/Nm", "ppm")
         assert p["identified"] or p["reason"], p  # held at nominal only with a reason
     assert len(doc["anchor_mm"]) == 3
 

@@ -16,22 +16,27 @@ from tests.conftest import RECORDINGS
 
 pytestmark = pytest.mark.system
 
-# (prior, model) -> (in-sample RMSE, CV RMSE) documented in recordings/README.md, mm.
+# (prior, fit, model) -> (in-sample RMSE, CV RMSE) documented in recordings/README.md, mm;
+# "geometric": --terms none --prior-scale fixed (the tolerance prior as it is), "default":
+# --terms auto with the prior's scale chosen by the evidence.
 ROBOTCALI = {
-    ("tolerance", "joints"): (0.3504, 0.3784),
-    ("tolerance", "cartesian"): (0.2381, 0.2570),
-    ("none", "joints"): (0.2244, 0.2837),
-    ("none", "cartesian"): (0.0758, 0.1156),
+    ("tolerance", "geometric", "joints"): (0.3504, 0.3784),
+    ("tolerance", "geometric", "cartesian"): (0.2381, 0.2570),
+    ("none", "geometric", "joints"): (0.2244, 0.2837),
+    ("none", "geometric", "cartesian"): (0.0758, 0.1156),
+    ("tolerance", "default", "joints"): (0.2630, 0.3007),
+    ("tolerance", "default", "cartesian"): (0.0741, 0.0888),
 }
+FITS = {"geometric": {"terms": (), "prior_scale": "fixed"}, "default": {}}
 SIM = {"joints": (0.0179, 0.0233), "cartesian": (0.0054, 0.0069)}
 SIM_TRUTH = {"joints": 0.0235, "cartesian": 0.0051}  # fresh poses: the plan pool
 
 
-@pytest.mark.parametrize("prior, model", list(ROBOTCALI))
-def test_robotcali_recording_gives_the_documented_figures(prior, model):
+@pytest.mark.parametrize("prior, fit, model", list(ROBOTCALI))
+def test_robotcali_recording_gives_the_documented_figures(prior, fit, model):
     data = read_poses(RECORDINGS / "robotcali_120.h5")
-    calibration = calibrate(data, Settings(model=model, prior=prior))
-    after, cv = ROBOTCALI[(prior, model)]
+    calibration = calibrate(data, Settings(model=model, prior=prior, **FITS[fit]))
+    after, cv = ROBOTCALI[(prior, fit, model)]
     assert calibration.metrics["after"]["rmse_mm"] == pytest.approx(after, abs=5e-4)
     assert calibration.metrics["cv"]["rmse_mm"] == pytest.approx(cv, abs=5e-4)
 

@@ -13,7 +13,7 @@ from station.model.data import PoseData
 from station.model.kinematics import Geometry, forward_position_mm
 from station.model.parameters import HOOK, N_PARAMETERS
 from station.model.terms.model import TermModel
-from tests.unit.test_terms_select import compliance_only, settings, synthetic
+from tests.unit.identify.test_terms_select import compliance_only, settings, synthetic
 
 
 def test_compensated_joints_reach_the_intended_point_on_the_bending_robot():
