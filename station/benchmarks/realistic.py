@@ -48,11 +48,15 @@ def _figures(cal: Any, truth: dict[str, Any]) -> dict[str, Any]:
 
 
 def run_one(config: CellConfig, seed: int, out: Path, *, time_scale: float, validate: int,
-            cv_folds: int = 10, truth_poses: int = 300) -> dict[str, Any]:
+            cv_folds: int = 10, truth_poses: int = 300, faults: str | None = None
+            ) -> dict[str, Any]:
     """One seed of one cell: the pipeline with `auto`, then `none` on its session."""
+    import json
+
     from station.sim.truth_check import truth_check, truth_joints
 
-    request = PipelineRequest(cell=config, sim=SimRequest(seed=seed, time_scale=time_scale),
+    request = PipelineRequest(cell=config, sim=SimRequest(seed=seed, time_scale=time_scale,
+                                                          faults=faults),
                               cv_folds=cv_folds, truth_poses=truth_poses,
                               validate_poses=validate)
     result = run_pipeline(request, out, report=lambda _: None)
@@ -70,6 +74,13 @@ def run_one(config: CellConfig, seed: int, out: Path, *, time_scale: float, vali
         row["fits"][f"{model} none"] = _figures(none, truth_check(none, fresh, true_hook))
     validation = result.summary.get("validation") or {}
     truth_3d = validation.get("truth_3d_rmse_mm") or {}
+    certificate = out / "certificate.json"
+    row["certificate"] = None
+    if certificate.is_file():
+        acceptance = json.loads(certificate.read_text(encoding="utf-8"))["acceptance"]
+        row["certificate"] = {"verdict": acceptance["verdict"], "failed": acceptance["failed"]}
+    cartesian = result.calibrations["cartesian"]
+    row["outlier_blocks"] = cartesian.extra.get("outlier_blocks") or []
     row["validation"] = {"compensated_mm": validation.get("compensated"),
                          "uncompensated_mm": validation.get("uncompensated"),
                          "true_3d_compensated_mm": truth_3d.get("compensated"),
@@ -77,10 +88,14 @@ def run_one(config: CellConfig, seed: int, out: Path, *, time_scale: float, vali
     return row
 
 
+HOOK_FAULT = "hook=3,hook_after=60"  # the hook knocked 3 mm off after pose 60
+
+
 def run_realistic(seeds: tuple[int, ...], configs: tuple[str, ...] = CONFIGS, *,
-                  time_scale: float = 0.01, validate: int = 30,
+                  time_scale: float = 0.01, validate: int = 30, hook_fault: bool = True,
                   log: Callable[[str], None] = print) -> dict[str, Any]:
-    """Every configuration and seed (module docstring)."""
+    """Every configuration and seed (module docstring); with `hook_fault`, the first seed
+    of the first configuration again with the hook moved after pose 60 (HOOK_FAULT)."""
     doc: dict[str, Any] = {"time_scale": time_scale, "validate_poses": validate, "cells": {}}
     with tempfile.TemporaryDirectory(prefix="bench-realistic-") as tmp:
         for path in configs:
@@ -91,6 +106,12 @@ def run_realistic(seeds: tuple[int, ...], configs: tuple[str, ...] = CONFIGS, *,
                 rows.append(run_one(config, seed, Path(tmp) / f"{Path(path).stem}-{seed}",
                                     time_scale=time_scale, validate=validate))
             doc["cells"][Path(path).name] = rows
+        if hook_fault:
+            name = f"{Path(configs[0]).name}, --faults {HOOK_FAULT}"
+            log(f"{name} seed {seeds[0]} ...")
+            doc["cells"][name] = [run_one(load_config(configs[0]), seeds[0],
+                                          Path(tmp) / "hook-fault", time_scale=time_scale,
+                                          validate=validate, faults=HOOK_FAULT)]
     return doc
 
 
@@ -115,11 +136,16 @@ def format_markdown(doc: dict[str, Any]) -> str:
                     f"{_f(f['in_sample_rmse_mm'])} / {_f(f['cv_rmse_mm'])} | "
                     f"{_f(f['truth_length_rmse_mm'])} | {_f(f['truth_3d_rmse_mm'])} |")
         lines += ["", "| seed | validation distance RMSE uncompensated / compensated mm | "
-                  "true 3D RMSE uncompensated / compensated mm |", "|---|---|---|"]
+                  "true 3D RMSE uncompensated / compensated mm | outlier blocks (cartesian) | "
+                  "certificate |", "|---|---|---|---|---|"]
         for row in rows:
             v = row["validation"]
+            cert = row.get("certificate") or {}
+            verdict = (f"{cert['verdict']} ({', '.join(cert['failed']) or '-'})" if cert
+                       else "not written")
+            blocks = ", ".join(f"{a}-{b}" for a, b in row.get("outlier_blocks", [])) or "none"
             lines.append(f"| {row['seed']} | {_f(v['uncompensated_mm'])} / "
                          f"{_f(v['compensated_mm'])} | {_f(v['true_3d_uncompensated_mm'])} / "
-                         f"{_f(v['true_3d_compensated_mm'])} |")
+                         f"{_f(v['true_3d_compensated_mm'])} | {blocks} | {verdict} |")
         lines.append("")
     return "\n".join(lines)

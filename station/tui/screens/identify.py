@@ -349,7 +349,7 @@ class IdentifyScreen(Screen):
             return
         cal = self.app.state.calibration
         k = event.cursor_row
-        names = cal.layout.names
+        names = cal.names
         if not 0 <= k < len(names):
             return
         reason = cal.reasons.get(k, "") if not cal.identified[k] else ""
