@@ -218,3 +218,21 @@ def test_cartesian_model_needs_xyz(tmp_path):
     assert_clean_error(
         station("identify", data, "--model", "cartesian", "--out", tmp_path / "c.json"), "x,y,z"
     )
+
+
+def test_terms_prior_scale_and_a_sensor_figure_on_the_command_line(tmp_path, robotcali_csv):
+    out = tmp_path / "cal.json"
+    result = station("identify", robotcali_csv, "--model", "cartesian", "--terms", "none",
+                     "--prior-scale", "fixed", "--sensor-sigma", "0.01", "--cv", "0",
+                     "--out", out)
+    assert result.returncode == 0, result.stderr
+    doc = json.loads(out.read_text())
+    assert doc["terms"]["families"] == [] and len(doc["parameters"]) == 31
+    assert doc["prior"]["scale"]["method"] == "fixed"
+    assert doc["metrics"]["after"]["rmse_mm"] == pytest.approx(0.2381, abs=5e-4)
+    adequacy = doc["adequacy"]
+    assert adequacy["adequate"] is False and adequacy["chi2_per_dof"] > 20  # 0.24 mm residual
+    assert "adequacy: the model does not explain the data" in result.stdout
+    assert "terms: none (as asked)" in result.stdout
+    bad = station("identify", robotcali_csv, "--terms", "gravity", "--out", out)
+    assert_clean_error(bad, "unknown term family 'gravity'")
