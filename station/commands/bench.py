@@ -93,6 +93,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     extrapolation.add_argument("--out-dir", type=Path, default=Path("."),
                                help="where to write the files (default: here)")
     extrapolation.set_defaults(run=run_extrapolation)
+    _register_realistic(which)
+
+
+def _register_realistic(which: argparse._SubParsersAction) -> None:
     realistic = which.add_parser(
         "realistic",
         help="the clean and the realistic virtual cell: geometric fits against term families",

@@ -47,6 +47,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -59,11 +60,11 @@ from station.identify.drift import DriftFit, remove_drift
 from station.identify.identifiability import base_parameters
 from station.identify.metrics import length_metrics
 from station.identify.prior import (
-    GAUGE_REASON,
     PRIORS,
     GeometrySigma,
     determined,
     gauge_fixed,
+    gauge_held,
     tolerance_sigma,
 )
 from station.identify.problem import OffsetProblem, Problem, Repeats
@@ -73,6 +74,7 @@ from station.inputs.poses import check_pose_count
 from station.model.calibration import Calibration
 from station.model.data import PoseData, validate
 from station.model.envelope import Envelope
+from station.model.held import Held, HoldCause
 from station.model.measurement import CableModel, ModelKind
 from station.model.parameters import ANCHOR, CABLE_ZERO, HOOK, N_PARAMETERS, ParameterLayout
 from station.model.terms import families as term_families
@@ -149,7 +151,7 @@ class Fit:
     base_values: np.ndarray
     problem: Problem
     result: Result
-    reasons: dict[int, str]  # why a parameter was held
+    held: dict[int, Held]  # why a parameter was held at nominal
     condition_number: float
     length_sigma_source: str = ""  # with a prior: "configured" or "estimated"
     terms: TermSet | None = None  # the term families of the model
@@ -201,11 +203,11 @@ def _fit(
     if settings.prior == "tolerance":
         return _fit_map(data, settings, layout, free, model, base_values, warm, terms, start,
                         factors)
-    reasons: dict[int, str] = {}
+    held: dict[int, Held] = {}
     condition = float("nan")
     fixed_set = free is not None
     if free is None:
-        free, reasons, condition = _base_set(layout, data, base_values, terms=terms)
+        free, held, condition = _base_set(layout, data, base_values, terms=terms)
     problem = _problem(model, data, free, base_values, settings, layout, terms=terms)
     result = get_estimator(settings.method)(problem, problem.x0, seed=settings.seed)
     if not fixed_set and result.correction is None:
@@ -213,15 +215,15 @@ def _fit(
         # when the hook sits on the flange axis) may matter at the estimate. Re-decide the
         # base set there once, keeping what is already free, and refit if it grew.
         estimate = problem.values(result.x)
-        grown, grown_reasons, grown_condition = _base_set(layout, data, estimate, keep=free,
+        grown, grown_held, grown_condition = _base_set(layout, data, estimate, keep=free,
                                                           terms=terms)
         if grown.size > free.size:
-            free, reasons, condition = grown, grown_reasons, grown_condition
+            free, held, condition = grown, grown_held, grown_condition
             problem = _problem(model, data, free, base_values, settings, layout, terms=terms)
             second = get_estimator(settings.method)(problem, estimate[free], seed=settings.seed)
             second.elapsed_s += result.elapsed_s
             result = second
-    return Fit(model, base_values, problem, result, reasons, condition, terms=terms)
+    return Fit(model, base_values, problem, result, held, condition, terms=terms)
 
 
 def _fit_map(
@@ -241,7 +243,7 @@ def _fit_map(
     factors are given (`fixed_factors`) or the fit is a CV fold (`warm`, which keeps the
     full data's)."""
     fixed = gauge_fixed(layout)
-    reasons = {int(k): GAUGE_REASON[layout.names[k]] for k in fixed}
+    held = {int(k): gauge_held(layout.names[k]) for k in fixed}
     if free is None:
         free = np.setdiff1d(np.arange(model.n_values), fixed)
     configured = settings.length_sigma_mm
@@ -280,7 +282,7 @@ def _fit_map(
     # The MAP problem's conditioning: the augmented Jacobian [J / sigma_L; diag(1/sigma)].
     condition = _condition_number(problem.objective_and_jacobian(result.x)[1])
     source_text = "configured" if configured else "estimated"
-    return Fit(model, base_values, problem, result, reasons, condition, source_text, terms,
+    return Fit(model, base_values, problem, result, held, condition, source_text, terms,
                found)
 
 
@@ -440,7 +442,7 @@ def _joint_shape_fit(fit: Fit, measured: PoseData, drift: DriftFit, settings: Se
                       f"kinematics by {method}: {result.message}")
     result.elapsed_s += fit.result.elapsed_s
     result.history = fit.result.history + result.history
-    joint = Fit(fit.model, fit.base_values, problem, result, fit.reasons, condition,
+    joint = Fit(fit.model, fit.base_values, problem, result, fit.held, condition,
                 fit.length_sigma_source, fit.terms, fit.scale)
     r = problem.residuals(result.x)
     n_shape = problem.columns.shape[1] + (drift.time_constant is not None)
@@ -466,7 +468,7 @@ def identification_problem(data: PoseData, settings: Settings) -> Problem:
 def _base_set(
     layout: ParameterLayout, data: PoseData, values: np.ndarray, keep: np.ndarray | None = None,
     terms: TermSet | None = None,
-) -> tuple[np.ndarray, dict[int, str], float]:
+) -> tuple[np.ndarray, dict[int, Held], float]:
     """Base parameter set at `values` (always holding the anchor, cable zero and `keep`),
     decided on the joints model's Jacobian; term parameters after the geometric ones.
 
@@ -499,7 +501,8 @@ def term_identifiability(fit: Fit) -> dict[str, str]:
     data = fit.model.data  # type: ignore[attr-defined]
     _, dropped, _ = _base_set(layout, data, fit.values, terms=terms)
     names = [*layout.names, *terms.names]
-    return {names[k]: dropped.get(k, "") for k in range(N_PARAMETERS, fit.model.n_values)}
+    return {names[k]: str(dropped[k]) if k in dropped else ""
+            for k in range(N_PARAMETERS, fit.model.n_values)}
 
 
 def _problem(
@@ -560,8 +563,8 @@ def cross_validate(
     return held_out
 
 
-def calibrate(data: PoseData, settings: Settings = Settings()) -> Calibration:
-    """Identify the robot's parameters from measured poses (see the module docstring)."""
+def check_settings(data: PoseData, settings: Settings) -> None:
+    """StationError, before any fitting, for data or settings `calibrate` cannot use."""
     validate(data, settings.robot)
     check_pose_count(data.n_poses, data.source or "data")
     get_estimator(settings.method)  # fail fast on an unknown method
@@ -584,21 +587,30 @@ def calibrate(data: PoseData, settings: Settings = Settings()) -> Calibration:
     if settings.approach not in term_families.APPROACHES:
         raise StationError(f"unknown approach {settings.approach!r} (choose "
                            f"{', '.join(term_families.APPROACHES)})")
+
+
+@dataclass
+class _Model:
+    """Steps 1-4 with the model chosen: the fit (of the kept poses once outliers are out),
+    the flagged rows and the screening that found them, the term families, how they were
+    chosen."""
+
+    fit: Fit
+    flagged: np.ndarray
+    screening: Any
+    terms: TermSet | None
+    selection: dict
+
+
+def _choose_model(data: PoseData, settings: Settings, layout: ParameterLayout) -> _Model:
+    """Steps 1-4 at the prior as given (scale 1), then, on the poses that screening keeps,
+    the term families (`auto`) and the prior's scale (a block of gross errors would bend
+    the evidence's choice of the scale), and step 4 again with the model they make, from
+    that model's answer."""
     requested = (settings.terms if settings.terms == "auto"
                  else term_families.parse_terms(",".join(settings.terms)))
-    layout = ParameterLayout.for_robot(load_robot(settings.robot))
-    start = time.perf_counter()
-    if data.approach is None:  # the approach of each pose, from the whole collection's order
-        data = replace(data, approach=term_families.approach_signs(data.joints_deg,
-                                                                   settings.approach))
-    measured = data
-    data, drift = remove_drift(data)
-    # Steps 1-4 at the prior as given (scale 1): a block of gross errors would bend the
-    # evidence's choice of the scale, so the scale and the terms are chosen on the poses
-    # this first screening keeps, and step 4 is repeated with the model they make.
     fit = _fit(data, settings, layout, None, factors={})
     screening, flagged = _screen(fit, settings)
-    outliers = flagged if settings.exclude_outliers else np.array([], int)
     inputs = _term_inputs(settings, layout, fit)
     selection: dict = {"requested": requested if requested == "auto" else list(requested)}
     chosen: tuple[str, ...] = () if requested == "auto" else tuple(requested)
@@ -606,30 +618,42 @@ def calibrate(data: PoseData, settings: Settings = Settings()) -> Calibration:
         why = term_families.unavailable(name, layout.robot, inputs.loads)
         if why:
             raise StationError(f"--terms {name}: {why}")
+    outliers = flagged if settings.exclude_outliers else np.array([], int)
     kept = np.setdiff1d(np.arange(data.n_poses), outliers)
     chooses = settings.prior == "tolerance" and settings.prior_scale == "evidence"
+    terms = inputs.with_families(chosen) if chosen else None
     if fit.result.correction is None and (requested == "auto" or chooses):
         if requested == "auto":
             chosen, selection, model_fit = _select_terms(data.subset(kept), settings, layout,
                                                          inputs, fit)
+            terms = inputs.with_families(chosen) if chosen else None
         else:
-            terms_given = inputs.with_families(chosen) if chosen else None
-            model_fit = _fit(data.subset(kept), settings, layout, None, terms=terms_given,
-                             start=fit)
-        terms = inputs.with_families(chosen) if chosen else None
+            model_fit = _fit(data.subset(kept), settings, layout, None, terms=terms, start=fit)
         factors = None if model_fit.scale is None else dict(model_fit.scale.factors)
-        # step 4 again with the chosen model (terms, prior scale) on every pose
         fit = _fit(data, settings, layout, None, terms=terms, start=fit, factors=factors)
         fit.scale = fit.scale or model_fit.scale
         screening, flagged = _screen(fit, settings, from_values=model_fit.values)
-        outliers = flagged if settings.exclude_outliers else np.array([], int)
-    else:
-        terms = inputs.with_families(chosen) if chosen else None
-        if terms is not None:
-            fit = _fit(data, settings, layout, None, terms=terms, start=fit)
-            screening, flagged = _screen(fit, settings)
-            outliers = flagged if settings.exclude_outliers else np.array([], int)
-    model, reasons, condition = fit.model, fit.reasons, fit.condition_number
+    elif terms is not None:
+        fit = _fit(data, settings, layout, None, terms=terms, start=fit)
+        screening, flagged = _screen(fit, settings)
+    return _Model(fit, flagged, screening, terms, selection)
+
+
+def calibrate(data: PoseData, settings: Settings = Settings()) -> Calibration:
+    """Identify the robot's parameters from measured poses (see the module docstring)."""
+    check_settings(data, settings)
+    layout = ParameterLayout.for_robot(load_robot(settings.robot))
+    start = time.perf_counter()
+    if data.approach is None:  # the approach of each pose, from the whole collection's order
+        data = replace(data, approach=term_families.approach_signs(data.joints_deg,
+                                                                   settings.approach))
+    measured = data
+    data, drift = remove_drift(data)
+    chosen = _choose_model(data, settings, layout)
+    fit, flagged, terms = chosen.fit, chosen.flagged, chosen.terms
+    model, held, condition = fit.model, fit.held, fit.condition_number
+    # --keep-outliers: reported (outlier_share, blocks, warnings), not excluded
+    outliers = flagged if settings.exclude_outliers else np.array([], int)
     used = data
     if outliers.size:
         used = data.subset(np.setdiff1d(np.arange(data.n_poses), outliers))
@@ -641,17 +665,38 @@ def calibrate(data: PoseData, settings: Settings = Settings()) -> Calibration:
         fit, drift = _joint_drift_fit(fit, measured.subset(kept), drift, settings)
         data = drift_fit.corrected(measured, drift)
         used = data.subset(kept)
-    problem, result, base_values = fit.problem, fit.result, fit.base_values
     elapsed = time.perf_counter() - start
-    residuals_before = model.predict(base_values) - data.length_mm  # the anchor fit in use
-    values = fit.values
-    residuals_after = model.predict(values) - data.length_mm
-    if result.correction is not None:
-        residuals_after = residuals_after + result.correction.predict_mm(data.joints_deg)
-    inliers = np.setdiff1d(np.arange(data.n_poses), outliers)
+    residuals_before = model.predict(fit.base_values) - data.length_mm  # the anchor fit in use
+    residuals_after = model.predict(fit.values) - data.length_mm
+    if fit.result.correction is not None:
+        residuals_after = residuals_after + fit.result.correction.predict_mm(data.joints_deg)
     cv_residuals = None
     if settings.cv_folds:
-        cv_residuals = cross_validate(used, settings, layout, problem.free, fit)
+        cv_residuals = cross_validate(used, settings, layout, fit.problem.free, fit)
+    adequacy = _adequacy(fit, used, settings, layout, drift)
+    extra = {"settings": settings_json(settings), "prior": _prior_json(settings, layout, fit),
+             **robust.screening_json(flagged, data.n_poses, settings.loss, chosen.screening,
+                                     excluded=settings.exclude_outliers),
+             "drift": drift.to_json(), "adequacy": adequacy,
+             "terms": _terms_json(fit, terms, chosen.selection)}
+    if not adequacy["adequate"] and adequacy["chi2_per_dof"] is not None:
+        extra["warnings"] = [*extra["warnings"], adequacy["message"]]
+    inliers = np.setdiff1d(np.arange(data.n_poses), outliers)
+    return _calibration(settings, layout, fit, held, data.n_poses, {
+        "before": length_metrics(residuals_before[inliers]),
+        "after": length_metrics(residuals_after[inliers]),
+        "cv": None if cv_residuals is None else length_metrics(cv_residuals),
+    }, (residuals_before, residuals_after, cv_residuals), outliers, condition, elapsed,
+        Envelope.from_joints(used.joints_deg), extra)
+
+
+def _calibration(settings: Settings, layout: ParameterLayout, fit: Fit, held: dict[int, Held],
+                 n_poses: int, metrics: dict, residuals: tuple, outliers: np.ndarray,
+                 condition: float, elapsed: float, envelope: Envelope, extra: dict
+                 ) -> Calibration:
+    """The Calibration of the final fit: which parameters it identified, their sigmas, the
+    prior as given and as the data scaled it."""
+    problem, result, model = fit.problem, fit.result, fit.model
     n_values = model.n_values
     identified = np.zeros(n_values, bool)
     # A non-parametric correction (rbf) leaves the kinematics at the "before" fit.
@@ -659,24 +704,34 @@ def calibrate(data: PoseData, settings: Settings = Settings()) -> Calibration:
     identified[fitted] = True
     if result.correction is not None:
         compensated = np.setdiff1d(problem.free, NUISANCE)
-        reasons = {
-            **reasons,
-            **{int(k): "compensated by the rbf correction, not identified" for k in compensated},
-        }
-    if terms is not None:
-        names = [*layout.names, *terms.names]
-        for name, why in term_identifiability(fit).items():
-            if why:
-                reasons = {**reasons, names.index(name): why}
+        held = {**held, **{int(k): Held(HoldCause.CORRECTION) for k in compensated}}
     sigma = np.full(n_values, np.nan)
     sigma[problem.free] = result.sigma[: problem.free.size]  # [kinematics; drift shape]
-    tolerance = prior_sigma(layout, settings.geometry_sigma, terms)
+    tolerance = prior_sigma(layout, settings.geometry_sigma, fit.terms)
     chosen_sigma = tolerance.copy()  # the prior as the data scaled it
     if settings.prior == "tolerance":
         chosen_sigma[problem.free] = problem.prior_sigma[: problem.free.size]
-    prior_doc = {
+    before, after, cv = residuals
+    return Calibration(
+        method=settings.method, model=settings.model, robot=settings.robot, n_poses=n_poses,
+        values=fit.values, base_values=fit.base_values, sigma=sigma, identified=identified,
+        held=held, metrics=metrics, residuals_before_mm=before, residuals_after_mm=after,
+        cv_residuals_mm=cv, outliers=[int(i) for i in outliers], condition_number=condition,
+        elapsed_s=elapsed, history=result.history, status=result.status,
+        message=result.message, correction=result.correction, envelope=envelope,
+        prior_sigma=tolerance,
+        chosen_prior_sigma=chosen_sigma if settings.prior == "tolerance" else None,
+        determined=[determined(chosen_sigma[k], sigma[k]) for k in range(n_values)],
+        extra=extra, terms=fit.terms,
+    )
+
+
+def _prior_json(settings: Settings, layout: ParameterLayout, fit: Fit) -> dict[str, Any]:
+    """CAL.json's "prior": its kind, the cable-length sigma used and where it came from,
+    the gauge-fixed parameters, where the robot's tolerances came from, and its scale."""
+    return {
         "kind": settings.prior,
-        "length_sigma_mm": problem.length_sigma_mm,
+        "length_sigma_mm": fit.problem.length_sigma_mm,
         "length_sigma_source": _SIGMA_SOURCES.get(fit.length_sigma_source, ""),
         "gauge_fixed": [layout.names[k] for k in gauge_fixed(layout)]
         if settings.prior == "tolerance"
@@ -686,46 +741,6 @@ def calibrate(data: PoseData, settings: Settings = Settings()) -> Calibration:
         else {},
         "scale": _scale_json(fit, settings),
     }
-    adequacy = _adequacy(fit, used, settings, layout, drift)
-    extra = {"settings": settings_json(settings), "prior": prior_doc,
-             **robust.screening_json(flagged, data.n_poses, settings.loss, screening,
-                                     excluded=settings.exclude_outliers),
-             "drift": drift.to_json(), "adequacy": adequacy,
-             "terms": _terms_json(terms, selection)}
-    if not adequacy["adequate"] and adequacy["chi2_per_dof"] is not None:
-        extra["warnings"] = [*extra["warnings"], adequacy["message"]]
-    return Calibration(
-        method=settings.method,
-        model=settings.model,
-        robot=settings.robot,
-        n_poses=data.n_poses,
-        values=values,
-        base_values=base_values,
-        sigma=sigma,
-        identified=identified,
-        reasons=reasons,
-        metrics={
-            "before": length_metrics(residuals_before[inliers]),
-            "after": length_metrics(residuals_after[inliers]),
-            "cv": None if cv_residuals is None else length_metrics(cv_residuals),
-        },
-        residuals_before_mm=residuals_before,
-        residuals_after_mm=residuals_after,
-        cv_residuals_mm=cv_residuals,
-        outliers=[int(i) for i in outliers],
-        condition_number=condition,
-        elapsed_s=elapsed,
-        history=result.history,
-        status=result.status,
-        message=result.message,
-        correction=result.correction,
-        envelope=Envelope.from_joints(used.joints_deg),
-        prior_sigma=tolerance,
-        chosen_prior_sigma=chosen_sigma if settings.prior == "tolerance" else None,
-        determined=[determined(chosen_sigma[k], sigma[k]) for k in range(n_values)],
-        extra=extra,
-        terms=terms,
-    )
 
 
 def _screen(fit: Fit, settings: Settings, from_values: np.ndarray | None = None
@@ -835,12 +850,14 @@ def _adequacy(fit: Fit, used: PoseData, settings: Settings, layout: ParameterLay
                                 resolutions, visits, drift.n_visits)
 
 
-def _terms_json(terms: TermSet | None, selection: dict) -> dict:
+def _terms_json(fit: Fit, terms: TermSet | None, selection: dict) -> dict:
     """CAL.json `terms`: the families used (their parameters are in `parameters[]`), their
-    inputs, and how they were chosen."""
+    inputs, how they were chosen, and whether the poses identify each parameter beside
+    the geometric base set ("" or why not)."""
     doc = {"families": [] if terms is None else list(terms.families), "selection": selection}
     if terms is not None:
         doc.update(terms.to_json())
+        doc["identifiability"] = term_identifiability(fit)
     return doc
 
 
