@@ -202,7 +202,7 @@ def write_certificate(
     else:
         settings = settings or settings_for(calibration, 10, 0)
         check_given(calibration, settings, session, data, session_path)
-    names = calibration.names if given else ()  # before stamping: the digests of its file
+    names = calibration.digests if given else ()  # before stamping: the digests of its file
     stamp_identity(calibration, session, file.sha256)
     if validation_session is not None:
         from station.certificate.validation import validation_section

@@ -120,7 +120,9 @@ class SessionFile:
 def settings_json(settings: Settings) -> dict[str, Any]:
     """The identification settings as recorded (enough to rerun `calibrate` exactly)."""
     doc = asdict(settings)
-    doc["hook_mm"] = [float(v) for v in settings.hook_mm]
+    for key, value in doc.items():  # tuples (hook, loads, terms) as the JSON arrays they become
+        if isinstance(value, tuple):
+            doc[key] = [float(v) if isinstance(v, int | float) else v for v in value]
     return doc
 
 
@@ -470,7 +472,8 @@ def _acceptance(
     threshold = round_figure(threshold_mm, "length_mm")
     assert value is not None and threshold is not None
     judged = verdict.judge(identity, provenance["time_span"], parameters, value, threshold,
-                           validation)
+                           validation, cal.extra.get("adequacy"),
+                           cal.extra.get("outlier_blocks") or [])
     return {
         "quantity": "cross-validated RMSE of the cable length",
         "rule": ACCEPTANCE_RULE,

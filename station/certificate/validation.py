@@ -33,7 +33,7 @@ COMPENSATED = "#1f5fa8"
 def validation_section(path: str | Path, calibration: Any = None,
                        aliases: Sequence[str] = ()) -> dict[str, Any]:
     """The section for the validation session at `path` (module docstring); `aliases`:
-    other digests the calibration went by (`Calibration.names` before it was stamped with
+    other digests the calibration went by (`Calibration.digests` before it was stamped with
     the session's identity)."""
     from station.model.digest import require_same_calibration, sha256_file
     from station.validate.evaluation import evaluate_session
@@ -42,7 +42,7 @@ def validation_section(path: str | Path, calibration: Any = None,
     plan, figures = evaluate_session(path)
     if calibration is not None:
         require_same_calibration(
-            plan.calibration_digest, (*calibration.names, *aliases),
+            plan.calibration_digest, (*calibration.digests, *aliases),
             used_what=f"the validation session {path} applied calibration",
             certified_what="the calibration certified is",
             advice="validate the certified calibration (its calibration.json)")

@@ -8,8 +8,10 @@ subscribe to its events and in who answers its questions.
 Per pose (attempts up to `max_attempts`, then the pose is skipped with the reason):
 
 1. Move. Unattended: `mover.move_to(target)` (StationMove over RWS) and wait for
-   arrival. Attended: emit `awaiting_move` and wait until the front end calls
-   `confirm_moved()` (or `skip()` / `stop()`).
+   arrival; with `approach_deg`, by way of the target less that angle on every joint, so
+   every joint arrives moving up (its backlash always on the same side). Attended: emit
+   `awaiting_move` and wait until the front end calls `confirm_moved()` (or `skip()` /
+   `stop()`).
 2. Settle. Read length and joints until, over the last `settle_window_s` and at least
    `settle_min_readings` readings, the length's standard deviation is within
    `settle_length_std_mm` and every joint's peak-to-peak within `settle_joint_ptp_deg`;
@@ -473,7 +475,11 @@ class Collector:
     def _move(self, target: np.ndarray, where: dict, attempt: int) -> None:
         if self.mover is not None:
             self._emit(Moving(target), attempt=attempt, **where)
-            self.mover.move_to([float(v) for v in target], timeout_s=self.settings.move_timeout_s)
+            timeout = self.settings.move_timeout_s
+            if self.settings.approach_deg > 0:  # from below: backlash on one side
+                self.mover.move_to([float(v) - self.settings.approach_deg for v in target],
+                                   timeout_s=timeout)
+            self.mover.move_to([float(v) for v in target], timeout_s=timeout)
             return
         self._begin_wait(Wait.MOVE)
         self._emit(AwaitingMove(target), attempt=attempt, **where,

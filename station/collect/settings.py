@@ -32,6 +32,10 @@ class CollectSettings:
     max_consecutive_skips: int = 5
     retry_pause_s: float = 0.2  # after a device error, before the next attempt
     max_outage_s: float = 300.0  # longest wait for a device that stopped answering (outage)
+    # Approach every pose from below: first to the target less this on every joint, then
+    # up to it, so each joint's lost motion (backlash) always takes the same side. 0: a
+    # straight move (unattended only; the operator jogs as taught).
+    approach_deg: float = 0.0
 
     def __post_init__(self) -> None:
         if self.robust not in ("median", "trimmed"):
@@ -44,6 +48,8 @@ class CollectSettings:
             raise StationError("collect settle_min_readings must be at least 2")
         if self.max_attempts < 1:
             raise StationError("collect max_attempts must be at least 1")
+        if not 0 <= self.approach_deg <= 10:
+            raise StationError(f"collect approach_deg={self.approach_deg!r} must be 0..10 deg")
         if not self.max_outage_s >= 0:
             raise StationError(f"collect max_outage_s={self.max_outage_s!r} must be >= 0")
         low, high = self.cable_range_mm

@@ -101,6 +101,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     r.add_argument("--model", choices=MODELS, default=DEFAULT_MODEL,
                    help=f"the calibration --validate applies (default {DEFAULT_MODEL}, as "
                    "every command's)")
+    r.add_argument("--terms", default="auto", metavar="auto|none|LIST",
+                   help="non-geometric terms of the model (station identify --terms; default "
+                        "auto)")
     add_sim_options(r)
     r.set_defaults(run=run_run)
 
@@ -311,11 +314,14 @@ def run_run(args: argparse.Namespace) -> int:
     if args.validate and args.validate < 3:
         raise StationError(f"--validate {args.validate}: a validation needs at least 3 poses")
     check_output_dir(args.out, "run's files")
+    from station.model.terms.families import parse_terms
+
+    terms = parse_terms(args.terms)
     request = PipelineRequest(cell=load_config(args.config), sim=sim, n_poses=args.n,
                               truth_poses=args.truth_poses, method=args.method, cv_folds=args.cv,
                               reference_every=args.reference_every,
                               validate_poses=args.validate, validate_model=args.model,
-                              registry=args.registry, operator=args.operator)
+                              registry=args.registry, operator=args.operator, terms=terms)
     result = run_pipeline(request, args.out, subscribers=[ProgressPrinter()])
     if not result.complete:
         print(f"collection was stopped; continue with: station collect --out "

@@ -51,6 +51,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "geometry sigmas as a Gaussian prior; none: unregularised least squares on the "
         "numerical base set (the paper's method)",
     )
+    _add_term_options(parser)
     parser.add_argument(
         "--length-sigma",
         type=float,
@@ -87,6 +88,34 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(run=run)
 
 
+def _add_term_options(parser: argparse.ArgumentParser) -> None:
+    """--terms, --prior-scale, --sensor-sigma: the model's terms, the prior's scale and the
+    sensor figure of the adequacy test (station.model.terms, station.identify)."""
+    parser.add_argument(
+        "--terms",
+        default="auto",
+        metavar="auto|none|LIST",
+        help="non-geometric terms of the model: auto (default: each family the data support, "
+        "by the evidence), none (geometric only), or a list of compliance, backlash, scale, "
+        "exit",
+    )
+    parser.add_argument(
+        "--prior-scale",
+        default="evidence",
+        choices=("evidence", "fixed"),
+        help="evidence (default): the prior's scale per kind (DH lengths, DH angles, each term "
+        "family) chosen by the data (type-II maximum likelihood); fixed: the tolerances as "
+        "they are",
+    )
+    parser.add_argument(
+        "--sensor-sigma",
+        type=float,
+        metavar="MM",
+        help="noise of one pose's cable length for the adequacy test, mm (default: a "
+        "session's repeated readings; a CSV has none)",
+    )
+
+
 def parse_triple(text: str, what: str) -> tuple[float, float, float]:
     from station.errors import StationError
 
@@ -109,12 +138,18 @@ def request_from_args(args: argparse.Namespace) -> Any:
                         ("--cable-zero-sigma", args.cable_zero_sigma)):
         if value is not None and not value > 0:
             raise StationError(f"{flag} must be > 0 mm, got {value:g}")
+    from station.model.terms.families import parse_terms
+
+    terms = parse_terms(args.terms)
+    if args.sensor_sigma is not None and not args.sensor_sigma > 0:
+        raise StationError(f"--sensor-sigma must be > 0 mm, got {args.sensor_sigma:g}")
     return IdentifyRequest(method=args.method, model=args.model, cv_folds=args.cv,
                            seed=args.seed, prior=args.prior, loss=args.loss,
                            exclude_outliers=not args.keep_outliers,
                            length_sigma_mm=args.length_sigma, robot=args.robot, hook_mm=hook,
                            anchor_sigma_mm=args.anchor_sigma, hook_sigma_mm=args.hook_sigma,
-                           cable_zero_sigma_mm=args.cable_zero_sigma)
+                           cable_zero_sigma_mm=args.cable_zero_sigma, terms=terms,
+                           prior_scale=args.prior_scale, sensor_sigma_mm=args.sensor_sigma)
 
 
 def run(args: argparse.Namespace) -> int:

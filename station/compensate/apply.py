@@ -6,7 +6,9 @@ the nominal closed-form IK), the intended TCP pose is the nominal one,
     T* = FK_nominal(q) * tool,
 
 and the corrected joints q' solve FK_calibrated(q') * tool = T* in position and
-orientation (`calibrated_ik`, Newton from q). The controller, which only knows the
+orientation (`calibrated_ik`, Newton from q): the link angles, less the offsets of the
+joint term families (compliance, backlash: `terms`) when the calibration has them. The
+controller, which only knows the
 nominal model, is then given q' (a jointtarget for MoveAbsJ) or its nominal pose
 FK_nominal(q') * tool with the confdata of q' (a robtarget: the controller's own inverse
 kinematics turns it back into q'). This is how commercial tools filter programs (RoboDK's
@@ -33,6 +35,7 @@ from station.compensate.calibrated_ik import solve_pose
 from station.compensate.frames import Tool, matrix_to_quaternion, quaternion_to_matrix
 from station.compensate.pose import forward_pose, with_tool
 from station.compensate.targets import Targets
+from station.compensate.terms import commanded_joints_rad, terms_note
 from station.errors import StationError
 from station.model.calibration import Calibration
 from station.model.kinematics import Geometry
@@ -64,6 +67,7 @@ class Compensation:
     robtarget_quaternion: np.ndarray  # (N, 4) w, x, y, z of the TCP frame
     robtarget_conf: np.ndarray  # (N, 4) int confdata of q'
     problems: list[tuple[int, str, str]] = field(default_factory=list)  # (row, status, text)
+    terms_note: str = ""  # what the joint term families compensate, and how to approach
 
     @property
     def correction_deg(self) -> np.ndarray:
@@ -116,6 +120,9 @@ def compensate(calibration: Calibration, targets: Targets, tool: Tool) -> Compen
     intended = _intended(robot, nominal, targets, tool, problems)
     solved = _solve(robot, calibrated, intended, problems)
     q_deg, corrected, rows = intended.q_deg, solved.corrected_deg, intended.rows
+    if rows.size:  # with joint term families: the motors whose links reach the IK's (terms.py)
+        corrected[rows] = np.degrees(commanded_joints_rad(calibration,
+                                                          np.radians(corrected[rows])))
     within_limits = _check_limits(robot, q_deg, corrected, intended.reachable, problems)
     in_envelope = _check_envelope(calibration, corrected, rows, problems)
     _check_corrections(robot, q_deg, corrected, solved.converged, rows, problems)
@@ -127,7 +134,7 @@ def compensate(calibration: Calibration, targets: Targets, tool: Tool) -> Compen
         residual_deg=solved.residual_deg, reachable=intended.reachable,
         converged=solved.converged, within_limits=within_limits, in_envelope=in_envelope,
         robtarget_mm=commanded.position_mm, robtarget_quaternion=commanded.quaternion,
-        robtarget_conf=commanded.conf, problems=problems,
+        robtarget_conf=commanded.conf, problems=problems, terms_note=terms_note(calibration),
     )
 
 

@@ -12,10 +12,14 @@ prior rows stay as they are, so the fixed point of IRLS minimises
 with rho Huber's, then Tukey's loss at the robust scale s: a MAP estimate with a robust
 likelihood. The cable-length sigma_L that weighs the data against the prior is, at each
 step, the one the plain MAP fit estimates, sigma_L^2 = RSS / (N - gamma), taken over the
-poses the weights keep (w > 0): the same figure as without gross errors once the
-biweight has rejected them. (The robust scale s itself as sigma_L, tried, let a fit with
-few poses to spare follow them more closely and flag twice as many good poses: 40
-synthetic poses, joints model, 17 against 8 over 10 sessions.)
+inliers at the robust scale, the poses with |r| < REJECT_U s (s the normalised MAD):
+the same figure as without gross errors, in the Huber phase too, whose weights keep
+every pose (an RSS over all of them lets a large block inflate sigma_L, so that the
+prior holds the fit where it explains neither the block nor the rest: issue 22 reports
+sigma_L 1.84 mm and 1 pose flagged on a 1,042-pose real collection). (The robust
+scale s itself as sigma_L, tried, let a fit with few poses to spare follow them more
+closely and flag twice as many good poses: 40 synthetic poses, joints model, 17 against
+8 over 10 sessions.)
 
 The chosen method gives the start (the unweighted fit); each IRLS step is a warm-started
 SLM (LM when the method is `lm`), the Gauss-Newton family IRLS is built on. A method with
@@ -58,6 +62,7 @@ from station.identify.robust import (
     Loss,
     RobustFit,
     blocks,
+    inlier_sigma,
     irls,
     mad_scale,
 )
@@ -186,6 +191,22 @@ def robust_estimate(
     return chosen
 
 
+def robust_from(problem: Problem, x: np.ndarray, method: str, loss: Loss, seed: int = 0, *,
+                estimate_sigma: bool = True) -> tuple[Problem, Result, RobustFit]:
+    """IRLS of `problem` from the parameters x of a fit that did not see its outliers (the
+    model fitted to the poses a first screening kept): the biweight at once, as from a
+    window start (an MM-estimate), so a block the first screening found stays out even
+    where a more flexible model could bend towards it."""
+    residuals = problem.residuals(x)
+    start = Result(np.asarray(x, float), np.full(problem.n_free, np.nan), residuals,
+                   message="the fit of the poses a first screening kept")
+    clock = time.perf_counter()
+    found = _irls(problem, start, method, loss, seed, estimate_sigma,
+                  robust_start=loss == "tukey")
+    found[1].elapsed_s = time.perf_counter() - clock
+    return found
+
+
 def _run_is_gross(problem: Problem, x: np.ndarray, run: tuple[int, int], method: str,
                   seed: int) -> bool:
     """Whether the poses of `run` (first, last row) are gross errors: refitted without
@@ -217,12 +238,9 @@ def _irls(problem: Problem, start: Result, method: str, loss: Loss, seed: int,
     state = {"problem": problem, "result": start, "residuals": residuals}
 
     def fit(weights: np.ndarray, scale_mm: float) -> np.ndarray:
-        del scale_mm  # the weights carry it; sigma_L is the kept poses' RMS (module doc)
         scaled = problem
-        if estimate_sigma:
-            kept = state["residuals"][weights > 0]
-            sigma = np.sqrt(np.sum(kept**2) / max(kept.size - gamma, 1))
-            scaled = _with_sigma(problem, max(float(sigma), SCALE_FLOOR_MM))
+        if estimate_sigma:  # from the inliers at the robust scale (module doc)
+            scaled = _with_sigma(problem, inlier_sigma(state["residuals"], scale_mm, gamma))
         weighted = WeightedProblem(scaled, weights)
         result = inner(weighted, state["result"].x, seed=seed)
         state["problem"], state["result"] = weighted, result

@@ -3,17 +3,22 @@
 The JSON (`station identify --out CAL.json`) holds method, model, n_poses, metrics
 {before, after, cv} each {rmse_mm, mean_abs_mm, max_mm}, parameters [{name, nominal,
 deviation, sigma, unit, identified, reason, prior_sigma, posterior_sigma, determined}]
-(sigma = posterior_sigma; determined "data" | "partly" | "prior", see
+(sigma = posterior_sigma; chosen_prior_sigma: prior_sigma times the data-chosen prior
+scale; determined "data" | "partly" | "prior" against it, see
 `station.identify.prior`), prior {kind, length_sigma_mm, length_sigma_source, ...},
 anchor_mm, outliers, condition_number, elapsed_s, plus `values` (the full internal
 parameter vector, for exact reuse), `base_values` (the nominal kinematics with the
 fitted anchor and cable zero: "before"), `envelope` (the joint-space region of the poses
-it was identified on, `station.model.envelope.Envelope.to_json`), `sigma_values` and
-`prior_sigma_values` (the same vectors in internal units, so a file reads back exactly),
-and its identity: `source_sha256` (the SHA-256 of the data file it was identified from),
-`robot_serial`, `controller`, `digest_version` and `digest` (station.model.digest: the
-digest covers all of it but `elapsed_s`, `station_version` and `provenance` {host,
-identified_utc, source_file}, which say when, where and how long, not what).
+it was identified on, `station.model.envelope.Envelope.to_json`), `sigma_values`,
+`prior_sigma_values` and `chosen_prior_sigma_values` (the same vectors in internal units,
+so a file reads back exactly), and its identity: `source_sha256` (the SHA-256 of the data
+file it was identified from), `robot_serial`, `controller`, `digest_version` and `digest`
+(station.model.digest: the digest covers all of it but `elapsed_s`, `station_version` and
+`provenance` {host, identified_utc, source_file}, which say when, where and how long, not
+what). With term families (`station.model.terms`) `values` and `parameters` carry their
+parameters after the 31 geometric ones and `terms` names the families and their inputs;
+`prior.scale` holds the prior's data-chosen scale and `adequacy` the comparison of the
+residual with the noise.
 """
 
 from __future__ import annotations
@@ -34,7 +39,7 @@ from station.model.digest import DIGEST_VERSION, check_digest, with_digest
 from station.model.envelope import Envelope
 from station.model.held import Held, HoldCause
 from station.model.measurement import CableModel
-from station.model.parameters import ANCHOR, ParameterLayout
+from station.model.parameters import ANCHOR, N_PARAMETERS, ParameterLayout
 from station.robots import load_robot
 
 FORMAT = "station-calibration"
@@ -67,6 +72,7 @@ class Calibration:
     correction: Any = None  # optional non-parametric compensation (rbf)
     envelope: Envelope | None = None  # where the calibration was identified (joint space)
     prior_sigma: np.ndarray | None = None  # (31,) tolerance 1-sigma, internal units
+    chosen_prior_sigma: np.ndarray | None = None  # the same with the data-chosen prior scale
     determined: list[str] | None = None  # per parameter: "data", "partly" or "prior"
     extra: dict[str, Any] = field(default_factory=dict)
     robot_serial: str = ""  # identity of the robot measured ("" = not recorded)
@@ -75,6 +81,28 @@ class Calibration:
     provenance: dict[str, Any] = field(default_factory=dict)  # host, time, file: not digested
     digest: str = ""  # as read from CAL.json (station.model.digest); to_json() computes it afresh
     digest_warning: str = ""  # read_calibration's one-line warning ("" = the digest checked)
+    terms: Any = None  # station.model.terms.termset.TermSet: the term families, or None
+
+    @property
+    def names(self) -> list[str]:
+        """Every parameter's name: the 31 geometric ones, then the terms'."""
+        return [*self.layout.names, *([] if self.terms is None else self.terms.names)]
+
+    @property
+    def units(self) -> list[str]:
+        return [*self.layout.units, *([] if self.terms is None else self.terms.units)]
+
+    @property
+    def display_scale(self) -> np.ndarray:
+        """Internal -> display units of every parameter (rad -> deg, rad/Nm -> urad/Nm, ...)."""
+        extra = np.zeros(0) if self.terms is None else self.terms.display_scale
+        return np.r_[self.layout.display_scale, extra]
+
+    def cable_model(self, data: PoseData) -> CableModel:
+        """This calibration's cable model on `data` (with its term families)."""
+        from station.model.terms.model import cable_model
+
+        return cable_model(self.layout, data, self.model, self.terms)  # type: ignore[arg-type]
 
     @property
     def content_digest(self) -> str:
@@ -82,7 +110,7 @@ class Calibration:
         return self.to_json()["digest"]
 
     @property
-    def names(self) -> tuple[str, ...]:
+    def digests(self) -> tuple[str, ...]:
         """The digests this calibration goes by: its content's, then the one its file
         stored when that is another (a file from before issue 24)."""
         content = self.content_digest
@@ -94,7 +122,7 @@ class Calibration:
 
     def predict_mm(self, data: PoseData, calibrated: bool = True) -> np.ndarray:
         """Cable lengths this calibration predicts for new poses (no refitting)."""
-        model = CableModel(self.layout, data, self.model)  # type: ignore[arg-type]
+        model = self.cable_model(data)
         if not calibrated:
             return model.predict(self.base_values)
         predicted = model.predict(self.values)
@@ -104,11 +132,13 @@ class Calibration:
 
     def to_json(self) -> dict[str, Any]:
         layout = self.layout
-        scale = layout.display_scale
+        scale = self.display_scale
+        units = self.units
         parameters = []
-        for k, name in enumerate(layout.names):
-            kinematic = k < 24
-            nominal = layout.nominal_dh[k] if kinematic else self.base_values[k]
+        for k, name in enumerate(self.names):
+            kinematic = k < 24 or k >= N_PARAMETERS  # deviations from nominal (terms: from 0)
+            nominal = (layout.nominal_dh[k] if k < 24 else 0.0) if kinematic \
+                else self.base_values[k]
             deviation = self.values[k] if kinematic else self.values[k] - self.base_values[k]
             sigma = _display(self.sigma[k], scale[k])
             parameters.append(
@@ -117,13 +147,15 @@ class Calibration:
                     "nominal": float(nominal * scale[k]),
                     "deviation": float(deviation * scale[k]),
                     "sigma": sigma,
-                    "unit": layout.units[k],
+                    "unit": units[k],
                     "identified": bool(self.identified[k]),
                     "reason": self.held[k].reason if k in self.held else "",
                     "prior_sigma": None
                     if self.prior_sigma is None
                     else _display(self.prior_sigma[k], scale[k]),
                     "posterior_sigma": sigma,
+                    "chosen_prior_sigma": None if self.chosen_prior_sigma is None
+                    else _display(self.chosen_prior_sigma[k], scale[k]),
                     "determined": None if self.determined is None else self.determined[k],
                 }
             )
@@ -159,6 +191,8 @@ class Calibration:
             "base_values": [float(v) for v in self.base_values],
             "sigma_values": _internal(self.sigma),
             "prior_sigma_values": None if self.prior_sigma is None else _internal(self.prior_sigma),
+            "chosen_prior_sigma_values": None if self.chosen_prior_sigma is None
+            else _internal(self.chosen_prior_sigma),
             "provenance": dict(self.provenance),
             "correction": None if self.correction is None else self.correction.to_json(),
             "envelope": None if self.envelope is None else self.envelope.to_json(),
@@ -187,10 +221,14 @@ def read_calibration(path: str | Path) -> Calibration:
         raise StationError(f"{path}: not a station calibration file (format != {FORMAT!r})")
     if doc.get("version") != VERSION:
         raise StationError(f"{path}: calibration version {doc.get('version')!r} is not supported")
-    check_calibration_doc(doc, str(path))
+    terms = _read_terms(path, doc)
+    check_calibration_doc(doc, str(path), 0 if terms is None else terms.n_parameters)
     identity = check_digest(doc, str(path))  # exit 2 when edited; a warning when missing
     try:
         params = doc["parameters"]
+        scale = np.r_[ParameterLayout.for_robot(load_robot(doc.get("robot", "irb120"))
+                                                ).display_scale,
+                      np.zeros(0) if terms is None else terms.display_scale]
         residuals = doc.get("residuals_mm") or {}
         correction = None
         if doc.get("correction"):
@@ -204,7 +242,7 @@ def read_calibration(path: str | Path) -> Calibration:
             n_poses=int(doc["n_poses"]),
             values=np.array(doc["values"], float),
             base_values=np.array(doc["base_values"], float),
-            sigma=_read_sigma(doc),
+            sigma=_read_sigma(doc, scale),
             identified=np.array([p["identified"] for p in params], bool),
             held={k: Held(HoldCause.RECORDED, text=p["reason"])
                   for k, p in enumerate(params) if p.get("reason")},
@@ -222,12 +260,14 @@ def read_calibration(path: str | Path) -> Calibration:
             message=doc.get("message", ""),
             correction=correction,
             envelope=_read_envelope(path, doc.get("envelope")),
-            prior_sigma=_read_prior_sigma(doc),
+            prior_sigma=_read_prior_sigma(doc, scale),
+            chosen_prior_sigma=_read_prior_sigma(doc, scale, "chosen_prior_sigma"),
             determined=[p["determined"] for p in params]
             if all(p.get("determined") for p in params)
             else None,
             extra={key: doc[key] for key in ("settings", "prior", "outlier_share", "outliers_kept",
-                                             "outlier_blocks", "robust", "warnings", "drift")
+                                             "outlier_blocks", "robust", "warnings", "drift",
+                                             "adequacy", "terms")
                    if key in doc},
             robot_serial=str(doc.get("robot_serial") or ""),
             controller=str(doc.get("controller") or ""),
@@ -235,6 +275,7 @@ def read_calibration(path: str | Path) -> Calibration:
             provenance=dict(doc.get("provenance") or {}),
             digest=identity.digest,
             digest_warning=identity.warning,
+            terms=terms,
         )
     except (KeyError, TypeError, ValueError) as exc:
         raise StationError(f"{path}: calibration file is incomplete or malformed ({exc})") from None
@@ -253,24 +294,34 @@ def _vector_back(values: list[Any]) -> np.ndarray:
     return np.array([np.nan if v is None else v for v in values], float)
 
 
-def _read_sigma(doc: dict[str, Any]) -> np.ndarray:
+def _read_sigma(doc: dict[str, Any], scale: np.ndarray) -> np.ndarray:
     """The posterior sigma in internal units: `sigma_values` as written, or (files from
     before issue 24) the parameters' display sigma scaled back."""
     if doc.get("sigma_values") is not None:
         return _vector_back(doc["sigma_values"])
-    params = doc["parameters"]
-    scale = ParameterLayout.for_robot(load_robot(doc.get("robot", "irb120"))).display_scale
-    return _vector_back([p["sigma"] for p in params]) / scale
+    return _vector_back([p["sigma"] for p in doc["parameters"]]) / scale
 
 
-def _read_prior_sigma(doc: dict[str, Any]) -> np.ndarray | None:
-    if doc.get("prior_sigma_values") is not None:
-        return _vector_back(doc["prior_sigma_values"])
+def _read_prior_sigma(doc: dict[str, Any], scale: np.ndarray, key: str = "prior_sigma"
+                      ) -> np.ndarray | None:
+    """A prior sigma vector in internal units: `<key>_values` as written, or (older files)
+    the parameters' display values scaled back; None when the file has none."""
+    if doc.get(f"{key}_values") is not None:
+        return _vector_back(doc[f"{key}_values"])
     params = doc["parameters"]
-    if not all(p.get("prior_sigma") is not None for p in params):
+    if not all(p.get(key) is not None for p in params):
         return None
-    scale = ParameterLayout.for_robot(load_robot(doc.get("robot", "irb120"))).display_scale
-    return np.array([p["prior_sigma"] for p in params], float) / scale
+    return np.array([p[key] for p in params], float) / scale
+
+
+def _read_terms(path: Path, doc: dict) -> Any:
+    """The calibration's TermSet (None: no term families, or a file from before them)."""
+    record = doc.get("terms")
+    if not isinstance(record, dict) or not record.get("families"):
+        return None
+    from station.model.terms.termset import TermSet
+
+    return TermSet.from_json(record, load_robot(doc.get("robot", "irb120")), str(path))
 
 
 def _read_envelope(path: Path, record: Any) -> Envelope | None:

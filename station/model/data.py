@@ -38,6 +38,8 @@ class PoseData:
         None when the source marks none. Both feed the drift fit of the cable zero.
     source_sha256: SHA-256 of the file the poses were read from ("" when not from a file,
         or not known): a calibration names the data it was identified from by it.
+    approach: (N, 6) +-1, the direction each joint last moved in towards the pose (the
+        backlash term, `station.model.terms`), or None: not decided yet.
     """
 
     joints_deg: np.ndarray
@@ -47,6 +49,7 @@ class PoseData:
     time_s: np.ndarray | None = None
     reference: np.ndarray | None = None
     source_sha256: str = ""
+    approach: np.ndarray | None = None
 
     @property
     def n_poses(self) -> int:
@@ -57,8 +60,9 @@ class PoseData:
         cart = None if self.cartesian_mm is None else self.cartesian_mm[rows]
         time_s = None if self.time_s is None else self.time_s[rows]
         reference = None if self.reference is None else self.reference[rows]
+        approach = None if self.approach is None else self.approach[rows]
         return PoseData(self.joints_deg[rows], self.length_mm[rows], cart, self.source,
-                        time_s, reference, self.source_sha256)
+                        time_s, reference, source_sha256=self.source_sha256, approach=approach)
 
 
 def read_csv(path: str | Path) -> PoseData:

@@ -104,7 +104,7 @@ def require_same_calibration(used: str | Sequence[str], certified: str | Sequenc
                              used_what: str, certified_what: str, advice: str) -> None:
     """StationError (exit 2) naming both digests unless the calibration a validation or a
     check was made with (`used`) is the calibration at hand (`certified`). Each is a digest,
-    or the digests one calibration goes by, its own first (`Calibration.names`: a file from
+    or the digests one calibration goes by, its own first (`Calibration.digests`: a file from
     before issue 24 stored another). The message: "{used_what} D1, but {certified_what} D2;
     {advice}"."""
     a = [used] if isinstance(used, str) else [d for d in used if d]

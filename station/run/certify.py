@@ -54,7 +54,7 @@ def check_calibration_file(calibration: Any, path: Path) -> None:
         return
     on_file = read_calibration(path)
     require_same_calibration(
-        on_file.names, calibration.names, used_what=f"{path} holds calibration",
+        on_file.digests, calibration.digests, used_what=f"{path} holds calibration",
         certified_what="the calibration identified is",
         advice="identify again, or certify the file with station certify --cal")
 

@@ -50,7 +50,7 @@ def _calibration(request: CheckRequest, registry: Any
         calibration = read_calibration(request.calibration_path)  # exit 2 when edited
         if entry is not None:
             require_same_calibration(
-                calibration.names, entry["calibration_digest"],
+                calibration.digests, entry["calibration_digest"],
                 used_what=f"--cal {request.calibration_path} is calibration",
                 certified_what=f"the current calibration of robot {serial or '(no serial)'} "
                 f"(registry entry {entry['id']}, {entry['certificate_id']}) is",
@@ -68,7 +68,7 @@ def _calibration(request: CheckRequest, registry: Any
                            f"{path}; give --cal CAL.json")
     calibration = read_calibration(path)
     require_same_calibration(
-        calibration.names, entry["calibration_digest"],
+        calibration.digests, entry["calibration_digest"],
         used_what=f"{path} is calibration",
         certified_what=f"registry entry {entry['id']} ({entry['certificate_id']}) recorded",
         advice="the file was replaced after it was recorded; give --cal CAL.json")

@@ -2,7 +2,8 @@
 robot identity stamped on the calibration.
 
 `IdentifyRequest` is every option `station identify` offers (method, model, folds, seed,
-prior, loss, outlier handling, the sigmas, robot and hook); the TUI's identification
+prior, loss, outlier handling, the sigmas, robot and hook, the term families, the prior's
+scale, the sensor's noise); the TUI's identification
 screen fills in the same object from its selectors, and `station run` and `station
 certify` make theirs, so one request gives one CAL.json whichever front end asked.
 """
@@ -35,6 +36,9 @@ class IdentifyRequest:
     anchor_sigma_mm: float | None = None
     hook_sigma_mm: float | None = None
     cable_zero_sigma_mm: float | None = None
+    terms: str | tuple[str, ...] = "auto"  # station.model.terms: "auto" or the families
+    prior_scale: str = "evidence"  # "evidence": chosen by the data; "fixed": the tolerances
+    sensor_sigma_mm: float | None = None  # None: the session's repeated readings (a CSV: none)
 
     def geometry(self, path: str | Path) -> Any:
         """The `station.run.geometry.IdentificationGeometry` this request means for the
@@ -61,11 +65,14 @@ class IdentifyRequest:
         None: DEFAULT_MODEL; `for_data` decides it for the poses at hand)."""
         from station.model.measurement import DEFAULT_MODEL
 
+        sensor = {} if self.sensor_sigma_mm is None else {
+            "sensor_sigma_mm": self.sensor_sigma_mm, "sensor_sigma_source": "--sensor-sigma"}
         return geometry.settings(method=self.method, model=self.model or DEFAULT_MODEL,
                                  cv_folds=self.cv_folds,
                                  seed=self.seed, exclude_outliers=self.exclude_outliers,
                                  loss=self.loss, prior=self.prior,
-                                 length_sigma_mm=self.length_sigma_mm)
+                                 length_sigma_mm=self.length_sigma_mm, terms=self.terms,
+                                 prior_scale=self.prior_scale, **sensor)
 
 
 @dataclass(frozen=True)

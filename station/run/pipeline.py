@@ -47,6 +47,7 @@ class PipelineRequest:
     validate_model: str = DEFAULT_MODEL  # the calibration the validation applies
     registry: str | None = None  # --registry (None: STATION_REGISTRY, the cell's [registry])
     operator: str = ""  # who ran it (overrides the cell's [identity] operator)
+    terms: str | tuple[str, ...] = "auto"  # --terms (station.model.terms)
 
 
 @dataclass
@@ -148,20 +149,21 @@ def _identify_and_check(request: PipelineRequest, result: PipelineResult, plan_s
     """Identify the session with both models (DIR/calibration-MODEL.json) and check each
     against the virtual cell's truth on fresh poses of its reachable workspace
     (`result.calibrations`, `result.truth`); returns the settings each was made with."""
+    from station.model.report import terms_line
     from station.sim.truth_check import truth_check, truth_joints
 
     cell = result.collect.cell
     rng = np.random.default_rng(result.seed + 7919)
     fresh_joints = truth_joints(plan_settings, request.truth_poses, rng)
     fresh = cell.fresh_poses(fresh_joints)
-    true_hook_mm = cell.truth.hook_position_mm(fresh_joints)
+    true_hook_mm = cell.settled_truth.hook_position_mm(fresh_joints)  # warm, from below
     result.truth = {"n_poses": int(fresh.n_poses)}
     settings_used = {}
     for model in MODELS:
         path = result.out / f"calibration-{model}.json"
         identified = identify_session(result.session_path, IdentifyRequest(
-            method=request.method, model=model, cv_folds=request.cv_folds, seed=result.seed),
-            out=path)
+            method=request.method, model=model, cv_folds=request.cv_folds, seed=result.seed,
+            terms=request.terms), out=path)
         if not settings_used:
             report(f"geometry: {identified.geometry.describe()}")
         cal = identified.calibration
@@ -172,6 +174,8 @@ def _identify_and_check(request: PipelineRequest, result: PipelineResult, plan_s
         report(f"identify {model:9s}: in-sample RMSE {cal.metrics['after']['rmse_mm']:.4f} mm, "
                f"CV {cv.get('rmse_mm', float('nan')):.4f} mm, condition number "
                f"{cal.condition_number:.3g} -> {path}")
+        report(f"  terms: {terms_line(cal.extra['terms'])}")
+        report(f"  adequacy: {cal.extra['adequacy']['message']}")
     return settings_used
 
 

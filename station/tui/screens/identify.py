@@ -366,7 +366,7 @@ class IdentifyScreen(Screen):
             return
         cal = self.app.state.calibration
         k = event.cursor_row
-        names = cal.layout.names
+        names = cal.names
         if not 0 <= k < len(names):
             return
         held = cal.held.get(k) if not cal.identified[k] else None

@@ -29,7 +29,7 @@ def test_the_file_reads_back_exactly_and_names_its_data(written, robotcali_csv):
     again = read_calibration(written)
     assert again.to_json() == doc  # every value, the display sigmas included
     assert again.digest == again.content_digest == doc["digest"]
-    assert again.names == (doc["digest"],) and again.digest_warning == ""
+    assert again.digests == (doc["digest"],) and again.digest_warning == ""
     assert doc["source_sha256"] == sha256_file(robotcali_csv)
     assert doc["provenance"]["source_file"] == str(robotcali_csv)
 
@@ -49,7 +49,7 @@ def test_an_old_file_verifies_as_written_and_goes_by_both_names(written, tmp_pat
     old.write_text(json.dumps(doc, indent=2))
     cal = read_calibration(old)
     assert cal.digest == doc["digest"] and cal.digest_warning == ""
-    assert cal.names[1] == doc["digest"] and cal.names[0] == cal.content_digest
+    assert cal.digests[1] == doc["digest"] and cal.digests[0] == cal.content_digest
     doc["elapsed_s"] += 1.0  # the run time is covered in an old file: an edit
     old.write_text(json.dumps(doc))
     with pytest.raises(StationError, match="does not match its digest"):
