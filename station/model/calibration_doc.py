@@ -40,14 +40,13 @@ def check_calibration_doc(doc: dict[str, Any], where: str, n_terms: int = 0) -> 
             )
         if not isinstance(entry.get("identified"), bool):
             raise StationError(f"{where}: parameters[{k}] identified must be true or false")
-    for key in ("sigma_values", "prior_sigma_values"):  # optional: files since issue 24
-        series = doc.get(key)
+    for key in ("sigma_values", "prior_sigma_values", "chosen_prior_sigma_values"):
+        series = doc.get(key)  # optional: files since issue 24
         if series is not None and not (
-            isinstance(series, list) and len(series) == N_PARAMETERS
+            isinstance(series, list) and len(series) == size
             and all(v is None or _finite_number(v) for v in series)
         ):
-            raise StationError(f"{where}: {key} must list {N_PARAMETERS} finite numbers or "
-                               "nulls")
+            raise StationError(f"{where}: {key} must list {size} finite numbers or nulls")
     anchor = _vector(doc, "anchor_mm", 3, where)
     values = np.array(doc["values"], float)
     if np.max(np.abs(anchor - values[ANCHOR])) > ANCHOR_TOLERANCE_MM:
