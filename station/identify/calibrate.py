@@ -134,6 +134,10 @@ class Settings:
                      self.cable_force_n, self.cable_range_mm)
 
 
+class TooFewPoses(StationError):
+    """A fit asked for more free parameters than there are poses."""
+
+
 def prior_sigma(layout: ParameterLayout, geometry: GeometrySigma | None = None,
                 terms: TermSet | None = None) -> np.ndarray:
     """Plausible size of each parameter's deviation (internal units): the tolerance prior
@@ -519,7 +523,7 @@ def _problem(
 ) -> Problem:
     """The estimators' problem; MAP (prior mean "before") when length_sigma_mm is given."""
     if data.n_poses <= free.size:
-        raise StationError(
+        raise TooFewPoses(
             f"{data.source or 'data'}: {data.n_poses} poses are too few: a fit needs more poses "
             f"than parameters, and these poses leave {free.size} parameters to fit (the anchor, "
             f"the cable zero and what the poses can tell apart); measure more poses (a full "
@@ -787,9 +791,12 @@ def _select_terms(data: PoseData, settings: Settings, layout: ParameterLayout, i
                for f in term_families.FAMILY_ORDER if f not in available}
     score = "log_evidence" if settings.prior == "tolerance" else "bic"
 
-    def fit_of(families: tuple[str, ...], start: Fit) -> tuple[float, Fit]:
-        candidate = _fit(data, settings, layout, None, terms=inputs.with_families(families),
-                         start=start)
+    def fit_of(families: tuple[str, ...], start: Fit) -> tuple[float, Fit] | None:
+        try:  # None: the poses are too few for the parameters the families add
+            candidate = _fit(data, settings, layout, None,
+                             terms=inputs.with_families(families), start=start)
+        except TooFewPoses:
+            return None
         return _score(candidate, settings), candidate
 
     chosen, table, best = term_select.forward_selection(

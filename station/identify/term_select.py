@@ -28,11 +28,12 @@ THRESHOLD = 3.0
 
 
 def forward_selection(candidates: tuple[str, ...], base: tuple[float, Any],
-                      fit_of: Callable[[tuple[str, ...], Any], tuple[float, Any]]
+                      fit_of: Callable[[tuple[str, ...], Any], tuple[float, Any] | None]
                       ) -> tuple[tuple[str, ...], list[dict], Any]:
     """(the families kept, the comparison table, the kept model's fit). `base` = (score,
     fit) of the model without families; fit_of(families, start_fit) -> (score, fit) fits a
-    model from the fit of the model it extends."""
+    model from the fit of the model it extends, or None when it cannot be fitted (too few
+    poses for its parameters: that model is listed with score None and never kept)."""
     chosen: tuple[str, ...] = ()
     best_score, best_fit = base
     table: list[dict] = [{"families": [], "score": best_score, "gain": 0.0, "kept": True}]
@@ -41,10 +42,17 @@ def forward_selection(candidates: tuple[str, ...], base: tuple[float, Any],
         tried = []
         for family in remaining:
             families = tuple(f for f in candidates if f in (*chosen, family))
-            score, fit = fit_of(families, best_fit)
+            answer = fit_of(families, best_fit)
+            if answer is None:
+                table.append({"families": list(families), "score": None, "gain": None,
+                              "kept": False, "why": "too few poses for its parameters"})
+                continue
+            score, fit = answer
             tried.append((score, family, families, fit))
             table.append({"families": list(families), "score": score,
                           "gain": score - best_score, "kept": False})
+        if not tried:
+            break
         score, family, families, fit = max(tried, key=lambda row: row[0])
         if score - best_score <= THRESHOLD:
             break

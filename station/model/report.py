@@ -38,7 +38,9 @@ def terms_line(terms: dict) -> str:
     if selection.get("requested") != "auto":
         return f"{used} (as asked)"
     gains = [row for row in selection.get("comparison", []) if len(row["families"]) == 1]
-    tried = "; ".join(f"+{row['families'][0]} {row['gain']:+.1f}" for row in gains)
+    tried = "; ".join(f"+{row['families'][0]} " + ("too few poses" if row["gain"] is None
+                                                    else f"{row['gain']:+.1f}")
+                      for row in gains)
     return (f"{used} (auto: kept where the {selection.get('score', 'score')} rises by more "
             f"than {selection.get('threshold', 0):g}; first round {tried})")
 

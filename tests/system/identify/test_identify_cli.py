@@ -234,5 +234,5 @@ def test_terms_prior_scale_and_a_sensor_figure_on_the_command_line(tmp_path, rob
     assert adequacy["adequate"] is False and adequacy["chi2_per_dof"] > 20  # 0.24 mm residual
     assert "adequacy: the model does not explain the data" in result.stdout
     assert "terms: none (as asked)" in result.stdout
-    bad = station("identify", robotcali_csv, "--terms", "gravity", "--out", out)
+    bad = station("identify", robotcali_csv, "--terms", "gravity", "--out", tmp_path / "bad.json")
     assert_clean_error(bad, "unknown term family 'gravity'")

@@ -97,3 +97,23 @@ def test_a_hook_moved_after_half_the_poses_is_found_or_said_inadequate():
     verdict = judge({}, {}, [], 0.01, 0.3, {"compensated": {"rmse_mm": 0.01}},
                     cal.extra["adequacy"], blocks)
     assert verdict["verdict"] != "PASS" and "adequacy" in verdict["failed"]
+
+
+def test_forward_selection_skips_a_family_the_poses_are_too_few_for():
+    """A session of 30 poses cannot fit compliance's parameters beside the geometry: the
+    candidate is listed as too few poses and never kept, and the others still compete."""
+    from station.identify.term_select import THRESHOLD, forward_selection
+
+    scores = {("backlash",): 10.0 + 2 * THRESHOLD}
+
+    def fit_of(families, start):
+        if "compliance" in families:
+            return None
+        return scores.get(families, 0.0), families
+
+    chosen, table, best = forward_selection(("compliance", "backlash"), (10.0, ()), fit_of)
+    assert chosen == ("backlash",) and best == ("backlash",)
+    skipped = [row for row in table if row["score"] is None]
+    assert skipped and all("compliance" in row["families"] and not row["kept"]
+                           for row in skipped)
+    assert forward_selection(("compliance",), (1.0, "geometric"), fit_of)[0] == ()
