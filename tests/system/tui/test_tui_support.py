@@ -15,6 +15,9 @@ from station.tui.app import StationApp
 from station.tui.state import TuiOptions
 
 TIME_SCALE = 0.01  # the virtual cell 100 times faster than life
+# wait_for's timeouts are bounds for a hung app, not speed targets: a 2-core CI machine
+# shared with other suites runs the app 3-5 times slower than a quiet one.
+TIMEOUT_SLACK = 4.0
 
 
 def sim_app(tmp_path: Path, poses: int, *, operator: str = "Test Operator",
@@ -29,8 +32,9 @@ def sim_app(tmp_path: Path, poses: int, *, operator: str = "Test Operator",
 
 
 async def wait_for(pilot, predicate: Callable[[], bool], timeout_s: float, what: str) -> None:
-    """Let the app run until predicate() is true; fail naming `what` after timeout_s."""
-    deadline = time.monotonic() + timeout_s
+    """Let the app run until predicate() is true; fail naming `what` after timeout_s (times
+    TIMEOUT_SLACK: on a loaded machine)."""
+    deadline = time.monotonic() + timeout_s * TIMEOUT_SLACK
     while not predicate():
         if time.monotonic() > deadline:  # what the app said meanwhile tells why
             shown = "; ".join(notifications(pilot.app)[-5:]) or "none"
