@@ -22,6 +22,7 @@ import numpy as np
 
 from station.config.cell import FIXTURES_DIR, CellConfig, load_config
 from station.run.collection import SimRequest
+from station.run.identify import IdentifyRequest
 from station.run.pipeline import PipelineRequest, identify_session, run_pipeline
 
 CONFIGS = (str(FIXTURES_DIR / "cells" / "sim.toml"), str(FIXTURES_DIR / "cells" / "sim-real.toml"))
@@ -69,8 +70,9 @@ def run_one(config: CellConfig, seed: int, out: Path, *, time_scale: float, vali
     for model in MODELS:
         auto = result.calibrations[model]
         row["fits"][f"{model} auto"] = _figures(auto, result.truth[model])
-        none = identify_session(result.session_path, method=request.method, model=model,
-                                cv_folds=cv_folds, seed=seed, terms=()).calibration
+        none = identify_session(result.session_path, IdentifyRequest(
+            method=request.method, model=model, cv_folds=cv_folds, seed=seed, terms=())
+        ).calibration
         row["fits"][f"{model} none"] = _figures(none, truth_check(none, fresh, true_hook))
     validation = result.summary.get("validation") or {}
     truth_3d = validation.get("truth_3d_rmse_mm") or {}
