@@ -10,6 +10,7 @@ from __future__ import annotations
 import datetime as dt
 import json
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -152,6 +153,7 @@ def write_certificate(
     overwrite: bool = False,
     validation: dict[str, Any] | None = None,
     validation_session: str | Path | None = None,
+    progress: Callable[[str], None] | None = None,
 ) -> Issued:
     """Write `out_dir/certificate.pdf` and `out_dir/certificate.json` for a session.
 
@@ -168,7 +170,10 @@ def write_certificate(
     validation_session: a validation session (V.h5) to compute that section from
     (station.certificate.validation; it must have applied this calibration).
     Recording it in the history is the run layer's (`station.run.certify.certify`).
+    progress(text): each slow stage as it starts (identifying, the reproduction check, the
+    validation section, the PDF).
     """
+    tell = progress or (lambda text: None)
     session_path, out_dir = Path(session_path), Path(out_dir)
     issued = (issued or dt.datetime.now(dt.UTC)).astimezone(dt.UTC).replace(microsecond=0)
     session, data, file = load_session_checked(session_path, allow_incomplete)
@@ -177,6 +182,7 @@ def write_certificate(
         settings = settings or DEFAULT_SETTINGS
         if settings.cv_folds < 2:
             raise StationError("a certificate needs cross-validated figures: use --cv 2 or more")
+        tell("identifying the parameters from the session")
         calibration = calibrate(data, settings)
     else:
         from station.model.digest import check_same_robot
@@ -200,6 +206,7 @@ def write_certificate(
     if validation_session is not None:
         from station.certificate.validation import validation_section
 
+        tell("reading the validation session")
         validation = validation_section(validation_session, calibration)
     robot = session.identity.get("robot") or {}
     calibration.robot_serial = str(robot.get("serial") or "")
@@ -207,6 +214,7 @@ def write_certificate(
     cert = build_certificate(session, file, calibration, settings, accept_rmse_mm, issued,
                              validation=validation)
     if given and check_reproducible:
+        tell("checking that the calibration reproduces from the session (identifying again)")
         _check_reproducible(cert, session, file, data, settings, accept_rmse_mm, issued,
                             validation)
     try:
@@ -227,6 +235,7 @@ def write_certificate(
     tmp_pdf = out_dir / f".certificate.pdf.{os.getpid()}.tmp"
     from station.certificate.pdf import render_pdf  # matplotlib: only when writing
 
+    tell("rendering the PDF")
     try:
         render_pdf(cert, data.joints_deg, tmp_pdf, issued)
         os.replace(tmp_pdf, pdf_path)

@@ -47,37 +47,23 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run_compensate(args: argparse.Namespace) -> int:
-    from station.compensate.apply import NOT_COMPENSATED, compensate
-    from station.compensate.calibration_file import load_calibration
-    from station.compensate.frames import parse_tool
-    from station.compensate.output import check_output_dir, write_outputs
-    from station.compensate.targets import read_targets
-    from station.model.digest import check_same_robot
-    from station.model.parameters import HOOK
+    from station.compensate.output import check_output_dir
+    from station.run.compensate import (
+        CompensationRequest,
+        preview_compensation,
+        write_compensation,
+    )
 
     check_output_dir(args.out)
-    calibration, identity = load_calibration(args.calibration, robot=args.robot)
-    robot_check = check_same_robot(identity["robot_serial"], args.robot_serial,
-                                   other_robot=args.other_robot, target="robot")
-    targets = read_targets(args.targets)
-    robot = calibration.layout.robot
-    tool = parse_tool(args.tool, calibration.values[HOOK], robot.tool0_rz_rad)
-    result = compensate(calibration, targets, tool)
-    write_outputs(args.out, result, {"calibration": identity, "robot_check": robot_check,
-                                     "targets": str(args.targets)})
-    for row, status, message in result.problems:
-        print(f"station: {targets.names[row]} (row {row + 2}): {status}: {message}",
-              file=sys.stderr)
-    done = int(result.compensated.sum())
-    print(f"{args.out}: {done} of {targets.n_targets} targets compensated "
-          f"(calibration {identity['digest'][:12]}, TCP {tool.source}); orientation comes "
-          f"from the kinematic model, a single cable does not measure it")
-    if result.in_envelope is None:
+    preview = preview_compensation(CompensationRequest(
+        calibration=args.calibration, targets=args.targets, tool=args.tool, robot=args.robot,
+        robot_serial=args.robot_serial, other_robot=args.other_robot))
+    write_compensation(preview, args.out)
+    names = preview.targets.names
+    for row, status, message in preview.result.problems:
+        print(f"station: {names[row]} (row {row + 2}): {status}: {message}", file=sys.stderr)
+    print(preview.summary_line(args.out))
+    if preview.result.in_envelope is None:
         print("note: the calibration records no envelope (an older file): the targets were not "
               "checked against the poses it was identified on")
-    statuses = set(result.status)
-    if "unreachable" in statuses:
-        return 2
-    if statuses & set(NOT_COMPENSATED):
-        return 1
-    return 0
+    return preview.exit_code

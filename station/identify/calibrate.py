@@ -36,6 +36,7 @@ Steps (figures in mm):
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -373,9 +374,15 @@ def _problem(
     )
 
 
+# calibrate's `progress(text, fraction)`: what it does now and how far it is (0..1); the
+# fit and the screening take the first FIT_SHARE, the cross-validation folds the rest.
+Progress = Callable[[str, float], None]
+FIT_SHARE = 0.3
+
+
 def cross_validate(
     data: PoseData, settings: Settings, layout: ParameterLayout, free: np.ndarray,
-    full: Fit | None = None,
+    full: Fit | None = None, progress: Progress | None = None,
 ) -> np.ndarray:
     """Held-out residual of every pose from `settings.cv_folds`-fold CV (seeded shuffle).
 
@@ -390,7 +397,10 @@ def cross_validate(
     held_out = np.empty(data.n_poses)
     warm = full if (full is not None and settings.prior == "tolerance"
                     and settings.method in WARM_CV) else None
-    for fold in np.array_split(order, folds):
+    for k, fold in enumerate(np.array_split(order, folds)):
+        if progress is not None:
+            progress(f"cross-validation: fold {k + 1} of {folds}",
+                     FIT_SHARE + (1 - FIT_SHARE) * k / folds)
         train = np.setdiff1d(order, fold)
         fit = _fit(data.subset(train), settings, layout, free, warm)
         test = data.subset(fold)
@@ -401,8 +411,11 @@ def cross_validate(
     return held_out
 
 
-def calibrate(data: PoseData, settings: Settings = Settings()) -> Calibration:
-    """Identify the robot's parameters from measured poses (see the module docstring)."""
+def calibrate(data: PoseData, settings: Settings = Settings(), *,
+              progress: Progress | None = None) -> Calibration:
+    """Identify the robot's parameters from measured poses (see the module docstring);
+    `progress(text, fraction)` hears each stage as it starts."""
+    tell = progress or (lambda text, fraction: None)
     validate(data, settings.robot)
     check_pose_count(data.n_poses, data.source or "data")
     get_estimator(settings.method)  # fail fast on an unknown method
@@ -421,11 +434,13 @@ def calibrate(data: PoseData, settings: Settings = Settings()) -> Calibration:
     start = time.perf_counter()
     measured = data
     data, drift = remove_drift(data)
+    tell(f"fitting {settings.method} to the {data.n_poses} poses", 0.0)
     fit = _fit(data, settings, layout, None)
     model, reasons, condition = fit.model, fit.reasons, fit.condition_number
     screening = None
     residuals = fit.problem.residuals(fit.result.x)
     if settings.loss != "linear" and fit.result.correction is None:
+        tell(f"screening the poses for outliers ({settings.loss} loss)", FIT_SHARE / 2)
         _, _, screening = robust_estimate(
             fit.problem, fit.result, settings.method, settings.loss, settings.seed,  # type: ignore
             estimate_sigma=settings.length_sigma_mm is None)
@@ -455,7 +470,7 @@ def calibrate(data: PoseData, settings: Settings = Settings()) -> Calibration:
     inliers = np.setdiff1d(np.arange(data.n_poses), outliers)
     cv_residuals = None
     if settings.cv_folds:
-        cv_residuals = cross_validate(used, settings, layout, problem.free, fit)
+        cv_residuals = cross_validate(used, settings, layout, problem.free, fit, progress)
     identified = np.zeros(N_PARAMETERS, bool)
     # A non-parametric correction (rbf) leaves the kinematics at the "before" fit.
     fitted = problem.free if result.correction is None else np.intersect1d(problem.free, NUISANCE)

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import csv
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -287,15 +288,27 @@ def d_optimal(scaled: np.ndarray, n: int, max_passes: int = 6,
     return np.array(order)
 
 
-def make_plan(settings: PlanSettings, *, compare_random: bool = True) -> Plan:
-    """A D-optimal plan of `settings.n` poses (see the module docstring)."""
+# The stages of make_plan, in order, as its `progress` callback names them (a refill
+# repeats "choose" and "order" for the poses no clear move reaches).
+PLAN_STAGES = ("pool", "base", "choose", "order")
+PlanProgress = Callable[[str, str], None]  # (stage, what it does, in words)
+
+
+def make_plan(settings: PlanSettings, *, compare_random: bool = True,
+              progress: PlanProgress | None = None) -> Plan:
+    """A D-optimal plan of `settings.n` poses (see the module docstring); `progress` hears
+    each stage as it starts (PLAN_STAGES)."""
     if settings.n < 1:
         raise StationError(f"--n {settings.n}: a plan needs at least one pose")
+    tell = progress or (lambda stage, text: None)
     robot = load_robot(settings.robot)
     layout = ParameterLayout.for_robot(robot)
     rng = np.random.default_rng(settings.seed)
     pool_size = max(settings.pool_size, 4 * settings.n)
+    tell("pool", f"{pool_size} random candidate poses inside the workspace, the joint limits "
+                 "and the cable range")
     pool = candidate_pool(settings, pool_size, rng, robot)
+    tell("base", "the parameters these poses can identify (numerical rank)")
     jac = identification_jacobian(pool, settings, layout)
     found = base_parameters(jac, list(layout.names), np.arange(N_PARAMETERS), forced=NUISANCE)
     base = found.base
@@ -313,8 +326,12 @@ def make_plan(settings: PlanSettings, *, compare_random: bool = True) -> Plan:
     profile = motion_profile(settings, robot)
     excluded = np.zeros(pool_size, bool)
     notes: list[str] = []
+    tell("choose", f"{settings.n} poses of the {pool_size} that determine the "
+                   f"{base.size} parameters best (D-optimal exchange)")
     chosen = d_optimal(scaled, settings.n, settings.max_exchange_passes)
     for attempt in range(1, REFILL_ROUNDS + 1):
+        tell("order", "the visiting order of least motion time, every move's cable clear of "
+                      "the links" + (f" (again, round {attempt})" if attempt > 1 else ""))
         tour = order_poses(pool[chosen], settings, robot)
         if not tour.dropped:
             break
@@ -325,6 +342,8 @@ def make_plan(settings: PlanSettings, *, compare_random: bool = True) -> Plan:
         notes.extend(f"{text}: another pose chosen instead" for text in tour.dropped)
         excluded[chosen[list(tour.dropped_indices)]] = True
         kept = np.delete(chosen, list(tour.dropped_indices))
+        tell("choose", f"{len(tour.dropped)} other pose(s) instead of those no clear move "
+                       "reaches")
         chosen = d_optimal(scaled, settings.n, 1, excluded, kept)
     in_selection_order = np.sort(tour.order)  # d_optimal's order, without dropped poses
     unordered = float(np.sum(tour_move_times_s(profile, pool[chosen[in_selection_order]],

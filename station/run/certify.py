@@ -25,14 +25,20 @@ def certify(session_path: Path, calibration: Any, settings: Any, out: Path, *,
     `settings`; None: identify now) into `out`, with the validation session's section when
     given, recorded in `registry` (`registry_location`; False: not recorded); the
     `station.certificate.certify.Issued`. `issued`: the issue time (default now);
-    `options`: the rest of `write_certificate`'s (accept_rmse_mm, allow_incomplete).
+    `options`: the rest of `write_certificate`'s (accept_rmse_mm, allow_incomplete,
+    progress(text) for each slow stage).
     StationError when it cannot be written."""
     from station.certificate import write_certificate
 
+    progress = options.pop("progress", None)
     written = write_certificate(session_path, calibration, out, settings=settings,
                                 issued=issued, validation_session=validation_session,
-                                overwrite=overwrite, **options)
-    return written if registry is False else record_certificate(written, session_path, registry)
+                                overwrite=overwrite, progress=progress, **options)
+    if registry is False:
+        return written
+    if progress is not None:
+        progress("recording the certificate in the history")
+    return record_certificate(written, session_path, registry)
 
 
 def record_certificate(issued: Any, session_path: Path, registry: Any = None) -> Any:

@@ -208,8 +208,10 @@ class CollectionRun:
             devices.length, devices.joints, notify=notify, stopping=self._stopping.is_set,
             max_outage_s=settings.max_outage_s, on_length=self.live.lengths.append,
             on_joints=lambda reading: setattr(self.live, "joints", reading))
-        self.collector = Collector(self.plan, self.length, self.joints,
-                                   None if attended else devices.mover, settings,
+        # unattended, the station drives with the mover it has (the TUI keeps the RAPID
+        # mover of an attended setup for its "go there" key)
+        mover = None if attended else (devices.mover or devices.rapid_mover)
+        self.collector = Collector(self.plan, self.length, self.joints, mover, settings,
                                    todo=list(todo), resumed=resumed)
         self.collector.subscribe(SessionSubscriber(writer))
         self.summary: CollectSummary | None = None

@@ -19,9 +19,11 @@ class Identified:
 
 
 def identify_session(path: Path, *, method: str, model: str, cv_folds: int = 10,
-                     seed: int = 0, out: Path | None = None) -> Identified:
+                     seed: int = 0, out: Path | None = None, progress: Any = None
+                     ) -> Identified:
     """The identify step on a session file: the geometry it records, the robot identity
-    stamped on the calibration, written to `out` when given."""
+    stamped on the calibration, written to `out` when given. progress(text, fraction):
+    the fit's stages as they start (`station.identify.calibrate.calibrate`)."""
     from station.datafiles.identity import robot_identity
     from station.datafiles.poses import load_poses
     from station.identify.calibrate import calibrate
@@ -29,7 +31,7 @@ def identify_session(path: Path, *, method: str, model: str, cv_folds: int = 10,
 
     geometry = geometry_for(path)
     settings = geometry.settings(method=method, model=model, cv_folds=cv_folds, seed=seed)
-    calibration = calibrate(load_poses(path), settings)
+    calibration = calibrate(load_poses(path), settings, progress=progress)
     identity = robot_identity(path)
     calibration.robot_serial, calibration.controller = identity.robot_serial, identity.controller
     if out is not None:
