@@ -23,6 +23,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                              "config's [sim] time_scale)")
     parser.add_argument("--sessions-dir", type=Path, default=Path("sessions"), metavar="DIR",
                         help="where new session files go (default ./sessions)")
+    parser.add_argument("--faults", default=None, metavar="SPEC",
+                        help="virtual cell: its faults, as `station sim serve --faults` "
+                             "(e.g. drift=0.3; default the config's [sim] faults)")
     parser.add_argument("--poses", type=int, default=None, metavar="N",
                         help="plan size to offer (default 120)")
     parser.add_argument("--operator", default="", help="operator's name to fill in")
@@ -43,11 +46,17 @@ def run(args: argparse.Namespace) -> int:
         raise StationError(f"--time-scale {args.time_scale:g} must be > 0")
     if args.poses is not None and not 31 < args.poses <= 1000:
         raise StationError(f"--poses {args.poses}: choose 32..1000 (more than the 31 parameters)")
+    if args.faults is not None and not args.sim:
+        raise StationError("--faults needs --sim")
+    if args.faults is not None:
+        from station.sim.cell import CellFaults
+
+        CellFaults.parse(args.faults)  # a bad spec is refused here, not on the screen
     config = load_config(args.config)
     seed = config.sim.seed if args.seed is None else args.seed
     options = TuiOptions(sim=args.sim, seed=seed, config_path=args.config,
                          sessions_dir=args.sessions_dir, time_scale=args.time_scale,
-                         plan_poses=args.poses, attended=args.attended)
+                         plan_poses=args.poses, attended=args.attended, faults=args.faults)
     app = StationApp(config, options)
     app.state.operator = args.operator
     app.run()

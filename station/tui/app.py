@@ -2,11 +2,13 @@
 
 Screens, in the order an operator meets them (each in `station/tui/screens/`):
 setup (configuration, identity, devices tested with a live readout) -> collection (the
-`station.collect.procedure` procedure, pose by pose) -> identification -> (validation on fresh
-poses) -> certificate; and resume
-(pick an interrupted session) from setup. The app holds the shared `StationState`, starts
-the virtual cell with --sim, and closes devices, session and cell on the way out.
-Everything that talks to a device or the disk runs in `@work(thread=True)` workers.
+`station.collect.procedure` procedure, pose by pose) -> identification, then the job's
+steps (`station.tui.job`): validation on fresh poses, certificate, compensation; the
+sessions (resume one, identify one) and the robot's history with its drift check from
+setup. The app holds the shared `StationState`, starts the virtual cell with --sim,
+routes notifications to the screen's notice line, and closes devices, session and cell
+on the way out. Everything that talks to a device or the disk runs in
+`@work(thread=True)` workers.
 """
 
 from __future__ import annotations
@@ -70,10 +72,47 @@ class StationApp(App):
 
     def notify(self, message: str, *, title: str = "", severity: Any = "information",
                timeout: float | None = None, markup: bool = False) -> None:
-        """A toast, also kept in `notified` and the log (device messages are not markup)."""
+        """A notice in the screen's notice line (a toast on dialogs), also kept in
+        `notified` and the log (device messages are not markup)."""
+        from station.tui.widgets.notice_line import NoticeLine
+
         self.notified.append((str(severity), title, message))
         log.log(logging.ERROR if severity == "error" else logging.INFO, "%s %s", title, message)
+        lines = self.screen.query(NoticeLine) if self.screen_stack else ()
+        if lines:
+            lines.first().show(message, title, str(severity), timeout)
+            return
         super().notify(message, title=title, severity=severity, timeout=timeout, markup=markup)
+
+    # -- the job's steps ---------------------------------------------------------------------
+    @property
+    def robot_ready(self) -> bool:
+        """The devices answer and the station can move the robot (unattended)."""
+        bench = self.bench
+        return bench is not None and bench.ready(attended=False) and not self.collecting
+
+    def job_steps(self) -> list[Any]:
+        from station.tui.job import job_steps
+
+        return job_steps(self.state, robot_ready=self.robot_ready)
+
+    def open_step(self, name: str) -> None:
+        """Open the screen of the job's step `name` on top of identification, or say why
+        the step is not possible yet."""
+        from station.tui.job import step
+        from station.tui.screens.step_screen import StepScreen
+
+        wanted = step(self.job_steps(), name)
+        if wanted.blocked:
+            self.notify(wanted.blocked, severity="warning")
+            return
+        if isinstance(self.screen, StepScreen) and self.screen.STEP != "identify":
+            self.pop_screen()  # back to identification: one step screen at a time
+        if name == "identify":
+            return
+        self.push_screen({"validate": self.validation_screen,
+                          "certify": self.certificate_screen,
+                          "compensate": self.compensation_screen}[name]())
 
     # -- navigation --------------------------------------------------------------------------
     def on_mount(self) -> None:
@@ -92,20 +131,42 @@ class StationApp(App):
         self.state.session_path = Path(session_path)
         self.push_screen(IdentifyScreen())
 
-    def open_certificate(self) -> None:
+    @staticmethod
+    def certificate_screen() -> Screen:
         from station.tui.screens.certificate import CertificateScreen
 
-        self.push_screen(CertificateScreen())
+        return CertificateScreen()
 
-    def open_validation(self) -> None:
+    @staticmethod
+    def validation_screen() -> Screen:
         from station.tui.screens.validate import ValidationScreen
 
-        self.push_screen(ValidationScreen())
+        return ValidationScreen()
+
+    @staticmethod
+    def compensation_screen() -> Screen:
+        from station.tui.screens.compensate import CompensationScreen
+
+        return CompensationScreen()
+
+    def open_certificate(self) -> None:
+        self.open_step("certify")
+
+    def open_validation(self) -> None:
+        self.open_step("validate")
+
+    def open_compensation(self) -> None:
+        self.open_step("compensate")
 
     def open_resume(self) -> None:
         from station.tui.screens.resume import ResumeScreen
 
         self.push_screen(ResumeScreen())
+
+    def open_history(self) -> None:
+        from station.tui.screens.history import HistoryScreen
+
+        self.push_screen(HistoryScreen())
 
     def on_collect_message(self, message: CollectMessage) -> None:
         if self.collect_screen is not None:
@@ -118,7 +179,8 @@ class StationApp(App):
         from station.run.sim_cell import sim_settings, start_cell
 
         o = self.state.options
-        settings = sim_settings(self.state.config, seed=o.seed, time_scale=o.time_scale)
+        settings = sim_settings(self.state.config, seed=o.seed, faults=o.faults,
+                                time_scale=o.time_scale)
         cell, on_cell, listener = start_cell(self.state.config, settings)
         self.state.cell = cell
         self._egm_listener = listener
@@ -143,15 +205,20 @@ class StationApp(App):
         if self.collecting:
             from station.tui.screens.confirm import ConfirmScreen
 
+            screen = self.collect_screen
+            release = screen.hold_for_question() if screen is not None else (lambda: None)
+
             def answered(yes: bool | None) -> None:
                 if yes:
                     self.run_.stop()
                     self.exit()
+                else:
+                    release()
 
             self.push_screen(ConfirmScreen(
                 "Stop the collection and quit?",
-                "The current pose finishes; the session stays incomplete and can be resumed."),
-                answered)
+                "The collection is paused while you decide. The current pose finishes; the "
+                "session stays incomplete and can be resumed."), answered)
             return
         self.exit()
 

@@ -134,3 +134,18 @@ def recent_sessions(sessions_dir: Path, directory: Path) -> list[Path]:
             return 0.0
 
     return sorted(found.values(), key=lambda p: (-mtime(p), p.name))
+
+
+def check_writable(directory: Path) -> None:
+    """StationError unless new session files can be written in `directory` (made if
+    missing): said at once, before the plan is made, not after it."""
+    import tempfile
+
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=directory, prefix=".station-write-test-"):
+            pass
+    except OSError as exc:
+        raise StationError(f"{directory}: the sessions folder cannot be written "
+                           f"({exc.strerror or exc}); choose another with --sessions-dir"
+                           ) from None

@@ -25,6 +25,7 @@ class TuiOptions:
     plan_poses: int | None = None  # override the plan size (sim demos, tests)
     state_dir: Path | None = None  # recent-sessions list; None = $XDG_STATE_HOME/station
     attended: bool = False  # start in attended mode (the operator reviews every pose)
+    faults: str | None = None  # sim: the virtual cell's faults (None: the config's [sim])
     frozen_clock: bool = False  # snapshots: no wall-clock figures on screen, fixed issue time
 
 
@@ -41,5 +42,17 @@ class StationState:
     calibration: Any = None  # station.model.calibration.Calibration
     calibration_path: Path | None = None
     identify_settings: Any = None  # station.identify.calibrate.Settings used
+    validation: dict | None = None  # V.json's content of a validation of `calibration`
+    validation_path: Path | None = None  # that V.json
     certificate: Any = None  # station.certificate.certify.Issued
+    compensation_dir: Path | None = None  # where the compensation screen last wrote
     operator: str = ""
+
+    def new_calibration(self, calibration: Any, path: Path | None, settings: Any) -> None:
+        """A calibration was identified (or opened): what was made of the one before it
+        (validation, certificate, compensation) no longer applies."""
+        self.calibration, self.calibration_path = calibration, path
+        self.identify_settings = settings
+        self.validation = self.validation_path = None
+        self.certificate = None
+        self.compensation_dir = None

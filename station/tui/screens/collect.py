@@ -1,43 +1,70 @@
 """Collection: the `station.collect.procedure` procedure, pose by pose, as the operator sees it.
 
 The screen runs `CollectionRun.run()` in a worker and shows what the procedure's events
-say: plan progress (pose k of N, a bar, time left), the target and actual joints of the
-current pose, the live cable length with a stability mark (grey while moving, yellow
-while settling, green once the procedure found it settled), what to do next in plain
-words, and a log. The keys only call the procedure's hooks (accept, retake, skip with a
-reason, pause, stop); attended, the operator moves the robot, or lets the station move
-it (g), and confirms (m). A device that stops answering is a notification; the pose
-waits for it and goes on when it is back.
+say in its panels (`station.tui.widgets.collect_status`): plan progress (pose k of the
+plan, a bar, time left), the pose's target and actual joints, the live cable length with
+a stability mark (grey while moving, yellow while settling, green once the procedure
+found it settled), what to do next in plain words, and a log. Poses are numbered as the
+plan numbers them, from 1, on a resumed session too.
 
-Each event kind has its own method (`show_<kind>`); the status lines are small widgets
-that draw themselves from reactive attributes (`station.tui.widgets.collect_status`), so
-a handler only sets values.
+The keys only call the procedure's hooks (accept, retake, skip with a reason, pause,
+stop); attended, the operator moves the robot, or lets the station move it (g), and
+confirms (m). The abort question pauses the run while it is open: the pose under way
+finishes, no other starts until the operator answers. A device that stops answering is a
+notice; the pose waits for it and goes on when it is back.
+
+Each event's payload type has its handler in `SHOW` (a table, not names built from
+strings); a handler only sets panel values.
 """
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Callable
+from typing import Any, ClassVar
 
 import numpy as np
-from rich.markup import escape
 from textual import work
 from textual.app import ComposeResult
 from textual.binding import Binding
-from textual.containers import Horizontal, Vertical
+from textual.containers import Vertical
 from textual.screen import Screen
-from textual.widgets import Footer, Header, ProgressBar, RichLog, Static
+from textual.widgets import Footer, Header
 
 from drivers.errors import FakeFailed
-from station.collect.events import CollectEvent
+from station.collect.events import (
+    Accepted,
+    AwaitingMove,
+    AwaitingReview,
+    CollectEvent,
+    DeviceBack,
+    DeviceFailed,
+    DeviceLost,
+    Moving,
+    Paused,
+    PoseStarted,
+    Progress,
+    Rejected,
+    Resumed,
+    RunFinished,
+    RunStarted,
+    Sampled,
+    Sampling,
+    Settling,
+    Skipped,
+    Stopped,
+)
 from station.errors import StationError
 from station.tui.widgets.collect_status import (
     CableLength,
-    JointsView,
-    PoseCounts,
-    PoseTitle,
-    TimeLeft,
+    CollectLog,
+    PosePanel,
+    ProgressPanel,
     as_tuple,
 )
+from station.tui.widgets.next_step import NextStep
+from station.tui.widgets.notice_line import NoticeLine
+
+LIVE_PERIOD_S = 0.25  # the live length and joints, four times a second
 
 
 class CollectScreen(Screen):
@@ -69,7 +96,7 @@ class CollectScreen(Screen):
         self.waiting: str | None = None  # "move" / "review" while the procedure waits
         self.answered = False  # one answer per wait: a double key press must not carry over
         self.overridable = True
-        self.k = 0
+        self.pose = 0  # the plan's number (1-based) of the pose worked on
         self.plan_index: int | None = None
         self.target: Any = None
         self.finished = False
@@ -78,6 +105,8 @@ class CollectScreen(Screen):
         self.last_check: Any = None  # the Sampled payload of the current attempt
         self.moving_robot = False
         self.time_left: Any = None  # station.plan.motion.TimeLeft of an unattended run
+        self.stored_before = 0  # poses the session held when this run started
+        self._controls: tuple = ()
 
     @property
     def run(self) -> Any:
@@ -87,24 +116,29 @@ class CollectScreen(Screen):
     def compose(self) -> ComposeResult:
         yield Header(icon="")
         with Vertical(id="collect-body"):
-            yield PoseCounts(id="progress-line")
-            with Horizontal(id="bar-row"):
-                yield ProgressBar(total=100, show_eta=False, id="bar")
-                yield TimeLeft(id="time-left")
-            yield PoseTitle(id="pose-title", classes="section-title")
-            yield JointsView(id="joints")
+            yield ProgressPanel(id="progress")
+            yield PosePanel(id="pose")
             yield CableLength(id="length")
-            yield Static("", id="next-step", classes="next-step")
-            yield RichLog(id="log", wrap=True, markup=True, max_lines=500)
+            yield NextStep(id="next-step")
+            yield CollectLog(id="log")
+        yield NoticeLine(id="notice")
         yield Footer()
 
     @property
-    def counts(self) -> PoseCounts:
-        return self.query_one(PoseCounts)
+    def progress(self) -> ProgressPanel:
+        return self.query_one(ProgressPanel)
+
+    @property
+    def pose_panel(self) -> PosePanel:
+        return self.query_one(PosePanel)
 
     @property
     def cable(self) -> CableLength:
         return self.query_one(CableLength)
+
+    @property
+    def log_view(self) -> CollectLog:
+        return self.query_one(CollectLog)
 
     @property
     def phase(self) -> str:
@@ -120,15 +154,17 @@ class CollectScreen(Screen):
         if run is not None:
             self.sub_title = str(run.path.name)
             self.attended = run.attended
-            self.set_total(len(run.collector.todo))
+            self.set_total(len(run.plan))
+            self.stored_before = run.writer.n_poses
+            self.progress.stored = self.stored_before
             self.time_left = self._time_left(run)
             if self.time_left is not None:  # the estimate, before the first pose is done
-                self.query_one(TimeLeft).eta_s = self.time_left.total_s()
-        self.counts.attended = self.attended
-        self.show_bar()
+                self.progress.eta_s = self.time_left.total_s()
+        self.progress.attended = self.attended
         if run is not None and self.start:
-            self.set_interval(0.1, self.poll_live)
+            self.set_interval(LIVE_PERIOD_S, self.poll_live)
             self.collect()
+        self.update_controls()
 
     def on_unmount(self) -> None:
         if self.app.collect_screen is self:
@@ -152,15 +188,15 @@ class CollectScreen(Screen):
 
     def _failed(self, message: str) -> None:
         self.finish_view()
-        self.log_line(f"[red]collection stopped: {escape(message)}[/red]")
+        self.log_view.say(f"collection stopped: {message}", "red")
         self.notify(f"collection stopped: {message}", severity="error", timeout=15)
         try:
             self.run.close(complete=False)
         except Exception as exc:  # the file keeps what was committed; say so
-            self.log_line(f"[red]closing the session: {escape(str(exc))}[/red]")
+            self.log_view.say(f"closing the session: {exc}", "red")
         self.closed = True
         self.next_step("the session keeps every pose stored so far: resume it from Setup, F3")
-        self.refresh_bindings()
+        self.update_controls()
 
     def _run_done(self, summary: Any) -> None:
         self.finish_view()
@@ -184,42 +220,46 @@ class CollectScreen(Screen):
             self.next_step(f"{len(missing)} plan pose(s) are not stored{why}. Press t to try "
                            "them again, f to finish without them, or x to leave the session "
                            "resumable")
-        self.refresh_bindings()
+        self.update_controls()
 
     def finish_view(self) -> None:
         self.finished = True
         self.phase = "done"
-        self.query_one(TimeLeft).finished = True
+        self.progress.finished = True
 
-    # -- events from the procedure: one method per kind --------------------------------------
+    # -- events from the procedure: one handler per payload type -----------------------------
     def handle_event(self, event: CollectEvent) -> None:
-        """Show one event: the fields every event carries, then its kind's own method."""
-        if not self.query(PoseCounts):  # popped, its widgets gone: a late event of its run
+        """Show one event: where it happened, then its payload's handler."""
+        if not self.query(ProgressPanel):  # popped, its widgets gone: a late event of its run
             return
-        if event.n:
-            self.set_total(event.n)
-        if event.k and event.kind not in ("paused", "resumed"):
-            # a pause comes before the next pose: the header stays on the pose worked on
-            self.k = self.counts.k = self.query_one(PoseTitle).k = event.k
+        if self.run is None and event.n:
+            self.set_total(event.n)  # snapshots: no run, the events' plan
         if event.plan_index is not None:
-            self.plan_index = self.query_one(PoseTitle).plan_index = event.plan_index
-        getattr(self, f"show_{event.kind.value}")(event)
-        self.show_bar()
+            # a pause comes before the next pose: the header stays on the pose worked on
+            self.pose = self.progress.pose = self.pose_panel.pose = event.plan_index + 1
+            self.plan_index = self.pose_panel.plan_index = event.plan_index
+        self.SHOW[type(event.payload)](self, event)
+        self.update_controls()
 
-    def where(self, event: CollectEvent) -> str:
-        return f"pose {event.k} (plan index {event.plan_index})"
+    def plan_number(self, event: CollectEvent) -> int:
+        """The plan's 1-based number of the pose an event is about (a pause names the next
+        pose by its place in the run only)."""
+        if event.plan_index is not None:
+            return event.plan_index + 1
+        todo = self.run.collector.todo if self.run is not None else ()
+        return todo[event.k - 1] + 1 if 1 <= event.k <= len(todo) else event.k
 
     def show_run_started(self, event: CollectEvent) -> None:
-        self.log_line(f"started: {escape(event.message)}")
+        self.log_view.say(f"started: {event.message}")
 
     def show_pose_started(self, event: CollectEvent) -> None:
-        self.query_one(PoseTitle).note = ""
+        self.pose_panel.note = ""
         self.target = event.payload.target_deg
-        self.query_one(JointsView).target = as_tuple(self.target)
+        self.pose_panel.target = as_tuple(self.target)
         self.last_check = None
         self.phase = "moving"
-        self.next_step(f"the robot moves to pose {event.k}: keep clear of the cell"
-                       if not self.attended else f"pose {event.k}: see the target above")
+        self.next_step(f"the robot moves to pose {self.pose}: keep clear of the cell"
+                       if not self.attended else f"pose {self.pose}: see the target above")
 
     def show_moving(self, event: CollectEvent) -> None:
         self.phase = "moving"
@@ -242,7 +282,7 @@ class CollectScreen(Screen):
         self.last_check = event.payload
         self.cable.length_mm = event.payload.check.length_mm
         for reason in event.payload.problems:
-            self.log_line(f"[yellow]{self.where(event)}: {escape(reason)}[/yellow]")
+            self.log_view.say(f"pose {self.pose}: {reason}", "yellow")
 
     def show_awaiting_review(self, event: CollectEvent) -> None:
         review = event.payload
@@ -253,7 +293,7 @@ class CollectScreen(Screen):
         n_samples = self.last_check.n_samples if self.last_check is not None else 0
         figures = (f"L = {check.length_mm:.4f} mm, spread {check.length_spread_mm:.4f} mm, "
                    f"{n_samples} samples")
-        where, problems = self.where(event), "; ".join(review.problems)
+        where, problems = f"pose {self.pose}", "; ".join(review.problems)
         if not review.problems:
             self.next_step(f"review {where}: {figures}. Press a to accept, r to retake, "
                            "s to skip")
@@ -265,52 +305,49 @@ class CollectScreen(Screen):
                            "to skip")
 
     def show_accepted(self, event: CollectEvent) -> None:
-        self.counts.accepted += 1
+        self.progress.stored += 1
         self.set_waiting(None)
-        r = event.payload.record
-        self.log_line(f"[green]stored[/green] {self.where(event)}: L {r.length_mm:.4f} mm, "
-                      f"spread {r.length_spread_mm:.4f} mm, {r.n_samples} samples")
+        self.log_view.stored(self.pose, event.payload.record)
 
     def show_rejected(self, event: CollectEvent) -> None:
-        self.counts.rejected += 1
+        self.progress.rejected += 1
         self.set_waiting(None)
         why = "; ".join(event.payload.reasons) or event.message
-        self.log_line(f"[yellow]rejected[/yellow] {self.where(event)}, attempt "
-                      f"{event.attempt}: {escape(why)}")
+        self.log_view.rejected(self.pose, event.attempt, why)
 
     def show_skipped(self, event: CollectEvent) -> None:
-        self.counts.skipped += 1
+        self.progress.skipped += 1
         self.set_waiting(None)
-        reason = event.payload.reason
-        self.log_line(f"[red]skipped[/red] {self.where(event)}: {escape(reason)}")
-        self.notify(f"pose skipped: {reason}", severity="warning")
+        self.log_view.skipped(self.pose, event.payload.reason)
+        self.notify(f"pose {self.pose} skipped: {event.payload.reason}", severity="warning")
 
     def show_device_error(self, event: CollectEvent) -> None:
-        self.log_line(f"[red]device error[/red] {self.where(event)}: {escape(event.message)}")
+        self.log_view.say(f"device error, pose {self.pose}: {event.message}", "red")
         self.notify(event.message, title="Device error; retrying", severity="error", timeout=8)
 
     def show_device_lost(self, event: CollectEvent) -> None:
         text = f"{event.payload.device}: {event.payload.error}"
-        self.app.notify(text + "\nThe pose waits; reconnect the device.",
+        self.app.notify(text + "; the pose waits: reconnect the device",
                         title="Device not answering", severity="error", timeout=10)
         self.cable.outage = text
-        self.log_line(f"[red]{escape(text)}[/red]; the pose waits for it")
+        self.log_view.say(f"{text}; the pose waits for it", "red")
         self.next_step("a device stopped answering: check its cable and power. The pose goes "
                        "on by itself when it answers again (x aborts)")
 
     def show_device_back(self, event: CollectEvent) -> None:
         self.app.notify(event.message + "; collection continues", title="Device back", timeout=6)
         self.cable.outage = ""
-        self.log_line(f"[green]{escape(event.message)}[/green]")
+        self.log_view.say(event.message, "green")
 
     def show_progress(self, event: CollectEvent) -> None:
         p = event.payload
-        c = self.counts
-        c.accepted, c.skipped, c.rejected = p.accepted, p.skipped, p.rejected
+        panel = self.progress
+        panel.stored = self.stored_before + p.accepted
+        panel.skipped, panel.rejected = p.skipped, p.rejected
         left = p.eta_s
         if self.time_left is not None and not self.attended:  # the moves' own times
             left = self.time_left.left_s(p.accepted + p.skipped, p.elapsed_s)
-        self.query_one(TimeLeft).eta_s = left
+        panel.eta_s = left
 
     def _time_left(self, run: Any) -> Any:
         """The motion-time model of the run's remaining poses (unattended runs: attended,
@@ -335,36 +372,39 @@ class CollectScreen(Screen):
 
     def show_paused(self, event: CollectEvent) -> None:
         self.phase = "paused"
-        note = f"done; paused before pose {event.k}" if event.k > self.k else "paused"
-        self.query_one(PoseTitle).note = note
+        following = self.plan_number(event)
+        note = "paused" if following == self.pose else f"done; paused before pose {following}"
+        self.pose_panel.note = note
         self.next_step("paused. Press p to continue or x to abort (the session is saved)")
-        self.log_line("paused")
-        self.refresh_bindings()
+        self.log_view.say("paused")
 
     def show_resumed(self, event: CollectEvent) -> None:
-        self.query_one(PoseTitle).note = ""
-        self.log_line("resumed")
-        self.refresh_bindings()
+        self.pose_panel.note = ""
+        self.log_view.say("resumed")
 
     def show_stopped(self, event: CollectEvent) -> None:
-        self.log_line(f"[yellow]{escape(event.message)}[/yellow]")
+        self.log_view.say(event.message, "yellow")
 
     def show_run_finished(self, event: CollectEvent) -> None:
-        self.log_line(f"finished: {escape(event.message)}")
+        self.log_view.say(f"finished: {event.message}")
+
+    SHOW: ClassVar[dict[type, Callable[[CollectScreen, CollectEvent], None]]] = {
+        RunStarted: show_run_started, PoseStarted: show_pose_started, Moving: show_moving,
+        AwaitingMove: show_awaiting_move, Settling: show_settling, Sampling: show_sampling,
+        Sampled: show_sampled, AwaitingReview: show_awaiting_review,
+        Accepted: show_accepted, Rejected: show_rejected, Skipped: show_skipped,
+        DeviceFailed: show_device_error, DeviceLost: show_device_lost,
+        DeviceBack: show_device_back, Progress: show_progress, Paused: show_paused,
+        Resumed: show_resumed, Stopped: show_stopped, RunFinished: show_run_finished,
+    }
 
     def set_total(self, n: int) -> None:
-        self.counts.n = self.query_one(PoseTitle).n = n
-
-    def show_bar(self) -> None:
-        """The bar from the counts (a progress event sets it from the procedure's own)."""
-        c = self.counts
-        self.query_one("#bar", ProgressBar).update(total=c.n or 1,
-                                                   progress=c.accepted + c.skipped)
+        self.progress.total = self.pose_panel.total = n
 
     def set_waiting(self, what: str | None) -> None:
         self.waiting = what
         self.answered = False
-        self.refresh_bindings()
+        self.update_controls()
 
     # -- live values -------------------------------------------------------------------------
     def poll_live(self) -> None:
@@ -373,9 +413,10 @@ class CollectScreen(Screen):
             return
         lengths = list(run.live.lengths)
         if lengths:
-            self.cable.length_mm = float(lengths[-1].length_mm)
+            self.cable.length_mm = round(float(lengths[-1].length_mm), 4)
             window = [r.length_mm for r in lengths[-run.settings.settle_min_readings:]]
-            self.cable.std_mm = float(np.std(window, ddof=1)) if len(window) > 1 else None
+            self.cable.std_mm = (round(float(np.std(window, ddof=1)), 4) if len(window) > 1
+                                 else None)
         egm = getattr(self.app.bench, "egm", None)
         sample = egm.latest() if egm is not None else None  # memory only: no device I/O
         if sample is not None:
@@ -384,15 +425,22 @@ class CollectScreen(Screen):
             self.show_actual(run.live.joints.joints_deg)
 
     def show_actual(self, joints_deg: Any) -> None:
-        self.query_one(JointsView).actual = as_tuple(joints_deg)
+        # to the 0.001 deg shown: a repaint only when a figure on screen changes
+        self.pose_panel.actual = as_tuple(np.round(np.asarray(joints_deg, float), 3))
 
     def next_step(self, text: str) -> None:
-        self.query_one("#next-step", Static).update(f"[b]Next:[/b] {escape(text)}")
-
-    def log_line(self, text: str) -> None:
-        self.query_one("#log", RichLog).write(text)
+        self.query_one(NextStep).text = text
 
     # -- keys --------------------------------------------------------------------------------
+    def update_controls(self) -> None:
+        """Redraw the footer when what its keys depend on changed (only then: the footer
+        is rebuilt each time, and a collection has many events per pose)."""
+        key = (self.finished, self.closed, self.stopped, self.attended, self.waiting,
+               self.answered, self.overridable, self.paused, self.moving_robot)
+        if key != self._controls:
+            self._controls = key
+            self.refresh_bindings()
+
     def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
         """Only the keys that make sense now are shown (and work)."""
         running = not self.finished
@@ -424,7 +472,7 @@ class CollectScreen(Screen):
         if self.waiting != what or self.answered or collector.waiting_for != what:
             return False
         self.answered = True
-        self.refresh_bindings()
+        self.update_controls()
         return True
 
     def action_accept(self) -> None:
@@ -450,7 +498,7 @@ class CollectScreen(Screen):
             if reason and self._answer(what):
                 self.run.collector.skip(reason)
 
-        self.app.push_screen(SkipReasonScreen(f"pose {self.k} (plan index {self.plan_index})"),
+        self.app.push_screen(SkipReasonScreen(f"pose {self.pose} (plan index {self.plan_index})"),
                              chosen)
 
     def action_moved(self, arrived: bool = False) -> None:
@@ -478,7 +526,7 @@ class CollectScreen(Screen):
         except FakeFailed as exc:
             self.app.call_from_thread(self.app.stop_fatally, exc)
             return
-        except Exception as exc:  # device errors: a notification and the key again
+        except Exception as exc:  # device errors: a notice and the key again
             self.app.call_from_thread(self._go_failed, str(exc))
             return
         self.app.call_from_thread(self._go_done)
@@ -511,27 +559,48 @@ class CollectScreen(Screen):
         else:
             collector.pause()
             self.next_step("pausing after the current pose ... (p again continues)")
-        self.refresh_bindings()
+        self.update_controls()
+
+    def hold_for_question(self) -> Callable[[], None]:
+        """Pause the run while a question is open (the pose under way finishes, no other
+        starts); returns what undoes it when the answer is no."""
+        run = self.run
+        if run is None or self.finished or run.collector.paused:
+            return lambda: None
+        run.collector.pause()
+        self.update_controls()
+
+        def release() -> None:
+            if not self.finished:
+                run.collector.resume()
+                self.phase = "idle" if self.phase == "paused" else self.phase
+                self.update_controls()
+
+        return release
 
     def action_abort(self) -> None:
         from station.tui.screens.confirm import ConfirmScreen
 
+        release = self.hold_for_question()
+
         def answered(yes: bool | None) -> None:
             if not yes:
+                release()
                 return
             if self.finished:
                 self.run.close(complete=False)
                 self.closed = True
                 self.stopped = True
                 self.next_step("the session is saved and can be resumed (Setup, F3)")
-                self.refresh_bindings()
+                self.update_controls()
             else:
                 self.run.stop()
                 self.next_step("stopping after the current pose ...")
 
         self.app.push_screen(ConfirmScreen(
             "Abort the collection?",
-            "Every stored pose stays in the session file, which can be resumed later."), answered)
+            "The collection is paused while you decide. Every stored pose stays in the "
+            "session file, which can be resumed later."), answered)
 
     def action_again(self) -> None:
         run = self.run
@@ -541,12 +610,12 @@ class CollectScreen(Screen):
         self._run = None
         self.finished = False
         self.phase = "idle"
-        self.query_one(TimeLeft).finished = False
-        self.query_one(TimeLeft).eta_s = None
-        self.k = self.counts.k = 0
-        self.set_total(len(new.collector.todo))
-        self.log_line(f"trying the {self.counts.n} missing pose(s) again")
-        self.refresh_bindings()
+        self.progress.finished = False
+        self.progress.eta_s = None
+        self.progress.skipped = 0
+        self.stored_before = new.writer.n_poses
+        self.log_view.say(f"trying the {len(new.collector.todo)} missing pose(s) again")
+        self.update_controls()
         self.collect()
 
     def action_finish(self) -> None:
@@ -557,7 +626,7 @@ class CollectScreen(Screen):
         run.close(complete=True)
         self.closed = True
         self.next_step(f"session closed with {run.writer.n_poses} poses. Press i to identify")
-        self.refresh_bindings()
+        self.update_controls()
 
     def action_setup(self) -> None:
         """Back to setup (a new session, or another one to resume)."""
@@ -565,3 +634,4 @@ class CollectScreen(Screen):
 
     def action_identify(self) -> None:
         self.app.open_identification(self.run.path)
+

@@ -3,66 +3,46 @@
 The operator sees the configuration the cell file gave (ports, register map, RWS URL and
 RobotWare version, EGM port, joint source) and may correct it here for this run; enters
 the operator's name and the serial numbers (pre-filled from the cell's [identity] section,
-editable); and gets each device connected and tested
-with a live readout. Collection can start only when every device answers; a device that
-does not shows the driver's message and what to check. The keys are function keys
-because the form's fields take letters.
+editable); and gets each device connected and tested with a live readout
+(`station.tui.widgets.setup_panels`). Collection can start only when every device
+answers; a device that does not shows the driver's message and what to check.
+
+Starting a new session first checks that the sessions folder can be written, then makes
+the plan (`station.run.plan.cell_plan`) with its stages shown as they pass. Resuming
+reads the session (`check_resume`, read-only) and asks before anything moves. The keys
+are function keys because the form's fields take letters; every device and disk access
+runs in a worker.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import datetime as dt
+from pathlib import Path
 from typing import Any
 
 from rich.markup import escape
-from textual import work
+from textual import on, work
 from textual.app import ComposeResult
 from textual.binding import Binding
-from textual.containers import Grid, Vertical, VerticalScroll
+from textual.containers import VerticalScroll
 from textual.screen import Screen
-from textual.widgets import Footer, Header, Input, Label, Static
+from textual.widgets import Footer, Header, Input, Static
 
 from drivers.errors import FakeFailed
 from station.errors import StationError
-
-# (input id, label, placeholder)
-CONFIG_FIELDS = (
-    ("ind_port", "Indicator port", "/dev/ttyUSB0"),
-    ("ind_map", "Register map", "generic-float32 or a TOML path"),
-    ("rws_url", "RWS URL", "http://192.168.125.1"),
-    ("rws_rw", "RobotWare", "6 or 7"),
-    ("egm_port", "EGM UDP port", "0 = not used"),
-    ("joints", "Joints from", "egm or rws"),
+from station.tui.widgets.next_step import NextStep
+from station.tui.widgets.notice_line import NoticeLine
+from station.tui.widgets.setup_panels import (
+    DEVICE_FIELD,
+    DEVICE_LABELS,
+    DeviceList,
+    ModeLine,
+    SetupForm,
+    config_values,
+    identity_defaults,
 )
-IDENTITY_FIELDS = (
-    ("operator", "Operator", "your name"),
-    ("robot_serial", "Robot serial", "e.g. 120-503412"),
-    ("sensor_model", "Sensor model", "drawstring sensor type"),
-    ("sensor_serial", "Sensor serial", ""),
-    ("indicator_serial", "Indic. serial", ""),
-    ("plan_poses", "Plan poses", "120"),
-)
-# The form's rows: two short fields side by side, or one long field across the row, so
-# that no value is cut at 80 columns (a register map path, a sensor model).
-FORM_ROWS = (
-    ("ind_port", "rws_rw"),
-    ("ind_map",),
-    ("rws_url",),
-    ("egm_port", "joints"),
-    ("operator", "plan_poses"),
-    ("sensor_model",),
-    ("robot_serial", "sensor_serial"),
-    ("indicator_serial",),
-)
-DEVICE_LABELS = {"indicator": "Indicator", "rws": "Controller", "egm": "EGM"}
 
-
-def identity_defaults(config: Any) -> dict[str, str]:
-    """The identity fields' initial values: the cell's [identity] section (editable)."""
-    ident = config.identity
-    return {"robot_serial": ident.robot_serial, "sensor_model": ident.sensor_model,
-            "sensor_serial": ident.sensor_serial, "indicator_serial": ident.indicator_serial}
+MIN_PLAN_POSES, MAX_PLAN_POSES = 32, 1000  # more poses than the 31 parameters
 
 
 class SetupScreen(Screen):
@@ -70,11 +50,12 @@ class SetupScreen(Screen):
 
     TITLE = "Setup"
     BINDINGS = [
-        Binding("f2", "connect", "Connect/test"),
+        Binding("f2", "connect", "Test"),
         Binding("f3", "sessions", "Sessions"),
         Binding("f4", "mode", "Mode"),
         Binding("f5", "start", "Start new"),
-        Binding("pagedown", "scroll(1)", "Scroll", key_display="PgDn/PgUp", priority=True),
+        Binding("f6", "history", "History"),
+        Binding("pagedown", "scroll(1)", "Scroll", key_display="PgDn", priority=True),
         Binding("pageup", "scroll(-1)", "Scroll up", show=False, priority=True),
     ]
 
@@ -82,137 +63,69 @@ class SetupScreen(Screen):
         super().__init__()
         self.busy = False
         self.attended = False
-        self._statuses: dict[str, Any] = {}
+        self.preparing: Any = None  # the PreparingScreen while a plan is made
 
     # -- layout ------------------------------------------------------------------------------
     def compose(self) -> ComposeResult:
         yield Header(icon="")
         with VerticalScroll(id="setup-body"):
             yield Static("", id="cell-title", classes="section-title")
-            with Vertical(id="devices"):
-                for name in DEVICE_LABELS:
-                    yield Static("", id=f"dev-{name}", classes="device")
-            yield Static("", id="mode-line")
+            yield DeviceList(id="devices")
+            yield ModeLine(id="mode-line")
             yield Static("Configuration for this run (Tab moves between the fields)",
                          classes="section-title")
-            fields = {f[0]: f for f in CONFIG_FIELDS + IDENTITY_FIELDS}
-            with Grid(classes="form"):
-                for row in FORM_ROWS:
-                    for field_id in row:
-                        _, label, placeholder = fields[field_id]
-                        yield Label(label, classes="form-label")
-                        kind = "integer" if field_id in ("egm_port", "plan_poses") else "text"
-                        yield Input(placeholder=placeholder, id=field_id, compact=True, type=kind,
-                                    classes="wide" if len(row) == 1 else "")
-        yield Static("", id="next-step", classes="next-step")
+            yield SetupForm(classes="form")
+        yield NextStep(id="next-step")
+        yield NoticeLine(id="notice")
         yield Footer()
 
+    @property
+    def form(self) -> SetupForm:
+        return self.query_one(SetupForm)
+
+    @property
+    def devices(self) -> DeviceList:
+        return self.query_one(DeviceList)
+
     def on_mount(self) -> None:
-        app = self.app
-        state = app.state
+        state = self.app.state
         self.attended = state.options.attended
         if state.options.frozen_clock:  # snapshots: the cursor must not blink
             for field in self.query(Input):
                 field.cursor_blink = False
-        self.fill_form(state.config)
-        ident = dict(identity_defaults(state.config), operator=state.operator
-                     or state.config.identity.operator,
-                     plan_poses=str(state.options.plan_poses or 120))
-        for key, value in ident.items():
-            self.query_one(f"#{key}", Input).value = value
+        self.form.fill(config_values(state.config))
+        self.form.fill(dict(identity_defaults(state.config),
+                            operator=state.operator or state.config.identity.operator,
+                            plan_poses=str(state.options.plan_poses or 120)))
         self.show_mode()
         self.sub_title = state.config.name
-        from pathlib import Path
-
         self.query_one("#cell-title", Static).update(
             f"Cell [b]{escape(state.config.name)}[/b], robot {escape(state.config.robot)}"
             + (f", file {escape(Path(state.config.path).name)}" if state.config.path else "")
             + ("  [reverse] virtual cell [/reverse]" if state.options.sim else ""))
-        for name in DEVICE_LABELS:
-            self.show_device(name, None)
         if state.options.sim:
-            self.next_step("Starting the virtual cell ...")
+            self.next_step("starting the virtual cell ...")
             self.start_sim()
         else:
             self.check_devices()
         self.set_interval(0.5, self.poll_live)
 
-    def fill_form(self, config: Any) -> None:
-        values = {
-            "ind_port": config.indicator.port,
-            "ind_map": config.indicator.register_map,
-            "rws_url": config.rws.url,
-            "rws_rw": "" if config.rws.rw is None else str(config.rws.rw),
-            "egm_port": str(config.egm.port),
-            "joints": config.joint_source,
-        }
-        for key, value in values.items():
-            self.query_one(f"#{key}", Input).value = value
-
     def value(self, field_id: str) -> str:
-        return self.query_one(f"#{field_id}", Input).value.strip()
+        return self.form.value(field_id)
 
     def config_from_form(self) -> Any:
         """The configuration with the form's corrections; StationError naming a bad field."""
-        c = self.app.state.config
-        rw_text = self.value("rws_rw")
-        if rw_text not in ("", "6", "7"):
-            raise StationError(f"RobotWare must be 6 or 7 (or empty to infer), got {rw_text!r}")
-        joints = self.value("joints") or c.joint_source
-        if joints not in ("egm", "rws"):
-            raise StationError(f"Joints from must be egm or rws, got {joints!r}")
-        try:
-            egm_port = int(self.value("egm_port") or 0)
-        except ValueError:
-            raise StationError("EGM UDP port must be a number 0..65535") from None
-        if not 0 <= egm_port <= 65535:
-            raise StationError(f"EGM UDP port {egm_port} must be 0..65535")
-        indicator = dataclasses.replace(
-            c.indicator, port=self.value("ind_port") or c.indicator.port,
-            register_map=self.value("ind_map") or c.indicator.register_map)
-        return dataclasses.replace(
-            c,
-            indicator=indicator,
-            rws=dataclasses.replace(c.rws, url=self.value("rws_url") or c.rws.url,
-                                    rw=int(rw_text) if rw_text else None),
-            egm=dataclasses.replace(c.egm, port=egm_port),
-            joint_source=joints,
-        )
+        return self.form.config(self.app.state.config)
 
     # -- showing -----------------------------------------------------------------------------
     def show_mode(self) -> None:
-        if self.attended:
-            text = ("Mode (F4) [b]attended[/b]: you review every pose: accept, retake or skip")
-        else:
-            text = ("Mode (F4) [b]unattended[/b]: the station moves the robot; you watch, "
-                    "pause or abort")
-        self.query_one("#mode-line", Static).update(text)
+        self.query_one(ModeLine).attended = self.attended
 
     def show_device(self, name: str, status: Any, *, testing: bool = False) -> None:
-        label = f"{DEVICE_LABELS[name]:<10}"
-        widget = self.query_one(f"#dev-{name}", Static)
-        if status is None:
-            widget.update(f"[dim]○ {label} {'testing ...' if testing else 'not connected'}[/dim]")
-            widget.set_class(False, "ok")
-            widget.set_class(False, "failed")
-            return
-        self._statuses[name] = status
-        warn = status.ok and not status.can_move
-        mark = "[yellow]▲[/yellow]" if warn else "[green]●[/green]" if status.ok else "[red]✖[/red]"
-        lines = [f"{mark} [b]{label}[/b] {escape(status.summary)}"]
-        if status.readout:
-            lines.append(f"  {'':10} {escape(status.readout)}")
-        if not status.ok or warn:
-            if status.error:
-                lines.append(f"  [red]{escape(status.error)}[/red]")
-            if status.hint:
-                lines.append(f"  [yellow]→[/yellow] {escape(status.hint)}")
-        widget.update("\n".join(lines))
-        widget.set_class(status.ok and not warn, "ok")
-        widget.set_class(not status.ok, "failed")
+        self.devices.show(name, status, testing=testing)
 
     def next_step(self, text: str) -> None:
-        self.query_one("#next-step", Static).update(f"[b]Next:[/b] {text}")
+        self.query_one(NextStep).text = text
 
     def advise(self) -> None:
         bench = self.app.bench
@@ -231,15 +144,16 @@ class SetupScreen(Screen):
                            "start a new session (F3: resume or identify one)")
         else:
             self.next_step("every device answers. Press F5 to start a new session of "
-                           f"{self.value('plan_poses') or 120} poses (F3: resume or identify one)")
+                           f"{self.value('plan_poses') or 120} poses (F3: resume or identify "
+                           "one, F6: the robot's history and a drift check)")
 
-    def on_input_changed(self, event: Input.Changed) -> None:
-        if event.input.id == "operator":
-            self.app.state.operator = event.value.strip()
-            if not self.busy:
-                self.advise()
+    @on(Input.Changed, "#operator")
+    def operator_changed(self, event: Input.Changed) -> None:
+        self.app.state.operator = event.value.strip()
+        if not self.busy:
+            self.advise()
 
-    # -- workers -----------------------------------------------------------------------------
+    # -- the virtual cell and the devices ----------------------------------------------------
     @work(thread=True, exclusive=True, group="setup", exit_on_error=False)
     def start_sim(self) -> None:
         try:
@@ -252,7 +166,7 @@ class SetupScreen(Screen):
 
     def _sim_started(self, config: Any) -> None:
         self.app.state.config = config
-        self.fill_form(config)
+        self.form.fill(config_values(config))
         self.check_devices()
 
     def action_connect(self) -> None:
@@ -277,8 +191,7 @@ class SetupScreen(Screen):
         if announce:
             self.notify("connecting and testing the indicator, the controller and EGM ...",
                         title="Device test", timeout=3)
-        for name in DEVICE_LABELS:
-            self.show_device(name, None, testing=True)
+        self.devices.testing()
         self.connect_devices(config)
 
     @work(thread=True, exclusive=True, group="setup", exit_on_error=False)
@@ -311,9 +224,8 @@ class SetupScreen(Screen):
             if failed:
                 self.notify(f"not answering: {', '.join(failed)}. What to check is under "
                             "Devices.", title="Device test", severity="error", timeout=6)
-                first = {"indicator": "ind_port", "rws": "rws_url", "egm": "egm_port"}
                 name = next(n for n, s in bench.status.items() if not s.ok)
-                field = self.query_one(f"#{first[name]}", Input)
+                field = self.form.field(DEVICE_FIELD[name])
                 field.focus(scroll_visible=False)  # the form into view, without animation
                 self.query_one("#setup-body", VerticalScroll).scroll_to_widget(field,
                                                                                 animate=False)
@@ -353,7 +265,7 @@ class SetupScreen(Screen):
         if not self.busy:
             self.advise()
 
-    # -- actions -----------------------------------------------------------------------------
+    # -- keys --------------------------------------------------------------------------------
     def action_scroll(self, pages: int) -> None:
         body = self.query_one("#setup-body", VerticalScroll)
         if pages > 0:
@@ -373,37 +285,59 @@ class SetupScreen(Screen):
     def action_sessions(self) -> None:
         self.app.open_resume()
 
+    def action_history(self) -> None:
+        self.app.open_history()
+
     def action_start(self) -> None:
         self.start_collection(resume_path=None)
 
-    def start_collection(self, resume_path: Any) -> None:
-        """Start a new session (resume_path None) or continue the one at resume_path."""
+    # -- a new session, or a resumed one -----------------------------------------------------
+    def ready_to_collect(self) -> str | None:
+        """The operator's name, or None after saying what is missing."""
         app = self.app
         if app.collecting:
             self.notify("a collection is already running", severity="warning")
-            return
+            return None
         bench = app.bench
         if self.busy or bench is None or not bench.ready(self.attended):
             self.notify("not ready: see Devices for what to fix, then press F2 to test again",
                         severity="error", timeout=6)
-            return
+            return None
         operator = self.value("operator")
         if not operator:
             self.notify("type the operator's name first", severity="error")
-            self.query_one("#operator", Input).focus()
+            self.form.field("operator").focus()
+            return None
+        return operator
+
+    def start_collection(self, resume_path: Any) -> None:
+        """Start a new session (resume_path None) or offer to continue the one at
+        resume_path (read first, then asked, then opened)."""
+        operator = self.ready_to_collect()
+        if operator is None:
+            return
+        self.busy = True
+        if resume_path is not None:
+            self.next_step(f"reading {Path(resume_path).name} ...")
+            self.check_resumable(Path(resume_path))
             return
         try:
             n = int(self.value("plan_poses") or 120)
         except ValueError:
             n = 0
-        if resume_path is None and not 31 < n <= 1000:
-            self.notify("Plan poses must be a number from 32 to 1000 (more poses than the 31 "
-                        "parameters)", severity="error")
+        if not MIN_PLAN_POSES <= n <= MAX_PLAN_POSES:
+            self.busy = False
+            self.notify(f"Plan poses must be a number from {MIN_PLAN_POSES} to "
+                        f"{MAX_PLAN_POSES} (more poses than the 31 parameters)",
+                        severity="error")
             return
-        self.busy = True
-        self.next_step("making the plan and opening the session ..." if resume_path is None
-                       else f"resuming {resume_path} ...")
-        self.open_session(n, operator, resume_path)
+        from station.tui.screens.preparing import PreparingScreen
+
+        self.preparing = PreparingScreen(f"Preparing a session of {n} poses",
+                                         clock=not self.app.state.options.frozen_clock)
+        self.app.push_screen(self.preparing, lambda _: self._open_failed())
+        self.next_step("making the plan (see the dialog) ...")
+        self.new_session(n, operator)
 
     def identity(self, operator: str) -> dict[str, Any]:
         """The session identity: the cell's ([identity], devices) with the form's entries."""
@@ -440,40 +374,88 @@ class SetupScreen(Screen):
                                   attended=self.attended)
 
     @work(thread=True, exclusive=True, group="setup", exit_on_error=False)
-    def open_session(self, n: int, operator: str, resume_path: Any) -> None:
-        from station.run.collection import CollectionRun, check_resume
+    def new_session(self, n: int, operator: str) -> None:
+        from station.run.collection import CollectionRun
         from station.run.plan import cell_plan
-        from station.tui.sessions import new_session_path, remember, state_dir
+        from station.tui.sessions import check_writable, new_session_path, remember, state_dir
 
-        app = self.app
-        state = app.state
+        app, state, dialog = self.app, self.app.state, self.preparing
         config = state.config
         try:
-            if resume_path is None:
-                _, plan = cell_plan(config, n, state.options.seed, compare_random=False)
-                stamp = dt.datetime.now().strftime("%Y%m%d-%H%M%S")
-                path = new_session_path(state.options.sessions_dir, config.name,
-                                        self.value("robot_serial"), stamp)
-                run = CollectionRun.new(path, self.session_config(), self.identity(operator),
-                                        plan, app.bench.devices)
-            else:
-                check = check_resume(resume_path, cell=config, sim=self.sim_request())
-                run = CollectionRun.resume(check, app.bench.devices, attended=self.attended)
-            run.subscribe(app.collect_events.post)
+            app.call_from_thread(dialog.begin, "the sessions folder can be written")
+            check_writable(state.options.sessions_dir)
+            _, plan = cell_plan(config, n, state.options.seed, compare_random=False,
+                                progress=lambda stage, text: app.call_from_thread(
+                                    dialog.plan_stage, stage, text))
+            stamp = dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+            path = new_session_path(state.options.sessions_dir, config.name,
+                                    self.value("robot_serial"), stamp)
+            app.call_from_thread(dialog.begin, f"opening {path.name}")
+            run = CollectionRun.new(path, self.session_config(), self.identity(operator),
+                                    plan, app.bench.devices)
             remember(state_dir(state.options.state_dir), run.path)
         except (StationError, Exception) as exc:
-            app.call_from_thread(app.notify, f"cannot start: {exc}", severity="error", timeout=10)
+            app.call_from_thread(dialog.failed, f"cannot start: {exc}")
+            app.call_from_thread(app.notify, f"cannot start: {exc}", severity="error",
+                                 timeout=10)
+            return
+        app.call_from_thread(self._run_opened, run, dialog)
+
+    @work(thread=True, exclusive=True, group="setup", exit_on_error=False)
+    def check_resumable(self, path: Path) -> None:
+        from station.run.collection import check_resume
+
+        try:
+            check = check_resume(path, cell=self.app.state.config, sim=self.sim_request())
+        except (StationError, Exception) as exc:
+            self.app.call_from_thread(self.app.notify, f"cannot resume: {exc}",
+                                      severity="error", timeout=10)
+            self.app.call_from_thread(self._open_failed)
+            return
+        self.app.call_from_thread(self._ask_resume, check)
+
+    def _ask_resume(self, check: Any) -> None:
+        from station.tui.screens.resume_confirm import ResumeConfirmScreen
+
+        def answered(yes: bool | None) -> None:
+            if yes:
+                self.next_step(f"resuming {check.path.name} ...")
+                self.resume_session(check)
+            else:
+                self.notify(f"{check.path.name} was left as it was", timeout=4)
+                self._open_failed()
+
+        self.app.push_screen(ResumeConfirmScreen(check, self.attended), answered)
+
+    @work(thread=True, exclusive=True, group="setup", exit_on_error=False)
+    def resume_session(self, check: Any) -> None:
+        from station.run.collection import CollectionRun
+        from station.tui.sessions import remember, state_dir
+
+        app = self.app
+        try:
+            run = CollectionRun.resume(check, app.bench.devices, attended=self.attended)
+            remember(state_dir(app.state.options.state_dir), run.path)
+        except (StationError, Exception) as exc:
+            app.call_from_thread(app.notify, f"cannot resume: {exc}", severity="error",
+                                 timeout=10)
             app.call_from_thread(self._open_failed)
             return
-        state.session_path = run.path
+        app.call_from_thread(self._run_opened, run, None)
+
+    def _run_opened(self, run: Any, dialog: Any) -> None:
+        app = self.app
+        run.subscribe(app.collect_events.post)
+        app.state.session_path = run.path
         app.run_ = run
-        app.call_from_thread(self._opened)
+        self.busy = False
+        self.preparing = None
+        if dialog is not None:
+            dialog.done()  # its callback is _open_failed's advice: harmless now
+        self.advise()
+        app.open_collection()
 
     def _open_failed(self) -> None:
         self.busy = False
+        self.preparing = None
         self.advise()
-
-    def _opened(self) -> None:
-        self.busy = False
-        self.advise()
-        self.app.open_collection()

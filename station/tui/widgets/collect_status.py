@@ -1,5 +1,16 @@
-"""The collection screen's status widgets: each draws itself from its reactive attributes
-(textual's `reactive`: setting one repaints the widget), so the screen only sets values."""
+"""The collection screen's panels, each drawing itself from its reactive attributes
+(textual's `reactive`: setting one repaints the widget; `watch_*` methods keep the parts
+that are widgets of their own, the bar, in step), so the screen only sets values.
+
+  ProgressPanel  pose k of the plan, stored / skipped / rejected, the bar and the time left
+  PosePanel      the pose worked on (plan numbering, 1-based; its plan index) and the
+                 target, actual and difference joints
+  CableLength    the live cable length, its spread and the phase mark
+  CollectLog     the run's log, one short line per stored, rejected or skipped pose
+
+Poses are numbered as the plan numbers them, from 1: on a resumed session the first pose
+collected is "pose 23 of 120", not "pose 1 of 98".
+"""
 
 from __future__ import annotations
 
@@ -7,8 +18,11 @@ import math
 from typing import Any
 
 import numpy as np
+from rich.markup import escape
+from textual.app import ComposeResult
+from textual.containers import Horizontal, Vertical
 from textual.reactive import reactive
-from textual.widgets import Static
+from textual.widgets import ProgressBar, RichLog, Static
 
 PHASE_MARKS = {
     "idle": ("dim", "○", "waiting"),
@@ -64,20 +78,20 @@ def as_tuple(values: Any) -> tuple[float, ...] | None:
 
 
 class PoseCounts(Static):
-    """'Pose k of n (mode)  stored a, skipped s, rejected attempts r'."""
+    """'Pose k of n (mode)  stored a, skipped s, rejected r'."""
 
-    k = reactive(0)
-    n = reactive(0)
+    pose = reactive(0)
+    total = reactive(0)
     attended = reactive(False)
-    accepted = reactive(0)
+    stored = reactive(0)
     skipped = reactive(0)
     rejected = reactive(0)
 
     def render(self) -> str:
-        k = min(self.k or 1, self.n or 1)
+        k = min(self.pose or 1, self.total or 1)
         mode = "attended" if self.attended else "unattended"
-        return (f"[b]Pose {k} of {self.n}[/b]  ({mode})   stored {self.accepted}, skipped "
-                f"{self.skipped}, rejected attempts {self.rejected}")
+        return (f"[b]Pose {k} of {self.total}[/b]  ({mode})   stored {self.stored}, "
+                f"skipped {self.skipped}, rejected attempts {self.rejected}")
 
 
 class TimeLeft(Static):
@@ -92,26 +106,111 @@ class TimeLeft(Static):
         return f"{format_duration(self.eta_s)} left"
 
 
-class PoseTitle(Static):
-    k = reactive(0)
-    n = reactive(0)
+class ProgressPanel(Vertical):
+    """The counts line, the bar (poses stored or skipped of the plan) and the time left."""
+
+    pose = reactive(0)
+    total = reactive(0)
+    attended = reactive(False)
+    stored = reactive(0)
+    skipped = reactive(0)
+    rejected = reactive(0)
+    eta_s: reactive[float | None] = reactive(None)
+    finished = reactive(False)
+
+    def compose(self) -> ComposeResult:
+        yield PoseCounts(id="progress-line")
+        with Horizontal(id="bar-row"):
+            yield ProgressBar(total=100, show_eta=False, id="bar")
+            yield TimeLeft(id="time-left")
+
+    def on_mount(self) -> None:
+        self._counts()
+        self._bar()
+
+    def _counts(self) -> None:
+        counts = self.query_one(PoseCounts)
+        counts.pose, counts.total, counts.attended = self.pose, self.total, self.attended
+        counts.stored, counts.skipped, counts.rejected = self.stored, self.skipped, self.rejected
+
+    def _bar(self) -> None:
+        self.query_one(ProgressBar).update(total=self.total or 1,
+                                           progress=self.stored + self.skipped)
+
+    def watch_pose(self) -> None:
+        self._counts()
+
+    def watch_attended(self) -> None:
+        self._counts()
+
+    def watch_rejected(self) -> None:
+        self._counts()
+
+    def watch_total(self) -> None:
+        self._counts()
+        self._bar()
+
+    def watch_stored(self) -> None:
+        self._counts()
+        self._bar()
+
+    def watch_skipped(self) -> None:
+        self._counts()
+        self._bar()
+
+    def watch_eta_s(self, value: float | None) -> None:
+        self.query_one(TimeLeft).eta_s = value
+
+    def watch_finished(self, value: bool) -> None:
+        self.query_one(TimeLeft).finished = value
+
+
+class PosePanel(Vertical):
+    """The pose worked on and its joints."""
+
+    pose = reactive(0)
+    total = reactive(0)
     plan_index: reactive[int | None] = reactive(None)
-    note = reactive("")  # e.g. "paused before pose 37"
-
-    def render(self) -> str:
-        if self.plan_index is None:
-            return "Current pose" + (f"  ({self.note})" if self.note else "")
-        # 1-based for people; the plan index (0-based) is what files and logs hold
-        return (f"Pose {self.k} of {self.n} (plan index {self.plan_index})"
-                + (f"  [b]{self.note}[/b]" if self.note else ""))
-
-
-class JointsView(Static):
+    note = reactive("")  # e.g. "paused before pose 38"
     target: reactive[tuple[float, ...] | None] = reactive(None)
     actual: reactive[tuple[float, ...] | None] = reactive(None)
 
-    def render(self) -> str:
-        return joints_table(self.target, self.actual)
+    def compose(self) -> ComposeResult:
+        yield Static(self.title_text(), id="pose-title", classes="section-title")
+        yield Static(joints_table(None, None), id="joints")
+
+    def title_text(self) -> str:
+        if self.plan_index is None:
+            return "Current pose" + (f"  ({self.note})" if self.note else "")
+        # the plan's numbering, 1-based; the plan index (0-based) is what files hold
+        return (f"Pose {self.pose} of {self.total} (plan index {self.plan_index})"
+                + (f"  [b]{escape(self.note)}[/b]" if self.note else ""))
+
+    def _title(self) -> None:
+        if self.is_mounted:
+            self.query_one("#pose-title", Static).update(self.title_text())
+
+    def _joints(self) -> None:
+        if self.is_mounted:
+            self.query_one("#joints", Static).update(joints_table(self.target, self.actual))
+
+    def watch_pose(self) -> None:
+        self._title()
+
+    def watch_total(self) -> None:
+        self._title()
+
+    def watch_plan_index(self) -> None:
+        self._title()
+
+    def watch_note(self) -> None:
+        self._title()
+
+    def watch_target(self) -> None:
+        self._joints()
+
+    def watch_actual(self) -> None:
+        self._joints()
 
 
 class CableLength(Static):
@@ -128,3 +227,26 @@ class CableLength(Static):
         length = "-" if self.length_mm is None else f"{self.length_mm:10.4f} mm"
         std = "" if self.std_mm is None else f"   std {self.std_mm:.4f} mm"
         return f"Cable length [b]{length}[/b]   [{style}]{mark} {words}[/{style}]{std}"
+
+
+class CollectLog(RichLog):
+    """The run's log: short lines, wrapped at the widget's own width (never cut: a RichLog
+    renders at `min_width` when that is wider than the widget, 78 by default)."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(wrap=True, markup=True, max_lines=500, min_width=20, **kwargs)
+
+    def say(self, text: str, style: str = "") -> None:
+        """A plain-text line (not markup), in `style` if given."""
+        body = escape(text)
+        self.write(f"[{style}]{body}[/{style}]" if style else body)
+
+    def stored(self, pose: int, record: Any) -> None:
+        self.write(f"[green]stored[/green] pose {pose}: {record.length_mm:.4f} mm, spread "
+                   f"{record.length_spread_mm:.4f} mm, {record.n_samples} samples")
+
+    def rejected(self, pose: int, attempt: int, why: str) -> None:
+        self.write(f"[yellow]rejected[/yellow] pose {pose}, attempt {attempt}: {escape(why)}")
+
+    def skipped(self, pose: int, reason: str) -> None:
+        self.write(f"[red]skipped[/red] pose {pose}: {escape(reason)}")
