@@ -181,3 +181,40 @@ def write_joint_targets(path: Path, joints_deg: np.ndarray, prefix: str = "val")
         tmp.unlink(missing_ok=True)
         raise StationError(f"{path}: cannot write ({exc.strerror or exc})") from None
     return path
+
+
+# -- onto the controller ------------------------------------------------------------------------
+
+LOAD_MODES = ("MANR", "MANF")  # the controller's manual modes: a person holds the pendant
+CONTROLLER_DIR = "$HOME"
+
+
+def program_load_refusal(rws: Any) -> str:
+    """Why Compensated.mod may not be loaded onto the controller now ("" when it may): the
+    station changes a robot's program only in manual mode, with RAPID stopped."""
+    mode = rws.operation_mode()
+    if mode not in LOAD_MODES:
+        return (f"the controller is in {mode}: switch it to manual (MANR) on the FlexPendant "
+                "to load the module")
+    if rws.rapid_running():
+        return "RAPID is running: stop the program to load the module"
+    return ""
+
+
+def load_program_module(rws: Any, module: Path, task: str = "T_ROB1") -> str:
+    """Upload `module` to the controller's $HOME and load it into `task` (replacing a
+    module of the same name); where it went. StationError when the controller refuses."""
+    from drivers.errors import DeviceError
+
+    refusal = program_load_refusal(rws)
+    if refusal:
+        raise StationError(refusal)
+    remote = f"{CONTROLLER_DIR}/{module.name}"
+    try:
+        rws.upload_file(remote, Path(module).read_bytes())
+        rws.load_module(remote, task, replace=True)
+    except OSError as exc:
+        raise StationError(f"{module}: cannot read ({exc.strerror or exc})") from None
+    except DeviceError as exc:
+        raise StationError(f"the controller refused {module.name}: {exc}") from None
+    return f"{task} ({remote})"

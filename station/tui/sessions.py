@@ -59,6 +59,13 @@ class SessionInfo:
     operator: str = ""
     robot_serial: str = ""
     error: str = ""
+    purpose: str = "calibration"  # or "validation", "check": measured a calibration
+
+    @property
+    def for_identification(self) -> bool:
+        """A calibration session (a validation or check session measured a calibration:
+        it is not identified)."""
+        return self.purpose == "calibration"
 
     @property
     def status(self) -> str:
@@ -73,7 +80,8 @@ class SessionInfo:
         if not self.ok:
             return f"{self.path.name}: {self.error}"
         when = f"  {self.created[:16].replace('T', ' ')}" if created else ""
-        return (f"{self.path.name}  {self.n_poses}/{self.n_plan} poses  {self.status}"
+        kind = "" if self.for_identification else f"{self.purpose}, "
+        return (f"{self.path.name}  {self.n_poses}/{self.n_plan} poses  {kind}{self.status}"
                 f"{when}  {self.operator}")
 
 
@@ -87,7 +95,8 @@ def session_info(path: Path) -> SessionInfo:
         return SessionInfo(path, False, error=str(exc).removeprefix(f"{path}: "))
     return SessionInfo(path, True, s.complete, s.n_poses, int(s.plan_joints_deg.shape[0]),
                        s.created, str(s.identity.get("operator") or ""),
-                       str((s.identity.get("robot") or {}).get("serial") or ""))
+                       str((s.identity.get("robot") or {}).get("serial") or ""),
+                       purpose=str((s.config or {}).get("purpose") or "calibration"))
 
 
 def _recent_file(directory: Path) -> Path:
@@ -117,10 +126,13 @@ def remember(directory: Path, path: Path) -> None:
 
 
 def recent_sessions(sessions_dir: Path, directory: Path) -> list[Path]:
-    """Existing session files: the sessions directory and recent.json, newest first."""
+    """Existing session files: the sessions directory (and its checks/ folder) and
+    recent.json, newest first."""
     found: dict[str, Path] = {}
-    if sessions_dir.is_dir():
-        for p in sessions_dir.iterdir():
+    for folder in (sessions_dir, sessions_dir / "checks"):  # the drift checks' sessions
+        if not folder.is_dir():
+            continue
+        for p in folder.iterdir():
             if is_session_path(p) and p.is_file() and not p.name.startswith("."):
                 found[str(p.resolve())] = p
     for p in remembered(directory):

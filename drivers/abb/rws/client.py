@@ -115,6 +115,36 @@ class RwsClient:
         """Stop RAPID execution."""
         self._transport.call(self._dialect.stop())
 
+    # --- the program ------------------------------------------------------------------
+    def upload_file(self, remote_path: str, data: bytes) -> None:
+        """Write `data` to the controller's file `remote_path` (e.g. `$HOME/X.mod`)."""
+        self._transport.call(self._dialect.upload(remote_path, data))
+        log.debug("RWS uploaded %d bytes to %s", len(data), remote_path)
+
+    def load_module(self, remote_path: str, task: str = "T_ROB1", *, replace: bool = True
+                    ) -> None:
+        """Load the RAPID module file `remote_path` into `task` (replacing a module of the
+        same name). RW6 takes edit mastership for it, RW7 implicitly."""
+        if self._dialect.rw == 6:
+            self._transport.call(self._dialect.mastership("request"))
+            try:
+                self._transport.call(self._dialect.load_module(task, remote_path, replace))
+            finally:
+                self._transport.call(self._dialect.mastership("release"))
+        else:
+            self._transport.call(self._dialect.load_module(task, remote_path, replace))
+        log.info("RWS loaded %s into %s", remote_path, task)
+
+    def modules(self, task: str = "T_ROB1") -> list[str]:
+        """The names of the modules loaded in `task`."""
+        doc = self._transport.call(self._dialect.modules(task))
+        try:
+            states = self._dialect.states(doc)
+        except (KeyError, TypeError, IndexError):
+            raise ProtocolError(f"RWS at {self.url}: unexpected reply listing the modules of "
+                                f"{task}") from None
+        return [str(s.get("name", "")) for s in states if isinstance(s, dict) and s.get("name")]
+
     # --- lifetime --------------------------------------------------------------------
     def close(self, *, logout: bool = True) -> None:
         """Log out (frees the controller's session slot) and close the connection;

@@ -37,12 +37,13 @@ STOP_FORM = {"stopmode": "stop", "usetsp": "normal"}
 
 @dataclass(frozen=True)
 class Request:
-    """One RWS call: method, path, query parameters and form body."""
+    """One RWS call: method, path, query parameters and form body (or a file's bytes)."""
 
     method: str
     path: str
     params: dict[str, str]
     form: dict[str, str] | None = None
+    body: bytes | None = None  # a file to upload (fileservice), sent as text/plain
 
 
 class Dialect:
@@ -60,6 +61,9 @@ class Dialect:
 
     def form_content_type(self) -> str:
         raise NotImplementedError
+
+    def file_content_type(self) -> str:
+        return "text/plain"
 
     def query(self, params: dict[str, str]) -> dict[str, str]:
         return dict(params)
@@ -111,6 +115,21 @@ class Dialect:
     def logout(self) -> Request:
         return Request("GET", "/logout", {})
 
+    # --- the program: files and modules ---------------------------------------------
+    def upload(self, remote_path: str, data: bytes) -> Request:
+        """Write a file on the controller (fileservice; e.g. `$HOME/Compensated.mod`)."""
+        return Request("PUT", f"/fileservice/{file_path(remote_path)}", {}, body=data)
+
+    def load_module(self, task: str, remote_path: str, replace: bool = True) -> Request:
+        raise NotImplementedError
+
+    def modules(self, task: str) -> Request:
+        raise NotImplementedError
+
+    def mastership(self, action: str) -> Request:
+        """Request or release edit mastership (RWS 1.0 needs it to load a module)."""
+        raise NotImplementedError
+
 
 class Rws1(Dialect):
     """RWS 1.0, RobotWare 6."""
@@ -150,6 +169,17 @@ class Rws1(Dialect):
     def stop(self) -> Request:
         return Request("POST", "/rw/rapid/execution", {"action": "stop"}, dict(STOP_FORM))
 
+    def load_module(self, task: str, remote_path: str, replace: bool = True) -> Request:
+        return Request("POST", f"/rw/rapid/tasks/{rapid_name(task, 'task')}",
+                       {"action": "loadmod"},
+                       {"modulepath": remote_path, "replace": "true" if replace else "false"})
+
+    def modules(self, task: str) -> Request:
+        return Request("GET", "/rw/rapid/modules", {"task": rapid_name(task, "task")})
+
+    def mastership(self, action: str) -> Request:
+        return Request("POST", "/rw/mastership", {"action": action})
+
 
 class Rws2(Dialect):
     """RWS 2.0, RobotWare 7."""
@@ -166,6 +196,9 @@ class Rws2(Dialect):
 
     def form_content_type(self) -> str:
         return "application/x-www-form-urlencoded;v=2.0"
+
+    def file_content_type(self) -> str:
+        return "text/plain;v=2.0"
 
     def states(self, doc: Any) -> list[dict[str, Any]]:
         return list(doc["state"])
@@ -191,6 +224,18 @@ class Rws2(Dialect):
         )
 
 
+    def load_module(self, task: str, remote_path: str, replace: bool = True) -> Request:
+        return Request("POST", f"/rw/rapid/tasks/{rapid_name(task, 'task')}/loadmod",
+                       {"mastership": "implicit"},
+                       {"modulepath": remote_path, "replace": "true" if replace else "false"})
+
+    def modules(self, task: str) -> Request:
+        return Request("GET", f"/rw/rapid/tasks/{rapid_name(task, 'task')}/modules", {})
+
+    def mastership(self, action: str) -> Request:
+        return Request("POST", f"/rw/mastership/edit/{action}", {})
+
+
 DIALECTS: dict[int, Dialect] = {6: Rws1(), 7: Rws2()}
 
 
@@ -202,12 +247,28 @@ def dialect_for(rw: int) -> Dialect:
         raise RwsUsageError(f"RobotWare version must be 6 or 7, got {rw!r}") from None
 
 
+def rapid_name(part: str, label: str) -> str:
+    """`part`, checked to be a RAPID identifier (RwsUsageError naming `label` if not)."""
+    if not part or not part.replace("_", "a").isalnum() or not part[0].isalpha():
+        raise RwsUsageError(f"RAPID {label} must be a RAPID identifier, got {part!r}")
+    return part
+
+
 def symbol_path(task: str, module: str, name: str) -> str:
     """`RAPID/<task>/<module>/<name>`, each part URL-quoted and checked to be a RAPID name."""
     for label, part in (("task", task), ("module", module), ("name", name)):
-        if not part or not part.replace("_", "a").isalnum() or not part[0].isalpha():
-            raise RwsUsageError(f"RAPID {label} must be a RAPID identifier, got {part!r}")
+        rapid_name(part, label)
     return "RAPID/" + "/".join(quote(p, safe="") for p in (task, module, name))
+
+
+def file_path(remote_path: str) -> str:
+    """A controller file path for fileservice (`$HOME/x.mod`): an environment variable
+    or a plain relative path of plain names, no `..`, each part URL-quoted."""
+    parts = remote_path.split("/")
+    if not parts or any(p in ("", ".", "..") for p in parts) or "\\" in remote_path:
+        raise RwsUsageError(f"controller file path must be like $HOME/NAME.mod, got "
+                            f"{remote_path!r}")
+    return "/".join(quote(p, safe="$") for p in parts)
 
 
 def _find_status(doc: Any) -> dict[str, Any] | None:

@@ -52,6 +52,7 @@ from drivers.abb.robot_state import RobotState, as_state
 from drivers.abb.rws import rapid_values as rv
 from drivers.abb.rws.dialect import START_FORM, dialect_for
 from drivers.abb.rws.digest import REALM, DigestServer
+from drivers.abb.rws.fake_program import ProgramRefused, ProgramStore
 from drivers.abb.tls import TlsFiles, make_tls_files, server_context
 
 log = logging.getLogger("drivers.abb.rws.fake")
@@ -86,8 +87,9 @@ class _HttpError(Exception):
         self.status, self.msg, self.code = status, msg, code
 
 
-class FakeController:
-    """An RWS controller on 127.0.0.1; see the module docstring."""
+class FakeController(ProgramStore):
+    """An RWS controller on 127.0.0.1; see the module docstring (its files and modules:
+    `drivers.abb.rws.fake_program`)."""
 
     def __init__(
         self,
@@ -130,6 +132,7 @@ class FakeController:
         self._vars: dict[tuple[str, str, str], list[str]] = {}
         for name, (dattyp, value) in rapid.DECLARATIONS.items():
             self._vars[(task, module, name)] = [dattyp, value]
+        self.init_program(task, module)
 
         self._server: ThreadingHTTPServer | None = None
         self._threads: list[threading.Thread] = []
@@ -345,7 +348,8 @@ class FakeController:
     def handle(self, h: _Handler) -> None:
         """Answer one HTTP request (called by the server's handler threads)."""
         length = int(h.headers.get("Content-Length") or 0)
-        body = h.rfile.read(length).decode("utf-8", "replace") if length else ""
+        raw = h.rfile.read(length) if length else b""
+        body = raw.decode("utf-8", "replace")
         split = urlsplit(h.path)
         params = {k: v[-1] for k, v in parse_qs(split.query, keep_blank_values=True).items()}
         form = {k: v[-1] for k, v in parse_qs(body, keep_blank_values=True).items()}
@@ -364,9 +368,17 @@ class FakeController:
             if session is None:
                 return
             self._check_headers(h, params)
-            status, doc = self._route(h.command, path, params, form, session)
+            program = self.route_program(h.command, path, params,
+                                         form if h.command == "POST" else {}, raw, session)
+            status, doc = program if program is not None else self._route(
+                h.command, path, params, form, session)
         except _HttpError as err:
             self._send_error(h, err, cookies)
+            return
+        except ProgramRefused as refused:
+            code = {"busy": CODE_BUSY, "not_found": CODE_NOT_FOUND, "bad_value": CODE_BAD_VALUE,
+                    "no_mastership": CODE_NO_MASTERSHIP}[refused.kind]
+            self._send_error(h, _HttpError(refused.status, refused.message, code), cookies)
             return
         except Exception as exc:  # a bug in the fake or in state_fn: a 500, not a hang
             log.exception("fake RWS failed on %s %s", h.command, path)

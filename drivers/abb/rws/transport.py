@@ -147,6 +147,9 @@ class Transport:
         if req.form is not None:
             headers["Content-Type"] = self.dialect.form_content_type()
             content = urlencode(req.form).encode("ascii")
+        elif req.body is not None:
+            headers["Content-Type"] = self.dialect.file_content_type()
+            content = req.body
         attempts = self.retries_503 + 1
         for attempt in range(1, attempts + 1):
             started = time.perf_counter()

@@ -1,9 +1,15 @@
 """Certificate: write certificate.pdf and certificate.json for the session and the
-calibration just identified (the pipeline's certify step, `station.run.pipeline.certify`,
-which reruns the identification to prove it reproduces, records the certificate in the
-registry and adds the validation screen's run of this calibration), and show where they
-went. A
-certificate already in the folder is replaced only after the operator says yes.
+calibration just identified, and show the verdict with every rule it rests on.
+
+The run layer's certify step (`station.run.certify.certify`) reruns the identification
+to prove it reproduces, takes the validation screen's run of this calibration as the
+validation section, renders the PDF and records the certificate in the history; its
+stages are shown as they pass. The verdict (PASS / FAIL / INCOMPLETE,
+`station.certificate.verdict`) is shown rule by rule, each with its figure and, for a rule
+that does not hold, what to do about it (an INCOMPLETE certificate says that the
+validation is missing and that `v` runs it). `o` opens the PDF with the system viewer
+where there is one. A certificate already in the folder is replaced only after the
+operator says yes.
 """
 
 from __future__ import annotations
@@ -17,23 +23,62 @@ from rich.markup import escape
 from textual import work
 from textual.app import ComposeResult
 from textual.binding import Binding
-from textual.containers import Vertical
-from textual.screen import Screen
-from textual.widgets import Footer, Header, ProgressBar, Static
+from textual.containers import VerticalScroll
+from textual.widgets import Footer, Header, Static
 
 from station.errors import StationError
+from station.tui.screens.step_screen import STEP_BINDINGS, StepScreen
+from station.tui.widgets.next_step import NextStep
+from station.tui.widgets.notice_line import NoticeLine
+from station.tui.widgets.stage_list import StageList
+
+# What to do about a rule that does not hold (held False), or cannot be judged (None).
+ADVICE = {
+    "identity": "enter what is missing on Setup (operator, serial numbers) and collect "
+                "again: the session records who and what was calibrated",
+    "parameters": "check the cell file's geometry (anchor, hook, cable zero) and the robot "
+                  "model, then collect again; see the Parameters tab",
+    "cv_rmse": "look for bad poses on the Residuals tab, check the cable, the hook and "
+               "the fixture, then collect again (more poses help)",
+    "validation": "the compensated error at fresh poses is above the limit: check the "
+                  "set-up, identify again and validate again",
+}
+NO_VALIDATION = "press v to validate the calibration on fresh poses, then w again"
 
 
 def certificate_dir(session_path: Path) -> Path:
     return session_path.with_name(session_path.stem + ".certificate")
 
 
-class CertificateScreen(Screen):
+def rule_lines(acceptance: dict[str, Any]) -> list[str]:
+    """The verdict's rules as markup lines: outcome, the rule's figure, and what to do."""
+    from station.certificate.verdict import outcome_text
+
+    lines = []
+    for rule in acceptance.get("rules") or []:
+        outcome = outcome_text(rule)
+        colour = "green" if rule["held"] is True else "red" if rule["held"] is False \
+            and rule["id"] != "identity" else "yellow"
+        lines.append(f"[{colour}]{'✔' if rule['held'] is True else '✖'} {outcome:<8}[/{colour}]"
+                     f" [b]{escape(rule['id'])}[/b]: {escape(rule['detail'])}")
+        if rule["held"] is not True:
+            todo = NO_VALIDATION if rule["id"] == "validation" and rule["held"] is None \
+                else ADVICE.get(rule["id"], "")
+            if todo:
+                lines.append(f"    [yellow]→[/yellow] {escape(todo)}")
+    return lines
+
+
+class CertificateScreen(StepScreen):
     """See the module docstring."""
 
     TITLE = "Certificate"
+    STEP = "certify"
     BINDINGS = [
-        Binding("w", "write", "Write certificate"),
+        Binding("w", "write", "Write"),
+        Binding("o", "open_pdf", "Open PDF"),
+        *STEP_BINDINGS,
+        Binding("h", "history", "History"),
         Binding("escape", "back", "Back"),
     ]
 
@@ -44,17 +89,29 @@ class CertificateScreen(Screen):
 
     def compose(self) -> ComposeResult:
         yield Header(icon="")
-        with Vertical(id="cert-body"):
+        yield self.steps_line()
+        with VerticalScroll(id="cert-body"):
             yield Static("", id="cert-what")
-            yield ProgressBar(total=None, show_eta=False, show_percentage=False, id="cert-bar")
+            yield StageList(clock=not self.app.state.options.frozen_clock, id="cert-stages")
             yield Static("", id="cert-result")
-            yield Static("", id="next-step", classes="next-step")
+        yield NextStep(id="next-step")
+        yield NoticeLine(id="notice")
         yield Footer()
 
     def on_mount(self) -> None:
         state = self.app.state
         if self.out_dir is None and state.session_path is not None:
             self.out_dir = certificate_dir(state.session_path)
+        self.query_one("#cert-what", Static).update("\n".join(self.what_lines()))
+        if state.certificate is not None:
+            self.show(state.certificate)
+        else:
+            self.next_step("press w to write the certificate (PDF and JSON)"
+                           + ("" if state.validation is not None else
+                              "; without a validation its verdict is INCOMPLETE (v first)"))
+
+    def what_lines(self) -> list[str]:
+        state = self.app.state
         cal = state.calibration
         folder = state.session_path.parent if state.session_path is not None else Path(".")
         session_name = state.session_path.name if state.session_path else "-"
@@ -68,17 +125,23 @@ class CertificateScreen(Screen):
                 f"             {cal.method}, model {cal.model}, {cal.n_poses} poses, "
                 f"cross-validated RMSE {cv.get('rmse_mm', float('nan')):.4f} mm",
             ]
-        lines.append(f"[b]Writes to[/b]    {escape(self.out_dir.name if self.out_dir else '-')}/")
-        self.query_one("#cert-what", Static).update("\n".join(lines))
-        self.query_one("#cert-bar", ProgressBar).display = False
-        if state.certificate is not None:
-            self.show(state.certificate)
+        if state.validation is not None:
+            v = state.validation
+            lines.append(f"[b]Validation[/b]   {v['n_poses']} fresh poses, compensated "
+                         f"{v['compensated']['rmse_mm']:.4f} mm RMSE "
+                         f"({escape(Path(state.validation_path or '-').name)})")
         else:
-            self.next_step("press w to write the certificate (PDF and JSON)")
+            lines.append("[b]Validation[/b]   [yellow]none yet[/yellow]: the verdict cannot be "
+                         "PASS without one (v validates)")
+        lines.append(f"[b]Writes to[/b]    {escape(self.out_dir.name if self.out_dir else '-')}/"
+                     ": certificate.pdf, certificate.json, calibration.json; recorded in the "
+                     "history")
+        return lines
 
     def next_step(self, text: str) -> None:
-        self.query_one("#next-step", Static).update(f"[b]Next:[/b] {text}")
+        self.query_one(NextStep).text = text
 
+    # -- writing -----------------------------------------------------------------------------
     def action_write(self) -> None:
         state = self.app.state
         if self.writing:
@@ -106,9 +169,10 @@ class CertificateScreen(Screen):
     def _start_writing(self, *, overwrite: bool) -> None:
         state = self.app.state
         self.writing = True
-        self.query_one("#cert-bar", ProgressBar).display = True
-        self.next_step("writing: checking that the calibration reproduces from the session, "
-                       "then rendering the PDF ...")
+        self.query_one(StageList).reset()
+        self.query_one("#cert-result", Static).update("")
+        self.next_step("writing the certificate (its stages above) ...")
+        self.refresh_bindings()
         self.write(state.session_path, state.calibration, state.identify_settings, self.out_dir,
                    overwrite)
 
@@ -116,39 +180,44 @@ class CertificateScreen(Screen):
     def write(self, session_path: Path, cal: Any, settings: Any, out_dir: Path,
               overwrite: bool = False) -> None:
         from station.run.certify import certify, registry_location, validation_session_for
-        from station.tui.screens.validate import validation_paths
 
+        app, state = self.app, self.app.state
         started = time.monotonic()
-        state = self.app.state
         when = dt.datetime(2026, 1, 1, tzinfo=dt.UTC) if state.options.frozen_clock else None
+        stages = self.query_one(StageList)
         try:
             registry = None if state.config is None else registry_location(None, state.config)
-            # the validation screen's run of this calibration, when there was one
-            validation = validation_session_for(state.calibration_path,
-                                                *validation_paths(session_path))
+            validation = None
+            if state.validation_path is not None:  # this calibration's validation run
+                validation = validation_session_for(
+                    state.calibration_path, state.validation_path,
+                    Path(state.validation["session_path"]))
             issued = certify(session_path, cal, settings, out_dir, issued=when,
                              registry=registry, validation_session=validation,
-                             overwrite=overwrite)
+                             overwrite=overwrite,
+                             progress=lambda text: app.call_from_thread(stages.begin, text))
         except (StationError, Exception) as exc:
-            self.app.call_from_thread(self._failed, str(exc))
+            app.call_from_thread(self._failed, str(exc))
             return
-        self.app.state.certificate = issued
-        self.app.call_from_thread(self._done, issued, time.monotonic() - started)
+        app.call_from_thread(self._done, issued, time.monotonic() - started)
 
     def _failed(self, message: str) -> None:
         self.writing = False
-        self.query_one("#cert-bar", ProgressBar).display = False
+        self.query_one(StageList).finish()
         self.query_one("#cert-result", Static).update(
             f"[red]the certificate was not written[/red]: {escape(message)}")
         self.notify(f"certificate not written: {message}", severity="error", timeout=12)
         self.next_step("fix the problem above and press w again")
+        self.refresh_bindings()
 
     def _done(self, issued: Any, elapsed_s: float) -> None:
         self.writing = False
-        self.query_one("#cert-bar", ProgressBar).display = False
+        self.query_one(StageList).finish()
+        self.app.state.certificate = issued
         self.show(issued)
         self.notify(f"{issued.pdf_path.parent.name}/{issued.pdf_path.name}",
                     title="Certificate written", timeout=4)
+        self.refresh_steps()
 
     def show(self, issued: Any) -> None:
         cert = issued.certificate
@@ -162,13 +231,49 @@ class CertificateScreen(Screen):
             f"[b]Verdict[/b]      [b][{colour}]{verdict}[/{colour}][/b]  "
             + (f"cross-validated RMSE {value:.4f} mm, limit {threshold:.4f} mm"
                if value is not None and threshold is not None else ""),
-            f"[b]Written to[/b]   {escape(str(issued.pdf_path.parent))}/",
-            f"             {escape(issued.pdf_path.name)}  (the certificate to print or send)",
-            f"             {escape(issued.json_path.name)}  (the same, machine-readable)",
+            *rule_lines(acc),
+            f"[b]PDF[/b]          {escape(str(issued.pdf_path))}  (o opens it)",
+            f"[b]JSON[/b]         {escape(issued.json_path.name)}  (the same, machine-readable)",
         ]
+        if getattr(issued, "registry_shown", ""):
+            lines.append(f"[b]History[/b]      {escape(issued.registry_shown)}  (h shows it)")
         self.query_one("#cert-result", Static).update("\n".join(lines))
-        self.next_step("print or send the PDF. station verify checks the JSON against the "
-                       "session. Ctrl+Q quits")
+        if verdict == "PASS":
+            self.next_step("print or send the PDF; k compensates the robot's targets, h shows "
+                           "the robot's history")
+        elif acc.get("failed") == [] and acc.get("incomplete") == ["validation"]:
+            self.next_step("the certificate is INCOMPLETE: validation is missing. Press v to "
+                           "validate on fresh poses, then w to write it again")
+        else:
+            self.next_step(f"the verdict is {verdict}: see what to do under each rule")
+
+    # -- keys --------------------------------------------------------------------------------
+    def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
+        if self.writing and action in ("write", "step", "back", "history"):
+            return False
+        if action == "open_pdf":
+            return self.app.state.certificate is not None
+        return super().check_action(action, parameters)
+
+    def action_open_pdf(self) -> None:
+        issued = self.app.state.certificate
+        if issued is not None:
+            self.open_pdf(issued.pdf_path)
+
+    @work(thread=True, exclusive=True, group="viewer", exit_on_error=False)
+    def open_pdf(self, path: Path) -> None:
+        from station.tui.viewer import open_with_viewer
+
+        try:
+            viewer = open_with_viewer(path)
+        except StationError as exc:
+            self.app.call_from_thread(self.notify, str(exc), severity="warning", timeout=10)
+            return
+        self.app.call_from_thread(self.notify, f"{viewer} {path.name}", title="Opened",
+                                  timeout=4)
+
+    def action_history(self) -> None:
+        self.app.open_history()
 
     def action_back(self) -> None:
         self.app.pop_screen()

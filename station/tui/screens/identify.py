@@ -1,10 +1,14 @@
-"""Identification: choose the method and the model, run `calibrate` in a worker, see the
-figures before and after, the cross-validation, a residual plot per pose and the
-parameter table with sigma and identifiability.
+"""Identification: choose the method and the model, run the identify step
+(`station.run.identify.identify_session`) in a worker, see the figures before and after,
+the cross-validation, a residual plot per pose and the parameter table with sigma and
+identifiability; then the job's next steps (validate, certify, compensate: their keys in
+the footer, their state in the steps line).
 
 The calibration JSON is written next to the session (`<session>.calibration.json`), as
-`station identify --out` writes it. `calibrate` reports no progress of its own, so the
-screen shows what it is doing and for how long, not a percentage.
+`station identify --out` writes it. The fit tells its stages as they start (the fit, the
+outlier screening, each cross-validation fold), so the bar shows how far it is. A
+validation or check session is not identified: it measured a calibration, it does not
+make one.
 """
 
 from __future__ import annotations
@@ -18,8 +22,7 @@ from rich.markup import escape
 from textual import work
 from textual.app import ComposeResult
 from textual.binding import Binding
-from textual.containers import Horizontal, Vertical
-from textual.screen import Screen
+from textual.containers import Horizontal, Vertical, VerticalScroll
 from textual.widgets import (
     DataTable,
     Footer,
@@ -34,6 +37,8 @@ from textual.widgets import (
 
 from station.errors import StationError
 from station.model.report import outlier_treatment
+from station.tui.screens.step_screen import STEP_BINDINGS, StepScreen
+from station.tui.widgets.notice_line import NoticeLine
 from station.tui.widgets.residual_bars import ResidualBars, nice_scale
 
 
@@ -118,21 +123,24 @@ def robustness_lines(cal: Any) -> list[str]:
     return lines
 
 
-class IdentifyScreen(Screen):
+class IdentifyScreen(StepScreen):
     """See the module docstring."""
 
     TITLE = "Identification"
+    STEP = "identify"
     BINDINGS = [
         Binding("r", "run", "Run"),
-        Binding("c", "certificate", "Certificate"),
-        Binding("v", "validate", "Validate", show=False),  # the footer is full at 80 columns
-        Binding("1", "tab('figures')", "Figures"),
-        Binding("2", "tab('residuals')", "Residuals"),
-        Binding("3", "tab('parameters')", "Params"),
+        *STEP_BINDINGS,
+        # the tabs' titles show their keys: the footer keeps its room for the steps
+        Binding("1", "tab('figures')", "Figures", show=False),
+        Binding("2", "tab('residuals')", "Residuals", show=False),
+        Binding("3", "tab('parameters')", "Params", show=False),
         # on the parameter table only (check_action): it has the focus there, so Up/Down
         # move its cursor and PgDn/PgUp page it
         Binding("pagedown", "page(1)", "Rows", key_display="↓/PgDn", priority=True),
+        Binding("pagedown", "more(1)", "More", key_display="PgDn", priority=True),
         Binding("pageup", "page(-1)", "Page up", show=False, priority=True),
+        Binding("pageup", "more(-1)", "Back up", show=False, priority=True),
         Binding("escape", "back", "Back"),
     ]
 
@@ -145,12 +153,14 @@ class IdentifyScreen(Screen):
         self.has_cartesian = True
         self.n_poses = 0
         self.geometry: Any = None  # station.run.geometry.IdentificationGeometry of the last run
+        self.refused = ""  # why this session is not identified ("" when it can be)
 
     def compose(self) -> ComposeResult:
         from station.identify import DEFAULT_METHOD, METHODS
         from station.model.measurement import MODELS
 
         yield Header(icon="")
+        yield self.steps_line()
         with Vertical(id="identify-body"):
             yield Static("", id="id-session")
             with Horizontal(id="id-options"):
@@ -160,19 +170,20 @@ class IdentifyScreen(Screen):
                 yield Label("  Model ", classes="inline-label")
                 yield Select([(m, m) for m in MODELS], value="cartesian", allow_blank=False,
                              compact=True, id="model")
-            with Horizontal(id="id-progress"):
-                yield ProgressBar(total=None, show_eta=False, show_percentage=False, id="id-bar")
-                yield Static("", id="id-status")
+                yield Label("  Enter opens, Tab moves", classes="inline-label")
+            yield ProgressBar(total=1.0, show_eta=False, id="id-bar")
+            yield Static("", id="id-status")
             with TabbedContent(initial="figures", id="id-tabs"):
-                with TabPane("Figures", id="figures"):
+                with TabPane("1 Figures", id="figures"), VerticalScroll(id="figures-body"):
                     yield DataTable(id="metrics", cursor_type="none", zebra_stripes=True)
                     yield Static("", id="id-summary")
-                with TabPane("Residuals", id="residuals"):
+                with TabPane("2 Residuals", id="residuals"):
                     yield ResidualBars("before (nominal)", id="res-before", bar_style="#d9822b")
                     yield ResidualBars("after", id="res-after", bar_style="#4f8fdc")
-                with TabPane("Parameters", id="parameters"):
+                with TabPane("3 Parameters", id="parameters"):
                     yield DataTable(id="params", zebra_stripes=True, cursor_type="row")
                     yield Static("", id="param-reason")
+        yield NoticeLine(id="notice")
         yield Footer()
 
     def on_mount(self) -> None:
@@ -190,8 +201,8 @@ class IdentifyScreen(Screen):
         if state.calibration is not None and state.session_path == self.session_path:
             self.show(state.calibration)
             name = state.calibration_path.name if state.calibration_path else "-"
-            self.set_status(f"the calibration in {escape(name)}; r runs it again, c goes on "
-                            "to the certificate")
+            self.set_status(f"the calibration in {escape(name)}; r runs it again. "
+                            + self.next_words())
         self.load_session_info()
 
     @work(thread=True, exclusive=True, group="identify-info", exit_on_error=False)
@@ -204,10 +215,12 @@ class IdentifyScreen(Screen):
         except StationError as exc:
             self.app.call_from_thread(self.notify, str(exc), severity="error", timeout=10)
             return
+        purpose = str((s.config or {}).get("purpose") or "calibration")
         self.app.call_from_thread(self._session_info, s.n_poses, s.plan_joints_deg.shape[0],
-                                  s.complete, data.cartesian_mm is not None)
+                                  s.complete, data.cartesian_mm is not None, purpose)
 
-    def _session_info(self, n: int, n_plan: int, complete: bool, has_cartesian: bool) -> None:
+    def _session_info(self, n: int, n_plan: int, complete: bool, has_cartesian: bool,
+                      purpose: str = "calibration") -> None:
         self.n_poses = n
         self.has_cartesian = has_cartesian
         if not has_cartesian:
@@ -216,6 +229,11 @@ class IdentifyScreen(Screen):
         self.query_one("#id-session", Static).update(
             f"Session [b]{escape(self.session_path.name)}[/b]: {n} of {n_plan} poses, {state}"
             + ("" if has_cartesian else "; no controller positions (joints model only)"))
+        if purpose != "calibration":
+            self.refused = (f"this is a {purpose} session: it measured a calibration, it is "
+                            "not identified (pick a calibration session: Setup, F3)")
+            self.set_status(f"[yellow]{escape(self.refused)}[/yellow]")
+            return
         if self.autorun:
             self.autorun = False
             self.action_run()
@@ -227,6 +245,9 @@ class IdentifyScreen(Screen):
     def action_run(self) -> None:
         if self.running:
             return
+        if self.refused:
+            self.notify(self.refused, severity="warning")
+            return
         method = str(self.query_one("#method", Select).value)
         model = str(self.query_one("#model", Select).value)
         if model == "cartesian" and not self.has_cartesian:
@@ -236,10 +257,15 @@ class IdentifyScreen(Screen):
         self.running = True
         self.started = time.monotonic()
         bar = self.query_one("#id-bar", ProgressBar)
+        bar.update(total=1.0, progress=0.0)
         bar.display = True
         self.set_status(f"identifying with {method}, model {model} (fit, then 10-fold "
                         "cross-validation) ...")
         self.identify(method, model)
+
+    def _progress(self, text: str, fraction: float) -> None:
+        self.query_one("#id-bar", ProgressBar).update(progress=fraction)
+        self.set_status(f"identifying: {escape(text)} ...")
 
     @work(thread=True, exclusive=True, group="identify", exit_on_error=False)
     def identify(self, method: str, model: str) -> None:
@@ -248,16 +274,15 @@ class IdentifyScreen(Screen):
         app = self.app
         out = calibration_path(self.session_path)
         try:  # with the geometry the session's cell records (station.run.geometry)
-            identified = identify_session(self.session_path, method=method, model=model,
-                                          cv_folds=10, seed=0, out=out)
+            identified = identify_session(
+                self.session_path, method=method, model=model, cv_folds=10, seed=0, out=out,
+                progress=lambda text, fraction: app.call_from_thread(self._progress, text,
+                                                                     fraction))
         except (StationError, Exception) as exc:
             app.call_from_thread(self._failed, str(exc))
             return
         self.geometry = identified.geometry
-        app.state.calibration = identified.calibration
-        app.state.calibration_path = out
-        app.state.identify_settings = identified.settings
-        app.call_from_thread(self._done, identified.calibration, out)
+        app.call_from_thread(self._done, identified, out)
 
     def _failed(self, message: str) -> None:
         self.running = False
@@ -265,16 +290,21 @@ class IdentifyScreen(Screen):
         self.set_status(f"[red]identification failed[/red]: {escape(message)}")
         self.notify(f"identification failed: {message}", severity="error", timeout=10)
 
-    def _done(self, cal: Any, out: Path) -> None:
+    def _done(self, identified: Any, out: Path) -> None:
         self.running = False
+        self.app.state.new_calibration(identified.calibration, out, identified.settings)
         self.query_one("#id-bar", ProgressBar).display = False
         elapsed = time.monotonic() - self.started
-        self.show(cal)
+        self.show(identified.calibration)
         took = "" if self.app.state.options.frozen_clock else f" in {elapsed:.1f} s"
-        self.set_status(f"done{took}; wrote "
-                        f"{escape(out.name)}. Press v to validate it on fresh poses, c for "
-                        "the certificate")
+        self.set_status(f"done{took}; wrote {escape(out.name)}. " + self.next_words())
+        self.query_one("#figures-body", VerticalScroll).scroll_home(animate=False)
         self.notify(out.name, title="Calibration written", timeout=4)
+        self.refresh_steps()
+
+    def next_words(self) -> str:
+        """What the job offers next, with its keys (markup)."""
+        return "Next: [b]v[/b] validate, [b]c[/b] certify, [b]k[/b] compensate"
 
     # -- showing -----------------------------------------------------------------------------
     def show(self, cal: Any) -> None:
@@ -332,9 +362,23 @@ class IdentifyScreen(Screen):
         active = self.query_one(TabbedContent).active
         if action == "page":
             return active == "parameters"
-        if action == "tab":  # the keys of the other tabs only (the footer is full at 80)
-            return parameters[0] != active
-        return True
+        if action == "more":  # the figures' summary scrolls when it is longer than the room
+            return active == "figures"
+        return super().check_action(action, parameters)
+
+    def action_step(self, name: str) -> None:
+        if self.running:
+            self.notify("the identification is running: wait for it to finish",
+                        severity="warning")
+            return
+        super().action_step(name)
+
+    def action_more(self, pages: int) -> None:
+        body = self.query_one("#figures-body", VerticalScroll)
+        if pages > 0:
+            body.scroll_page_down(animate=False)
+        else:
+            body.scroll_page_up(animate=False)
 
     def action_page(self, pages: int) -> None:
         table = self.query_one("#params", DataTable)
@@ -356,18 +400,6 @@ class IdentifyScreen(Screen):
         text = f"[b]{escape(names[k])}[/b]: " + (escape(reason) if reason else
                                                  "identified from the data")
         self.query_one("#param-reason", Static).update(text)
-
-    def action_certificate(self) -> None:
-        if self.app.state.calibration is None or self.running:
-            self.notify("identify first (r)", severity="warning")
-            return
-        self.app.open_certificate()
-
-    def action_validate(self) -> None:
-        if self.app.state.calibration is None or self.running:
-            self.notify("identify first (r)", severity="warning")
-            return
-        self.app.open_validation()
 
     def action_back(self) -> None:
         self.app.pop_screen()

@@ -1,12 +1,15 @@
 """Sessions: pick an interrupted session to resume, or a finished one to identify.
 
-Two ways to find it: the recent-sessions list (the sessions directory and the sessions
+Two ways to find it: the recent-sessions lists (the sessions directory and the sessions
 opened before, newest first, each with its pose count and status) and a file picker
 showing directories and .h5 files, starting in the sessions folder; `u` (or Backspace)
 goes up a folder and `~` to the home folder, so a recording or a USB stick anywhere can
-be opened. Enter on an incomplete session resumes its collection
-(the devices must be connected on the setup screen); on a complete one it opens the
-identification. `i` identifies the selected session whatever its state.
+be opened. Calibration sessions and the sessions that measured a calibration
+(validations, drift checks) are listed apart, and only calibration sessions are offered
+for identification. Enter on an incomplete calibration session resumes its collection
+(the devices must be connected on the setup screen; it asks first); on a complete one it
+opens the identification. `i` identifies the selected calibration session whatever its
+state.
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ from textual.widgets import DirectoryTree, Footer, Header, OptionList, Static
 from textual.widgets.option_list import Option
 
 from station.session.schema import SESSION_SUFFIXES
+from station.tui.widgets.notice_line import NoticeLine
 
 
 class SessionTree(DirectoryTree):
@@ -59,12 +63,16 @@ class ResumeScreen(Screen):
         root = self.root or (o.sessions_dir if o.sessions_dir.is_dir() else Path.cwd())
         yield Header(icon="")
         with Vertical(id="resume-body"):
-            yield Static("Recent sessions  [dim](Enter or o opens: an incomplete session "
-                         "resumes, a complete one is identified)[/dim]", classes="section-title")
+            yield Static("Calibration sessions  [dim](Enter or o: an incomplete one resumes, "
+                         "a complete one is identified)[/dim]", classes="section-title")
             yield OptionList(id="recent")
+            yield Static("Validation and check sessions  [dim](they measured a calibration: "
+                         "not for identification)[/dim]", classes="section-title")
+            yield OptionList(id="measured")
             yield Static(self._files_title(root), id="files-title", classes="section-title")
             yield SessionTree(root, id="files")
             yield Static("", id="selected")
+        yield NoticeLine(id="notice")
         yield Footer()
 
     @staticmethod
@@ -97,15 +105,22 @@ class ResumeScreen(Screen):
         self.app.call_from_thread(self._recent, infos)
 
     def _recent(self, infos: list) -> None:
-        recent = self.query_one("#recent", OptionList)
-        recent.clear_options()
         self.infos = {str(i.path): i for i in infos}
-        if not infos:
-            recent.add_option(Option("no sessions yet: use the file picker below", disabled=True))
-            return
         created = not self.app.state.options.frozen_clock
-        recent.add_options([Option(escape(i.line(created)), id=str(i.path)) for i in infos])
-        recent.highlighted = 0
+        for list_id, wanted, empty in (
+                ("#recent", True, "no calibration session yet: use the file picker below"),
+                ("#measured", False, "none")):
+            shown = self.query_one(list_id, OptionList)
+            shown.clear_options()
+            chosen = [i for i in infos if (not i.ok or i.for_identification) == wanted]
+            if not chosen:
+                shown.add_option(Option(empty, disabled=True))
+                continue
+            shown.add_options([Option(escape(i.line(created)), id=str(i.path))
+                               for i in chosen])
+            shown.highlighted = 0
+        if any(not i.ok or i.for_identification for i in infos):
+            self.query_one("#recent", OptionList).focus()
 
     def on_option_list_option_highlighted(self, event: OptionList.OptionHighlighted) -> None:
         if event.option.id:
@@ -150,13 +165,17 @@ class ResumeScreen(Screen):
         if not info.ok:
             self.notify(f"{info.path.name}: {info.error}", severity="error", timeout=10)
             return
+        if not info.for_identification:
+            self.notify(f"{info.path.name} is a {info.purpose} session: it measured a "
+                        "calibration and is not identified; pick a calibration session",
+                        severity="warning", timeout=8)
+            return
         if info.n_poses == 0 and (identify or info.complete):
             self.notify(f"{info.path.name} has no poses to identify", severity="error")
             return
         app = self.app
         if identify or info.complete:
-            app.state.calibration = None
-            app.state.certificate = None
+            app.state.new_calibration(None, None, None)
             app.pop_screen()
             app.open_identification(info.path)
             return

@@ -13,11 +13,18 @@ from textual.screen import Screen
 
 from station.tui.widgets.job_steps import JobSteps
 
-STEP_BINDINGS = [
-    Binding("v", "step('validate')", "Validate"),
-    Binding("c", "step('certify')", "Certify"),
-    Binding("k", "step('compensate')", "Compensate"),
-]
+
+def step_bindings(*, priority: bool = False) -> list[Binding]:
+    """The step keys; priority True on a screen whose only text field takes digits (the
+    keys then act while it has the focus)."""
+    return [
+        Binding("v", "step('validate')", "Validate", priority=priority),
+        Binding("c", "step('certify')", "Certify", priority=priority),
+        Binding("k", "step('compensate')", "Compensate", priority=priority),
+    ]
+
+
+STEP_BINDINGS = step_bindings()
 
 
 class StepScreen(Screen):

@@ -1,33 +1,49 @@
 """Validation after identification: fresh poses, compensated and uncompensated, measured.
 
-The operator types the number of fresh poses and starts (F5 or Enter); the screen runs
-`station.validate.evaluation` on the devices the setup connected (the robot moves unattended,
-StationMove): the calibration is checked (robot model and serial), the poses chosen, both
-passes collected into `<session>.validation.h5` with the collection's procedure, and the
-figures written to `<session>.validation.json`. Progress is pose k of N; the result is the
-before/after table (and, on the virtual cell, the true 3D error).
+Needs the calibration and the robot (the devices the setup connected; the robot moves
+unattended, StationMove); gives `<session>.validation.json`, which the certificate takes
+as its validation section. The operator types the number of fresh poses and starts (F5
+or Enter); the screen runs the run layer's validation (`station.run.validate`: the
+calibration checked against the cell's robot, the poses chosen inside its envelope, both
+passes collected into `<session>.validation.h5` with the collection's procedure, the
+figures written). Progress is pose k of N; `x` stops the run (paused while asked). The
+result is the before/after table (and, on the virtual cell, the true 3D error).
 """
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
 from rich.markup import escape
-from textual import work
+from textual import on, work
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
-from textual.screen import Screen
 from textual.widgets import DataTable, Footer, Header, Input, Label, ProgressBar, Static
 
+from station.collect.events import DeviceFailed, Progress, Rejected, Skipped
 from station.errors import StationError
+from station.tui.screens.step_screen import StepScreen, step_bindings
+from station.tui.widgets.next_step import NextStep
+from station.tui.widgets.notice_line import NoticeLine
 
 
-def validation_paths(session_path: Path) -> tuple[Path, Path]:
-    """(V.json, V.h5) next to the calibration session."""
-    stem = session_path.stem + ".validation"
+def validation_paths(session_path: Path, number: int = 1) -> tuple[Path, Path]:
+    """(V.json, V.h5) next to the calibration session: <session>.validation.json, then
+    <session>.validation-2.json ... for later runs."""
+    stem = session_path.stem + ".validation" + ("" if number == 1 else f"-{number}")
     return session_path.with_name(stem + ".json"), session_path.with_name(stem + ".h5")
+
+
+def free_validation_paths(session_path: Path) -> tuple[Path, Path]:
+    """The first (V.json, V.h5) pair beside the session neither of which exists: a new
+    validation never replaces an earlier one (of this calibration or the one before)."""
+    number = 1
+    while any(p.exists() for p in validation_paths(session_path, number)):
+        number += 1
+    return validation_paths(session_path, number)
 
 
 def result_rows(doc: dict[str, Any]) -> list[tuple[str, ...]]:
@@ -40,12 +56,50 @@ def result_rows(doc: dict[str, Any]) -> list[tuple[str, ...]]:
     return rows
 
 
-class ValidationScreen(Screen):
+def summary_lines(doc: dict[str, Any]) -> list[str]:
+    """What the table's figures mean, and the virtual cell's true error (plain text)."""
+    lines = [f"{doc['n_poses']} fresh poses: measured minus expected cable length, mm"]
+    truth = doc.get("truth_3d_mm")
+    if truth:
+        lines.append(f"virtual cell, true 3D hook error: uncompensated "
+                     f"{truth['uncompensated']['rmse_mm']:.4f} mm, compensated "
+                     f"{truth['compensated']['rmse_mm']:.4f} mm RMSE")
+    lines.append("orientation comes from the kinematic model: a single cable does not "
+                 "measure it")
+    return lines
+
+
+def earlier_validation(calibration_path: Path | None, session_path: Path
+                       ) -> tuple[dict[str, Any], Path] | None:
+    """(V.json's content, its path) of the newest validation beside the session that
+    validated this very calibration (the same digest), else None."""
+    from station.run.certify import validation_session_for
+
+    number, found = 1, None
+    while True:
+        out_json, session = validation_paths(session_path, number)
+        if not out_json.exists() and not session.exists():
+            break
+        if validation_session_for(calibration_path, out_json, session) is not None:
+            found = out_json
+        number += 1
+    if found is None:
+        return None
+    try:
+        return json.loads(found.read_text(encoding="utf-8")), found
+    except (OSError, ValueError):
+        return None
+
+
+class ValidationScreen(StepScreen):
     """See the module docstring."""
 
     TITLE = "Validation"
+    STEP = "validate"
     BINDINGS = [
         Binding("f5", "run", "Run"),  # the pose-count field has the focus: no letter keys
+        Binding("x", "stop", "Stop", priority=True),
+        *step_bindings(priority=True),  # the one field takes digits only
         Binding("escape", "back", "Back"),
     ]
 
@@ -58,16 +112,18 @@ class ValidationScreen(Screen):
 
     def compose(self) -> ComposeResult:
         yield Header(icon="")
+        yield self.steps_line()
         with Vertical(id="validate-body"):
             yield Static("", id="val-calibration")
             with Horizontal(id="val-options"):
                 yield Label("Fresh poses ", classes="inline-label")
-                yield Input("30", id="val-n", restrict=r"[0-9]*", max_length=4)
-            with Horizontal(id="val-progress"):
-                yield ProgressBar(total=1, show_eta=False, id="val-bar")
-                yield Static("", id="val-status")
+                yield Input("30", id="val-n", restrict=r"[0-9]*", max_length=4, compact=True)
+            yield ProgressBar(total=1, show_eta=False, id="val-bar")
+            yield Static("", id="val-status")
             yield DataTable(id="val-table", cursor_type="none", zebra_stripes=True)
             yield Static("", id="val-summary")
+        yield NextStep(id="next-step")
+        yield NoticeLine(id="notice")
         yield Footer()
 
     def on_mount(self) -> None:
@@ -77,15 +133,45 @@ class ValidationScreen(Screen):
         self.query_one("#val-bar", ProgressBar).display = False
         name = state.calibration_path.name if state.calibration_path else "-"
         self.query_one("#val-calibration", Static).update(
-            f"Calibration [b]{escape(name)}[/b]: the robot moves to fresh poses inside its "
-            "envelope, first to the compensated joints, then to the uncompensated ones")
-        self.set_status("F5 or Enter starts the validation run (the robot moves unattended)")
+            f"Calibration [b]{escape(name)}[/b]. [b]Needs[/b] the robot: it moves to fresh "
+            "poses inside the calibration's envelope, first to the compensated joints, then "
+            "to the uncompensated ones. [b]Gives[/b] the error at those poses, the "
+            "certificate's validation section.")
+        if state.validation is not None:
+            self.show_result(state.validation)
+            self.next_step("this calibration is validated: c writes its certificate (F5 "
+                           "runs the validation again)")
+        else:
+            self.set_status("F5 or Enter starts the validation run (the robot moves unattended)")
+            self.next_step("type the number of fresh poses, then F5")
+            if state.session_path is not None:
+                self.look_for_earlier()
 
-    def on_input_submitted(self, event: Input.Submitted) -> None:
+    @work(thread=True, exclusive=True, group="validate-earlier", exit_on_error=False)
+    def look_for_earlier(self) -> None:
+        state = self.app.state
+        found = earlier_validation(state.calibration_path, state.session_path)
+        if found is not None:
+            self.app.call_from_thread(self._earlier, *found)
+
+    def _earlier(self, doc: dict[str, Any], path: Path) -> None:
+        state = self.app.state
+        state.validation, state.validation_path = doc, path
+        self.show_result(doc)
+        self.set_status("this calibration was validated before (its V.json is beside the "
+                        "session)")
+        self.next_step("c writes the certificate with this validation")
+        self.refresh_steps()
+
+    @on(Input.Submitted, "#val-n")
+    def submitted(self) -> None:
         self.action_run()
 
     def set_status(self, text: str) -> None:
         self.query_one("#val-status", Static).update(text)
+
+    def next_step(self, text: str) -> None:
+        self.query_one(NextStep).text = text
 
     # -- running -----------------------------------------------------------------------------
     def action_run(self) -> None:
@@ -95,13 +181,9 @@ class ValidationScreen(Screen):
         if state.calibration_path is None or state.session_path is None:
             self.notify("identify first", severity="warning")
             return
-        bench = app.bench
-        if bench is None or (bench.devices.mover or bench.devices.rapid_mover) is None:
+        if not app.robot_ready:
             self.notify("the validation moves the robot: connect the devices in setup, with "
                         "RAPID running (StationMove)", severity="error", timeout=8)
-            return
-        if app.collecting:
-            self.notify("a collection is running", severity="error")
             return
         text = self.query_one("#val-n", Input).value or "0"
         n = int(text)
@@ -110,12 +192,18 @@ class ValidationScreen(Screen):
             return
         self.running = True
         self.set_status(f"choosing {n} fresh poses and compensating them ...")
+        self.next_step("the robot will move: keep clear of the cell (x stops)")
+        self.refresh_bindings()
         self.validate(n)
 
     @work(thread=True, exclusive=True, group="validate", exit_on_error=False)
     def validate(self, n: int) -> None:
-        from station.config.session import SessionConfig
-        from station.run.collection import CollectionRun, SimRequest, sim_run
+        from station.run.collection import (
+            CollectionRun,
+            SimRequest,
+            new_session_config,
+            sim_run,
+        )
         from station.run.devices import cell_identity
         from station.run.validate import (
             ValidationRequest,
@@ -126,7 +214,7 @@ class ValidationScreen(Screen):
 
         app, state = self.app, self.app.state
         config = state.config
-        out_json, session_path = validation_paths(state.session_path)
+        out_json, session_path = free_validation_paths(state.session_path)
         try:
             check_outputs(out_json, session_path)
             sim = None
@@ -140,16 +228,11 @@ class ValidationScreen(Screen):
             identity = cell_identity(config, config.register_map(), controller_url=config.rws.url)
             if state.operator:
                 identity["operator"] = state.operator
-            session_config = SessionConfig(cell=config, sim=sim, mode="unattended",
-                                           purpose="validation", source=prepared.plan.to_json())
-            devices = app.bench.devices
-            attended_mover = devices.mover
-            devices.mover = devices.mover or devices.rapid_mover  # the validation moves it
-            try:
-                run = CollectionRun.new(session_path, session_config, identity,
-                                        prepared.plan.joints_deg(), devices)
-            finally:
-                devices.mover = attended_mover
+            session_config = new_session_config(config, sim, attended=False,
+                                                purpose="validation",
+                                                source=prepared.plan.to_json())
+            run = CollectionRun.new(session_path, session_config, identity,
+                                    prepared.plan.joints_deg(), app.bench.devices)
         except (StationError, Exception) as exc:
             app.call_from_thread(self._failed, str(exc))
             return
@@ -165,6 +248,7 @@ class ValidationScreen(Screen):
                 run.close(complete=summary is not None and not summary.stopped)
             if summary.stopped:
                 raise StationError(f"the validation stopped: {summary.stop_reason}")
+            app.call_from_thread(self.set_status, "evaluating the two passes ...")
             truth = None if state.cell is None else state.cell.truth
             doc = finish_validation(prepared, session_path, out_json, sim=sim, truth=truth)
         except (StationError, Exception) as exc:
@@ -181,40 +265,70 @@ class ValidationScreen(Screen):
         self.set_status(escape(text))
 
     def _event(self, event: Any) -> None:
-        if event.kind == "progress":
-            done = event.payload.done
-            self.query_one("#val-bar", ProgressBar).update(progress=done)
-            self.set_status(f"pose {done} of {self.total}")
-        elif event.kind in ("rejected", "skipped", "device_error"):
-            self.notify(f"{event.kind}: {event.message}", severity="warning", timeout=5)
+        payload = event.payload
+        if isinstance(payload, Progress):
+            self.query_one("#val-bar", ProgressBar).update(progress=payload.done)
+            self.set_status(f"pose {payload.done} of {self.total}: the robot moves "
+                            "unattended")
+        elif isinstance(payload, Rejected | Skipped | DeviceFailed):
+            self.notify(f"{event.kind.value}: {event.message}", severity="warning", timeout=5)
 
     def _failed(self, message: str) -> None:
         self.running = False
+        self.query_one("#val-bar", ProgressBar).display = False
         self.set_status(f"[red]validation failed[/red]: {escape(message)}")
         self.notify(f"validation failed: {message}", severity="error", timeout=10)
+        self.next_step("fix what the message says, then F5 again (Esc: back)")
+        self.refresh_bindings()
 
     def _done(self, doc: dict[str, Any], out_json: Path) -> None:
         self.running = False
+        self.query_one("#val-bar", ProgressBar).display = False
+        state = self.app.state
+        state.validation, state.validation_path = doc, out_json
+        self.show_result(doc)
+        self.set_status(f"done; wrote {escape(out_json.name)}")
+        self.notify(out_json.name, title="Validation written", timeout=4)
+        self.next_step("c writes the certificate with this validation, k compensates targets")
+        self.refresh_steps()
+
+    def show_result(self, doc: dict[str, Any]) -> None:
         self.doc = doc
         table = self.query_one("#val-table", DataTable)
         table.clear()
         for row in result_rows(doc):
             table.add_row(*row)
-        lines = [f"{doc['n_poses']} fresh poses: measured minus expected cable length, mm"]
-        truth = doc.get("truth_3d_mm")
-        if truth:
-            lines.append(
-                f"virtual cell, true 3D hook error: uncompensated "
-                f"{truth['uncompensated']['rmse_mm']:.4f} mm, compensated "
-                f"{truth['compensated']['rmse_mm']:.4f} mm RMSE")
-        lines.append("orientation comes from the kinematic model: a single cable does not "
-                     "measure it")
-        self.query_one("#val-summary", Static).update("\n".join(lines))
-        self.set_status(f"done; wrote {escape(out_json.name)}")
-        self.notify(out_json.name, title="Validation written", timeout=4)
+        self.query_one("#val-summary", Static).update(escape("\n".join(summary_lines(doc))))
+
+    # -- keys --------------------------------------------------------------------------------
+    def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
+        if action == "stop":
+            return self.running
+        if self.running and action in ("run", "step", "back"):
+            return False  # the robot moves: only x (stop) and Ctrl+Q until it is done
+        return super().check_action(action, parameters)
+
+    def action_stop(self) -> None:
+        run = self.run_
+        if run is None:
+            return
+        from station.tui.screens.confirm import ConfirmScreen
+
+        run.collector.pause()
+
+        def answered(yes: bool | None) -> None:
+            if yes:
+                run.stop()
+                self.set_status("stopping after the current pose ...")
+            else:
+                run.collector.resume()
+
+        self.app.push_screen(ConfirmScreen(
+            "Stop the validation?", "It is paused while you decide. Its session stays "
+            "incomplete and gives no figures; run it again later."), answered)
 
     def action_back(self) -> None:
         if self.running:
-            self.notify("the validation is running", severity="warning")
+            self.notify("the validation is running (x stops it)", severity="warning")
             return
         self.app.pop_screen()

@@ -251,3 +251,25 @@ def test_rw7_fake_insists_on_rws2_headers_and_mastership(rw7: FakeController) ->
 def test_wrong_dialect_is_named(rw7: FakeController) -> None:
     with pytest.raises(rws.RwsAuthError, match="speaks RWS 2.0"):
         rws.connect(rw7.url, rw=6, verify_tls=False)
+
+
+MODULE = "MODULE Compensated\n  CONST jointtarget jt_home := [[0,0,0,0,30,0],[9E9,9E9,9E9,9E9,9E9,9E9]];\nENDMODULE\n"
+
+
+def test_a_module_is_uploaded_and_loaded_with_mastership(fake: FakeController) -> None:
+    """fileservice PUT, then loadmod (RW6 under explicit edit mastership, RW7 implicit);
+    refused while RAPID runs and for a file the controller does not have."""
+    with _connect(fake) as robot:
+        robot.upload_file("$HOME/Compensated.mod", MODULE.encode())
+        assert fake.files["$HOME/Compensated.mod"] == MODULE.encode()
+        with pytest.raises(rws.RwsHttpError, match="task is executing"):
+            robot.load_module("$HOME/Compensated.mod")
+        fake.set_rapid_running(False)
+        with pytest.raises(rws.RwsHttpError, match="no file"):
+            robot.load_module("$HOME/Other.mod")
+        robot.load_module("$HOME/Compensated.mod")
+        assert robot.modules() == ["StationMove", "Compensated"]
+        robot.load_module("$HOME/Compensated.mod")  # replaced, not loaded twice
+        assert robot.modules() == ["StationMove", "Compensated"]
+        with pytest.raises(rws.RwsUsageError, match="file path"):
+            robot.upload_file("$HOME/../etc/passwd", b"x")
