@@ -161,3 +161,15 @@ def check_writable(directory: Path) -> None:
         raise StationError(f"{directory}: the sessions folder cannot be written "
                            f"({exc.strerror or exc}); choose another with --sessions-dir"
                            ) from None
+
+
+def beside_session(path: Path | None, session_path: Path | None) -> str:
+    """A file beside the session named by what follows the session's name
+    ("the session's .validation.json"), so that a long session name is not repeated."""
+    if path is None:
+        return "-"
+    name = Path(path).name
+    stem = session_path.stem if session_path is not None else ""
+    if stem and name.startswith(stem) and len(name) > len(stem):
+        return f"the session's {name[len(stem):]}"
+    return name

@@ -19,7 +19,9 @@ import time
 from pathlib import Path
 from typing import Any
 
+from rich.console import Group
 from rich.markup import escape
+from rich.text import Text
 from textual import work
 from textual.app import ComposeResult
 from textual.binding import Binding
@@ -28,6 +30,8 @@ from textual.widgets import Footer, Header, Static
 
 from station.errors import StationError
 from station.tui.screens.step_screen import STEP_BINDINGS, StepScreen
+from station.tui.sessions import beside_session
+from station.tui.widgets.hanging import hanging
 from station.tui.widgets.next_step import NextStep
 from station.tui.widgets.notice_line import NoticeLine
 from station.tui.widgets.stage_list import StageList
@@ -48,6 +52,24 @@ NO_VALIDATION = "press v to validate the calibration on fresh poses, then w agai
 
 def certificate_dir(session_path: Path) -> Path:
     return session_path.with_name(session_path.stem + ".certificate")
+
+
+LABEL_WIDTH = 13  # "Calibration  ": the values' column
+
+
+def labelled(lines: list[str]) -> Any:
+    """Label-and-value lines (markup) with the values' continuation lines under the
+    values; a rule's advice (indented by 4) wraps under itself."""
+    blocks = []
+    for line in lines:
+        plain = Text.from_markup(line).plain
+        if plain.startswith("    "):  # a rule's advice
+            blocks.append(hanging(line, 6))
+        elif plain[:1] in ("✔", "✖"):  # a rule: under its words, past the outcome
+            blocks.append(hanging(line, 11))
+        else:
+            blocks.append(hanging(line, LABEL_WIDTH))
+    return Group(*blocks)
 
 
 def rule_lines(acceptance: dict[str, Any]) -> list[str]:
@@ -102,7 +124,7 @@ class CertificateScreen(StepScreen):
         state = self.app.state
         if self.out_dir is None and state.session_path is not None:
             self.out_dir = certificate_dir(state.session_path)
-        self.query_one("#cert-what", Static).update("\n".join(self.what_lines()))
+        self.query_one("#cert-what", Static).update(labelled(self.what_lines()))
         if state.certificate is not None:
             self.show(state.certificate)
         else:
@@ -111,31 +133,28 @@ class CertificateScreen(StepScreen):
                               "; without a validation its verdict is INCOMPLETE (v first)"))
 
     def what_lines(self) -> list[str]:
+        """What the certificate is made of (the files are the session's, by suffix)."""
         state = self.app.state
         cal = state.calibration
         folder = state.session_path.parent if state.session_path is not None else Path(".")
         session_name = state.session_path.name if state.session_path else "-"
-        lines = [f"[b]Folder[/b]       {escape(str(folder))}/",
-                 f"[b]Session[/b]      {escape(session_name)}"]
+        lines = [f"[b]Session[/b]      {escape(session_name)}",
+                 f"{'':13}in {escape(str(folder))}/"]
         if cal is not None:
             cv = cal.metrics.get("cv") or {}
-            name = state.calibration_path.name if state.calibration_path else "-"
-            lines += [
-                f"[b]Calibration[/b]  {escape(name)}",
-                f"             {cal.method}, model {cal.model}, {cal.n_poses} poses, "
-                f"cross-validated RMSE {cv.get('rmse_mm', float('nan')):.4f} mm",
-            ]
+            lines.append(f"[b]Calibration[/b]  {cal.method}, model {cal.model}, {cal.n_poses} "
+                         f"poses, cross-validated RMSE {cv.get('rmse_mm', float('nan')):.4f} "
+                         "mm (the session's .calibration.json)")
         if state.validation is not None:
             v = state.validation
             lines.append(f"[b]Validation[/b]   {v['n_poses']} fresh poses, compensated "
                          f"{v['compensated']['rmse_mm']:.4f} mm RMSE "
-                         f"({escape(Path(state.validation_path or '-').name)})")
+                         f"({escape(beside_session(state.validation_path, state.session_path))})")
         else:
             lines.append("[b]Validation[/b]   [yellow]none yet[/yellow]: the verdict cannot be "
                          "PASS without one (v validates)")
-        lines.append(f"[b]Writes to[/b]    {escape(self.out_dir.name if self.out_dir else '-')}/"
-                     ": certificate.pdf, certificate.json, calibration.json; recorded in the "
-                     "history")
+        lines.append("[b]Writes to[/b]    the session's .certificate/: certificate.pdf, "
+                     "certificate.json, calibration.json; recorded in the history")
         return lines
 
     def next_step(self, text: str) -> None:
@@ -170,6 +189,8 @@ class CertificateScreen(StepScreen):
         state = self.app.state
         self.writing = True
         self.query_one(StageList).reset()
+        self.query_one(StageList).display = True
+        self.query_one("#cert-what", Static).display = True
         self.query_one("#cert-result", Static).update("")
         self.next_step("writing the certificate (its stages above) ...")
         self.refresh_bindings()
@@ -215,8 +236,8 @@ class CertificateScreen(StepScreen):
         self.query_one(StageList).finish()
         self.app.state.certificate = issued
         self.show(issued)
-        self.notify(f"{issued.pdf_path.parent.name}/{issued.pdf_path.name}",
-                    title="Certificate written", timeout=4)
+        if not self.app.state.options.frozen_clock:
+            self.notify(f"written in {elapsed_s:.1f} s", title="Certificate", timeout=4)
         self.refresh_steps()
 
     def show(self, issued: Any) -> None:
@@ -232,12 +253,18 @@ class CertificateScreen(StepScreen):
             + (f"cross-validated RMSE {value:.4f} mm, limit {threshold:.4f} mm"
                if value is not None and threshold is not None else ""),
             *rule_lines(acc),
-            f"[b]PDF[/b]          {escape(str(issued.pdf_path))}  (o opens it)",
-            f"[b]JSON[/b]         {escape(issued.json_path.name)}  (the same, machine-readable)",
+            f"[b]Written to[/b]   "
+            f"{escape(beside_session(issued.pdf_path.parent, self.app.state.session_path))}"
+            f"/: {escape(issued.pdf_path.name)} (o opens it), {escape(issued.json_path.name)} "
+            "(the same, machine-readable)",
         ]
         if getattr(issued, "registry_shown", ""):
             lines.append(f"[b]History[/b]      {escape(issued.registry_shown)}  (h shows it)")
-        self.query_one("#cert-result", Static).update("\n".join(lines))
+        self.query_one("#cert-result", Static).update(labelled(lines))
+        # the verdict is what the operator reads now: what went in and the stages make room
+        self.query_one("#cert-what", Static).display = False
+        self.query_one(StageList).display = False
+        self.query_one("#cert-body", VerticalScroll).scroll_home(animate=False)
         if verdict == "PASS":
             self.next_step("print or send the PDF; k compensates the robot's targets, h shows "
                            "the robot's history")

@@ -30,6 +30,7 @@ from textual.widgets import DataTable, Footer, Header, Input, Label, Select, Sta
 
 from station.errors import StationError
 from station.tui.screens.step_screen import STEP_BINDINGS, StepScreen
+from station.tui.sessions import beside_session
 from station.tui.widgets.next_step import NextStep
 from station.tui.widgets.notice_line import NoticeLine
 
@@ -79,11 +80,11 @@ class CompensationScreen(StepScreen):
     TITLE = "Compensation"
     STEP = "compensate"
     BINDINGS = [
-        Binding("t", "edit('targets-path')", "Targets file"),
+        Binding("t", "edit('targets-path')", "Targets"),
         Binding("f", "edit('tool-frame')", "Tool frame", show=False),
         Binding("p", "preview", "Preview"),
         Binding("w", "write", "Write"),
-        Binding("l", "load", "Load (RWS)"),
+        Binding("l", "load", "Load"),
         *STEP_BINDINGS,
         Binding("escape", "back", "Back"),
     ]
@@ -102,7 +103,8 @@ class CompensationScreen(StepScreen):
             yield Static("", id="comp-what")
             with Horizontal(classes="comp-row"):
                 yield Label("Targets ", classes="inline-label")
-                yield Select(SOURCE_CHOICES, value="file", allow_blank=False, compact=True,
+                yield Select(SOURCE_CHOICES, allow_blank=False, compact=True,
+                             value="validation" if self.app.state.validation else "file",
                              id="targets-from")
                 yield Input(placeholder="TARGETS.csv path (t edits)", compact=True,
                             id="targets-path")
@@ -123,16 +125,15 @@ class CompensationScreen(StepScreen):
         state = self.app.state
         table = self.query_one("#comp-table", DataTable)
         table.add_columns("target", "flange mm", "max dq deg", "envelope", "status")
-        name = state.calibration_path.name if state.calibration_path else "-"
+        name = beside_session(state.calibration_path, state.session_path)
         self.query_one("#comp-what", Static).update(
-            f"Calibration [b]{escape(name)}[/b]. [b]Needs[/b] targets: a TARGETS.csv "
+            f"Calibration: {escape(name)}. [b]Needs[/b] targets: a TARGETS.csv "
             "(q1..q6, or x,y,z,qw..qz,cf1,cf4,cf6,cfx) or the validation poses. "
-            f"[b]Gives[/b] compensated.csv and Compensated.mod in "
-            f"{escape(compensation_dir(state.session_path).name)}/.")
+            "[b]Gives[/b] compensated.csv and Compensated.mod (RAPID) in "
+            f"{escape(beside_session(compensation_dir(state.session_path), state.session_path))}"
+            "/; l loads the module onto the controller in manual mode.")
         self.query_one("#tool-frame", Input).display = False
-        if state.validation is not None:
-            self.query_one("#targets-from", Select).value = "validation"
-        else:
+        if state.validation is None:
             self.next_step("press t and type the path of a TARGETS.csv (Enter previews); "
                            "validate first (v) to use the validation poses")
         self.query_one("#targets-path", Input).display = state.validation is None
@@ -149,6 +150,8 @@ class CompensationScreen(StepScreen):
     # -- the fields --------------------------------------------------------------------------
     @on(Select.Changed, "#targets-from")
     def source_changed(self, event: Select.Changed) -> None:
+        if not event.select.has_focus_within:  # set by the screen itself, not chosen
+            return
         from_file = event.value == "file"
         self.query_one("#targets-path", Input).display = from_file
         if not from_file and self.app.state.validation is None:
@@ -161,6 +164,8 @@ class CompensationScreen(StepScreen):
 
     @on(Select.Changed, "#tool")
     def tool_changed(self, event: Select.Changed) -> None:
+        if not event.select.has_focus_within:
+            return
         frame = event.value == "frame"
         self.query_one("#tool-frame", Input).display = frame
         if frame and not self.query_one("#tool-frame", Input).value:
@@ -243,11 +248,12 @@ class CompensationScreen(StepScreen):
         self.preview = preview
         self.rows = preview.rows()
         self.written = None
+        self.refresh_bindings()
         table = self.query_one("#comp-table", DataTable)
         table.clear()
         for row in preview_rows(self.rows):
             table.add_row(*row)
-        targets = Path(preview.request.targets).name
+        targets = beside_session(Path(preview.request.targets), self.app.state.session_path)
         self.set_status(escape(f"{targets}, TCP {preview.result.tool.source}: "
                                + counts_line(self.rows)))
         self.next_step("w writes compensated.csv and Compensated.mod (nothing is written "
@@ -289,7 +295,8 @@ class CompensationScreen(StepScreen):
         self.written = out
         self.app.state.compensation_dir = out
         names = ", ".join(p.name for p in files)
-        self.set_status(escape(f"wrote {out}/: {names}"))
+        where = beside_session(out, self.app.state.session_path)
+        self.set_status(escape(f"wrote {where}/: {names} (in {out.parent}/)"))
         self.notify(f"{out.name}/", title="Compensation written", timeout=4)
         self.next_step("give Compensated.mod to the robot's program (l loads it through RWS "
                        "in manual mode); h on the certificate screen shows the history")
@@ -350,6 +357,8 @@ class CompensationScreen(StepScreen):
 
     # -- keys --------------------------------------------------------------------------------
     def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
+        if action == "preview":  # a change of the fields previews again by itself
+            return self.preview is None
         if action == "write":
             return self.preview is not None and not self.busy
         if action == "load":

@@ -17,6 +17,7 @@ import datetime as dt
 from pathlib import Path
 from typing import Any
 
+from rich.console import Group
 from rich.markup import escape
 from textual import on, work
 from textual.app import ComposeResult
@@ -27,6 +28,7 @@ from textual.widgets import DataTable, Footer, Header, ProgressBar, Static
 
 from station.collect.events import Progress
 from station.errors import StationError
+from station.tui.widgets.hanging import hanging
 from station.tui.widgets.next_step import NextStep
 from station.tui.widgets.notice_line import NoticeLine
 from station.tui.widgets.trend import COLOURS, trend_bars
@@ -43,12 +45,13 @@ def figure(value: Any) -> str:
     return "-" if value is None else f"{value:.4f}"
 
 
-def entry_row(entry: dict[str, Any]) -> tuple[str, ...]:
-    """One table row: current mark, id, when, kind, verdict, RMSE and max, method/model."""
+def entry_row(entry: dict[str, Any], current_id: int | None) -> tuple[str, ...]:
+    """One table row (it fits 80 columns): current mark, id, when (to the minute), the
+    certificate id or "drift check", verdict, RMSE."""
     what = entry["certificate_id"] or "drift check"
-    return ("●" if entry["current"] else "", str(entry["id"]),
-            str(entry["recorded_utc"]).replace("T", " ").removesuffix("Z"), entry["kind"],
-            entry["verdict"], figure(entry["rmse_mm"]), figure(entry["max_mm"]), what)
+    when = str(entry["recorded_utc"]).replace("T", " ")[:16]
+    return ("●" if entry["id"] == current_id else "", str(entry["id"]), when, what,
+            entry["verdict"], figure(entry["rmse_mm"]))
 
 
 def check_lines(doc: dict[str, Any]) -> list[str]:
@@ -101,8 +104,7 @@ class HistoryScreen(Screen):
 
     def on_mount(self) -> None:
         table = self.query_one("#hist-table", DataTable)
-        table.add_columns("", "id", "recorded (UTC)", "kind", "verdict", "rmse mm", "max mm",
-                          "certificate")
+        table.add_columns("", "id", "recorded (UTC)", "certificate", "verdict", "rmse mm")
         self.query_one("#hist-bar", ProgressBar).display = False
         self.sub_title = f"robot {self.serial or '(no serial)'}"
         self.next_step("reading the history ...")
@@ -132,9 +134,10 @@ class HistoryScreen(Screen):
         self.history = history
         table = self.query_one("#hist-table", DataTable)
         table.clear()
-        for entry in history.entries:
-            table.add_row(*entry_row(entry), key=str(entry["id"]))
         current = history.current
+        for entry in history.entries:
+            table.add_row(*entry_row(entry, None if current is None else current["id"]),
+                          key=str(entry["id"]))
         self.query_one("#hist-what", Static).update(
             f"Robot [b]{escape(history.robot_serial or '(no serial)')}[/b]: "
             f"{len(history.entries)} entries in {escape(history.registry_shown)}, newest "
@@ -176,15 +179,20 @@ class HistoryScreen(Screen):
             return
         d = entry.get("detail") or {}
         if entry["kind"] == "certificate":
-            text = (f"entry {entry['id']}: certificate {escape(str(entry['certificate_id']))}, "
-                    f"{entry['method']}/{entry['model']}, {d.get('n_poses', '-')} poses, "
-                    f"measured {escape(str(entry['measured_utc']))}"
-                    + ("; current" if entry["current"] else "; m makes it current"))
+            text = (f"entry {entry['id']}: {entry['method']}/{entry['model']}, "
+                    f"{d.get('n_poses', '-')} poses measured "
+                    f"{escape(str(entry['measured_utc']))}, max {figure(entry['max_mm'])} mm"
+                    + ("; the current calibration" if self.is_current(entry) else
+                       "; m makes it current"))
         else:
             text = (f"entry {entry['id']}: drift check of calibration "
-                    f"{entry['calibration_digest'][:12]}, {d.get('n_poses', '-')} poses, "
-                    f"{entry['verdict']}")
+                    f"{entry['calibration_digest'][:12]}, {d.get('n_poses', '-')} poses, max "
+                    f"{figure(entry['max_mm'])} mm: {entry['verdict']}")
         self.query_one("#hist-entry", Static).update(text)
+
+    def is_current(self, entry: dict[str, Any]) -> bool:
+        current = self.history.current if self.history is not None else None
+        return current is not None and current["id"] == entry["id"]
 
     def highlighted_entry(self) -> dict[str, Any] | None:
         if self.history is None or not self.history.entries:
@@ -205,7 +213,7 @@ class HistoryScreen(Screen):
             self.notify("a drift check is not a calibration: highlight a certificate",
                         severity="warning")
             return
-        if entry["current"]:
+        if self.is_current(entry):
             self.notify("this is already the current calibration", timeout=4)
             return
         from station.tui.screens.confirm import ConfirmScreen
@@ -318,7 +326,8 @@ class HistoryScreen(Screen):
         self.checking = False
         self.result = doc
         self.query_one("#hist-bar", ProgressBar).display = False
-        self.query_one("#hist-check", Static).update("\n".join(check_lines(doc)))
+        self.query_one("#hist-check", Static).update(
+            Group(*(hanging(line, 2 if k else 13) for k, line in enumerate(check_lines(doc)))))
         verdict = doc["verdict"]
         self.notify(f"{verdict}: RMS {doc['rmse_mm']:.4f} mm", title="Drift check",
                     severity="error" if verdict == "recalibrate" else "information",

@@ -201,8 +201,7 @@ class IdentifyScreen(StepScreen):
         if state.calibration is not None and state.session_path == self.session_path:
             self.show(state.calibration)
             name = state.calibration_path.name if state.calibration_path else "-"
-            self.set_status(f"the calibration in {escape(name)}; r runs it again. "
-                            + self.next_words())
+            self.set_status(f"the calibration in {escape(name)}; r runs it again")
         self.load_session_info()
 
     @work(thread=True, exclusive=True, group="identify-info", exit_on_error=False)
@@ -297,14 +296,11 @@ class IdentifyScreen(StepScreen):
         elapsed = time.monotonic() - self.started
         self.show(identified.calibration)
         took = "" if self.app.state.options.frozen_clock else f" in {elapsed:.1f} s"
-        self.set_status(f"done{took}; wrote {escape(out.name)}. " + self.next_words())
+        self.set_status(f"done{took}; wrote {escape(out.name)}")
         self.query_one("#figures-body", VerticalScroll).scroll_home(animate=False)
         self.notify(out.name, title="Calibration written", timeout=4)
         self.refresh_steps()
 
-    def next_words(self) -> str:
-        """What the job offers next, with its keys (markup)."""
-        return "Next: [b]v[/b] validate, [b]c[/b] certify, [b]k[/b] compensate"
 
     # -- showing -----------------------------------------------------------------------------
     def show(self, cal: Any) -> None:

@@ -6,8 +6,10 @@ as its validation section. The operator types the number of fresh poses and star
 or Enter); the screen runs the run layer's validation (`station.run.validate`: the
 calibration checked against the cell's robot, the poses chosen inside its envelope, both
 passes collected into `<session>.validation.h5` with the collection's procedure, the
-figures written). Progress is pose k of N; `x` stops the run (paused while asked). The
-result is the before/after table (and, on the virtual cell, the true 3D error).
+figures written). `n` edits the number of poses (Enter runs, Esc keeps it): the field
+takes the keys only then. Progress is pose k of N; `x` stops the run (paused while
+asked). The result is the before/after table (and, on the virtual cell, the true 3D
+error).
 """
 
 from __future__ import annotations
@@ -25,7 +27,8 @@ from textual.widgets import DataTable, Footer, Header, Input, Label, ProgressBar
 
 from station.collect.events import DeviceFailed, Progress, Rejected, Skipped
 from station.errors import StationError
-from station.tui.screens.step_screen import StepScreen, step_bindings
+from station.tui.screens.step_screen import STEP_BINDINGS, StepScreen
+from station.tui.sessions import beside_session
 from station.tui.widgets.next_step import NextStep
 from station.tui.widgets.notice_line import NoticeLine
 
@@ -97,9 +100,10 @@ class ValidationScreen(StepScreen):
     TITLE = "Validation"
     STEP = "validate"
     BINDINGS = [
-        Binding("f5", "run", "Run"),  # the pose-count field has the focus: no letter keys
-        Binding("x", "stop", "Stop", priority=True),
-        *step_bindings(priority=True),  # the one field takes digits only
+        Binding("f5", "run", "Run"),
+        Binding("n", "edit_poses", "Poses"),
+        Binding("x", "stop", "Stop"),
+        *STEP_BINDINGS,
         Binding("escape", "back", "Back"),
     ]
 
@@ -130,10 +134,11 @@ class ValidationScreen(StepScreen):
         state = self.app.state
         table = self.query_one("#val-table", DataTable)
         table.add_columns("targets", "RMSE, mm", "mean |e|", "max", "repeatability")
+        table.focus()  # letter keys act; n edits the pose count
         self.query_one("#val-bar", ProgressBar).display = False
-        name = state.calibration_path.name if state.calibration_path else "-"
+        name = beside_session(state.calibration_path, state.session_path)
         self.query_one("#val-calibration", Static).update(
-            f"Calibration [b]{escape(name)}[/b]. [b]Needs[/b] the robot: it moves to fresh "
+            f"Calibration: {escape(name)}. [b]Needs[/b] the robot: it moves to fresh "
             "poses inside the calibration's envelope, first to the compensated joints, then "
             "to the uncompensated ones. [b]Gives[/b] the error at those poses, the "
             "certificate's validation section.")
@@ -142,8 +147,8 @@ class ValidationScreen(StepScreen):
             self.next_step("this calibration is validated: c writes its certificate (F5 "
                            "runs the validation again)")
         else:
-            self.set_status("F5 or Enter starts the validation run (the robot moves unattended)")
-            self.next_step("type the number of fresh poses, then F5")
+            self.set_status("F5 starts the validation run (the robot moves unattended)")
+            self.next_step("F5 runs it on the fresh poses above (n changes their number)")
             if state.session_path is not None:
                 self.look_for_earlier()
 
@@ -166,6 +171,11 @@ class ValidationScreen(StepScreen):
     @on(Input.Submitted, "#val-n")
     def submitted(self) -> None:
         self.action_run()
+
+    def action_edit_poses(self) -> None:
+        """The pose count takes the keys until Enter (which runs) or Esc."""
+        self.query_one("#val-n", Input).focus()
+        self.next_step("type the number of fresh poses, then Enter runs (Esc: keep it)")
 
     def set_status(self, text: str) -> None:
         self.query_one("#val-status", Static).update(text)
@@ -191,6 +201,7 @@ class ValidationScreen(StepScreen):
             self.notify("a validation needs at least 3 poses", severity="error")
             return
         self.running = True
+        self.query_one("#val-table", DataTable).focus()  # the keys act again (x stops)
         self.set_status(f"choosing {n} fresh poses and compensating them ...")
         self.next_step("the robot will move: keep clear of the cell (x stops)")
         self.refresh_bindings()
@@ -239,7 +250,7 @@ class ValidationScreen(StepScreen):
         self.run_ = run
         self.total = len(run.plan)
         run.subscribe(lambda event: app.call_from_thread(self._event, event))
-        app.call_from_thread(self._started, prepared.describe(session_path))
+        app.call_from_thread(self._started, prepared.describe(Path(session_path.name)))
         summary = None
         try:
             try:
@@ -287,7 +298,7 @@ class ValidationScreen(StepScreen):
         state = self.app.state
         state.validation, state.validation_path = doc, out_json
         self.show_result(doc)
-        self.set_status(f"done; wrote {escape(out_json.name)}")
+        self.set_status(f"done; wrote {escape(beside_session(out_json, state.session_path))}")
         self.notify(out_json.name, title="Validation written", timeout=4)
         self.next_step("c writes the certificate with this validation, k compensates targets")
         self.refresh_steps()
@@ -304,7 +315,7 @@ class ValidationScreen(StepScreen):
     def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
         if action == "stop":
             return self.running
-        if self.running and action in ("run", "step", "back"):
+        if self.running and action in ("run", "step", "back", "edit_poses"):
             return False  # the robot moves: only x (stop) and Ctrl+Q until it is done
         return super().check_action(action, parameters)
 
@@ -328,6 +339,10 @@ class ValidationScreen(StepScreen):
             "incomplete and gives no figures; run it again later."), answered)
 
     def action_back(self) -> None:
+        if isinstance(self.focused, Input):  # Esc leaves the field first
+            self.query_one("#val-table", DataTable).focus()
+            self.next_step("F5 runs the validation (n changes the number of poses)")
+            return
         if self.running:
             self.notify("the validation is running (x stops it)", severity="warning")
             return

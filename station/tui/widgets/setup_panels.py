@@ -14,14 +14,13 @@ from typing import Any
 
 from rich.console import Group
 from rich.markup import escape
-from rich.padding import Padding
-from rich.text import Text
 from textual.app import ComposeResult
 from textual.containers import Grid, Vertical
 from textual.reactive import reactive
 from textual.widgets import Input, Label, Static
 
 from station.errors import StationError
+from station.tui.widgets.hanging import hanging
 
 # (input id, label, placeholder)
 CONFIG_FIELDS = (
@@ -102,30 +101,6 @@ def corrected_config(base: Any, value: Any) -> Any:
         egm=dataclasses.replace(base.egm, port=egm_port),
         joint_source=joints,
     )
-
-
-def hanging(markup: str, indent: int, *, first: int = 0) -> Any:
-    """Markup wrapped with its first line indented by `first` columns and the lines after
-    it by `indent` (a hanging indent), so a long error or hint reads as one block."""
-    return _Hanging(Text.from_markup(markup), first, indent)
-
-
-class _Hanging:
-    """A rich renderable: `text` wrapped to the width left of `indent`, its first line
-    indented by `first`, the rest by `indent`."""
-
-    def __init__(self, text: Text, first: int, indent: int) -> None:
-        self.text, self.first, self.indent = text, first, indent
-
-    def __rich_console__(self, console: Any, options: Any) -> Any:
-        width = options.max_width
-        head = self.text.wrap(console, max(width - self.first, 10))[0]
-        yield Padding(head, (0, 0, 0, self.first))
-        rest = self.text[len(head.plain):]
-        rest = rest[len(rest.plain) - len(rest.plain.lstrip()):]  # the break's spaces
-        if rest.plain:
-            for line in rest.wrap(console, max(width - self.indent, 10)):
-                yield Padding(line, (0, 0, 0, self.indent))
 
 
 class DeviceLine(Static):

@@ -1,13 +1,23 @@
 """The screen as the operator reads it, as plain text lines (what `App.export_screenshot`
-renders, without the SVG), and the checks that no line runs into the screen's edge."""
+renders, without the SVG), and the checks that nothing on it is cut by an edge:
+
+- `cut_at_the_edge`: a row whose text runs into the screen's right edge, or into a
+  scrollbar, mid-word (every container keeps a column of padding, so a word that reaches
+  the edge or touches a scrollbar was cut there);
+- `clipped_widgets`: a widget laid out wider than the room its container gives it (a
+  label pushed past the edge of its row, a table whose columns do not fit and scroll
+  sideways): its text is cut at the container's edge even where the row ends in blanks.
+"""
 
 from __future__ import annotations
 
 import io
 
 from rich.console import Console
+from textual.widgets import DataTable
 
 WORD = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789")
+SCROLLBAR = set("▁▂▃▄▅▆▇█▊▋▌▍▎▏▐▔")
 
 
 def screen_lines(app) -> list[str]:
@@ -22,14 +32,46 @@ def screen_lines(app) -> list[str]:
 
 
 def cut_at_the_edge(lines: list[str]) -> list[str]:
-    """The rows whose text runs into the right edge mid-word: a letter or digit in the
-    last column with another one before it (every container keeps a column of padding,
-    so a word that reaches the edge was cut there)."""
+    """The rows whose text runs into the right edge, or into a scrollbar, mid-word."""
     cut = []
     for row, line in enumerate(lines):
-        if len(line) >= 2 and line[-1] in WORD and line[-2] in WORD:
+        text = line.rstrip()
+        if not text:
+            continue
+        end = len(text)
+        if text[-1] in SCROLLBAR:  # text right against the scrollbar is cut by it
+            end = len(text.rstrip("".join(SCROLLBAR)))
+            touching = end > 0 and text[end - 1] in WORD
+        else:
+            touching = end == len(line) and len(text) >= 2 and text[-2] in WORD \
+                and text[-1] in WORD
+        if touching:
             cut.append(f"row {row + 1}: {line.rstrip()!r}")
     return cut
+
+
+def clipped_widgets(app) -> list[str]:
+    """Widgets whose content does not fit the room they are shown in (see the module
+    docstring); each named with its region."""
+    found = []
+    screen = app.screen
+    for widget in screen.walk_children(with_self=False):
+        if not widget.display or not widget.visible or widget.region.area == 0:
+            continue
+        if isinstance(widget, DataTable) and widget.row_count:
+            room = widget.scrollable_content_region.width
+            if widget.virtual_size.width > room:
+                found.append(f"{widget!r}: its columns take {widget.virtual_size.width} of "
+                             f"{room} columns")
+            continue
+        parent = widget.parent
+        if parent is None or parent is screen or not hasattr(parent, "content_region"):
+            continue
+        room = parent.scrollable_content_region
+        if widget.region.right > room.right and not parent.allow_horizontal_scroll:
+            found.append(f"{widget!r} at {widget.region} runs past its container's edge "
+                         f"(column {room.right})")
+    return found
 
 
 def words_missing(text: str, lines: list[str]) -> list[str]:
