@@ -26,6 +26,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--faults", default=None, metavar="SPEC",
                         help="virtual cell: its faults, as `station sim serve --faults` "
                              "(e.g. drift=0.3; default the config's [sim] faults)")
+    parser.add_argument("--sim-poses", type=int, default=None, metavar="N",
+                        help="virtual cell: the poses its gross, creep and drift faults unfold "
+                             "over (default the plan size; 10 makes drift=MM reach MM within "
+                             "a 10-pose drift check, as `station check --sim --drift MM`)")
     parser.add_argument("--poses", type=int, default=None, metavar="N",
                         help="plan size to offer (default 120)")
     parser.add_argument("--operator", default="", help="operator's name to fill in")
@@ -46,8 +50,10 @@ def run(args: argparse.Namespace) -> int:
         raise StationError(f"--time-scale {args.time_scale:g} must be > 0")
     if args.poses is not None and not 31 < args.poses <= 1000:
         raise StationError(f"--poses {args.poses}: choose 32..1000 (more than the 31 parameters)")
-    if args.faults is not None and not args.sim:
-        raise StationError("--faults needs --sim")
+    if (args.faults is not None or args.sim_poses is not None) and not args.sim:
+        raise StationError("--faults and --sim-poses need --sim")
+    if args.sim_poses is not None and args.sim_poses < 1:
+        raise StationError(f"--sim-poses {args.sim_poses}: choose 1 or more")
     if args.faults is not None:
         from station.sim.cell import CellFaults
 
@@ -56,7 +62,8 @@ def run(args: argparse.Namespace) -> int:
     seed = config.sim.seed if args.seed is None else args.seed
     options = TuiOptions(sim=args.sim, seed=seed, config_path=args.config,
                          sessions_dir=args.sessions_dir, time_scale=args.time_scale,
-                         plan_poses=args.poses, attended=args.attended, faults=args.faults)
+                         plan_poses=args.poses, attended=args.attended, faults=args.faults,
+                         sim_poses=args.sim_poses)
     app = StationApp(config, options)
     app.state.operator = args.operator
     app.run()

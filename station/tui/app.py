@@ -180,7 +180,8 @@ class StationApp(App):
 
         o = self.state.options
         settings = sim_settings(self.state.config, seed=o.seed, faults=o.faults,
-                                time_scale=o.time_scale)
+                                time_scale=o.time_scale,
+                                n_poses=o.sim_poses or o.plan_poses or 120)
         cell, on_cell, listener = start_cell(self.state.config, settings)
         self.state.cell = cell
         self._egm_listener = listener

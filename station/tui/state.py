@@ -26,6 +26,7 @@ class TuiOptions:
     state_dir: Path | None = None  # recent-sessions list; None = $XDG_STATE_HOME/station
     attended: bool = False  # start in attended mode (the operator reviews every pose)
     faults: str | None = None  # sim: the virtual cell's faults (None: the config's [sim])
+    sim_poses: int | None = None  # sim: the poses its faults unfold over (None: plan size)
     frozen_clock: bool = False  # snapshots: no wall-clock figures on screen, fixed issue time
 
 

@@ -78,6 +78,7 @@ class CompensationScreen(StepScreen):
     """See the module docstring."""
 
     TITLE = "Compensation"
+    AUTO_FOCUS = "#comp-table"  # the keys act; a text field takes them only when edited
     STEP = "compensate"
     BINDINGS = [
         Binding("t", "edit('targets-path')", "Targets"),

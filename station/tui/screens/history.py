@@ -74,6 +74,7 @@ class HistoryScreen(Screen):
     """See the module docstring."""
 
     TITLE = "History"
+    AUTO_FOCUS = "#hist-table"
     BINDINGS = [
         Binding("m", "make_current", "Make current"),
         Binding("d", "check", "Drift check"),

@@ -98,6 +98,7 @@ class ValidationScreen(StepScreen):
     """See the module docstring."""
 
     TITLE = "Validation"
+    AUTO_FOCUS = "#val-table"  # the keys act; a text field takes them only when edited
     STEP = "validate"
     BINDINGS = [
         Binding("f5", "run", "Run"),

@@ -253,7 +253,9 @@ def test_wrong_dialect_is_named(rw7: FakeController) -> None:
         rws.connect(rw7.url, rw=6, verify_tls=False)
 
 
-MODULE = "MODULE Compensated\n  CONST jointtarget jt_home := [[0,0,0,0,30,0],[9E9,9E9,9E9,9E9,9E9,9E9]];\nENDMODULE\n"
+MODULE = ("MODULE Compensated\n"
+          "  CONST jointtarget jt_home := [[0,0,0,0,30,0],[9E9,9E9,9E9,9E9,9E9,9E9]];\n"
+          "ENDMODULE\n")
 
 
 def test_a_module_is_uploaded_and_loaded_with_mastership(fake: FakeController) -> None:

@@ -224,6 +224,9 @@ async def _attended_review_skip_abort_then_resume(tmp_path):
         await wait_for(pilot, lambda: bool(getattr(app.screen, "infos", None)), 10,
                        "the recent sessions")
         await press(pilot, "enter")
+        await wait_for(pilot, lambda: type(app.screen).__name__ == "ResumeConfirmScreen", 30,
+                       "the resume question")  # nothing moves before the operator says yes
+        await press(pilot, "y")
         await wait_for(pilot, lambda: isinstance(app.screen, CollectScreen) and
                        app.screen is not screen, 30, "the resumed collection")
         await wait_for(pilot, lambda: collect_finished(app), 90, "the resumed collection")

@@ -110,15 +110,19 @@ async def test_paused_footer_says_continue_and_header_stays_on_the_pose() -> Non
 
 
 @sync
-async def test_log_names_poses_1_based_and_the_plan_index_as_such() -> None:
+async def test_log_names_poses_1_based_by_the_plans_numbering() -> None:
+    """The log says "stored pose 34" for plan index 33 (issue 25: the plan's numbering,
+    1-based, everywhere; the plan index itself is named in the pose's title)."""
     app = collect_app(attended=False)
     async with app.run_test(size=SIZE) as pilot:
         for event in collection_events(attended=False):
             app.screen.handle_event(event)
         await pilot.pause()
         log = "\n".join(str(line.text) for line in app.screen.query_one("#log").lines)
-        assert "stored pose 34 (plan index 33)" in log
-        assert "(plan 33)" not in log
+        assert "stored pose 34: 512.3456 mm" in log
+        assert "(plan 33)" not in log and "plan index" not in log
+        title = str(app.screen.query_one("#pose-title").render())
+        assert title.startswith("Pose 37 of 120 (plan index 36)")
 
 
 # -- identification ---------------------------------------------------------------------------
