@@ -65,6 +65,8 @@ from station.tui.widgets.next_step import NextStep
 from station.tui.widgets.notice_line import NoticeLine
 
 LIVE_PERIOD_S = 0.25  # the live length and joints, four times a second
+UNATTENDED_NEXT = ("the station moves the robot through the plan: keep clear of the cell "
+                   "and do not touch the cable (p pauses, x aborts)")
 
 
 class CollectScreen(Screen):
@@ -258,8 +260,10 @@ class CollectScreen(Screen):
         self.pose_panel.target = as_tuple(self.target)
         self.last_check = None
         self.phase = "moving"
-        self.next_step(f"the robot moves to pose {self.pose}: keep clear of the cell"
-                       if not self.attended else f"pose {self.pose}: see the target above")
+        # unattended, one sentence for the whole run (the mark beside the cable length
+        # tells the phase): a new sentence per phase would lay the screen out anew
+        self.next_step(UNATTENDED_NEXT if not self.attended
+                       else f"pose {self.pose}: see the target above")
 
     def show_moving(self, event: CollectEvent) -> None:
         self.phase = "moving"
@@ -272,11 +276,14 @@ class CollectScreen(Screen):
 
     def show_settling(self, event: CollectEvent) -> None:
         self.phase = "settling"
-        self.next_step("waiting for the robot and the cable to settle; do not touch the cable")
+        if self.attended:
+            self.next_step("waiting for the robot and the cable to settle; do not touch the "
+                           "cable")
 
     def show_sampling(self, event: CollectEvent) -> None:
         self.phase = "sampling"
-        self.next_step("settled: taking the samples")
+        if self.attended:
+            self.next_step("settled: taking the samples")
 
     def show_sampled(self, event: CollectEvent) -> None:
         self.last_check = event.payload

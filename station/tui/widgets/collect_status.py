@@ -165,34 +165,53 @@ class ProgressPanel(Vertical):
         self.query_one(TimeLeft).finished = value
 
 
-class PosePanel(Vertical):
-    """The pose worked on and its joints."""
+class PoseTitle(Static):
+    """'Pose k of n (plan index i)' and a note; repaints only (one line, no relayout)."""
 
     pose = reactive(0)
     total = reactive(0)
     plan_index: reactive[int | None] = reactive(None)
     note = reactive("")  # e.g. "paused before pose 38"
-    target: reactive[tuple[float, ...] | None] = reactive(None)
-    actual: reactive[tuple[float, ...] | None] = reactive(None)
 
-    def compose(self) -> ComposeResult:
-        yield Static(self.title_text(), id="pose-title", classes="section-title")
-        yield Static(joints_table(None, None), id="joints")
-
-    def title_text(self) -> str:
+    def render(self) -> str:
         if self.plan_index is None:
-            return "Current pose" + (f"  ({self.note})" if self.note else "")
+            return "Current pose" + (f"  ({escape(self.note)})" if self.note else "")
         # the plan's numbering, 1-based; the plan index (0-based) is what files hold
         return (f"Pose {self.pose} of {self.total} (plan index {self.plan_index})"
                 + (f"  [b]{escape(self.note)}[/b]" if self.note else ""))
 
+
+class JointsView(Static):
+    """Target, actual and difference joints; repaints only (its height is fixed)."""
+
+    target: reactive[tuple[float, ...] | None] = reactive(None)
+    actual: reactive[tuple[float, ...] | None] = reactive(None)
+
+    def render(self) -> str:
+        return joints_table(self.target, self.actual)
+
+
+class PosePanel(Vertical):
+    """The pose worked on and its joints. The live joints change several times a second:
+    its parts repaint without a new layout of the screen (which would cost the procedure's
+    threads their share of the interpreter, and the collection its speed)."""
+
+    pose = reactive(0)
+    total = reactive(0)
+    plan_index: reactive[int | None] = reactive(None)
+    note = reactive("")
+    target: reactive[tuple[float, ...] | None] = reactive(None)
+    actual: reactive[tuple[float, ...] | None] = reactive(None)
+
+    def compose(self) -> ComposeResult:
+        yield PoseTitle(id="pose-title", classes="section-title")
+        yield JointsView(id="joints")
+
     def _title(self) -> None:
         if self.is_mounted:
-            self.query_one("#pose-title", Static).update(self.title_text())
-
-    def _joints(self) -> None:
-        if self.is_mounted:
-            self.query_one("#joints", Static).update(joints_table(self.target, self.actual))
+            title = self.query_one(PoseTitle)
+            title.pose, title.total = self.pose, self.total
+            title.plan_index, title.note = self.plan_index, self.note
 
     def watch_pose(self) -> None:
         self._title()
@@ -206,11 +225,13 @@ class PosePanel(Vertical):
     def watch_note(self) -> None:
         self._title()
 
-    def watch_target(self) -> None:
-        self._joints()
+    def watch_target(self, value: tuple[float, ...] | None) -> None:
+        if self.is_mounted:
+            self.query_one(JointsView).target = value
 
-    def watch_actual(self) -> None:
-        self._joints()
+    def watch_actual(self, value: tuple[float, ...] | None) -> None:
+        if self.is_mounted:
+            self.query_one(JointsView).actual = value
 
 
 class CableLength(Static):

@@ -108,7 +108,7 @@ def test_tui_in_tmux_80x24_and_200x50(tmp_path):
     try:
         tmux.wait("every device answers", timeout_s=60)
         # every field's whole value (sim.toml's), none cut at 80 columns
-        check_screen(tmux, "setup", "Setup", ("f2 Connect/test", "f5 Start new", "^q Quit"),
+        check_screen(tmux, "setup", "Setup", ("f2 Test", "f5 Start new", "f6 History", "^q Quit"),
                      ("Indicator port", "Operator", "● Indicator", "● Controller", "● EGM",
                       "Next: every device answers", "generic-float32",
                       "Sensor model virtual drawstring sensor", "T. Operator",
@@ -123,30 +123,34 @@ def test_tui_in_tmux_80x24_and_200x50(tmp_path):
         tmux.keys("i")
         tmux.wait("Identification", "32 of 32 poses", timeout_s=20)
         tmux.keys("r")
-        tmux.wait("calibration.json", "for the certificate", timeout_s=60)
-        check_screen(tmux, "identify-figures", "Identification", ("r Run", "c Certificate"),
+        tmux.wait("wrote", "calibration.json", timeout_s=60)
+        check_screen(tmux, "identify-figures", "Identification",
+                     ("r Run", "v Validate", "c Certify", "k Compensate"),
                      ("before (nominal)", "after (in-sample)", "cross-validated",
-                      "condition number"))
+                      "condition number", "1 Figures", "2 Residuals", "3 Parameters",
+                      "› · v Validate ›"))
         tmux.keys("2")
-        check_screen(tmux, "identify-residuals", "Identification", ("1 Figures", "3 Params"),
+        check_screen(tmux, "identify-residuals", "Identification", ("r Run", "v Validate"),
                      ("before (nominal), RMSE", "after, RMSE", "0 mm"))
         tmux.keys("3")
         check_screen(tmux, "identify-parameters", "Identification",
-                     ("↓/PgDn Rows", "2 Residuals", "^q Quit"),
+                     ("↓/PgDn Rows", "c Certify", "^q Quit"),
                      ("parameter", "deviation", "sigma", "theta1", "identified", "status"))
         tmux.keys("c")
         tmux.wait("Writes to", timeout_s=10)
         tmux.keys("w")
         tmux.wait("Verdict", timeout_s=90)
-        check_screen(tmux, "certificate", "Certificate", ("w Write certificate", "^q Quit"),
-                     ("Verdict", "certificate.pdf", "certificate.json"))
+        check_screen(tmux, "certificate", "Certificate", ("w Write", "o Open PDF", "^q Quit"),
+                     ("Verdict", "INCOMPLETE", "certificate.pdf", "certificate.json",
+                      "not met  validation", "press v to validate"))
         for screen in ("Identification", "Collection", "Setup"):
             tmux.keys("Escape")
             tmux.wait(screen, timeout_s=10)
         tmux.keys("F3")
-        tmux.wait("Recent sessions", "32/32 poses  complete", timeout_s=10)
+        tmux.wait("Calibration sessions", "32/32 poses  complete", timeout_s=10)
         check_screen(tmux, "sessions", "Sessions", ("o Open", "i Identify", "u Up a folder"),
-                     ("Recent sessions", "32/32 poses  complete", "Files under"))
+                     ("Calibration sessions", "Validation and check sessions",
+                      "32/32 poses  complete", "Files under"))
         tmux.keys("C-q")
     except BaseException:
         for f in sorted(tmux.out.glob("*.txt")):
