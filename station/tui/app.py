@@ -221,6 +221,29 @@ class StationApp(App):
                 "The collection is paused while you decide. The current pose finishes; the "
                 "session stays incomplete and can be resumed."), answered)
             return
+        measuring = getattr(self.screen, "run_", None)  # a validation or drift check's run
+        if measuring is not None and not measuring.finished.is_set():
+            from station.tui.screens.confirm import ConfirmScreen
+
+            measuring.collector.pause()
+
+            def stop(yes: bool | None) -> None:
+                if yes:
+                    measuring.stop()  # the pose under way ends, then its file closes
+
+                    def when_done() -> None:
+                        if measuring.finished.is_set():
+                            self.exit()
+
+                    self.set_interval(0.1, when_done)
+                else:
+                    measuring.collector.resume()
+
+            self.push_screen(ConfirmScreen(
+                "Stop the measurement and quit?",
+                "It is paused while you decide; a stopped validation or check gives no "
+                "figures."), stop)
+            return
         self.exit()
 
     def stop_fatally(self, error: Exception) -> None:

@@ -38,6 +38,7 @@ from textual.widgets import (
 from station.errors import StationError
 from station.model.report import outlier_treatment
 from station.tui.screens.step_screen import STEP_BINDINGS, StepScreen
+from station.tui.sessions import beside_session
 from station.tui.widgets.notice_line import NoticeLine
 from station.tui.widgets.residual_bars import ResidualBars, nice_scale
 
@@ -200,7 +201,7 @@ class IdentifyScreen(StepScreen):
         self.set_status("press r to identify the parameters from this session")
         if state.calibration is not None and state.session_path == self.session_path:
             self.show(state.calibration)
-            name = state.calibration_path.name if state.calibration_path else "-"
+            name = beside_session(state.calibration_path, self.session_path)
             self.set_status(f"the calibration in {escape(name)}; r runs it again")
         self.load_session_info()
 
@@ -296,7 +297,7 @@ class IdentifyScreen(StepScreen):
         elapsed = time.monotonic() - self.started
         self.show(identified.calibration)
         took = "" if self.app.state.options.frozen_clock else f" in {elapsed:.1f} s"
-        self.set_status(f"done{took}; wrote {escape(out.name)}")
+        self.set_status(f"done{took}; wrote {escape(beside_session(out, self.session_path))}")
         self.query_one("#figures-body", VerticalScroll).scroll_home(animate=False)
         self.notify(out.name, title="Calibration written", timeout=4)
         self.refresh_steps()
