@@ -14,6 +14,7 @@ from __future__ import annotations
 import datetime as dt
 import json
 import os
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -171,6 +172,7 @@ def write_certificate(
     overwrite: bool = False,
     validation: dict[str, Any] | None = None,
     validation_session: str | Path | None = None,
+    progress: Callable[[str], None] | None = None,
 ) -> Issued:
     """Write `out_dir/certificate.pdf` and `out_dir/certificate.json` for a session.
 
@@ -187,7 +189,10 @@ def write_certificate(
     validation_session: a validation session (V.h5) to compute that section from
     (station.certificate.validation; it must have applied this calibration).
     Recording it in the history is the run layer's (`station.run.certify.certify`).
+    progress(text): each slow stage as it starts (identifying, the reproduction check, the
+    validation section, the PDF).
     """
+    tell = progress or (lambda text: None)
     session_path, out_dir = Path(session_path), Path(out_dir)
     issued = (issued or dt.datetime.now(dt.UTC)).astimezone(dt.UTC).replace(microsecond=0)
     outputs = certificate_files(out_dir)
@@ -198,6 +203,7 @@ def write_certificate(
         settings = settings or DEFAULT_SETTINGS
         if settings.cv_folds < 2:
             raise StationError("a certificate needs cross-validated figures: use --cv 2 or more")
+        tell("identifying the parameters from the session")
         calibration = calibrate(data, settings)
     else:
         settings = settings or settings_for(calibration, 10, 0)
@@ -207,13 +213,15 @@ def write_certificate(
     if validation_session is not None:
         from station.certificate.validation import validation_section
 
+        tell("reading the validation session")
         validation = validation_section(validation_session, calibration, aliases=names)
     cert = build_certificate(session, file, calibration, settings, accept_rmse_mm, issued,
                              validation=validation)
     if given and check_reproducible:
+        tell("checking that the calibration reproduces from the session (identifying again)")
         _check_reproducible(cert, session, file, data, settings, accept_rmse_mm, issued,
                             validation)
-    return _write_files(cert, calibration, data, outputs, issued, overwrite)
+    return _write_files(cert, calibration, data, outputs, issued, overwrite, tell)
 
 
 def check_given(calibration: Calibration, settings: Settings, session: Session,
@@ -241,10 +249,10 @@ def check_given(calibration: Calibration, settings: Settings, session: Session,
 
 def _write_files(cert: dict[str, Any], calibration: Calibration, data: PoseData,
                  outputs: tuple[Path, Path, Path], issued: dt.datetime,
-                 overwrite: bool) -> Issued:
+                 overwrite: bool, tell: Callable[[str], None]) -> Issued:
     """calibration.json, certificate.pdf and certificate.json (`outputs`, the JSON last,
     each via a temporary file renamed into place); a certificate already there is refused,
-    or archived first when `overwrite`."""
+    or archived first when `overwrite`. tell(text): the slow stage (the PDF) as it starts."""
     json_path, pdf_path, cal_path = outputs
     out_dir = json_path.parent
     try:
@@ -259,6 +267,7 @@ def _write_files(cert: dict[str, Any], calibration: Calibration, data: PoseData,
     tmp_pdf = out_dir / f".certificate.pdf.{os.getpid()}.tmp"
     from station.certificate.pdf import render_pdf  # matplotlib: only when writing
 
+    tell("rendering the PDF")
     try:
         render_pdf(cert, data.joints_deg, tmp_pdf, issued)
         os.replace(tmp_pdf, pdf_path)

@@ -38,6 +38,7 @@ from __future__ import annotations
 import datetime as dt
 import platform
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -377,9 +378,15 @@ def _problem(
     )
 
 
+# calibrate's `progress(text, fraction)`: what it does now and how far it is (0..1); the
+# fit and the screening take the first FIT_SHARE, the cross-validation folds the rest.
+Progress = Callable[[str, float], None]
+FIT_SHARE = 0.3
+
+
 def cross_validate(
     data: PoseData, settings: Settings, layout: ParameterLayout, free: np.ndarray,
-    full: Fit | None = None,
+    full: Fit | None = None, progress: Progress | None = None,
 ) -> np.ndarray:
     """Held-out residual of every pose from `settings.cv_folds`-fold CV (seeded shuffle).
 
@@ -394,7 +401,10 @@ def cross_validate(
     held_out = np.empty(data.n_poses)
     warm = full if (full is not None and settings.prior == "tolerance"
                     and settings.method in WARM_CV) else None
-    for fold in np.array_split(order, folds):
+    for k, fold in enumerate(np.array_split(order, folds)):
+        if progress is not None:
+            progress(f"cross-validation: fold {k + 1} of {folds}",
+                     FIT_SHARE + (1 - FIT_SHARE) * k / folds)
         train = np.setdiff1d(order, fold)
         fit = _fit(data.subset(train), settings, layout, free, warm)
         test = data.subset(fold)
@@ -423,10 +433,11 @@ def check_settings(data: PoseData, settings: Settings) -> None:
         raise StationError(f"unknown loss {settings.loss!r} (choose {', '.join(robust.LOSSES)})")
 
 
-def _screen(fit: Fit, settings: Settings) -> tuple[np.ndarray, Any]:
+def _screen(fit: Fit, settings: Settings, tell: Progress) -> tuple[np.ndarray, Any]:
     """The poses the first fit flags as outliers, and the robust screening that found them
-    (None for the plain fit's MAD rule)."""
+    (None for the plain fit's MAD rule); tell(text, fraction): the screening as it starts."""
     if settings.loss != "linear" and fit.result.correction is None:
+        tell(f"screening the poses for outliers ({settings.loss} loss)", FIT_SHARE / 2)
         _, _, screening = robust_estimate(
             fit.problem, fit.result, settings.method, settings.loss, settings.seed,  # type: ignore
             estimate_sigma=settings.length_sigma_mm is None)
@@ -451,16 +462,20 @@ def _prior_json(settings: Settings, layout: ParameterLayout, fit: Fit) -> dict[s
     }
 
 
-def calibrate(data: PoseData, settings: Settings = Settings()) -> Calibration:
-    """Identify the robot's parameters from measured poses (see the module docstring)."""
+def calibrate(data: PoseData, settings: Settings = Settings(), *,
+              progress: Progress | None = None) -> Calibration:
+    """Identify the robot's parameters from measured poses (see the module docstring);
+    `progress(text, fraction)` hears each stage as it starts."""
+    tell = progress or (lambda text, fraction: None)
     check_settings(data, settings)
     layout = ParameterLayout.for_robot(load_robot(settings.robot))
     start = time.perf_counter()
     measured = data
     data, drift = remove_drift(data)
+    tell(f"fitting {settings.method} to the {data.n_poses} poses", 0.0)
     fit = _fit(data, settings, layout, None)
     model, held, condition = fit.model, fit.held, fit.condition_number
-    flagged, screening = _screen(fit, settings)
+    flagged, screening = _screen(fit, settings, tell)
     # --keep-outliers: reported (outlier_share, blocks, warnings), not excluded
     outliers = flagged if settings.exclude_outliers else np.array([], int)
     used = data
@@ -484,14 +499,8 @@ def calibrate(data: PoseData, settings: Settings = Settings()) -> Calibration:
     inliers = np.setdiff1d(np.arange(data.n_poses), outliers)
     cv_residuals = None
     if settings.cv_folds:
-        cv_residuals = cross_validate(used, settings, layout, problem.free, fit)
-    identified = np.zeros(N_PARAMETERS, bool)
-    # A non-parametric correction (rbf) leaves the kinematics at the "before" fit.
-    fitted = problem.free if result.correction is None else np.intersect1d(problem.free, NUISANCE)
-    identified[fitted] = True
-    if result.correction is not None:
-        compensated = np.setdiff1d(problem.free, NUISANCE)
-        held = {**held, **{int(k): Held(HoldCause.CORRECTION) for k in compensated}}
+        cv_residuals = cross_validate(used, settings, layout, problem.free, fit, progress)
+    identified, held = _identified(problem.free, result.correction, held)
     sigma = np.full(N_PARAMETERS, np.nan)
     sigma[problem.free] = result.sigma[: problem.free.size]  # [kinematics; drift shape]
     tolerance = prior_sigma(layout, settings.geometry_sigma)
@@ -530,6 +539,19 @@ def calibrate(data: PoseData, settings: Settings = Settings()) -> Calibration:
         source_sha256=measured.source_sha256,
         provenance=provenance(measured),
     )
+
+
+def _identified(free: np.ndarray, correction: Any, held: dict[int, Held]
+                ) -> tuple[np.ndarray, dict[int, Held]]:
+    """Which parameters the data identified, and why each other one is held. A
+    non-parametric correction (rbf) leaves the kinematics at the "before" fit: only the
+    nuisance parameters are identified, the others are held by the correction."""
+    identified = np.zeros(N_PARAMETERS, bool)
+    identified[free if correction is None else np.intersect1d(free, NUISANCE)] = True
+    if correction is not None:
+        compensated = np.setdiff1d(free, NUISANCE)
+        held = {**held, **{int(k): Held(HoldCause.CORRECTION) for k in compensated}}
+    return identified, held
 
 
 def provenance(data: PoseData) -> dict[str, str]:

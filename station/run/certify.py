@@ -30,17 +30,22 @@ def certify(session_path: Path, calibration: Any, settings: Any, out: Path, *,
     `station.certificate.certify.Issued`. `issued`: the issue time (default now);
     `calibration_file`: the file a front end shows the calibration as (the TUI's), which
     must still hold it (`check_calibration_file`); `options`: the rest of
-    `write_certificate`'s (accept_rmse_mm, allow_incomplete).
+    `write_certificate`'s (accept_rmse_mm, allow_incomplete, progress(text) for each slow
+    stage).
     StationError when it cannot be written."""
     from station.certificate import write_certificate
 
     if calibration is not None and calibration_file is not None:
         check_calibration_file(calibration, calibration_file)
-
+    progress = options.pop("progress", None)
     written = write_certificate(session_path, calibration, out, settings=settings,
                                 issued=issued, validation_session=validation_session,
-                                overwrite=overwrite, **options)
-    return written if registry is False else record_certificate(written, session_path, registry)
+                                overwrite=overwrite, progress=progress, **options)
+    if registry is False:
+        return written
+    if progress is not None:
+        progress("recording the certificate in the history")
+    return record_certificate(written, session_path, registry)
 
 
 def check_calibration_file(calibration: Any, path: Path) -> None:

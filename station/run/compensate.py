@@ -1,26 +1,40 @@
 """The compensate step: a calibration applied to robot targets (`station compensate`, and
 the TUI's compensation screen, which previews the targets before it writes them).
 
-`compensate_targets` loads and checks the calibration (its robot model, and the serial
-of the robot the program runs on), reads the targets, solves the calibrated inverse
-kinematics for each (`station.compensate.apply`) and, given an output directory, writes
-compensated.csv, Compensated.mod and compensation.json there (all or none:
+`compensate_targets` loads and checks the calibration (its digest, its robot model, and
+the serial of the robot the program runs on), reads the targets, solves the calibrated
+inverse kinematics for each (`station.compensate.apply`) and, given an output directory,
+writes compensated.csv, Compensated.mod and compensation.json there (all or none:
 `station.compensate.output`). Without one nothing is written: the per-target results are
-the preview.
+the preview, and `write_compensation` writes that preview later (what the TUI does after
+the operator has looked at it).
 
     outcome = compensate_targets(Path("CAL.json"), Path("TARGETS.csv"), "hook", None)
-    for target in outcome.targets:   # name, status, corrected joints, correction
+    for target in outcome.targets:   # name, status, correction, envelope, reason
         ...
+    write_compensation(outcome, Path("out"))
+    # or in one call, as `station compensate` does:
     outcome = compensate_targets(Path("CAL.json"), Path("TARGETS.csv"), "hook", Path("out"))
+
+The validation poses can be the targets: `validation_targets` reads the program's joint
+targets a validation session measured and `write_joint_targets` puts them in a
+TARGETS.csv, so that the same file can be given to `station compensate`.
+`load_program_module` puts Compensated.mod onto a controller in manual mode through RWS.
 """
 
 from __future__ import annotations
 
+import csv
+import io
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from station.compensate.apply import NOT_COMPENSATED
+from station.errors import StationError
 
 
 @dataclass(frozen=True)
@@ -28,7 +42,9 @@ class TargetResult:
     """One target: its name and row (0-based, the CSV's line is row + 2), its worst status
     (`station.compensate.apply.STATUSES`: "ok", "near_singularity", "outside_envelope", or
     one of the NOT_COMPENSATED), the problems' lines, the nominal and the corrected joints
-    (deg; NaN where not computed) and the correction at the flange (mm)."""
+    (deg; NaN where not computed), the correction at the flange (mm), the largest joint
+    correction (deg, NaN: none), whether the target is inside the calibration's envelope
+    (None: the calibration records none) and the worst problem in words ("" when ok)."""
 
     row: int
     name: str
@@ -37,6 +53,9 @@ class TargetResult:
     nominal_deg: tuple[float, ...]
     corrected_deg: tuple[float, ...]
     correction_mm: float
+    max_correction_deg: float = float("nan")
+    in_envelope: bool | None = None
+    reason: str = ""
 
     @property
     def compensated(self) -> bool:
@@ -71,6 +90,20 @@ class CompensationOutcome:
             return 2
         return 1 if statuses & set(NOT_COMPENSATED) else 0
 
+    @property
+    def targets_source(self) -> str:
+        """Where the targets came from (the TARGETS.csv path as given)."""
+        return str(self.compensation.targets.source)
+
+    def summary_line(self, out: Path | None = None) -> str:
+        """`station compensate`'s last line (and the TUI's status): how many targets, the
+        calibration, the TCP."""
+        where = f"{out}: " if out is not None else ""
+        return (f"{where}{self.n_compensated} of {len(self.targets)} targets compensated "
+                f"(calibration {self.calibration['digest'][:12]}, TCP {self.tool.source}); "
+                "orientation comes from the kinematic model, a single cable does not "
+                "measure it")
+
 
 def compensate_targets(calibration_path: Path, targets: Path | Any, tool: str | Any | None = None,
                        out_dir: Path | None = None, *, robot: str | None = None,
@@ -87,7 +120,7 @@ def compensate_targets(calibration_path: Path, targets: Path | Any, tool: str | 
     from station.compensate.apply import compensate
     from station.compensate.calibration_file import load_calibration
     from station.compensate.frames import Tool, parse_tool
-    from station.compensate.output import check_output_dir, write_outputs
+    from station.compensate.output import check_output_dir
     from station.compensate.targets import read_targets
     from station.model.digest import check_same_robot
     from station.model.parameters import HOOK
@@ -103,23 +136,47 @@ def compensate_targets(calibration_path: Path, targets: Path | Any, tool: str | 
         arm = calibration.layout.robot
         tool = parse_tool(tool, calibration.values[HOOK], arm.tool0_rz_rad, arm.reach_mm)
     result = compensate(calibration, targets, tool)
-    if out_dir is not None:
-        write_outputs(out_dir, result, {"calibration": identity, "robot_check": robot_check,
-                                        "targets": targets.source}, force=force)
-    return CompensationOutcome(_per_target(result), result, identity, robot_check, tool, out_dir,
-                               calibration.digest_warning)
+    outcome = CompensationOutcome(_per_target(result), result, identity, robot_check, tool,
+                                  None, calibration.digest_warning)
+    if out_dir is None:
+        return outcome
+    write_compensation(outcome, out_dir, force=force)
+    return CompensationOutcome(outcome.targets, result, identity, robot_check, tool, out_dir,
+                               outcome.warning)
+
+
+def write_compensation(outcome: CompensationOutcome, out: Path, force: bool = False) -> list[Path]:
+    """compensated.csv, Compensated.mod and compensation.json of a computed `outcome` (a
+    preview) into `out` (all or none; `out` must not exist, or be empty, unless `force`
+    replaces the three files); the paths written."""
+    from station.compensate.output import CSV_NAME, JSON_NAME, MODULE_FILE, write_outputs
+
+    write_outputs(out, outcome.compensation, {"calibration": outcome.calibration,
+                                              "robot_check": outcome.robot_check,
+                                              "targets": outcome.compensation.targets.source},
+                  force=force)
+    return [out / CSV_NAME, out / MODULE_FILE, out / JSON_NAME]
 
 
 def _per_target(result: Any) -> tuple[TargetResult, ...]:
     problems: dict[int, list[str]] = {}
-    for row, status, message in result.problems:
-        problems.setdefault(row, []).append(f"{status}: {message}")
+    worst: dict[int, str] = {}
     statuses = result.status
+    for row, status, message in result.problems:  # sorted worst first per row
+        problems.setdefault(row, []).append(f"{status}: {message}")
+        if status == statuses[row]:
+            worst.setdefault(row, message)
+    correction = np.abs(result.correction_deg)
+    envelope = result.in_envelope
     return tuple(
         TargetResult(row, name, statuses[row], tuple(problems.get(row, ())),
                      tuple(float(v) for v in result.nominal_deg[row]),
                      tuple(float(v) for v in result.corrected_deg[row]),
-                     float(result.correction_mm[row]))
+                     float(result.correction_mm[row]),
+                     float(np.max(correction[row])) if np.all(np.isfinite(correction[row]))
+                     else float("nan"),
+                     None if envelope is None else bool(envelope[row]),
+                     worst.get(row, ""))
         for row, name in enumerate(result.targets.names))
 
 
@@ -128,3 +185,87 @@ def problem_lines(outcome: CompensationOutcome) -> list[tuple[str, int, str, str
     names = outcome.compensation.targets.names
     return [(names[row], row, status, message)
             for row, status, message in outcome.compensation.problems]
+
+
+def free_output_dir(base: Path) -> Path:
+    """`base`, or base-2, base-3 ... : the first that does not exist or is an empty
+    directory (a compensation never replaces an earlier one)."""
+    candidate, n = base, 2
+    while candidate.exists() and (not candidate.is_dir() or any(candidate.iterdir())):
+        candidate = base.with_name(f"{base.name}-{n}")
+        n += 1
+    return candidate
+
+
+# -- the validation poses as targets ------------------------------------------------------------
+
+def validation_targets(validation_session: Path) -> np.ndarray:
+    """The program's joint targets (deg, (n, 6)) a validation session measured: the poses
+    `station validate` chose inside the calibration's envelope."""
+    from station.session import read_session
+    from station.validate.evaluation import SOURCE_KIND
+
+    session = read_session(validation_session)
+    source = (session.config or {}).get("source") or {}
+    if source.get("kind") != SOURCE_KIND or "intended_deg" not in source:
+        raise StationError(f"{validation_session}: not a validation session (it records no "
+                           "validation poses)")
+    joints = np.asarray(source["intended_deg"], float)
+    if joints.ndim != 2 or joints.shape[1] != 6 or joints.shape[0] == 0:
+        raise StationError(f"{validation_session}: its validation poses are not n x 6 joints")
+    return joints
+
+
+def write_joint_targets(path: Path, joints_deg: np.ndarray, prefix: str = "val") -> Path:
+    """A TARGETS.csv of joint targets named prefix_1 ... (the joints layout of
+    station.compensate.targets), written whole or not at all."""
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(["name", "q1", "q2", "q3", "q4", "q5", "q6"])
+    for k, row in enumerate(np.asarray(joints_deg, float), start=1):
+        writer.writerow([f"{prefix}_{k}", *(repr(float(v)) for v in row)])
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        tmp.write_text(buffer.getvalue(), encoding="utf-8")
+        os.replace(tmp, path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise StationError(f"{path}: cannot write ({exc.strerror or exc})") from None
+    return path
+
+
+# -- onto the controller ------------------------------------------------------------------------
+
+LOAD_MODES = ("MANR", "MANF")  # the controller's manual modes: a person holds the pendant
+CONTROLLER_DIR = "$HOME"
+
+
+def program_load_refusal(rws: Any) -> str:
+    """Why Compensated.mod may not be loaded onto the controller now ("" when it may): the
+    station changes a robot's program only in manual mode, with RAPID stopped."""
+    mode = rws.operation_mode()
+    if mode not in LOAD_MODES:
+        return (f"the controller is in {mode}: switch it to manual (MANR) on the FlexPendant "
+                "to load the module")
+    if rws.rapid_running():
+        return "RAPID is running: stop the program to load the module"
+    return ""
+
+
+def load_program_module(rws: Any, module: Path, task: str = "T_ROB1") -> str:
+    """Upload `module` to the controller's $HOME and load it into `task` (replacing a
+    module of the same name); where it went. StationError when the controller refuses."""
+    from drivers.errors import DeviceError
+
+    refusal = program_load_refusal(rws)
+    if refusal:
+        raise StationError(refusal)
+    remote = f"{CONTROLLER_DIR}/{module.name}"
+    try:
+        rws.upload_file(remote, Path(module).read_bytes())
+        rws.load_module(remote, task, replace=True)
+    except OSError as exc:
+        raise StationError(f"{module}: cannot read ({exc.strerror or exc})") from None
+    except DeviceError as exc:
+        raise StationError(f"the controller refused {module.name}: {exc}") from None
+    return f"{task} ({remote})"
