@@ -205,7 +205,7 @@ async def _attended_review_skip_abort_then_resume(tmp_path):
         await press(pilot, "g")
         await at("review")
         await press(pilot, "r")
-        await wait_for(pilot, lambda: screen.counts.rejected == 1, 30,
+        await wait_for(pilot, lambda: screen.progress.rejected == 1, 30,
                        "the retake (the key handled before the next review is awaited)")
         await at("review")
         await press(pilot, "a")
