@@ -173,3 +173,17 @@ def beside_session(path: Path | None, session_path: Path | None) -> str:
     if stem and name.startswith(stem) and len(name) > len(stem):
         return f"the session's {name[len(stem):]}"
     return name
+
+
+def shown_path(text: str) -> str:
+    """A file's path as the operator reads it: relative to the working folder when it is
+    inside it (the sessions' folder is), else with ~ for the home folder; a URL as it is."""
+    if "://" in text:
+        return text
+    path = Path(text)
+    for base, prefix in ((Path.cwd(), ""), (Path.home(), "~/")):
+        try:
+            return prefix + str(path.relative_to(base))
+        except ValueError:
+            continue
+    return text

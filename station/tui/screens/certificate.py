@@ -32,7 +32,7 @@ from textual.widgets import Footer, Header, Static
 
 from station.errors import StationError
 from station.tui.screens.step_screen import STEP_BINDINGS, StepScreen
-from station.tui.sessions import beside_session
+from station.tui.sessions import beside_session, shown_path
 from station.tui.widgets.hanging import hanging
 from station.tui.widgets.next_step import NextStep
 from station.tui.widgets.notice_line import NoticeLine
@@ -265,8 +265,10 @@ class CertificateScreen(StepScreen):
             moved = issued.archived[0][1].parent
             lines.append(f"[b]Archived[/b]     the certificate it replaces: "
                          f"{escape(moved.parent.name)}/{escape(moved.name)}/ in the folder above")
-        if getattr(issued, "registry_shown", ""):
-            lines.append(f"[b]History[/b]      {escape(issued.registry_shown)}  (h shows it)")
+        if issued.registry_id is not None:
+            where = shown_path(issued.registry_shown.removesuffix(f", entry {issued.registry_id}"))
+            lines.append(f"[b]History[/b]      {escape(where)}, entry {issued.registry_id}  "
+                         "(h shows it)")
         self.query_one("#cert-result", Static).update(labelled(lines))
         # the verdict is what the operator reads now: what went in and the stages make room
         self.query_one("#cert-what", Static).display = False

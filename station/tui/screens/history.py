@@ -28,6 +28,7 @@ from textual.widgets import DataTable, Footer, Header, ProgressBar, Static
 
 from station.collect.events import Progress
 from station.errors import StationError
+from station.tui.sessions import shown_path
 from station.tui.widgets.hanging import hanging
 from station.tui.widgets.next_step import NextStep
 from station.tui.widgets.notice_line import NoticeLine
@@ -139,10 +140,11 @@ class HistoryScreen(Screen):
         for entry in history.entries:
             table.add_row(*entry_row(entry, None if current is None else current["id"]),
                           key=str(entry["id"]))
+        where = shown_path(history.registry_shown)
         self.query_one("#hist-what", Static).update(
             f"Robot [b]{escape(history.robot_serial or '(no serial)')}[/b]: "
-            f"{len(history.entries)} entries in {escape(history.registry_shown)}, newest "
-            "first; ● = its current calibration"
+            f"{len(history.entries)} entries in {escape(where)}, newest first; ● = its "
+            "current calibration"
             + ("" if current is None else f" ({escape(str(current['certificate_id']))})"))
         self.show_trend()
         if not history.entries:

@@ -219,3 +219,17 @@ def test_the_identify_screen_answers_the_footer_before_its_tabs_exist():
     screen = IdentifyScreen()
     assert screen.check_action("run", ()) is True
     assert screen.check_action("page", (1,)) is True
+
+
+def test_paths_are_shown_from_the_working_folder_or_home(tmp_path, monkeypatch):
+    """The history's registry as the operator reads it: relative to the working folder
+    (where the sessions are), else under ~, else whole; a URL as it is."""
+    from station.tui.sessions import shown_path
+
+    (tmp_path / "work").mkdir()
+    monkeypatch.chdir(tmp_path / "work")
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    assert shown_path(str(tmp_path / "work" / "registry.sqlite")) == "registry.sqlite"
+    assert shown_path(str(tmp_path / "home" / ".local/r.sqlite")) == "~/.local/r.sqlite"
+    assert shown_path("/elsewhere/r.sqlite") == "/elsewhere/r.sqlite"
+    assert shown_path("postgresql://db/station") == "postgresql://db/station"
