@@ -3,7 +3,8 @@ renders, without the SVG), and the checks that nothing on it is cut by an edge:
 
 - `cut_at_the_edge`: a row whose text runs into the screen's right edge, or into a
   scrollbar, mid-word (every container keeps a column of padding, so a word that reaches
-  the edge or touches a scrollbar was cut there);
+  the edge or touches a scrollbar was cut there; a dialog's border, a long run of block
+  characters over the screen below it, is not a scrollbar);
 - `clipped_widgets`: a widget laid out wider than the room its container gives it (a
   label pushed past the edge of its row, a table whose columns do not fit and scroll
   sideways): its text is cut at the container's edge even where the row ends in blanks.
@@ -18,6 +19,7 @@ from textual.widgets import DataTable
 
 WORD = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789")
 SCROLLBAR = set("▁▂▃▄▅▆▇█▊▋▌▍▎▏▐▔")
+SCROLLBAR_WIDTH = 2  # at most (textual's default); a longer run of blocks is a border
 
 
 def screen_lines(app) -> list[str]:
@@ -38,9 +40,8 @@ def cut_at_the_edge(lines: list[str]) -> list[str]:
         text = line.rstrip()
         if not text:
             continue
-        end = len(text)
-        if text[-1] in SCROLLBAR:  # text right against the scrollbar is cut by it
-            end = len(text.rstrip("".join(SCROLLBAR)))
+        end = len(text.rstrip("".join(SCROLLBAR)))
+        if 0 < len(text) - end <= SCROLLBAR_WIDTH:  # text right against a scrollbar: cut
             touching = end > 0 and text[end - 1] in WORD
         else:
             touching = end == len(line) and len(text) >= 2 and text[-2] in WORD \

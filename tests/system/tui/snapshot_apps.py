@@ -203,6 +203,7 @@ def resume_question(tmp_path, monkeypatch):
 
     plan = np.round(np.linspace([-40, -20, 10, -60, 30, -90], [40, 30, 40, 60, 90, 90], 120), 2)
     check = Check(SESSION, plan, tuple(range(22, 120)), 22)
+    untested_setup(monkeypatch)
     app = base_app(tmp_path, monkeypatch, SetupScreen)
 
     async def asked(pilot):
@@ -213,11 +214,20 @@ def resume_question(tmp_path, monkeypatch):
     return app, asked
 
 
+def untested_setup(monkeypatch) -> None:
+    """The setup screen below a dialog without its device test: what the test finds (the
+    error texts, EGM's port) depends on the machine and its timing, not on the dialog."""
+    from station.tui.screens.setup import SetupScreen
+
+    monkeypatch.setattr(SetupScreen, "check_devices", lambda self, announce=False: None)
+
+
 def preparing_plan(tmp_path, monkeypatch):
     """The plan being made: its stages as they pass."""
     from station.tui.screens.preparing import PreparingScreen
     from station.tui.screens.setup import SetupScreen
 
+    untested_setup(monkeypatch)
     app = base_app(tmp_path, monkeypatch, SetupScreen)
 
     async def preparing(pilot):

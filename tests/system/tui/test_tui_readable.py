@@ -105,3 +105,14 @@ def test_the_checks_find_what_is_cut():
         assert any("long" in c for c in clipped) and any("DataTable" in c for c in clipped)
 
     asyncio.run(run())
+
+
+def test_a_scrollbar_cuts_but_a_dialog_border_does_not():
+    """Text against a scrollbar (one or two block columns) is cut there; the screen below
+    a dialog, ending where the dialog's bottom border (a long run of blocks) starts, is
+    not cut by the screen's edge."""
+    width = 80
+    against_scrollbar = ("   the cable length " + "x" * 58 + "▐").ljust(width)
+    under_a_dialog = ("   EGM U█" + "▄" * 62 + "█").ljust(width)
+    assert cut_at_the_edge([against_scrollbar]) == [f"row 1: {against_scrollbar.rstrip()!r}"]
+    assert cut_at_the_edge([under_a_dialog]) == []
