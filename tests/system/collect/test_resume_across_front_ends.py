@@ -19,6 +19,7 @@ from station.session import read_session
 from station.sim.cell import VirtualCell
 from station.tui.app import StationApp
 from station.tui.screens.collect import CollectScreen
+from station.tui.screens.resume_confirm import ResumeConfirmScreen
 from station.tui.state import TuiOptions
 from tests.system.tui.test_tui_support import (
     collect_finished,
@@ -116,6 +117,10 @@ async def _tui_resumes(tmp_path, path):
         await wait_for(pilot, lambda: bool(getattr(app.screen, "infos", None)), 10,
                        "the recent sessions")
         await press(pilot, "enter")
+        # issue 25: the TUI says what resuming will do and waits for a yes before it moves
+        await wait_for(pilot, lambda: isinstance(app.screen, ResumeConfirmScreen), 30,
+                       "the question before the robot moves")
+        await press(pilot, "y")
         await wait_for(pilot, lambda: isinstance(app.screen, CollectScreen), 30,
                        "the resumed collection")
         await wait_for(pilot, lambda: collect_finished(app), 60, "the resumed collection")
