@@ -59,9 +59,7 @@ def run_compensate(args: argparse.Namespace) -> int:
         print(outcome.warning, file=sys.stderr)
     for name, row, status, message in problem_lines(outcome):
         print(f"station: {name} (row {row + 2}): {status}: {message}", file=sys.stderr)
-    print(f"{args.out}: {outcome.n_compensated} of {len(outcome.targets)} targets compensated "
-          f"(calibration {outcome.calibration['digest'][:12]}, TCP {outcome.tool.source}); "
-          f"orientation comes from the kinematic model, a single cable does not measure it")
+    print(outcome.summary_line(args.out))
     if outcome.compensation.in_envelope is None:
         print("note: the calibration records no envelope (an older file): the targets were not "
               "checked against the poses it was identified on")

@@ -48,6 +48,7 @@ from __future__ import annotations
 import datetime as dt
 import platform
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -540,9 +541,15 @@ def _problem(
     )
 
 
+# calibrate's `progress(text, fraction)`: what it does now and how far it is (0..1); the
+# fit and the screening take the first FIT_SHARE, the cross-validation folds the rest.
+Progress = Callable[[str, float], None]
+FIT_SHARE = 0.3
+
+
 def cross_validate(
     data: PoseData, settings: Settings, layout: ParameterLayout, free: np.ndarray,
-    full: Fit | None = None,
+    full: Fit | None = None, progress: Progress | None = None,
 ) -> np.ndarray:
     """Held-out residual of every pose from `settings.cv_folds`-fold CV (seeded shuffle).
 
@@ -558,7 +565,10 @@ def cross_validate(
     warm = full if (full is not None and settings.prior == "tolerance"
                     and settings.method in WARM_CV) else None
     terms = None if full is None else full.terms
-    for fold in np.array_split(order, folds):
+    for k, fold in enumerate(np.array_split(order, folds)):
+        if progress is not None:
+            progress(f"cross-validation: fold {k + 1} of {folds}",
+                     FIT_SHARE + (1 - FIT_SHARE) * k / folds)
         train = np.setdiff1d(order, fold)
         fit = _fit(data.subset(train), settings, layout, free, warm, terms)
         test = data.subset(fold)
@@ -608,14 +618,18 @@ class _Model:
     selection: dict
 
 
-def _choose_model(data: PoseData, settings: Settings, layout: ParameterLayout) -> _Model:
+def _choose_model(data: PoseData, settings: Settings, layout: ParameterLayout, tell: Progress
+                  ) -> _Model:
     """Steps 1-4 at the prior as given (scale 1), then, on the poses that screening keeps,
     the term families (`auto`) and the prior's scale (a block of gross errors would bend
     the evidence's choice of the scale), and step 4 again with the model they make, from
-    that model's answer."""
+    that model's answer. tell(text, fraction): each stage as it starts."""
     requested = (settings.terms if settings.terms == "auto"
                  else term_families.parse_terms(",".join(settings.terms)))
+    tell(f"fitting {settings.method} to the {data.n_poses} poses", 0.0)
     fit = _fit(data, settings, layout, None, factors={})
+    if settings.loss != "linear":
+        tell(f"screening the poses for outliers ({settings.loss} loss)", FIT_SHARE / 3)
     screening, flagged = _screen(fit, settings)
     inputs = _term_inputs(settings, layout, fit)
     selection: dict = {"requested": requested if requested == "auto" else list(requested)}
@@ -630,6 +644,7 @@ def _choose_model(data: PoseData, settings: Settings, layout: ParameterLayout) -
     terms = inputs.with_families(chosen) if chosen else None
     if fit.result.correction is None and (requested == "auto" or chooses):
         if requested == "auto":
+            tell("choosing the term families the data support", FIT_SHARE / 2)
             chosen, selection, model_fit = _select_terms(data.subset(kept), settings, layout,
                                                          inputs, fit)
             terms = inputs.with_families(chosen) if chosen else None
@@ -645,8 +660,11 @@ def _choose_model(data: PoseData, settings: Settings, layout: ParameterLayout) -
     return _Model(fit, flagged, screening, terms, selection)
 
 
-def calibrate(data: PoseData, settings: Settings = Settings()) -> Calibration:
-    """Identify the robot's parameters from measured poses (see the module docstring)."""
+def calibrate(data: PoseData, settings: Settings = Settings(), *,
+              progress: Progress | None = None) -> Calibration:
+    """Identify the robot's parameters from measured poses (see the module docstring);
+    `progress(text, fraction)` hears each stage as it starts."""
+    tell = progress or (lambda text, fraction: None)
     check_settings(data, settings)
     layout = ParameterLayout.for_robot(load_robot(settings.robot))
     start = time.perf_counter()
@@ -655,7 +673,7 @@ def calibrate(data: PoseData, settings: Settings = Settings()) -> Calibration:
                                                                    settings.approach))
     measured = data
     data, drift = remove_drift(data)
-    chosen = _choose_model(data, settings, layout)
+    chosen = _choose_model(data, settings, layout, tell)
     fit, flagged, terms = chosen.fit, chosen.flagged, chosen.terms
     model, held, condition = fit.model, fit.held, fit.condition_number
     # --keep-outliers: reported (outlier_share, blocks, warnings), not excluded
@@ -678,7 +696,7 @@ def calibrate(data: PoseData, settings: Settings = Settings()) -> Calibration:
         residuals_after = residuals_after + fit.result.correction.predict_mm(data.joints_deg)
     cv_residuals = None
     if settings.cv_folds:
-        cv_residuals = cross_validate(used, settings, layout, fit.problem.free, fit)
+        cv_residuals = cross_validate(used, settings, layout, fit.problem.free, fit, progress)
     adequacy = _adequacy(fit, used, settings, layout, drift)
     extra = {"settings": settings_json(settings), "prior": _prior_json(settings, layout, fit),
              **robust.screening_json(flagged, data.n_poses, settings.loss, chosen.screening,
@@ -705,13 +723,7 @@ def _calibration(settings: Settings, layout: ParameterLayout, fit: Fit, held: di
     provenance beside it."""
     problem, result, model = fit.problem, fit.result, fit.model
     n_values = model.n_values
-    identified = np.zeros(n_values, bool)
-    # A non-parametric correction (rbf) leaves the kinematics at the "before" fit.
-    fitted = problem.free if result.correction is None else np.intersect1d(problem.free, NUISANCE)
-    identified[fitted] = True
-    if result.correction is not None:
-        compensated = np.setdiff1d(problem.free, NUISANCE)
-        held = {**held, **{int(k): Held(HoldCause.CORRECTION) for k in compensated}}
+    identified, held = _identified(problem.free, result.correction, held, n_values)
     sigma = np.full(n_values, np.nan)
     sigma[problem.free] = result.sigma[: problem.free.size]  # [kinematics; drift shape]
     tolerance = prior_sigma(layout, settings.geometry_sigma, fit.terms)
@@ -870,6 +882,19 @@ def _terms_json(fit: Fit, terms: TermSet | None, selection: dict) -> dict:
         doc.update(terms.to_json())
         doc["identifiability"] = term_identifiability(fit)
     return doc
+
+
+def _identified(free: np.ndarray, correction: Any, held: dict[int, Held], n_values: int
+                ) -> tuple[np.ndarray, dict[int, Held]]:
+    """Which parameters the data identified, and why each other one is held. A
+    non-parametric correction (rbf) leaves the kinematics at the "before" fit: only the
+    nuisance parameters are identified, the others are held by the correction."""
+    identified = np.zeros(n_values, bool)
+    identified[free if correction is None else np.intersect1d(free, NUISANCE)] = True
+    if correction is not None:
+        compensated = np.setdiff1d(free, NUISANCE)
+        held = {**held, **{int(k): Held(HoldCause.CORRECTION) for k in compensated}}
+    return identified, held
 
 
 def provenance(data: PoseData) -> dict[str, str]:

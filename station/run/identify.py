@@ -87,10 +87,11 @@ class Identified:
 
 
 def identify_session(path: Path, request: IdentifyRequest, *,
-                     out: Path | None = None) -> Identified:
+                     out: Path | None = None, progress: Any = None) -> Identified:
     """The identify step on a pose file (CSV or session): the poses, the geometry the
     request means for them, the fit, the robot identity stamped on the calibration,
-    written to `out` when given. StationError for bad data or settings."""
+    written to `out` when given. progress(text, fraction): the fit's stages as they start
+    (`station.identify.calibrate.calibrate`). StationError for bad data or settings."""
     from station.datafiles.identity import robot_identity
     from station.datafiles.poses import load_poses
     from station.identify.calibrate import calibrate
@@ -99,7 +100,7 @@ def identify_session(path: Path, request: IdentifyRequest, *,
     request, note = request.for_data(data)
     geometry = request.geometry(path)
     settings = request.settings(geometry)
-    calibration = calibrate(data, settings)
+    calibration = calibrate(data, settings, progress=progress)
     identity = robot_identity(path)  # the session's robot: serial and controller
     calibration.robot_serial, calibration.controller = identity.robot_serial, identity.controller
     if out is not None:

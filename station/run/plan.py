@@ -128,10 +128,11 @@ def with_references(joints_deg: np.ndarray, every: int | None, settings: Any) ->
     return with_reference_visits(joints_deg, every, settings)
 
 
-def cell_plan(cell: CellConfig, request: PlanRequest) -> Planned:
+def cell_plan(cell: CellConfig, request: PlanRequest, *, progress: Any = None) -> Planned:
     """The plan step: the D-optimal plan for the cell (seconds of CPU; with `target_mm`,
     one plan per size the bisection tries), ordered for the least motion time, then the
-    reference visits."""
+    reference visits. progress(stage, text): told as each stage of a plan starts
+    (`station.plan.design.PLAN_STAGES`)."""
     from station.plan.design import make_plan
 
     settings = request.settings(cell)
@@ -139,9 +140,9 @@ def cell_plan(cell: CellConfig, request: PlanRequest) -> Planned:
     if request.predict or request.target_mm is not None:
         prediction = Prediction(cell, settings, request.length_sigma_mm)
     if request.target_mm is not None:
-        plan = plan_for_target(settings, prediction, request.target_mm)
+        plan = plan_for_target(settings, prediction, request.target_mm, progress=progress)
     else:
-        plan = make_plan(settings, compare_random=request.compare_random)
+        plan = make_plan(settings, compare_random=request.compare_random, progress=progress)
     joints = with_references(plan.joints_deg, request.reference_every, settings)  # after ordering
     return Planned(plan, joints, settings, prediction)
 
@@ -162,16 +163,19 @@ def plan_from_file(cell: CellConfig, path: Path, request: PlanRequest = PlanRequ
     return Planned(None, joints, settings, prediction)
 
 
-def plan_for_target(settings: Any, prediction: Prediction, target_mm: float) -> Any:
+def plan_for_target(settings: Any, prediction: Prediction, target_mm: float, *,
+                    progress: Any = None) -> Any:
     """The plan of the fewest poses whose prediction meets `target_mm` (bisection over n
-    from settings.n; the prediction falls with n)."""
+    from settings.n; the prediction falls with n). progress: each plan's stages
+    (`cell_plan`)."""
     from station.plan.design import make_plan
 
     plans: dict[int, Any] = {}
 
     def meets(n: int) -> bool:
         plans[n] = make_plan(dataclasses.replace(settings, n=n,
-                                                 pool_size=max(settings.pool_size, 4 * n)))
+                                                 pool_size=max(settings.pool_size, 4 * n)),
+                             progress=progress)
         return prediction.sigma_mm(plans[n].joints_deg) <= target_mm
 
     low, high = BASE_PARAMETERS, max(settings.n, BASE_PARAMETERS + 1)
