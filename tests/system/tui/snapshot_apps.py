@@ -39,6 +39,11 @@ VALIDATION = {
     "truth_3d_mm": {"uncompensated": {"rmse_mm": 1.1032}, "compensated": {"rmse_mm": 0.0052}},
 }
 
+# the adequacy test of the calibration certified (station.identify.adequacy), as it held
+ADEQUACY = {"chi2_per_dof": 1.08, "adequate": True, "residual_sigma_mm": 0.0112,
+            "message": "the model explains the data: residual 0.0112 mm against 0.0108 mm of "
+                       "measurement noise (chi2/dof 1.08 <= 2)"}
+
 
 async def settle(pilot) -> None:
     await pilot.app.workers.wait_for_complete()
@@ -69,7 +74,7 @@ def rules(validation: dict | None) -> dict[str, Any]:
     identity = {"robot": {"serial": "virtual-0", "controller": "virtual IRC5"},
                 "sensor": {"serial": "virtual-0"}, "operator": "A. Operator"}
     judged = judge(identity, {"start_utc": "2026-01-05T10:30:00Z"}, [], 0.0113, 0.3,
-                   validation)
+                   validation, ADEQUACY)
     return {"threshold_mm": 0.3, "value_mm": 0.0113, **judged}
 
 
