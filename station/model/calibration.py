@@ -267,7 +267,7 @@ def read_calibration(path: str | Path) -> Calibration:
             else None,
             extra={key: doc[key] for key in ("settings", "prior", "outlier_share", "outliers_kept",
                                              "outlier_blocks", "robust", "warnings", "drift",
-                                             "adequacy", "terms")
+                                             "adequacy", "terms", "timing")
                    if key in doc},
             robot_serial=str(doc.get("robot_serial") or ""),
             controller=str(doc.get("controller") or ""),

@@ -1,0 +1,233 @@
+r"""Identify the clock offset and the sensor's lag with the kinematics (a flying collection).
+
+The kinematic problem (`station.identify.problem`) gets two more parameters, the clock
+offset o and the drawstring's lag tau (`station.model.timing`), in a forward model of
+each reading: the model's cable length at every EGM sample, L_j(x) = L_model(q_j; x),
+placed on the host's clock at t_c,j - o, is lagged as the drum lags it and read at the
+reading's stamp,
+
+    yhat_k(x, o, tau) = [ F_tau * L(x) ](t_k),       r_k = yhat_k - y_k,
+
+F_tau the first-order lag (exact for a piecewise-linear input on a 1 ms grid,
+`station.model.timing.first_order_lag`; the samples joined by a cubic spline). F is
+linear, so J_x = F_tau * J_L; the offset's and the lag's columns are central differences
+(`OFFSET_STEP_MS`, `LAG_STEP_MS`). No derivative of the noisy readings enters. To first
+order a lag is a delay and o and tau trade; they part through the length's curvature
+(y = L(t - tau) + tau^2/2 d2L/dt2 + ...), which the moves' accelerations show (Furgale
+et al. 2013 identify a camera-IMU offset so). `TimingProblem` is that problem;
+Levenberg-Marquardt (`station.identify.lm`) solves it, and the sigmas are the Laplace
+posterior's (J_f^T J_f)^-1 as for any MAP problem here (the offset's and the lag's
+include their correlation). o and tau have a weak prior (sigma `TIMING_PRIOR_MS`).
+The readings used are fixed before the fit (inside the stream, below the sensor's rated
+speed), so every evaluation sees the same rows.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.interpolate
+import scipy.signal
+
+from station.identify.problem import Problem
+from station.model.data import PoseData
+from station.model.timing import (
+    JointStream,
+    Pairing,
+    Readings,
+    cable_speed_mm_s,
+    inside_stream,
+    stream_at,
+)
+from station.model.timing import jitter_ms as estimate_jitter_ms
+
+TIMING_PRIOR_MS = 1000.0  # prior sigma of the offset and the lag: uninformative
+OFFSET_STEP_MS = 0.5  # central difference steps of the timing columns
+LAG_STEP_MS = 0.5
+GRID_S = 1e-3  # the lag filter's grid
+MARGIN_S = 0.2  # readings kept this far inside the stream (room for the offset to move)
+START_LAG_MS = 10.0  # where the lag starts: a drawstring's drum and spring
+
+
+def lagged_at(host_s: np.ndarray, values: np.ndarray, lag_ms: float, at_s: np.ndarray
+              ) -> np.ndarray:
+    """F_tau of samples (M,) or (M, k) at host times host_s, read at at_s (module doc)."""
+    grid = np.arange(host_s[0], host_s[-1], GRID_S)
+    u = scipy.interpolate.CubicSpline(host_s, values, axis=0)(grid)
+    if lag_ms > 0:
+        num, den, _ = scipy.signal.cont2discrete(([1.0], [lag_ms * 1e-3, 1.0]), GRID_S,
+                                                 method="foh")
+        b, a = np.ravel(num), np.ravel(den)
+        zi = scipy.signal.lfilter_zi(b, a)
+        zi = zi[:, None] * u[:1] if u.ndim == 2 else zi * u[0]
+        u, _ = scipy.signal.lfilter(b, a, u, axis=0, zi=zi)
+    return scipy.interpolate.interp1d(grid, u, axis=0, assume_sorted=True)(at_s)
+
+
+class TimingProblem(Problem):
+    """`problem` with the offset o and lag tau (ms) appended to its free vector (module
+    docstring); `fixed_offset_ms` given: o held there, only tau appended."""
+
+    def __init__(self, problem: Problem, stream: JointStream, readings: Readings,
+                 rows: np.ndarray, start_ms: tuple[float, float],
+                 fixed_offset_ms: float | None = None) -> None:
+        self.__dict__.update(problem.__dict__)
+        self.stream, self.readings = stream, readings
+        self.rows = np.asarray(rows, int)
+        self.fixed_offset_ms = fixed_offset_ms
+        self.n_kinematic = int(problem.free.size)
+        m = 1 if fixed_offset_ms is not None else 2
+        self.start_ms = np.asarray(start_ms, float)[2 - m:]
+        self.prior_sigma = np.r_[problem.prior_sigma, np.full(m, TIMING_PRIOR_MS)]
+        self.unscaled_prior_sigma = self.prior_sigma
+        if problem.prior_mean is not None:
+            self.prior_mean = np.r_[problem.prior_mean, self.start_ms]
+        samples = PoseData(stream.joints_deg, np.zeros(stream.time_s.size), stream.flange_mm)
+        self.stream_model = problem.model.for_data(samples)
+        self.at_s = readings.time_s[self.rows]
+        self.measured_mm = readings.length_mm[self.rows]
+
+    @property
+    def n_timing(self) -> int:
+        return self.start_ms.size
+
+    @property
+    def n_free(self) -> int:
+        return self.n_kinematic + self.n_timing
+
+    @property
+    def names(self) -> list[str]:
+        return super().names + (["lag_ms"] if self.n_timing == 1 else ["offset_ms", "lag_ms"])
+
+    @property
+    def x0(self) -> np.ndarray:
+        return np.r_[super().x0, self.start_ms]
+
+    def timing_ms(self, x: np.ndarray) -> tuple[float, float]:
+        """(offset, lag) in ms at the free vector x."""
+        t = np.asarray(x)[self.n_kinematic:]
+        if self.n_timing == 1:
+            return float(self.fixed_offset_ms), float(t[0])
+        return float(t[0]), float(t[1])
+
+    def values(self, x: np.ndarray) -> np.ndarray:
+        return super().values(np.asarray(x)[: self.n_kinematic])
+
+    def _host_s(self, offset_ms: float) -> np.ndarray:
+        return self.stream.time_s - offset_ms * 1e-3
+
+    def predicted_readings(self, values: np.ndarray, offset_ms: float, lag_ms: float
+                           ) -> np.ndarray:
+        return lagged_at(self._host_s(offset_ms), self.stream_model.predict(values), lag_ms,
+                         self.at_s)
+
+    def residuals(self, x: np.ndarray) -> np.ndarray:
+        offset, lag = self.timing_ms(x)
+        return self.predicted_readings(self.values(x), offset, lag) - self.measured_mm
+
+    def residuals_batch(self, xs: np.ndarray) -> np.ndarray:
+        return np.vstack([self.residuals(x) for x in np.atleast_2d(xs)])
+
+    def residuals_and_jacobian(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        offset, lag = self.timing_ms(x)
+        values = self.values(x)
+        length, jac = self.stream_model.predict_and_jacobian(values)
+        host = self._host_s(offset)
+        both = lagged_at(host, np.column_stack([length, jac[:, self.free]]), lag, self.at_s)
+        r = both[:, 0] - self.measured_mm
+        columns = [both[:, 1:]]
+        if self.n_timing == 2:
+            h = OFFSET_STEP_MS
+            ahead = lagged_at(host - h * 1e-3, length, lag, self.at_s)
+            behind = lagged_at(host + h * 1e-3, length, lag, self.at_s)
+            columns.append(((ahead - behind) / (2 * h))[:, None])
+        h = LAG_STEP_MS
+        more = lagged_at(host, length, lag + h, self.at_s)
+        less = lagged_at(host, length, max(lag - h, 0.0), self.at_s)
+        columns.append(((more - less) / (lag + h - max(lag - h, 0.0)))[:, None])
+        return r, np.hstack(columns)
+
+    def corrected_lengths(self, x: np.ndarray) -> np.ndarray:
+        """Each reading with the lag the model sees there removed: y_k + L(t_k) - yhat_k."""
+        offset, lag = self.timing_ms(x)
+        values = self.values(x)
+        host = self._host_s(offset)
+        length = self.stream_model.predict(values)
+        return self.measured_mm + (lagged_at(host, length, 0.0, self.at_s)
+                                   - lagged_at(host, length, lag, self.at_s))
+
+    def pose_prediction_batch(self, xs: np.ndarray, pose: int) -> np.ndarray:
+        raise NotImplementedError("the timing problem is solved by LM")
+
+
+@dataclass(frozen=True)
+class TimingFit:
+    """The identified timing and the pairing it gives."""
+
+    offset_ms: float
+    offset_sigma_ms: float  # nan: held
+    lag_ms: float
+    lag_sigma_ms: float
+    jitter_ms: float
+    readings_used: int
+    readings_dropped: int  # faster than the sensor's rated speed
+    readings_outside: int  # outside the joint stream
+    pairing: Pairing
+    offset_identified: bool = True
+
+    def to_json(self) -> dict:
+        return {"offset_ms": self.offset_ms,
+                "offset_sigma_ms": self.offset_sigma_ms if self.offset_identified else None,
+                "offset_identified": self.offset_identified,
+                "lag_ms": self.lag_ms, "lag_sigma_ms": self.lag_sigma_ms,
+                "jitter_ms": self.jitter_ms, "readings_used": self.readings_used,
+                "readings_dropped": self.readings_dropped,
+                "readings_outside_stream": self.readings_outside}
+
+
+def readings_to_use(stream: JointStream, readings: Readings, speed_mm_s: np.ndarray,
+                    max_speed_mm_s: float | None) -> tuple[np.ndarray, int, int]:
+    """(rows, dropped as too fast, outside the stream): the readings an identification uses."""
+    inside = inside_stream(stream, readings, 0.0, MARGIN_S)
+    fast = (np.zeros(inside.shape, bool) if max_speed_mm_s is None
+            else np.abs(speed_mm_s) > max_speed_mm_s)
+    rows = np.flatnonzero(inside & ~fast)
+    return rows, int(np.count_nonzero(fast & inside)), int(np.count_nonzero(~inside))
+
+
+def fit_timing(problem_of, stream: JointStream, readings: Readings, *,
+               max_speed_mm_s: float | None = None,
+               start_ms: tuple[float, float] = (0.0, START_LAG_MS),
+               identify_offset: bool = True, source: str = "") -> TimingFit:
+    """Identify (offset, lag) with the kinematics (module docstring). `problem_of(data)`
+    makes the kinematic problem for paired pose data (e.g.
+    `station.identify.calibrate.identification_problem` with the run's settings); without
+    `identify_offset` the offset stays at start_ms[0] (the clocks taken as given). The
+    pairing returned has each reading's joints at its time + o and its length with the
+    lag removed (`TimingProblem.corrected_lengths`)."""
+    from station.identify.lm import estimate
+
+    speed = cable_speed_mm_s(readings)
+    rows, dropped, outside = readings_to_use(stream, readings, speed, max_speed_mm_s)
+    if rows.size < 50:
+        raise ValueError(f"only {rows.size} readings usable (at most the sensor's speed, "
+                         f"inside the joint stream): too few to identify")
+    offset0, lag0 = (float(v) for v in start_ms)
+    joints, flange = stream_at(stream, readings.time_s[rows] + offset0 * 1e-3)
+    start = PoseData(joints, readings.length_mm[rows], flange, source=source,
+                     time_s=readings.time_s[rows])
+    problem = problem_of(start)
+    timing = TimingProblem(problem, stream, readings, rows, (offset0, lag0),
+                           None if identify_offset else offset0)
+    result = estimate(timing, timing.x0)
+    sigma = timing.sigma(result.x)
+    offset, lag = timing.timing_ms(result.x)
+    offset_sigma = float(sigma[-2]) if identify_offset else float("nan")
+    joints, flange = stream_at(stream, readings.time_s[rows] + offset * 1e-3)
+    data = PoseData(joints, timing.corrected_lengths(result.x), flange, source=source,
+                    time_s=readings.time_s[rows])
+    jitter, _ = estimate_jitter_ms(result.residuals_mm, speed[rows])
+    pairing = Pairing(data, rows, speed, dropped, outside)
+    return TimingFit(offset, offset_sigma, lag, float(sigma[-1]), jitter, int(rows.size),
+                     dropped, outside, pairing, identify_offset)

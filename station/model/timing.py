@@ -1,0 +1,186 @@
+r"""Time and dynamics of a flying collection: two clocks, a lagging sensor, paired readings.
+
+A flying collection has two streams. EGM feedback gives the joints (and the controller's
+flange position) stamped with the controller's clock t_c; the indicator gives cable
+lengths stamped with the host's clock t_h. The clocks differ by an offset o,
+
+    t_c = t_h + o,
+
+and the drawstring (drum, spring, cable) answers as a first-order lag of time constant
+tau: with L(t) the true length at host time t, the reading y obeys tau dy/dt + y = L, so
+
+    L(t_k) = y(t_k) + tau dy/dt(t_k)                               (exact)
+
+A reading k at host time t_k is paired with the joints interpolated at t_k + o (a cubic
+spline through the stream, scipy.interpolate.CubicSpline) and with the length y_k +
+tau dy/dt(t_k), the derivative from a cubic Savitzky-Golay filter of the readings
+(`cable_speed_mm_s`). To first order
+a lag is a delay, so o and tau trade; they part through the curvature of L:
+y(t) = L(t - tau) + tau^2/2 d2L/dt2 + O(tau^3), which a path with varied accelerations
+shows (Furgale et al. 2013 identify a camera-IMU clock offset the same way, from motion).
+
+A reading whose cable speed |dy/dt| exceeds the sensor's rated maximum is dropped (the
+drum slips or the spring cannot keep the cable taut), and counted.
+
+Sampling-time jitter (s_j, each reading's true time scattered about its stamp) adds
+s_j^2 (dy/dt)^2 to a residual's variance: `jitter_ms` regresses the squared residuals on
+the squared cable speed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.interpolate
+
+from station.model.data import PoseData
+
+MIN_STREAM_SAMPLES = 4
+SPEED_WINDOW_S = 0.03  # the cable-speed filter: ~7 readings, short against a move's corners
+
+
+@dataclass(frozen=True)
+class JointStream:
+    """EGM feedback: (M,) controller-clock times, s; (M, 6) joints, deg; (M, 3) the
+    controller's flange position, mm, or None."""
+
+    time_s: np.ndarray
+    joints_deg: np.ndarray
+    flange_mm: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.time_s, float)
+        if t.ndim != 1 or t.size < MIN_STREAM_SAMPLES:
+            raise ValueError(f"a joint stream needs at least {MIN_STREAM_SAMPLES} samples")
+        if not np.all(np.diff(t) > 0):
+            raise ValueError("a joint stream's times must increase strictly")
+        if np.shape(self.joints_deg) != (t.size, 6):
+            raise ValueError(f"joints_deg must be ({t.size}, 6), got {np.shape(self.joints_deg)}")
+
+
+@dataclass(frozen=True)
+class Readings:
+    """Indicator readings: (N,) host-clock times, s; (N,) cable lengths, mm."""
+
+    time_s: np.ndarray
+    length_mm: np.ndarray
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.time_s, float)
+        if t.ndim != 1 or np.shape(self.length_mm) != t.shape:
+            raise ValueError("readings need as many lengths as times")
+        if not np.all(np.diff(t) > 0):
+            raise ValueError("readings' times must increase strictly")
+
+
+def cable_speed_mm_s(readings: Readings, window_s: float = SPEED_WINDOW_S) -> np.ndarray:
+    """dy/dt at each reading, mm/s: the readings resampled onto a uniform grid at their
+    median interval, differentiated by a cubic Savitzky-Golay filter over `window_s`
+    (scipy.signal.savgol_filter; Savitzky & Golay 1964), read back at each reading."""
+    import scipy.signal
+
+    t = np.asarray(readings.time_s, float)
+    step = float(np.median(np.diff(t)))
+    grid = np.arange(t[0], t[-1] + 0.5 * step, step)
+    y = np.interp(grid, t, readings.length_mm)
+    window = max(5, int(round(window_s / step)) | 1)
+    if window > grid.size:
+        window = grid.size if grid.size % 2 else grid.size - 1
+    if window < 5:
+        raise ValueError("too few readings to tell the cable's speed")
+    speed = scipy.signal.savgol_filter(y, window, 3, deriv=1, delta=step, mode="interp")
+    return np.interp(t, grid, speed)
+
+
+def inside_stream(stream: JointStream, readings: Readings, offset_ms: float,
+                  margin_s: float = 0.0) -> np.ndarray:
+    """(N,) bool: the readings whose paired controller time lies inside the stream."""
+    t_c = readings.time_s + offset_ms * 1e-3
+    return (t_c >= stream.time_s[0] + margin_s) & (t_c <= stream.time_s[-1] - margin_s)
+
+
+def stream_at(stream: JointStream, controller_time_s: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray | None]:
+    """Joints (N, 6) and flange (N, 3) or None interpolated at controller times (cubic
+    spline through the stream, not extrapolated: times outside it are NaN)."""
+    t = np.asarray(controller_time_s, float)
+    joints = scipy.interpolate.CubicSpline(stream.time_s, stream.joints_deg,
+                                           extrapolate=False)(t)
+    flange = None
+    if stream.flange_mm is not None:
+        flange = scipy.interpolate.CubicSpline(stream.time_s, stream.flange_mm,
+                                               extrapolate=False)(t)
+    return joints, flange
+
+
+def lag_corrected_mm(length_mm: np.ndarray, speed_mm_s: np.ndarray, lag_ms: float
+                     ) -> np.ndarray:
+    """The true length behind first-order-lagged readings: y + tau dy/dt."""
+    return np.asarray(length_mm, float) + lag_ms * 1e-3 * np.asarray(speed_mm_s, float)
+
+
+def first_order_lag(time_s: np.ndarray, signal: np.ndarray, lag_ms: float,
+                    step_s: float = 1e-3) -> np.ndarray:
+    """What a first-order lag of time constant lag_ms makes of `signal` sampled at
+    `time_s` (the sensor's response, for the virtual cell and tests): the exact
+    discretisation for a piecewise-linear input (scipy.signal.cont2discrete, "foh") on a
+    uniform grid of `step_s`, started at rest, then read back at `time_s`."""
+    import scipy.signal
+
+    t = np.asarray(time_s, float)
+    u = np.asarray(signal, float)
+    if lag_ms <= 0:
+        return u.copy()
+    grid = np.arange(t[0], t[-1] + step_s, step_s)
+    u_grid = np.interp(grid, t, u)
+    num, den, _ = scipy.signal.cont2discrete(([1.0], [lag_ms * 1e-3, 1.0]), step_s, method="foh")
+    b, a = np.ravel(num), np.ravel(den)
+    zi = scipy.signal.lfilter_zi(b, a) * u_grid[0]
+    y_grid, _ = scipy.signal.lfilter(b, a, u_grid, zi=zi)
+    return np.interp(t, grid, y_grid)
+
+
+@dataclass(frozen=True)
+class Pairing:
+    """Readings paired with the joint stream: the pose data (one row per reading used),
+    which readings those are, the cable speed of each reading, how many were dropped as
+    too fast, and how many fell outside the stream."""
+
+    data: PoseData
+    rows: np.ndarray  # indices into the readings
+    speed_mm_s: np.ndarray  # (N,) of every reading
+    dropped_fast: int
+    outside: int
+
+
+def pair(stream: JointStream, readings: Readings, offset_ms: float, lag_ms: float, *,
+         max_speed_mm_s: float | None = None, speed_mm_s: np.ndarray | None = None,
+         rows: np.ndarray | None = None, source: str = "") -> Pairing:
+    """Pair each reading with the joints at its time + offset and its lag-corrected length
+    (module docstring); readings faster than max_speed_mm_s are dropped. `rows` given:
+    exactly those readings (as an identification does, for the same rows at every o)."""
+    speed = cable_speed_mm_s(readings) if speed_mm_s is None else np.asarray(speed_mm_s)
+    inside = inside_stream(stream, readings, offset_ms)
+    fast = np.zeros(speed.shape, bool) if max_speed_mm_s is None else (
+        np.abs(speed) > max_speed_mm_s)
+    if rows is None:
+        rows = np.flatnonzero(inside & ~fast)
+    rows = np.asarray(rows, int)
+    t_c = readings.time_s[rows] + offset_ms * 1e-3
+    joints, flange = stream_at(stream, t_c)
+    if not np.all(np.isfinite(joints)):
+        raise ValueError("a reading paired outside the joint stream (offset too large)")
+    length = lag_corrected_mm(readings.length_mm[rows], speed[rows], lag_ms)
+    data = PoseData(joints, length, flange, source=source, time_s=readings.time_s[rows])
+    return Pairing(data, rows, speed, int(np.count_nonzero(fast)),
+                   int(np.count_nonzero(~inside)))
+
+
+def jitter_ms(residuals_mm: np.ndarray, speed_mm_s: np.ndarray) -> tuple[float, float]:
+    """(jitter, reading noise) from r^2 = s_n^2 + s_j^2 (dy/dt)^2 by least squares: the
+    sampling-time jitter s_j in ms and the noise s_n in mm (0 where the fit goes negative)."""
+    design = np.column_stack([np.ones_like(speed_mm_s), np.asarray(speed_mm_s) ** 2])
+    (noise_var, jitter_var), *_ = np.linalg.lstsq(design, np.asarray(residuals_mm) ** 2,
+                                                   rcond=None)
+    return float(np.sqrt(max(jitter_var, 0.0)) * 1e3), float(np.sqrt(max(noise_var, 0.0)))

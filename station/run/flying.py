@@ -1,0 +1,142 @@
+"""A flying calibration on the virtual cell (`station run --sim --flying SECONDS`).
+
+Plan a flying path (`station.plan.flying`), fly the virtual cell along it
+(`station.sim.flying`: the streams come from the cell's truth with EGM's and the bus's
+timing, not through the drivers' fakes), store both raw streams with their clocks in
+DIR/flying.h5 (`station.session.streams`, block by block), identify the clock offset and
+the sensor's lag with the kinematics (`station.identify.timing`), then the calibration
+from the readings paired at that timing (`station.identify.calibrate`, cartesian model:
+EGM gives the controller's flange position), DIR/calibration-cartesian.json with its
+`timing`, and check it against the cell's truth (DIR/run-summary.json). No certificate:
+a certificate's rules are written for stop-and-go sessions.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from station.config.cell import CellConfig
+from station.errors import StationError
+
+METHOD = "slm"  # ukf-slm's converging stage: its UKF updates one reading at a time
+MODEL = "cartesian"
+
+
+@dataclass(frozen=True)
+class FlyingRequest:
+    cell: CellConfig
+    seconds: float
+    seed: int | None = None
+    cv_folds: int = 10
+    truth_poses: int = 300
+    terms: str | tuple[str, ...] = "auto"
+    identify_offset: bool = True  # False: the clocks taken as one (the benchmark's flag)
+    max_cable_speed_mm_s: float | None = None  # None: the plan's default
+
+
+def _settings(config: CellConfig, request: FlyingRequest, seed: int, **fields: Any) -> Any:
+    from station.config.session import SessionConfig
+    from station.identify.adequacy import SensorNoise
+    from station.run.geometry import identification_geometry
+
+    noise = SensorNoise(config.sim.length_noise_mm, "the virtual cell's reading noise")
+    geometry = identification_geometry(SessionConfig(cell=config), sensor=noise)
+    given = {"method": METHOD, "model": MODEL, "cv_folds": request.cv_folds, "seed": seed,
+             "terms": request.terms} | fields
+    return geometry.settings(**given)
+
+
+def run_flying(request: FlyingRequest, out: Path, *, report: Callable[[str], None] = print
+               ) -> dict[str, Any]:
+    """Plan, fly, store, identify, check (module docstring); returns run-summary.json."""
+    from station.identify.calibrate import calibrate, identification_problem
+    from station.identify.timing import fit_timing
+    from station.plan.flying import DEFAULT_MAX_CABLE_SPEED_MM_S, make_flying_plan, write_path
+    from station.run.sim_cell import sim_settings
+    from station.session.streams import StreamWriter
+    from station.sim.cell import VirtualCell
+    from station.sim.flying import draw_timing, fly
+    from station.sim.truth_check import truth_check, truth_joints
+
+    config = request.cell
+    seed = config.sim.seed if request.seed is None else int(request.seed)
+    out = Path(out)
+    streams_path = out / "flying.h5"
+    if streams_path.exists():
+        raise StationError(f"{streams_path}: already exists; choose another --out")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise StationError(f"{out}: cannot create the output directory ({exc})") from None
+    started = time.monotonic()
+    max_speed = request.max_cable_speed_mm_s or DEFAULT_MAX_CABLE_SPEED_MM_S
+    plan_settings = config.plan_settings(n=120, seed=seed)
+    plan = make_flying_plan(plan_settings, request.seconds, max_speed)
+    write_path(plan.path, out / "plan-flying.csv")
+    report(f"plan: flying path through {plan.n_waypoints} D-optimal poses, "
+           f"{plan.path.duration_s:.1f} s (approach {plan.approach_s:.1f} s), cable up to "
+           f"{plan.check.max_cable_speed_mm_s:.0f} mm/s (limit {max_speed:g}), clearance "
+           f"{plan.check.min_clearance_mm:.0f} mm -> {out / 'plan-flying.csv'}")
+
+    cell = VirtualCell(sim_settings(config, seed=seed))
+    timing_truth = draw_timing(seed, config.sim.egm_rate_hz)
+    stream, readings = fly(cell, plan.path, timing_truth, seed=seed)
+    writer = StreamWriter.create(streams_path, config.to_json(), {
+        "t_s": plan.path.knot_times_s.tolist(), "waypoints_deg": plan.path.waypoints_deg.tolist()})
+    writer.append(stream, readings)
+    writer.close(complete=True)
+    robot_time_s = plan.path.duration_s
+    report(f"collect: flying {robot_time_s:.1f} s of robot time, {stream.time_s.size} EGM "
+           f"samples, {readings.time_s.size} readings -> {streams_path}")
+
+    quick = _settings(config, request, seed, method="lm", cv_folds=0, terms=(), loss="linear")
+    found = fit_timing(lambda data: identification_problem(data, quick), stream, readings,
+                       max_speed_mm_s=max_speed, identify_offset=request.identify_offset,
+                       source=str(streams_path))
+    sigma = ("held" if not request.identify_offset else f"+- {found.offset_sigma_ms:.3f} ms")
+    report(f"timing: offset {found.offset_ms:.3f} ms ({sigma}), lag {found.lag_ms:.3f} "
+           f"+- {found.lag_sigma_ms:.3f} ms, jitter {found.jitter_ms:.2f} ms; "
+           f"{found.readings_used} readings used, {found.readings_dropped} dropped (cable "
+           f"faster than {max_speed:g} mm/s)")
+    settings = _settings(config, request, seed)
+    calibration = calibrate(found.pairing.data, settings)
+    calibration.extra["timing"] = found.to_json()
+    cal_path = out / f"calibration-{MODEL}.json"
+    calibration.write(cal_path)
+
+    rng = np.random.default_rng(seed + 7919)
+    fresh_joints = truth_joints(plan_settings, request.truth_poses, rng)
+    fresh = cell.fresh_poses(fresh_joints)
+    true_hook_mm = cell.settled_truth.hook_position_mm(fresh_joints)
+    checked = truth_check(calibration, fresh, true_hook_mm)
+    aligned = checked["position_3d_mm"]["calibrated"]["rmse_mm"]
+    report(f"identify {MODEL}: in-sample RMSE {calibration.metrics['after']['rmse_mm']:.4f} mm "
+           f"-> {cal_path}")
+    report(f"truth check on {fresh.n_poses} fresh poses: aligned 3D hook error {aligned:.4f} "
+           f"mm (nominal {checked['position_3d_mm']['nominal']['rmse_mm']:.4f}); offset "
+           f"{found.offset_ms:.3f} ms (true {timing_truth.offset_ms:.3f}), lag "
+           f"{found.lag_ms:.3f} ms (true {timing_truth.lag_ms:.3f})")
+    summary = {
+        "seed": seed,
+        "collection": {"mode": "flying", "robot_time_s": robot_time_s,
+                       "path_s": plan.flying_s, "approach_s": plan.approach_s,
+                       "n_waypoints": plan.n_waypoints, "path_check": plan.check.to_json()},
+        "plan": {"n_poses": plan.n_waypoints, "condition_number": plan.condition_number},
+        "timing": found.to_json(),
+        "truth": {"timing": {"offset_ms": timing_truth.offset_ms,
+                             "lag_ms": timing_truth.lag_ms,
+                             "jitter_ms": timing_truth.jitter_ms}},
+        "truth_check": {"n_poses": int(fresh.n_poses), MODEL: checked},
+        "elapsed_s": time.monotonic() - started,
+    }
+    path = out / "run-summary.json"
+    path.write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    report(f"done in {summary['elapsed_s']:.1f} s -> {path}")
+    return summary

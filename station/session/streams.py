@@ -1,0 +1,133 @@
+"""The raw streams of a flying collection in HDF5: the joints on the controller's clock,
+the cable readings on the host's clock, as recorded (no pairing, no resampling).
+
+Layout of DIR/flying.h5 (format "station-flying", version 1; a stop-and-go session.h5 is
+unchanged and keeps its own format and version, `station.session.schema`):
+
+    /            attrs: format, version, created (UTC ISO), complete (0/1), config (JSON:
+                 the cell configuration), plan (JSON: the flying plan's waypoints and times)
+    /egm         time_s (M,) controller clock, s; joints_deg (M, 6); flange_mm (M, 3)
+    /indicator   time_s (N,) host clock, s; length_mm (N,)
+
+Each dataset is chunked and resizable; `StreamWriter.append` adds a block to both streams
+and flushes, so a killed collection keeps every block written before it (at most one
+block, `BLOCK_S` of readings, is lost) and `resume_time_s` tells where a restarted path
+picks up. Units are in each dataset's "unit" attribute, the clock in its "clock".
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+
+from station.errors import StationError
+from station.model.timing import JointStream, Readings
+
+FORMAT = "station-flying"
+VERSION = 1
+BLOCK_S = 1.0  # the collection appends this much of both streams at a time
+_EGM = (("time_s", (), "s", "controller"), ("joints_deg", (6,), "deg", ""),
+        ("flange_mm", (3,), "mm", ""))
+_INDICATOR = (("time_s", (), "s", "host"), ("length_mm", (), "mm", ""))
+
+
+def _utc_now() -> str:
+    from station.session.writer import utc_now_iso
+
+    return utc_now_iso()
+
+
+class StreamWriter:
+    """Append both streams to a flying file (module docstring)."""
+
+    def __init__(self, path: Path, f: h5py.File) -> None:
+        self.path, self._f = path, f
+
+    @classmethod
+    def create(cls, path: str | Path, config: dict[str, Any], plan: dict[str, Any]
+               ) -> StreamWriter:
+        path = Path(path)
+        if path.exists():
+            raise StationError(f"{path}: already exists; choose another --out")
+        f = h5py.File(path, "w")
+        f.attrs.update({"format": FORMAT, "version": VERSION, "created": _utc_now(),
+                        "complete": 0, "config": json.dumps(config), "plan": json.dumps(plan)})
+        for group, columns in (("egm", _EGM), ("indicator", _INDICATOR)):
+            g = f.create_group(group)
+            for name, shape, unit, clock in columns:
+                d = g.create_dataset(name, (0, *shape), maxshape=(None, *shape), dtype="<f8",
+                                     chunks=(1024, *shape))
+                d.attrs["unit"] = unit
+                if clock:
+                    d.attrs["clock"] = clock
+        f.flush()
+        return cls(path, f)
+
+    @classmethod
+    def resume(cls, path: str | Path) -> StreamWriter:
+        """Open an incomplete flying file to append to (a restarted path)."""
+        path = Path(path)
+        read_streams(path)  # refuses what is not one
+        return cls(path, h5py.File(path, "a"))
+
+    def append(self, stream: JointStream, readings: Readings) -> None:
+        """Add a block of both streams (times after those stored) and flush."""
+        blocks = {"egm": {"time_s": stream.time_s, "joints_deg": stream.joints_deg,
+                          "flange_mm": stream.flange_mm},
+                  "indicator": {"time_s": readings.time_s, "length_mm": readings.length_mm}}
+        for group, columns in blocks.items():
+            for name, values in columns.items():
+                d = self._f[group][name]
+                n = d.shape[0]
+                d.resize(n + len(values), axis=0)
+                d[n:] = values
+        self._f.flush()
+
+    def close(self, complete: bool) -> None:
+        self._f.attrs["complete"] = int(complete)
+        self._f.close()
+
+
+@dataclass(frozen=True)
+class StoredStreams:
+    stream: JointStream
+    readings: Readings
+    complete: bool
+    config: dict[str, Any]
+    plan: dict[str, Any]
+
+    @property
+    def resume_time_s(self) -> float:
+        """The controller time the stored joints reach (where a restarted path resumes)."""
+        return float(self.stream.time_s[-1])
+
+
+def read_streams(path: str | Path) -> StoredStreams:
+    """Read a flying file; StationError (one line) for anything that is not one."""
+    path = Path(path)
+    try:
+        with h5py.File(path, "r") as f:
+            if f.attrs.get("format") != FORMAT:
+                raise StationError(f"{path}: not a flying collection (format "
+                                   f"{f.attrs.get('format')!r})")
+            if int(f.attrs.get("version", 0)) > VERSION:
+                raise StationError(f"{path}: flying format version {f.attrs['version']} is "
+                                   f"newer than this station's {VERSION}")
+            egm = {k: np.asarray(f["egm"][k]) for k, *_ in _EGM}
+            ind = {k: np.asarray(f["indicator"][k]) for k, *_ in _INDICATOR}
+            complete = bool(f.attrs.get("complete", 0))
+            config = json.loads(f.attrs.get("config", "{}"))
+            plan = json.loads(f.attrs.get("plan", "{}"))
+    except (OSError, KeyError, ValueError) as exc:
+        raise StationError(f"{path}: cannot read the flying collection ({exc})") from None
+    try:
+        stream = JointStream(egm["time_s"], egm["joints_deg"], egm["flange_mm"])
+        readings = Readings(ind["time_s"], ind["length_mm"])
+    except ValueError as exc:
+        raise StationError(f"{path}: {exc}") from None
+    return StoredStreams(stream, readings, complete, config, plan)
