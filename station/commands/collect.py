@@ -104,6 +104,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     r.add_argument("--terms", default="auto", metavar="auto|none|LIST",
                    help="non-geometric terms of the model (station identify --terms; default "
                         "auto)")
+    r.add_argument("--flying", type=float, metavar="SECONDS",
+                   help="a flying collection of about SECONDS of readings along a continuous "
+                        "path (cartesian calibration, no certificate; default: stop-and-go)")
+    r.add_argument("--clock-offset", choices=("identify", "none"), default="identify",
+                   help="--flying: identify the clock offset (default) or take the clocks as "
+                        "one (the benchmark's comparison)")
     add_sim_options(r)
     r.set_defaults(run=run_run)
 
@@ -317,6 +323,13 @@ def run_run(args: argparse.Namespace) -> int:
     from station.model.terms.families import parse_terms
 
     terms = parse_terms(args.terms)
+    if args.flying is not None:
+        from station.run.flying import FlyingRequest, run_flying
+
+        run_flying(FlyingRequest(load_config(args.config), args.flying, seed=sim.seed,
+                                 cv_folds=args.cv, truth_poses=args.truth_poses, terms=terms,
+                                 identify_offset=args.clock_offset == "identify"), args.out)
+        return 1  # as certify's INCOMPLETE: a flying run writes no certificate
     request = PipelineRequest(cell=load_config(args.config), sim=sim, n_poses=args.n,
                               truth_poses=args.truth_poses, method=args.method, cv_folds=args.cv,
                               reference_every=args.reference_every,

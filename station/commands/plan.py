@@ -64,6 +64,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "cell's [sim] sensor noise over [collect] n_samples and flange "
                         "resolution)")
     p.add_argument("--out", type=Path, required=True, help="plan CSV to write")
+    p.add_argument("--flying", type=float, metavar="SECONDS",
+                   help="a flying path of about SECONDS of readings through D-optimal poses "
+                        "(t_s,q1..q6 waypoints; station.plan.flying) instead of poses")
+    p.add_argument("--max-cable-speed", type=float, metavar="MM_S",
+                   help="the sensor's rated cable speed for --flying (default 1000 mm/s)")
     from station.inputs.outputs import add_force_option
 
     add_force_option(p, "plan CSV")
@@ -88,6 +93,23 @@ def request_from_args(args: argparse.Namespace, *, predict: bool) -> Any:
         target_mm=args.target_mm, length_sigma_mm=args.length_sigma_mm, predict=predict)
 
 
+def _run_flying(args: argparse.Namespace, config: Any) -> int:
+    """`station plan --flying SECONDS`: the flying path, and what it keeps to."""
+    from station.plan.flying import DEFAULT_MAX_CABLE_SPEED_MM_S, make_flying_plan, write_path
+
+    speed = DEFAULT_MAX_CABLE_SPEED_MM_S if args.max_cable_speed is None else args.max_cable_speed
+    plan = make_flying_plan(config.plan_settings(n=args.n, seed=args.seed), args.flying, speed)
+    write_path(plan.path, args.out)
+    c = plan.check
+    print(f"flying path: {plan.n_waypoints} D-optimal waypoints, {plan.path.duration_s:.1f} s "
+          f"of robot time (approach {plan.approach_s:.1f} s, readings along "
+          f"{plan.flying_s:.1f} s), condition number {plan.condition_number:.1f}")
+    print(f"cable: up to {c.max_cable_speed_mm_s:.0f} mm/s (the sensor's limit {speed:g}), at "
+          f"least {c.min_clearance_mm:.0f} mm from the links (clearance "
+          f"{c.required_clearance_mm:g} mm) -> {args.out}")
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     from station.config.cell import load_config
     from station.inputs.files import check_output_file
@@ -98,6 +120,8 @@ def run(args: argparse.Namespace) -> int:
     check_output_file(args.out, "plan CSV")
     refuse_existing([args.out], "plan CSV", force=args.force, record=False)
     config = load_config(args.config)
+    if args.flying is not None:
+        return _run_flying(args, config)
     request = request_from_args(args, predict=args.source is None)
     if args.source is not None:
         planned = plan_from_file(config, args.source, request)

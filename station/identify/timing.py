@@ -11,7 +11,9 @@ reading's stamp,
 F_tau the first-order lag (exact for a piecewise-linear input on a 1 ms grid,
 `station.model.timing.first_order_lag`; the samples joined by a cubic spline). F is
 linear, so J_x = F_tau * J_L; the offset's and the lag's columns are central differences
-(`OFFSET_STEP_MS`, `LAG_STEP_MS`). No derivative of the noisy readings enters. To first
+(`OFFSET_STEP_MS`, `LAG_STEP_MS`). The cable-length sigma of the MAP problem is the
+scatter of the readings about the answer (a first solve, then a second from there). No
+derivative of the noisy readings enters. To first
 order a lag is a delay and o and tau trade; they part through the length's curvature
 (y = L(t - tau) + tau^2/2 d2L/dt2 + ...), which the moves' accelerations show (Furgale
 et al. 2013 identify a camera-IMU offset so). `TimingProblem` is that problem;
@@ -221,6 +223,12 @@ def fit_timing(problem_of, stream: JointStream, readings: Readings, *,
     timing = TimingProblem(problem, stream, readings, rows, (offset0, lag0),
                            None if identify_offset else offset0)
     result = estimate(timing, timing.x0)
+    # the start's cable sigma saw the unmodelled lag and offset: weigh the readings by the
+    # scatter left at the answer, and solve once more from there
+    scatter = float(np.sqrt(np.mean(result.residuals_mm**2)))
+    if timing.has_prior and scatter > 0:
+        timing = timing.with_length_sigma(scatter)
+        result = estimate(timing, result.x)
     sigma = timing.sigma(result.x)
     offset, lag = timing.timing_ms(result.x)
     offset_sigma = float(sigma[-2]) if identify_offset else float("nan")

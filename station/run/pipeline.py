@@ -133,6 +133,9 @@ def run_pipeline(request: PipelineRequest, out: Path, *, report: Callable[[str],
                  "random_condition_number": plan.random_condition_number},
         "collect": {"accepted": len(s.accepted), "skipped": len(s.skipped),
                     "rejected_attempts": s.rejected, "elapsed_s": s.elapsed_s},
+        "collection": stop_and_go_time(plan_joints, planned.settings, config, s.elapsed_s,
+                                       outcome.config.sim.time_scale
+                                       if outcome.config.sim else 1.0),
         "truth_check": truth,
         "elapsed_s": time.monotonic() - started,
     }
@@ -142,6 +145,21 @@ def run_pipeline(request: PipelineRequest, out: Path, *, report: Callable[[str],
     summary_path.write_text(json.dumps(result.summary, indent=2) + "\n", encoding="utf-8")
     report(f"done in {result.summary['elapsed_s']:.1f} s -> {summary_path}")
     return result
+
+
+def stop_and_go_time(plan_joints: np.ndarray, plan_settings: Any, config: CellConfig,
+                     elapsed_s: float, time_scale: float) -> dict[str, Any]:
+    """run-summary.json `collection` of a stop-and-go run: robot_time_s the plan's robot
+    time at the cell's [collect] settings (`station.plan.design.estimate_robot_time`: the
+    moves, settling and sampling at time scale 1); `elapsed_scaled_s` the collection's
+    elapsed time over the time scale (an upper bound: the station's own overhead per pose
+    does not scale)."""
+    from station.plan.design import estimate_robot_time
+
+    estimate = estimate_robot_time(plan_joints, plan_settings, config.collect_settings())
+    return {"mode": "stop-and-go", "robot_time_s": float(estimate.total_s),
+            "robot_time_source": "estimated from the plan (station.plan.motion)",
+            "elapsed_scaled_s": float(elapsed_s) / float(time_scale)}
 
 
 def _identify_and_check(request: PipelineRequest, result: PipelineResult, plan_settings: Any,

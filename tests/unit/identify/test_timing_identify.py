@@ -1,0 +1,50 @@
+"""The clock offset and the drawstring's lag identified with the kinematics, on streams
+the virtual cell makes from its truth along a short path."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from station.identify.calibrate import Settings, identification_problem
+from station.identify.timing import fit_timing
+from station.plan.design import PlanSettings, motion_profile
+from station.plan.flying import FlyingPath
+from station.sim.cell import SimSettings, VirtualCell
+from station.sim.flying import FlightTiming, fly
+
+# short moves about a central pose: many accelerations, where a lag and a delay differ
+_CENTRE = np.array([10.0, 15.0, 10.0, 0.0, 45.0, 0.0])
+WAYPOINTS = np.vstack([[0.0, 0.0, 0.0, 0.0, 30.0, 0.0], _CENTRE + np.random.default_rng(11).uniform(
+    -1.0, 1.0, (24, 6)) * np.array([40.0, 25.0, 25.0, 90.0, 30.0, 120.0])])
+
+
+def _flight(timing: FlightTiming):
+    settings = PlanSettings()
+    path = FlyingPath(WAYPOINTS, motion_profile(settings))
+    cell = VirtualCell(SimSettings(seed=4))
+    stream, readings = fly(cell, path, timing, seed=4)
+    quick = Settings(method="lm", model="cartesian", cv_folds=0, hook_mm=settings.hook_mm,
+                     terms=(), loss="linear")
+    return stream, readings, lambda data: identification_problem(data, quick)
+
+
+def test_offset_and_lag_are_identified() -> None:
+    truth = FlightTiming(offset_ms=-13.7, lag_ms=9.3)
+    stream, readings, problem_of = _flight(truth)
+    found = fit_timing(problem_of, stream, readings, max_speed_mm_s=2000.0)
+    assert found.offset_ms == pytest.approx(truth.offset_ms, abs=0.5)
+    assert found.lag_ms == pytest.approx(truth.lag_ms, rel=0.2)
+    assert 0 < found.offset_sigma_ms < 1.0 and 0 < found.lag_sigma_ms < 1.0
+    assert found.readings_used + found.readings_dropped + found.readings_outside == \
+        readings.time_s.size
+    assert found.to_json()["offset_identified"] is True
+
+
+def test_a_held_offset_stays_and_slow_sensor_drops_readings() -> None:
+    stream, readings, problem_of = _flight(FlightTiming(offset_ms=6.0, lag_ms=12.0))
+    found = fit_timing(problem_of, stream, readings, max_speed_mm_s=150.0,
+                       identify_offset=False)
+    assert found.offset_ms == 0.0 and found.offset_identified is False
+    assert found.readings_dropped > 0
+    assert found.readings_used == found.pairing.data.n_poses

@@ -1,0 +1,91 @@
+"""The flying collection's time model: pairing, the drawstring's lag, fast readings."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from station.model.timing import (
+    JointStream,
+    Readings,
+    cable_speed_mm_s,
+    first_order_lag,
+    jitter_ms,
+    lag_corrected_mm,
+    pair,
+    stream_at,
+)
+
+
+def _stream(rate_hz: float = 250.0, seconds: float = 4.0) -> JointStream:
+    t = 100.0 + np.arange(0.0, seconds, 1.0 / rate_hz)
+    joints = np.column_stack([10.0 * np.sin(t + k) for k in range(6)])
+    return JointStream(t, joints, joints[:, :3] * 2.0)
+
+
+def test_stream_at_interpolates_between_samples() -> None:
+    stream = _stream()
+    t = np.array([100.5013, 101.7771, 102.2229])
+    joints, flange = stream_at(stream, t)
+    expected = np.column_stack([10.0 * np.sin(t + k) for k in range(6)])
+    assert np.max(np.abs(joints - expected)) < 1e-6
+    assert np.max(np.abs(flange - 2.0 * expected[:, :3])) < 1e-6
+    outside, _ = stream_at(stream, np.array([99.0]))
+    assert np.all(np.isnan(outside))
+
+
+def test_pair_takes_the_joints_at_reading_time_plus_offset() -> None:
+    stream = _stream()
+    t_host = np.linspace(100.5, 103.0, 200)
+    readings = Readings(t_host, 500.0 + np.sin(t_host))
+    paired = pair(stream, readings, offset_ms=7.5, lag_ms=0.0)
+    expected = 10.0 * np.sin(t_host + 7.5e-3)
+    assert np.max(np.abs(paired.data.joints_deg[:, 0] - expected)) < 1e-6
+    assert paired.data.n_poses == 200 and paired.dropped_fast == 0
+
+
+def test_first_order_lag_step_response() -> None:
+    t = np.linspace(0.0, 0.2, 2001)
+    u = (t >= 0.05).astype(float)
+    y = first_order_lag(t, u, lag_ms=10.0)
+    at_tau = float(np.interp(0.06, t, y))
+    assert at_tau == pytest.approx(1.0 - np.exp(-1.0), abs=0.02)
+    assert y[0] == pytest.approx(0.0) and y[-1] == pytest.approx(1.0, abs=1e-4)
+
+
+def test_lag_correction_recovers_the_true_length() -> None:
+    rng = np.random.default_rng(3)
+    t = np.cumsum(rng.uniform(0.003, 0.007, 3000))
+    true = 500.0 + 150.0 * np.sin(1.7 * t) + 30.0 * np.sin(5.3 * t)
+    y = first_order_lag(t, true, 12.0) + rng.normal(0.0, 0.01, t.size)
+    speed = cable_speed_mm_s(Readings(t, y))
+    inner = slice(100, -100)
+    before = np.sqrt(np.mean((y - true)[inner] ** 2))
+    after = np.sqrt(np.mean((lag_corrected_mm(y, speed, 12.0) - true)[inner] ** 2))
+    assert before > 1.0 and after < 0.02
+
+
+def test_fast_readings_are_dropped_and_counted() -> None:
+    stream = _stream()
+    t = np.linspace(100.5, 103.0, 500)
+    length = 500.0 + 200.0 * np.sin(3.0 * t)  # speed 600 |cos 3t| mm/s
+    paired = pair(stream, Readings(t, length), 0.0, 0.0, max_speed_mm_s=400.0)
+    fast = np.abs(600.0 * np.cos(3.0 * t)) > 400.0
+    assert abs(paired.dropped_fast - int(fast.sum())) <= 4
+    assert paired.data.n_poses == 500 - paired.dropped_fast
+
+
+def test_jitter_from_residuals_against_speed() -> None:
+    rng = np.random.default_rng(5)
+    speed = rng.uniform(-500.0, 500.0, 20000)
+    residuals = rng.normal(0.0, 0.02, speed.size) + speed * rng.normal(0.0, 0.3e-3, speed.size)
+    jitter, noise = jitter_ms(residuals, speed)
+    assert jitter == pytest.approx(0.3, rel=0.1)
+    assert noise == pytest.approx(0.02, rel=0.15)
+
+
+def test_bad_streams_are_refused() -> None:
+    with pytest.raises(ValueError):
+        JointStream(np.array([0.0, 1.0, 1.0, 2.0]), np.zeros((4, 6)))
+    with pytest.raises(ValueError):
+        Readings(np.array([0.0, 1.0]), np.zeros(3))
