@@ -1,7 +1,9 @@
-"""`station bench paper|speed|ik|extrapolation|realistic`: the paper's Table II re-run,
+"""`station bench paper|speed|ik|extrapolation|realistic|flying`: the paper's Table II re-run,
 identification and IK speed, calibrations checked beyond the poses they saw, and the
 realistic virtual cell (`station bench realistic [--seeds 0,1,2,3] [--configs LIST]
-[--time-scale 0.01] [--validate 30] [--out-dir DIR]`).
+[--time-scale 0.01] [--validate 30] [--out-dir DIR]`), and flying against stop-and-go
+collections (`station bench flying [--seeds 0,1,2,3] [--configs LIST] [--poses 30,60,120]
+[--flights 15,30,60,120] [--speed-fractions 0.12,0.24,0.48] [--out-dir DIR]`).
 
 `station bench paper [--data CSV] [--cv 10] [--seed 0] [--models joints,cartesian]
 [--out-dir DIR]` prints one table per model and writes DIR/bench-paper.md and
@@ -94,6 +96,35 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                                help="where to write the files (default: here)")
     extrapolation.set_defaults(run=run_extrapolation)
     _register_realistic(which)
+    _register_flying(which)
+
+
+def _register_flying(which: argparse._SubParsersAction) -> None:
+    fly = which.add_parser(
+        "flying",
+        help="flying against stop-and-go collections: robot time against aligned 3D error",
+        description="`station run --sim` with 30, 60 and 120 poses and `station run --sim "
+        "--flying S` for 15, 30, 60 and 120 s on sim.toml and sim-real.toml; on the first "
+        "configuration also the 60 s flight with the clock offset held and at several "
+        "joint speed fractions (the error against cable speed). Prints the table and "
+        "writes bench-flying.md/.json.",
+    )
+    fly.add_argument("--seeds", default="0,1,2,3", metavar="LIST",
+                     help="virtual cell seeds (default 0,1,2,3)")
+    fly.add_argument("--configs", default=None, metavar="LIST",
+                     help="cell configurations (default: sim.toml,sim-real.toml)")
+    fly.add_argument("--poses", default="30,60,120", metavar="LIST",
+                     help="stop-and-go plan sizes (default 30,60,120)")
+    fly.add_argument("--flights", default="15,30,60,120", metavar="LIST",
+                     help="flying path durations, s (default 15,30,60,120)")
+    fly.add_argument("--speed-fractions", default="0.12,0.24,0.48", metavar="LIST",
+                     help="joint speed fractions of the 60 s flight (default 0.12,0.24,0.48; "
+                          "'' for none)")
+    fly.add_argument("--truth-poses", type=int, default=300, metavar="N",
+                     help="fresh poses of the truth check (default 300)")
+    fly.add_argument("--out-dir", type=Path, default=Path("."),
+                     help="where to write bench-flying.md/.json (default: here)")
+    fly.set_defaults(run=run_flying)
 
 
 def _register_realistic(which: argparse._SubParsersAction) -> None:
@@ -260,6 +291,50 @@ def run_realistic(args: argparse.Namespace) -> int:
     markdown = format_markdown(doc)
     print(markdown, end="")
     for path in _write(out_dir, "bench-realistic", markdown, doc):
+        print(f"wrote {path}")
+    return 0
+
+
+def _numbers(text: str, option: str, kind: type) -> tuple:
+    from station.errors import StationError
+
+    try:
+        values = tuple(kind(v) for v in text.split(",") if v.strip())
+    except ValueError:
+        raise StationError(f"{option} {text!r}: comma-separated numbers") from None
+    if any(not v > 0 for v in values):
+        raise StationError(f"{option} {text!r}: every value must be > 0")
+    return values
+
+
+def run_flying(args: argparse.Namespace) -> int:
+    from station.benchmarks.flying import CONFIGS, format_markdown, run_flying_bench
+    from station.errors import StationError
+
+    try:
+        seeds = tuple(int(s) for s in args.seeds.split(",") if s.strip())
+    except ValueError:
+        seeds = ()
+    if not seeds:
+        raise StationError(f"--seeds {args.seeds!r}: comma-separated integers")
+    poses = _numbers(args.poses, "--poses", int)
+    flights = _numbers(args.flights, "--flights", float)
+    fractions = _numbers(args.speed_fractions, "--speed-fractions", float)
+    if any(f > 1 for f in fractions):
+        raise StationError(f"--speed-fractions {args.speed_fractions!r}: each in (0, 1]")
+    if args.truth_poses < 10:
+        raise StationError("--truth-poses must be at least 10")
+    configs = CONFIGS if args.configs is None else tuple(
+        c.strip() for c in args.configs.split(",") if c.strip())
+    for path in configs:
+        if not Path(path).is_file():
+            raise StationError(f"--configs: {path}: no such cell configuration file")
+    out_dir = _out_dir(args.out_dir)
+    doc = run_flying_bench(seeds, configs, poses=poses, flights_s=flights,
+                           speed_fractions=fractions, truth_poses=args.truth_poses, log=_log)
+    markdown = format_markdown(doc)
+    print(markdown, end="")
+    for path in _write(out_dir, "bench-flying", markdown, doc):
         print(f"wrote {path}")
     return 0
 

@@ -537,6 +537,7 @@ def _problem(
         prior_sigma(layout, settings.geometry_sigma, terms),
         prior_mean=None if length_sigma_mm is None else base_values,
         length_sigma_mm=length_sigma_mm,
+        weights=data.weight,
     )
 
 

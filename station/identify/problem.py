@@ -12,6 +12,10 @@ whose sum of squares is the negative log posterior up to a constant, so every
 least-squares method minimises the MAP cost unchanged (`station.identify.prior`). The
 covariance of the estimate is then the Laplace posterior (J_f^T J_f)^-1 (no RSS
 scaling: sigma_L is the noise).
+
+Poses with relative weights w_i (sigma_L^2 / sigma_i^2: a flying reading's variance
+grows with the cable's speed) have r_i and its Jacobian row multiplied by sqrt(w_i)
+(weighted least squares; sigma_L is then the sigma of a pose of weight 1).
 """
 
 from __future__ import annotations
@@ -36,11 +40,13 @@ class Problem:
         *,
         prior_mean: np.ndarray | None = None,
         length_sigma_mm: float | None = None,
+        weights: np.ndarray | None = None,
     ):
         """prior_sigma (full vector): the plausible size of each parameter (the Kalman
         filters' initial covariance). prior_mean (full vector) given: the objective is
         MAP with that mean and prior_sigma, the cable residuals weighted by 1 /
-        length_sigma_mm; None: least squares."""
+        length_sigma_mm; None: least squares. weights (N,) given: each residual scaled by
+        sqrt(weights) (module docstring)."""
         self.model = model
         self.measured_mm = np.asarray(measured_mm, float)
         self.free = np.asarray(free, int)
@@ -51,6 +57,11 @@ class Problem:
         if self.prior_mean is not None and not (length_sigma_mm and length_sigma_mm > 0):
             raise ValueError("a MAP problem needs a positive length_sigma_mm")
         self.length_sigma_mm = length_sigma_mm
+        self.root_weight = None if weights is None else np.sqrt(np.asarray(weights, float))
+
+    def _weigh(self, r: np.ndarray) -> np.ndarray:
+        root = getattr(self, "root_weight", None)
+        return r if root is None else root * r
 
     @property
     def has_prior(self) -> bool:
@@ -100,18 +111,23 @@ class Problem:
         return values
 
     def residuals(self, x: np.ndarray) -> np.ndarray:
-        return self.model.predict(self.values(x)) - self.measured_mm
+        return self._weigh(self.model.predict(self.values(x)) - self.measured_mm)
 
     def jacobian(self, x: np.ndarray) -> np.ndarray:
         return self.residuals_and_jacobian(x)[1]
 
     def residuals_batch(self, xs: np.ndarray) -> np.ndarray:
         """Residuals of M free-parameter vectors at once: (M, k) -> (M, N)."""
-        return self.model.predict_many(self.values_batch(np.atleast_2d(xs))) - self.measured_mm
+        return self._weigh(self.model.predict_many(self.values_batch(np.atleast_2d(xs)))
+                           - self.measured_mm)
 
     def residuals_and_jacobian(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         predicted, jac = self.model.predict_and_jacobian(self.values(x))
-        return predicted - self.measured_mm, jac[:, self.free]
+        jac = jac[:, self.free]
+        root = getattr(self, "root_weight", None)
+        if root is not None:
+            jac = root[:, None] * jac
+        return self._weigh(predicted - self.measured_mm), jac
 
     def pose_prediction_batch(self, xs: np.ndarray, pose: int) -> np.ndarray:
         """Predicted length of one pose for M free-parameter vectors (M, k) -> (M,)."""

@@ -40,6 +40,7 @@ from station.model.timing import (
     Readings,
     cable_speed_mm_s,
     inside_stream,
+    reading_weights,
     stream_at,
 )
 from station.model.timing import jitter_ms as estimate_jitter_ms
@@ -89,6 +90,7 @@ class TimingProblem(Problem):
         self.stream_model = problem.model.for_data(samples)
         self.at_s = readings.time_s[self.rows]
         self.measured_mm = readings.length_mm[self.rows]
+        self.root_weight = None  # `with_weights`
 
     @property
     def n_timing(self) -> int:
@@ -126,7 +128,8 @@ class TimingProblem(Problem):
 
     def residuals(self, x: np.ndarray) -> np.ndarray:
         offset, lag = self.timing_ms(x)
-        return self.predicted_readings(self.values(x), offset, lag) - self.measured_mm
+        return self._weigh(self.predicted_readings(self.values(x), offset, lag)
+                           - self.measured_mm)
 
     def residuals_batch(self, xs: np.ndarray) -> np.ndarray:
         return np.vstack([self.residuals(x) for x in np.atleast_2d(xs)])
@@ -148,7 +151,17 @@ class TimingProblem(Problem):
         more = lagged_at(host, length, lag + h, self.at_s)
         less = lagged_at(host, length, max(lag - h, 0.0), self.at_s)
         columns.append(((more - less) / (lag + h - max(lag - h, 0.0)))[:, None])
-        return r, np.hstack(columns)
+        jac = np.hstack(columns)
+        if self.root_weight is not None:
+            jac = self.root_weight[:, None] * jac
+        return self._weigh(r), jac
+
+    def with_weights(self, weights: np.ndarray) -> TimingProblem:
+        """The same problem with each reading's residual scaled by sqrt(weights)."""
+        other = type(self).__new__(type(self))
+        other.__dict__.update(self.__dict__)
+        other.root_weight = np.sqrt(np.asarray(weights, float))
+        return other
 
     def corrected_lengths(self, x: np.ndarray) -> np.ndarray:
         """Each reading with the lag the model sees there removed: y_k + L(t_k) - yhat_k."""
@@ -201,13 +214,14 @@ def readings_to_use(stream: JointStream, readings: Readings, speed_mm_s: np.ndar
 def fit_timing(problem_of, stream: JointStream, readings: Readings, *,
                max_speed_mm_s: float | None = None,
                start_ms: tuple[float, float] = (0.0, START_LAG_MS),
-               identify_offset: bool = True, source: str = "") -> TimingFit:
+               identify_offset: bool = True, weigh: bool = True, source: str = "") -> TimingFit:
     """Identify (offset, lag) with the kinematics (module docstring). `problem_of(data)`
     makes the kinematic problem for paired pose data (e.g.
     `station.identify.calibrate.identification_problem` with the run's settings); without
     `identify_offset` the offset stays at start_ms[0] (the clocks taken as given). The
     pairing returned has each reading's joints at its time + o and its length with the
-    lag removed (`TimingProblem.corrected_lengths`)."""
+    lag removed (`TimingProblem.corrected_lengths`) and, with `weigh`, each reading's
+    weight for its speed (`station.model.timing.reading_weights`)."""
     from station.identify.lm import estimate
 
     speed = cable_speed_mm_s(readings)
@@ -223,19 +237,22 @@ def fit_timing(problem_of, stream: JointStream, readings: Readings, *,
     timing = TimingProblem(problem, stream, readings, rows, (offset0, lag0),
                            None if identify_offset else offset0)
     result = estimate(timing, timing.x0)
-    # the start's cable sigma saw the unmodelled lag and offset: weigh the readings by the
-    # scatter left at the answer, and solve once more from there
+    # the start's cable sigma saw the unmodelled lag and offset; at the answer the scatter
+    # tells the noise and the jitter apart (`jitter_ms`): weigh each reading by its
+    # variance (`reading_weights`, sigma_L the noise of a still reading) and solve again
+    jitter, noise = estimate_jitter_ms(result.residuals_mm, speed[rows])
+    weights = reading_weights(speed[rows], noise, jitter) if weigh else np.ones(rows.size)
     scatter = float(np.sqrt(np.mean(result.residuals_mm**2)))
-    if timing.has_prior and scatter > 0:
-        timing = timing.with_length_sigma(scatter)
+    sigma_mm = noise if weigh and noise > 0 else scatter
+    if timing.has_prior and sigma_mm > 0:
+        timing = timing.with_length_sigma(sigma_mm).with_weights(weights)
         result = estimate(timing, result.x)
     sigma = timing.sigma(result.x)
     offset, lag = timing.timing_ms(result.x)
     offset_sigma = float(sigma[-2]) if identify_offset else float("nan")
     joints, flange = stream_at(stream, readings.time_s[rows] + offset * 1e-3)
     data = PoseData(joints, timing.corrected_lengths(result.x), flange, source=source,
-                    time_s=readings.time_s[rows])
-    jitter, _ = estimate_jitter_ms(result.residuals_mm, speed[rows])
+                    time_s=readings.time_s[rows], weight=weights if weigh else None)
     pairing = Pairing(data, rows, speed, dropped, outside)
     return TimingFit(offset, offset_sigma, lag, float(sigma[-1]), jitter, int(rows.size),
                      dropped, outside, pairing, identify_offset)

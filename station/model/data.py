@@ -40,6 +40,9 @@ class PoseData:
         or not known): a calibration names the data it was identified from by it.
     approach: (N, 6) +-1, the direction each joint last moved in towards the pose (the
         backlash term, `station.model.terms`), or None: not decided yet.
+    weight: (N,) each pose's relative weight, sigma_ref^2 / sigma_i^2 (a flying reading
+        taken at speed scatters more: `station.model.timing.reading_weights`), or None:
+        all alike.
     """
 
     joints_deg: np.ndarray
@@ -50,6 +53,7 @@ class PoseData:
     reference: np.ndarray | None = None
     source_sha256: str = ""
     approach: np.ndarray | None = None
+    weight: np.ndarray | None = None
 
     @property
     def n_poses(self) -> int:
@@ -61,8 +65,10 @@ class PoseData:
         time_s = None if self.time_s is None else self.time_s[rows]
         reference = None if self.reference is None else self.reference[rows]
         approach = None if self.approach is None else self.approach[rows]
+        weight = None if self.weight is None else self.weight[rows]
         return PoseData(self.joints_deg[rows], self.length_mm[rows], cart, self.source,
-                        time_s, reference, source_sha256=self.source_sha256, approach=approach)
+                        time_s, reference, source_sha256=self.source_sha256, approach=approach,
+                        weight=weight)
 
 
 def read_csv(path: str | Path) -> PoseData:

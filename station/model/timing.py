@@ -24,7 +24,10 @@ drum slips or the spring cannot keep the cable taut), and counted.
 
 Sampling-time jitter (s_j, each reading's true time scattered about its stamp) adds
 s_j^2 (dy/dt)^2 to a residual's variance: `jitter_ms` regresses the squared residuals on
-the squared cable speed.
+the squared cable speed. A reading's weight in the fit is then its inverse variance
+relative to a still reading's, w = s_n^2 / (s_n^2 + s_j^2 (dy/dt)^2) (`reading_weights`;
+weighted least squares, e.g. Bjorck 1996 ch. 4.4): at 600 mm/s and 0.2 ms of jitter a
+reading scatters 0.12 mm against 0.02 mm of noise, and counts 1/37 of a still one.
 """
 
 from __future__ import annotations
@@ -184,3 +187,13 @@ def jitter_ms(residuals_mm: np.ndarray, speed_mm_s: np.ndarray) -> tuple[float, 
     (noise_var, jitter_var), *_ = np.linalg.lstsq(design, np.asarray(residuals_mm) ** 2,
                                                    rcond=None)
     return float(np.sqrt(max(jitter_var, 0.0)) * 1e3), float(np.sqrt(max(noise_var, 0.0)))
+
+
+def reading_weights(speed_mm_s: np.ndarray, noise_mm: float, jitter_ms: float) -> np.ndarray:
+    """(N,) each reading's weight s_n^2 / (s_n^2 + s_j^2 (dy/dt)^2) (module docstring); all 1
+    when the noise is not known (<= 0)."""
+    speed = np.asarray(speed_mm_s, float)
+    if not noise_mm > 0:
+        return np.ones(speed.shape)
+    timing_mm = jitter_ms * 1e-3 * speed
+    return noise_mm**2 / (noise_mm**2 + timing_mm**2)

@@ -13,6 +13,7 @@ a certificate's rules are written for stop-and-go sessions.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 from collections.abc import Callable
@@ -39,6 +40,8 @@ class FlyingRequest:
     terms: str | tuple[str, ...] = "auto"
     identify_offset: bool = True  # False: the clocks taken as one (the benchmark's flag)
     max_cable_speed_mm_s: float | None = None  # None: the plan's default
+    speed_fraction: float | None = None  # the path's joint speed fraction (None: the cell's)
+    weigh: bool = True  # each reading weighted by its variance at its cable speed
 
 
 def _settings(config: CellConfig, request: FlyingRequest, seed: int, **fields: Any) -> Any:
@@ -51,6 +54,21 @@ def _settings(config: CellConfig, request: FlyingRequest, seed: int, **fields: A
     given = {"method": METHOD, "model": MODEL, "cv_folds": request.cv_folds, "seed": seed,
              "terms": request.terms} | fields
     return geometry.settings(**given)
+
+
+SPEED_BANDS_MM_S = (0.0, 100.0, 200.0, 400.0, 1000.0, float("inf"))
+
+
+def residual_by_speed(residuals_mm: np.ndarray, speed_mm_s: np.ndarray) -> dict[str, float]:
+    """The residual RMS, mm, of the readings in each band of |cable speed| (SPEED_BANDS_MM_S;
+    empty bands left out): sampling jitter s_j adds s_j |dL/dt| to a reading's error."""
+    out = {}
+    speed = np.abs(np.asarray(speed_mm_s, float))
+    for low, high in zip(SPEED_BANDS_MM_S[:-1], SPEED_BANDS_MM_S[1:], strict=True):
+        rows = (speed >= low) & (speed < high)
+        if rows.any():
+            out[f"{low:g}-{high:g}"] = float(np.sqrt(np.mean(residuals_mm[rows] ** 2)))
+    return out
 
 
 def run_flying(request: FlyingRequest, out: Path, *, report: Callable[[str], None] = print
@@ -78,6 +96,9 @@ def run_flying(request: FlyingRequest, out: Path, *, report: Callable[[str], Non
     started = time.monotonic()
     max_speed = request.max_cable_speed_mm_s or DEFAULT_MAX_CABLE_SPEED_MM_S
     plan_settings = config.plan_settings(n=120, seed=seed)
+    if request.speed_fraction is not None:
+        plan_settings = dataclasses.replace(plan_settings, workspace=dataclasses.replace(
+            plan_settings.workspace, joint_speed_fraction=request.speed_fraction))
     plan = make_flying_plan(plan_settings, request.seconds, max_speed)
     write_path(plan.path, out / "plan-flying.csv")
     report(f"plan: flying path through {plan.n_waypoints} D-optimal poses, "
@@ -99,7 +120,7 @@ def run_flying(request: FlyingRequest, out: Path, *, report: Callable[[str], Non
     quick = _settings(config, request, seed, method="lm", cv_folds=0, terms=(), loss="linear")
     found = fit_timing(lambda data: identification_problem(data, quick), stream, readings,
                        max_speed_mm_s=max_speed, identify_offset=request.identify_offset,
-                       source=str(streams_path))
+                       weigh=request.weigh, source=str(streams_path))
     sigma = ("held" if not request.identify_offset else f"+- {found.offset_sigma_ms:.3f} ms")
     report(f"timing: offset {found.offset_ms:.3f} ms ({sigma}), lag {found.lag_ms:.3f} "
            f"+- {found.lag_sigma_ms:.3f} ms, jitter {found.jitter_ms:.2f} ms; "
@@ -123,8 +144,11 @@ def run_flying(request: FlyingRequest, out: Path, *, report: Callable[[str], Non
            f"mm (nominal {checked['position_3d_mm']['nominal']['rmse_mm']:.4f}); offset "
            f"{found.offset_ms:.3f} ms (true {timing_truth.offset_ms:.3f}), lag "
            f"{found.lag_ms:.3f} ms (true {timing_truth.lag_ms:.3f})")
+    speed = found.pairing.speed_mm_s[found.pairing.rows]
     summary = {
         "seed": seed,
+        "in_sample_rmse_mm": calibration.metrics["after"]["rmse_mm"],
+        "residual_by_speed": residual_by_speed(calibration.residuals_after_mm, speed),
         "collection": {"mode": "flying", "robot_time_s": robot_time_s,
                        "path_s": plan.flying_s, "approach_s": plan.approach_s,
                        "n_waypoints": plan.n_waypoints, "path_check": plan.check.to_json()},

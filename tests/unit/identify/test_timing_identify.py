@@ -8,6 +8,7 @@ import pytest
 
 from station.identify.calibrate import Settings, identification_problem
 from station.identify.timing import fit_timing
+from station.model.data import PoseData
 from station.plan.design import PlanSettings, motion_profile
 from station.plan.flying import FlyingPath
 from station.sim.cell import SimSettings, VirtualCell
@@ -48,3 +49,28 @@ def test_a_held_offset_stays_and_slow_sensor_drops_readings() -> None:
     assert found.offset_ms == 0.0 and found.offset_identified is False
     assert found.readings_dropped > 0
     assert found.readings_used == found.pairing.data.n_poses
+
+
+def test_readings_are_weighted_by_their_speed_and_the_problem_scales_their_rows() -> None:
+    stream, readings, problem_of = _flight(FlightTiming(offset_ms=3.0, lag_ms=10.0,
+                                                        jitter_ms=0.5))
+    found = fit_timing(problem_of, stream, readings, max_speed_mm_s=2000.0)
+    data = found.pairing.data
+    speed = np.abs(found.pairing.speed_mm_s[found.pairing.rows])
+    assert data.weight is not None and data.weight.shape == (data.n_poses,)
+    assert np.all((data.weight > 0) & (data.weight <= 1))
+    assert found.jitter_ms == pytest.approx(0.5, rel=0.3)
+    slow, fast = speed < np.quantile(speed, 0.2), speed > np.quantile(speed, 0.8)
+    assert data.weight[slow].mean() > 2 * data.weight[fast].mean()
+    # the problem's rows are the unweighted ones times sqrt(w)
+    weighted = problem_of(data)
+    plain = problem_of(PoseData(data.joints_deg, data.length_mm, data.cartesian_mm))
+    x = weighted.x0 + 0.01
+    r_w, j_w = weighted.residuals_and_jacobian(x)
+    r, j = plain.residuals_and_jacobian(x)
+    root = np.sqrt(data.weight)
+    np.testing.assert_allclose(r_w, root * r, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(j_w, root[:, None] * j, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(weighted.residuals(x), r_w, rtol=1e-9, atol=1e-12)
+    unweighted = fit_timing(problem_of, stream, readings, max_speed_mm_s=2000.0, weigh=False)
+    assert unweighted.pairing.data.weight is None

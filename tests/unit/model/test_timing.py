@@ -13,6 +13,7 @@ from station.model.timing import (
     jitter_ms,
     lag_corrected_mm,
     pair,
+    reading_weights,
     stream_at,
 )
 
@@ -89,3 +90,14 @@ def test_bad_streams_are_refused() -> None:
         JointStream(np.array([0.0, 1.0, 1.0, 2.0]), np.zeros((4, 6)))
     with pytest.raises(ValueError):
         Readings(np.array([0.0, 1.0]), np.zeros(3))
+
+
+def test_reading_weights_are_the_inverse_variance_relative_to_a_still_reading() -> None:
+    noise_mm, jitter = 0.02, 0.2
+    equal_speed = noise_mm / (jitter * 1e-3)  # jitter x speed = the noise: half the weight
+    speed = np.array([0.0, equal_speed, -equal_speed, 3 * equal_speed, 600.0])
+    w = reading_weights(speed, noise_mm, jitter)
+    assert w[0] == 1.0 and w[1] == pytest.approx(0.5) and w[2] == w[1]
+    assert w[3] == pytest.approx(1 / 10)
+    assert np.all(np.diff(w[[0, 1, 3]]) < 0) and 0 < w[4] < w[3]
+    np.testing.assert_array_equal(reading_weights(speed, 0.0, jitter), np.ones(speed.size))

@@ -1,0 +1,157 @@
+"""Flying against stop-and-go collections: robot time against the aligned 3D hook error.
+
+For each cell configuration (fixtures/cells/sim.toml, sim-real.toml) and seed:
+stop-and-go `station run --sim` with N poses (`run.pipeline.run_pipeline`; robot time the
+plan's estimate, `collection.robot_time_s`) and flying `station run --sim --flying S`
+(`run.flying.run_flying`; robot time the path's), each checked against the cell's truth
+on the same fresh poses (the aligned 3D hook error of the cartesian calibration). On the
+first configuration, also: the flying run with the clock offset left unidentified
+(`--clock-offset none`), and the flying run at several joint speed fractions (the cable's
+speed, its fit residual by cable-speed band: sampling jitter adds s_j * dL/dt to each
+reading's error). Figures, not pass/fail (issue 26's acceptance is read off them).
+"""
+
+from __future__ import annotations
+
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from station.config.cell import FIXTURES_DIR, CellConfig, load_config
+
+CONFIGS = (str(FIXTURES_DIR / "cells" / "sim.toml"), str(FIXTURES_DIR / "cells" / "sim-real.toml"))
+STOP_AND_GO_POSES = (30, 60, 120)
+FLYING_S = (15.0, 30.0, 60.0, 120.0)
+OFFSET_NONE_S = 60.0
+SPEED_FRACTIONS = (0.12, 0.24, 0.48)
+
+
+def stop_and_go(config: CellConfig, seed: int, n: int, out: Path, *, cv_folds: int = 0,
+                truth_poses: int = 300) -> dict[str, Any]:
+    """One stop-and-go run of n poses: its robot time and aligned 3D error (cartesian)."""
+    from station.run.collection import SimRequest
+    from station.run.pipeline import PipelineRequest, run_pipeline
+
+    request = PipelineRequest(cell=config, sim=SimRequest(seed=seed, time_scale=0.01),
+                              n_poses=n, cv_folds=cv_folds, truth_poses=truth_poses)
+    result = run_pipeline(request, out, report=lambda _: None)
+    position = result.truth["cartesian"]["position_3d_mm"]
+    return {"mode": "stop-and-go", "size": n, "seed": seed,
+            "robot_time_s": result.summary["collection"]["robot_time_s"],
+            "aligned_3d_mm": position["calibrated"]["rmse_mm"]}
+
+
+def flying(config: CellConfig, seed: int, seconds: float, out: Path, *, cv_folds: int = 0,
+           truth_poses: int = 300, identify_offset: bool = True,
+           speed_fraction: float | None = None) -> dict[str, Any]:
+    """One flying run: robot time, aligned 3D error, timing found and true, the cable's
+    speed and the fit's residual RMS by cable-speed band (`run.flying.residual_by_speed`)."""
+    from station.run.flying import FlyingRequest, run_flying
+
+    summary = run_flying(FlyingRequest(config, seconds, seed=seed, cv_folds=cv_folds,
+                                       truth_poses=truth_poses, identify_offset=identify_offset,
+                                       speed_fraction=speed_fraction),
+                         out, report=lambda _: None)
+    timing, truth = summary["timing"], summary["truth"]["timing"]
+    bands = summary.get("residual_by_speed") or {}
+    return {"mode": "flying", "size": seconds, "seed": seed,
+            "robot_time_s": summary["collection"]["robot_time_s"],
+            "aligned_3d_mm": summary["truth_check"]["cartesian"]["position_3d_mm"]
+            ["calibrated"]["rmse_mm"],
+            "offset_ms": timing["offset_ms"], "offset_sigma_ms": timing["offset_sigma_ms"],
+            "true_offset_ms": truth["offset_ms"], "lag_ms": timing["lag_ms"],
+            "true_lag_ms": truth["lag_ms"], "readings_used": timing["readings_used"],
+            "readings_dropped": timing["readings_dropped"],
+            "max_cable_speed_mm_s": summary["collection"]["path_check"]["max_cable_speed_mm_s"],
+            "identify_offset": identify_offset, "speed_fraction": speed_fraction,
+            "residual_by_speed": bands,
+            "n_waypoints": summary["collection"]["n_waypoints"],
+            "in_sample_rmse_mm": summary["in_sample_rmse_mm"]}
+
+
+def run_flying_bench(seeds: tuple[int, ...], configs: tuple[str, ...] = CONFIGS, *,
+                     poses: tuple[int, ...] = STOP_AND_GO_POSES,
+                     flights_s: tuple[float, ...] = FLYING_S,
+                     speed_fractions: tuple[float, ...] = SPEED_FRACTIONS,
+                     cv_folds: int = 0, truth_poses: int = 300,
+                     log: Callable[[str], None] = print) -> dict[str, Any]:
+    """Every configuration, seed and size (module docstring)."""
+    doc: dict[str, Any] = {"seeds": list(seeds), "cells": {}}
+    with tempfile.TemporaryDirectory(prefix="bench-flying-") as tmp:
+        for k, path in enumerate(configs):
+            config = load_config(path)
+            name = Path(path).name
+            rows: list[dict[str, Any]] = []
+            for seed in seeds:
+                for n in poses:
+                    log(f"{name} seed {seed}: stop-and-go {n} poses ...")
+                    rows.append(stop_and_go(config, seed, n, Path(tmp) / f"s{k}-{seed}-{n}",
+                                            cv_folds=cv_folds, truth_poses=truth_poses))
+                for s in flights_s:
+                    log(f"{name} seed {seed}: flying {s:g} s ...")
+                    rows.append(flying(config, seed, s, Path(tmp) / f"f{k}-{seed}-{s:g}",
+                                       cv_folds=cv_folds, truth_poses=truth_poses))
+                if k == 0:
+                    log(f"{name} seed {seed}: flying {OFFSET_NONE_S:g} s, offset held ...")
+                    rows.append(flying(config, seed, OFFSET_NONE_S,
+                                       Path(tmp) / f"n{k}-{seed}", cv_folds=cv_folds,
+                                       truth_poses=truth_poses, identify_offset=False))
+                    for fraction in speed_fractions:
+                        log(f"{name} seed {seed}: flying {OFFSET_NONE_S:g} s at speed "
+                            f"fraction {fraction:g} ...")
+                        rows.append(flying(config, seed, OFFSET_NONE_S,
+                                           Path(tmp) / f"v{k}-{seed}-{fraction:g}",
+                                           cv_folds=cv_folds, truth_poses=truth_poses,
+                                           speed_fraction=fraction))
+            doc["cells"][name] = rows
+    return doc
+
+
+def _f(value: Any, digits: int = 4) -> str:
+    return "-" if value is None else f"{value:.{digits}f}"
+
+
+def _label(row: dict[str, Any]) -> str:
+    if row["mode"] == "stop-and-go":
+        return f"stop-and-go {row['size']} poses"
+    text = f"flying {row['size']:g} s"
+    if not row["identify_offset"]:
+        text += ", offset held at 0"
+    if row["speed_fraction"] is not None:
+        text += f", speed fraction {row['speed_fraction']:g}"
+    return text
+
+
+def format_markdown(doc: dict[str, Any]) -> str:
+    lines = [f"# Flying against stop-and-go collections (seeds {doc['seeds']})", ""]
+    for name, rows in doc["cells"].items():
+        reference = {r["seed"]: r["aligned_3d_mm"] for r in rows
+                     if r["mode"] == "stop-and-go" and r["size"] == 120}
+        lines += [f"## {name}", "",
+                  "| seed | collection | robot time s | aligned 3D mm | / stop-and-go 120 | "
+                  "offset ms found (sigma) / true | lag ms found / true | readings used / "
+                  "dropped | max cable mm/s |", "|---|---|---|---|---|---|---|---|---|"]
+        for r in rows:
+            ratio = (r["aligned_3d_mm"] / reference[r["seed"]]) if r["seed"] in reference else None
+            timing = cable = readings = lag = "-"
+            if r["mode"] == "flying":
+                sigma = _f(r["offset_sigma_ms"], 3)
+                timing = f"{r['offset_ms']:.3f} ({sigma}) / {r['true_offset_ms']:.3f}"
+                lag = f"{r['lag_ms']:.3f} / {r['true_lag_ms']:.3f}"
+                readings = f"{r['readings_used']} / {r['readings_dropped']}"
+                cable = f"{r['max_cable_speed_mm_s']:.0f}"
+            lines.append(f"| {r['seed']} | {_label(r)} | {r['robot_time_s']:.1f} | "
+                         f"{r['aligned_3d_mm']:.4f} | {_f(ratio, 2)} | {timing} | {lag} | "
+                         f"{readings} | {cable} |")
+        banded = [r for r in rows if r.get("residual_by_speed")]
+        if banded:
+            bands = list(banded[0]["residual_by_speed"])
+            lines += ["", "Fit residual RMS (mm) by cable-speed band (mm/s):", "",
+                      "| seed | collection | " + " | ".join(bands) + " |",
+                      "|---|---|" + "---|" * len(bands)]
+            for r in banded:
+                values = [_f(r["residual_by_speed"].get(b)) for b in bands]
+                lines.append(f"| {r['seed']} | {_label(r)} | " + " | ".join(values) + " |")
+        lines.append("")
+    return "\n".join(lines)
