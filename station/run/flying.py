@@ -28,6 +28,8 @@ from station.errors import StationError
 
 METHOD = "slm"  # ukf-slm's converging stage: its UKF updates one reading at a time
 MODEL = "cartesian"
+APPROACH = "row order"  # each reading approached as the path moves (lost motion flips with
+# each joint's reversal), whatever [collect] approach_deg says of stop-and-go poses
 
 
 @dataclass(frozen=True)
@@ -52,7 +54,7 @@ def _settings(config: CellConfig, request: FlyingRequest, seed: int, **fields: A
     noise = SensorNoise(config.sim.length_noise_mm, "the virtual cell's reading noise")
     geometry = identification_geometry(SessionConfig(cell=config), sensor=noise)
     given = {"method": METHOD, "model": MODEL, "cv_folds": request.cv_folds, "seed": seed,
-             "terms": request.terms} | fields
+             "terms": request.terms, "approach": APPROACH} | fields
     return geometry.settings(**given)
 
 
@@ -75,7 +77,7 @@ def run_flying(request: FlyingRequest, out: Path, *, report: Callable[[str], Non
                ) -> dict[str, Any]:
     """Plan, fly, store, identify, check (module docstring); returns run-summary.json."""
     from station.identify.calibrate import calibrate, identification_problem
-    from station.identify.timing import fit_timing
+    from station.identify.timing import START_LAG_MS, fit_timing
     from station.plan.flying import DEFAULT_MAX_CABLE_SPEED_MM_S, make_flying_plan, write_path
     from station.run.sim_cell import sim_settings
     from station.session.streams import StreamWriter
@@ -117,15 +119,23 @@ def run_flying(request: FlyingRequest, out: Path, *, report: Callable[[str], Non
     report(f"collect: flying {robot_time_s:.1f} s of robot time, {stream.time_s.size} EGM "
            f"samples, {readings.time_s.size} readings -> {streams_path}")
 
-    quick = _settings(config, request, seed, method="lm", cv_folds=0, terms=(), loss="linear")
-    found = fit_timing(lambda data: identification_problem(data, quick), stream, readings,
-                       max_speed_mm_s=max_speed, identify_offset=request.identify_offset,
-                       weigh=request.weigh, source=str(streams_path))
-    sigma = ("held" if not request.identify_offset else f"+- {found.offset_sigma_ms:.3f} ms")
-    report(f"timing: offset {found.offset_ms:.3f} ms ({sigma}), lag {found.lag_ms:.3f} "
-           f"+- {found.lag_sigma_ms:.3f} ms, jitter {found.jitter_ms:.2f} ms; "
-           f"{found.readings_used} readings used, {found.readings_dropped} dropped (cable "
-           f"faster than {max_speed:g} mm/s)")
+    def timing_fit(terms: tuple[str, ...], start_ms: tuple[float, float]) -> Any:
+        quick = _settings(config, request, seed, method="lm", cv_folds=0, terms=terms,
+                          loss="linear")
+        found = fit_timing(lambda data: identification_problem(data, quick), stream,
+                           readings, max_speed_mm_s=max_speed, start_ms=start_ms,
+                           identify_offset=request.identify_offset, weigh=request.weigh,
+                           source=str(streams_path))
+        sigma = ("held" if not request.identify_offset
+                 else f"+- {found.offset_sigma_ms:.3f} ms")
+        report(f"timing ({', '.join(terms) or 'geometric model'}): offset "
+               f"{found.offset_ms:.3f} ms ({sigma}), lag {found.lag_ms:.3f} +- "
+               f"{found.lag_sigma_ms:.3f} ms, jitter {found.jitter_ms:.2f} ms; "
+               f"{found.readings_used} readings used, {found.readings_dropped} dropped "
+               f"(cable faster than {max_speed:g} mm/s)")
+        return found
+
+    found = timing_fit((), (0.0, START_LAG_MS))
     settings = _settings(config, request, seed)
     calibration = calibrate(found.pairing.data, settings)
     calibration.extra["timing"] = found.to_json()
