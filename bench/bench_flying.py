@@ -2,7 +2,7 @@
 
 `station.benchmarks.flying` for seeds BENCH_FLYING_SEEDS (default 0,1,2,3) on sim.toml
 and sim-real.toml: stop-and-go 30/60/120 poses, flying 15/30/60/120 s, and on sim.toml
-the 60 s flight with the clock offset held and at joint speed fractions 0.12/0.24/0.48.
+the 60 s flight with the clock offset held and at joint speed fractions 0.12/0.18/0.24.
 Long: about 1 min per run on 2 cores (some 80 runs for four seeds).
 """
 

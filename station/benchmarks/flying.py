@@ -24,7 +24,7 @@ CONFIGS = (str(FIXTURES_DIR / "cells" / "sim.toml"), str(FIXTURES_DIR / "cells" 
 STOP_AND_GO_POSES = (30, 60, 120)
 FLYING_S = (15.0, 30.0, 60.0, 120.0)
 OFFSET_NONE_S = 60.0
-SPEED_FRACTIONS = (0.12, 0.24, 0.48)
+SPEED_FRACTIONS = (0.12, 0.18, 0.24)  # 0.36 takes the cable past 1000 mm/s (seed 0)
 
 
 def stop_and_go(config: CellConfig, seed: int, n: int, out: Path, *, cv_folds: int = 0,

@@ -3,7 +3,7 @@ identification and IK speed, calibrations checked beyond the poses they saw, and
 realistic virtual cell (`station bench realistic [--seeds 0,1,2,3] [--configs LIST]
 [--time-scale 0.01] [--validate 30] [--out-dir DIR]`), and flying against stop-and-go
 collections (`station bench flying [--seeds 0,1,2,3] [--configs LIST] [--poses 30,60,120]
-[--flights 15,30,60,120] [--speed-fractions 0.12,0.24,0.48] [--out-dir DIR]`).
+[--flights 15,30,60,120] [--speed-fractions 0.12,0.18,0.24] [--out-dir DIR]`).
 
 `station bench paper [--data CSV] [--cv 10] [--seed 0] [--models joints,cartesian]
 [--out-dir DIR]` prints one table per model and writes DIR/bench-paper.md and
@@ -117,8 +117,8 @@ def _register_flying(which: argparse._SubParsersAction) -> None:
                      help="stop-and-go plan sizes (default 30,60,120)")
     fly.add_argument("--flights", default="15,30,60,120", metavar="LIST",
                      help="flying path durations, s (default 15,30,60,120)")
-    fly.add_argument("--speed-fractions", default="0.12,0.24,0.48", metavar="LIST",
-                     help="joint speed fractions of the 60 s flight (default 0.12,0.24,0.48; "
+    fly.add_argument("--speed-fractions", default="0.12,0.18,0.24", metavar="LIST",
+                     help="joint speed fractions of the 60 s flight (default 0.12,0.18,0.24; "
                           "'' for none)")
     fly.add_argument("--truth-poses", type=int, default=300, metavar="N",
                      help="fresh poses of the truth check (default 300)")
