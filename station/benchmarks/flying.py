@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from station.config.cell import FIXTURES_DIR, CellConfig, load_config
+from station.errors import StationError
 
 CONFIGS = (str(FIXTURES_DIR / "cells" / "sim.toml"), str(FIXTURES_DIR / "cells" / "sim-real.toml"))
 STOP_AND_GO_POSES = (30, 60, 120)
@@ -100,10 +101,15 @@ def run_flying_bench(seeds: tuple[int, ...], configs: tuple[str, ...] = CONFIGS,
                     for fraction in speed_fractions:
                         log(f"{name} seed {seed}: flying {OFFSET_NONE_S:g} s at speed "
                             f"fraction {fraction:g} ...")
-                        rows.append(flying(config, seed, OFFSET_NONE_S,
-                                           Path(tmp) / f"v{k}-{seed}-{fraction:g}",
-                                           cv_folds=cv_folds, truth_poses=truth_poses,
-                                           speed_fraction=fraction))
+                        try:
+                            rows.append(flying(config, seed, OFFSET_NONE_S,
+                                               Path(tmp) / f"v{k}-{seed}-{fraction:g}",
+                                               cv_folds=cv_folds, truth_poses=truth_poses,
+                                               speed_fraction=fraction))
+                        except StationError as exc:  # the plan refused: the cable too fast
+                            rows.append({"mode": "flying", "size": OFFSET_NONE_S, "seed": seed,
+                                         "identify_offset": True, "speed_fraction": fraction,
+                                         "refused": str(exc)})
             doc["cells"][name] = rows
     return doc
 
@@ -128,6 +134,8 @@ def format_markdown(doc: dict[str, Any]) -> str:
     for name, rows in doc["cells"].items():
         reference = {r["seed"]: r["aligned_3d_mm"] for r in rows
                      if r["mode"] == "stop-and-go" and r["size"] == 120}
+        refused = [r for r in rows if "refused" in r]
+        rows = [r for r in rows if "refused" not in r]
         lines += [f"## {name}", "",
                   "| seed | collection | robot time s | aligned 3D mm | / stop-and-go 120 | "
                   "offset ms found (sigma) / true | lag ms found / true | readings used / "
@@ -153,5 +161,7 @@ def format_markdown(doc: dict[str, Any]) -> str:
             for r in banded:
                 values = [_f(r["residual_by_speed"].get(b)) for b in bands]
                 lines.append(f"| {r['seed']} | {_label(r)} | " + " | ".join(values) + " |")
+        lines += [""] + [f"Seed {r['seed']}, {_label(r)}: refused ({r['refused']})"
+                         for r in refused]
         lines.append("")
     return "\n".join(lines)
