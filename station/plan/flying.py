@@ -12,8 +12,10 @@ and the clearance again (`station.plan.clearance`).
 
 The duration fixes the number of waypoints: a plan of `DESIGN_MIN` poses (the fewest
 make_plan designs: more than the identifiable parameters) gives the time per move; a
-longer path gets proportionally more D-optimal poses, a shorter one the first poses of
-that tour that fit (fewer waypoints: the readings along the moves still vary the pose).
+longer path gets proportionally more D-optimal poses (again, up to `RESIZE_ROUNDS`
+plans, while the denser tour's shorter moves leave it short of the duration), a shorter
+one the first poses of that tour that fit (fewer waypoints: the readings along the moves
+still vary the pose).
 
 On a real cell the path runs as MoveAbsJ moves through fine points (the RAPID module's
 StationMove, one target after another without waiting for the station), or streamed as
@@ -41,6 +43,7 @@ from station.robots import load_robot
 CHECK_STEP_S = 0.02
 DESIGN_MIN = 30  # make_plan needs more poses than the identifiable parameters
 MIN_WAYPOINTS = 4
+RESIZE_ROUNDS = 3  # plans made to reach the duration (each tour's moves are shorter)
 DEFAULT_MAX_CABLE_SPEED_MM_S = 1000.0  # 1 m drawstrings are rated for 1-5 m/s; kept
 # well below it, the drum's lag stays a first-order response
 
@@ -164,9 +167,15 @@ def make_flying_plan(settings: PlanSettings, duration_s: float,
     per_move_s = (path.duration_s - path.move_times_s[0]) / max(DESIGN_MIN - 1, 1)
     n = int(round(duration_s / per_move_s)) + 1
     plan = base
-    if n > DESIGN_MIN:
+    for _ in range(RESIZE_ROUNDS):  # a larger plan's tour has shorter moves: grow it again
+        if n <= DESIGN_MIN or n <= plan.joints_deg.shape[0]:
+            break
         plan = make_plan(dataclasses.replace(settings, n=n), compare_random=False)
         path = _path(settings, plan.joints_deg)
+        flown = path.duration_s - path.move_times_s[0]
+        if flown >= duration_s:
+            break
+        n = int(np.ceil(n * duration_s / flown)) + 1
     # the first waypoints whose flying part fits the duration
     flying = path.knot_times_s - path.knot_times_s[1]
     k = max(MIN_WAYPOINTS, int(np.searchsorted(flying, duration_s * (1 + 1e-9), side="right")) - 1)

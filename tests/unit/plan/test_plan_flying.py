@@ -31,3 +31,10 @@ def test_flying_plan_keeps_the_cable_limits() -> None:
         make_flying_plan(PlanSettings(), -1.0)
     with pytest.raises(StationError, match="cable moves"):
         make_flying_plan(PlanSettings(), 15.0, 10.0)
+
+
+def test_a_long_flying_plan_fills_its_duration() -> None:
+    # a larger D-optimal plan's tour has shorter moves: the plan grows until it fills it
+    plan = make_flying_plan(PlanSettings(), 120.0, 1000.0)
+    assert 0.9 * 120.0 <= plan.flying_s <= 120.0 + 1e-6
+    assert plan.check.ok
