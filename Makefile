@@ -69,15 +69,12 @@ system-deps:
 demo: $(STAMP)
 	@$(VENV)/bin/station tui --sim
 
-# One BLAS thread per process: the suite runs the station, its fakes and subprocesses side
-# by side on few cores, where OpenBLAS's spinning threads made one 3100x45 J^T J 80 times
-# slower (119 ms against 1.5 ms, measured on the 2-core CI machine under load).
 test: $(STAMP) system-deps
 	$(VENV)/bin/ruff check station drivers tests bench
-	OPENBLAS_NUM_THREADS=1 $(PY) -m pytest -q
+	$(PY) -m pytest -q
 
 test-unit: $(STAMP)
-	OPENBLAS_NUM_THREADS=1 $(PY) -m pytest -q tests/unit
+	$(PY) -m pytest -q tests/unit
 
 bench: $(STAMP)
 	$(PY) -m bench
