@@ -6,6 +6,7 @@ transports (pty, loopback HTTP, UDP), exactly as `station tui --sim` does.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -23,6 +24,11 @@ TIMEOUT_SLACK = 4.0
 def sim_app(tmp_path: Path, poses: int, *, operator: str = "Test Operator",
             time_scale: float = TIME_SCALE, **options) -> StationApp:
     config = load_config(None)
+    # sim.toml's 0.05 s indicator timeout is a quiet pty's; in the test's one process the
+    # app's rendering and the 250 Hz EGM streamer hold the interpreter lock long enough
+    # that four replies in a row came late on a clean CI run (the device test then failed)
+    config = dataclasses.replace(
+        config, indicator=dataclasses.replace(config.indicator, timeout_s=0.2))
     opts = TuiOptions(sim=True, seed=0, sessions_dir=tmp_path / "sessions",
                       time_scale=time_scale, plan_poses=poses, state_dir=tmp_path / "state",
                       **options)
