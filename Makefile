@@ -25,9 +25,12 @@ $(UV): tools/uv.txt
 	       tail -n 25 $(INSTALL_LOG) >&2; exit 1; }
 	@touch $(UV)
 
+# --compile-bytecode and compileall: the packages' .pyc files are written once here. A machine
+# with PYTHONDONTWRITEBYTECODE set (CI's is) otherwise compiles numpy, scipy, matplotlib and
+# textual from source in every process: `station --help` took 1.7 s instead of 0.3 s.
 $(STAMP): pyproject.toml uv.lock $(UV)
 	@printf 'setting up %s from uv.lock ... ' '$(VENV)'; start=$$(date +%s%N); \
-	if { $(UV_ENV) $(UV) sync --frozen --extra test --python $(PYTHON) && \
+	if { $(UV_ENV) $(UV) sync --frozen --compile-bytecode --extra test --python $(PYTHON) && \
 	     $(PY) -m compileall -q station drivers; \
 	   } > $(INSTALL_LOG) 2>&1; then \
 	  touch $(STAMP); rm -f $(INSTALL_LOG); \
@@ -48,11 +51,11 @@ test-latest: $(UV) system-deps
 	@rm -rf $(LATEST_VENV)
 	@UV_PYTHON_DOWNLOADS=never $(UV) venv -q --python $(PYTHON) $(LATEST_VENV)
 	@UV_PYTHON_DOWNLOADS=never $(UV) pip install -q --python $(LATEST_VENV)/bin/python \
-	  --upgrade --no-sources -e '.[test]'
+	  --upgrade --compile-bytecode --no-sources -e '.[test]'
 	@echo "newest releases allowed:"; $(UV) pip list --python $(LATEST_VENV)/bin/python \
 	  | grep -iE '^(numpy|scipy|filterpy|h5py|pymodbus|pyserial|httpx|protobuf|textual|matplotlib|cryptography|jsonschema|psycopg|pytest|ruff) '
 	@status=0; $(LATEST_VENV)/bin/ruff check station drivers tests bench && \
-	  $(LATEST_VENV)/bin/python -m pytest -q -p no:cacheprovider || status=$$?; \
+	  $(LATEST_VENV)/bin/python -m pytest -q -n auto -p no:cacheprovider || status=$$?; \
 	  rm -rf $(LATEST_VENV); exit $$status
 
 # Debian tools the system tests use: pdftotext (certificate), tmux (TUI at fixed sizes), socat,
@@ -71,10 +74,10 @@ demo: $(STAMP)
 
 test: $(STAMP) system-deps
 	$(VENV)/bin/ruff check station drivers tests bench
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n auto
 
 test-unit: $(STAMP)
-	$(PY) -m pytest -q tests/unit
+	$(PY) -m pytest -q -n auto tests/unit
 
 bench: $(STAMP)
 	$(PY) -m bench

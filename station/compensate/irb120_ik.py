@@ -44,18 +44,19 @@ SINGULAR_WRIST = 1e-12  # |sin q5| below this: the wrist singularity
 N_CONFIGURATIONS = 8
 
 
+# alpha (deg), a4..a6 (mm), d2, d3, d5 (mm), theta offsets 1, 3-6 and 2 (deg)
+_STRUCTURE = np.array([-90.0, 0, -90, 90, -90, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, -90])
+
+
 def check_structure(robot: Robot) -> None:
     """StationError unless the robot's nominal chain is the IRB 120 type solved here."""
-    alpha = np.degrees(robot.alpha_rad)
+    # one comparison, as np.allclose(actual, expected) would make it (atol 1e-8, rtol 1e-5):
+    # the fakes call this for every EGM message, 250 times a second
     offsets = np.degrees(robot.theta_offset_rad)
-    ok = (
-        np.allclose(alpha, [-90, 0, -90, 90, -90, 0])
-        and np.allclose(robot.a_mm[3:], 0)
-        and np.allclose(robot.d_mm[[1, 2, 4]], 0)
-        and np.allclose(offsets[[0, 2, 3, 4, 5]], 0)
-        and np.isclose(offsets[1], -90)
-        and robot.a_mm[1] > 0
-    )
+    actual = np.concatenate([np.degrees(robot.alpha_rad), robot.a_mm[3:], robot.d_mm[[1, 2, 4]],
+                             offsets[[0, 2, 3, 4, 5]], offsets[[1]]])
+    ok = bool(np.all(np.abs(actual - _STRUCTURE) <= 1e-8 + 1e-5 * np.abs(_STRUCTURE))
+              and robot.a_mm[1] > 0)
     if not ok:
         raise StationError(
             f"{robot.model}: the closed-form inverse kinematics supports the IRB 120's chain "
