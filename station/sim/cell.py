@@ -24,6 +24,7 @@ The truth is for tests and the truth check of `station run --sim` only: `cell.tr
 from __future__ import annotations
 
 import logging
+import sys
 import threading
 import time
 from collections.abc import Sequence
@@ -45,6 +46,13 @@ from station.sim.reading_faults import ReadingFaults
 from station.sim.truth import CellTruth, make_truth
 
 log = logging.getLogger("station.sim")
+
+# The fakes are threads of the station's process, where a real cell's devices are machines
+# of their own. Python hands the interpreter lock to a thread woken by its socket or pty
+# only every switch interval (5 ms by default), so with the EGM streamer busy a Modbus
+# reply took several of them, and retries; 0.5 ms keeps the fakes' replies near a real
+# device's (docs/tui.md, "Collection speed on the virtual cell": the figures).
+FAKES_SWITCH_INTERVAL_S = 0.0005
 
 HOME_DEG = (0.0, 0.0, 0.0, 0.0, 30.0, 0.0)  # StationMove's initial sm_target
 
@@ -207,6 +215,8 @@ class VirtualCell:
         self.egm = None
         self.reads: list[tuple[float, float]] = []  # (monotonic time, served length) per read
         self._record_reads = False
+        self._switch_interval_s: float | None = None  # the process's, while the fakes run
+        self._last_readout: tuple[bytes, RobotState] | None = None  # (true joints, readout)
 
     # -- values the devices report ---------------------------------------------------------
     def truth_at(self, visit: int) -> CellTruth:
@@ -275,12 +285,21 @@ class VirtualCell:
         return self.readout(q)
 
     def readout(self, true_joints_deg: np.ndarray) -> RobotState:
+        # At rest the ring-down has died out to the last bit within about 31 time constants
+        # and the joints repeat exactly: the 250 Hz EGM stream then reuses the last readout
+        # (the forward kinematics, quaternion and cfx cost about a millisecond each time).
+        key = np.asarray(true_joints_deg, float).tobytes()
+        last = self._last_readout
+        if last is not None and last[0] == key:
+            return last[1]
         s = self.settings
         joints = quantize(true_joints_deg, s.joint_resolution_deg)
         flange_mm, quat, cfx = self.truth.controller_tool0(true_joints_deg)
         flange = quantize(flange_mm[0], s.flange_resolution_mm)
-        return RobotState(tuple(float(v) for v in joints), tuple(float(v) for v in flange),
-                          tuple(float(v) for v in quat[0]), int(cfx[0]))
+        state = RobotState(tuple(float(v) for v in joints), tuple(float(v) for v in flange),
+                           tuple(float(v) for v in quat[0]), int(cfx[0]))
+        self._last_readout = (key, state)  # one assignment: the EGM and RWS threads share it
+        return state
 
     def jog_to(self, target_deg: Sequence[float]) -> None:
         """Move the robot as an operator with the teach pendant would (attended --sim)."""
@@ -332,6 +351,8 @@ class VirtualCell:
 
         s = self.settings
         self._record_reads = record_reads
+        self._switch_interval_s = sys.getswitchinterval()
+        sys.setswitchinterval(FAKES_SWITCH_INTERVAL_S)
         try:
             self.indicator = FakeIndicator(
                 self.indicator_length_mm, self.register_map, FaultSpec.parse(s.faults.indicator),
@@ -361,6 +382,9 @@ class VirtualCell:
                     fake.stop()
                 except Exception as exc:  # shutting down: report, go on with the others
                     log.warning("sim: stopping %s: %s", name, exc)
+        if self._switch_interval_s is not None:
+            sys.setswitchinterval(self._switch_interval_s)
+            self._switch_interval_s = None
 
     def __enter__(self) -> VirtualCell:
         return self.start()

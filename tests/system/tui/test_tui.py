@@ -33,13 +33,18 @@ def assert_every_plan_pose_once(session, n: int) -> None:
     assert sorted(index.tolist()) == list(range(n)), "each plan pose stored exactly once"
 
 
-def test_whole_flow_120_poses(tmp_path):
-    asyncio.run(_whole_flow_120_poses(tmp_path))
+# A whole plan, smaller than the station's 120 poses to keep the suite within its budget
+# (the 120-pose procedure is test_run_sim's); above the 31 parameters with room for 10 folds
+WHOLE_FLOW_POSES = 40
 
 
-async def _whole_flow_120_poses(tmp_path):
-    """Setup, a full 120-pose plan, identification, certificate: the files say it all."""
-    app = sim_app(tmp_path, poses=120)
+def test_whole_flow_setup_to_certificate(tmp_path):
+    asyncio.run(_whole_flow_setup_to_certificate(tmp_path))
+
+
+async def _whole_flow_setup_to_certificate(tmp_path):
+    """Setup, a whole plan, identification, validation, certificate: the files say it all."""
+    app = sim_app(tmp_path, poses=WHOLE_FLOW_POSES)
     async with app.run_test(size=(80, 24)) as pilot:
         await devices_ready(pilot, app)
         assert isinstance(app.screen, SetupScreen)
@@ -52,12 +57,13 @@ async def _whole_flow_120_poses(tmp_path):
         app.screen.query_one("#sensor_serial", Input).value = "DS-edited"
         await press(pilot, "f5")
         await wait_for(pilot, lambda: isinstance(app.screen, CollectScreen), 30, "collection")
-        await wait_for(pilot, lambda: collect_finished(app), 150, "120 poses collected")
+        await wait_for(pilot, lambda: collect_finished(app), 150, "the plan collected")
         screen = app.screen
         assert screen.closed and not screen.stopped
         await press(pilot, "i")
         await wait_for(pilot, lambda: isinstance(app.screen, IdentifyScreen), 5, "identification")
-        await wait_for(pilot, lambda: app.screen.n_poses == 120, 10, "the session read")
+        await wait_for(pilot, lambda: app.screen.n_poses == WHOLE_FLOW_POSES, 10,
+                       "the session read")
         await press(pilot, "r")
         await wait_for(pilot, lambda: app.state.calibration is not None and
                        not app.screen.running, 60, "the calibration")
@@ -81,8 +87,8 @@ async def _whole_flow_120_poses(tmp_path):
         issued = app.state.certificate
 
     session = read_session(session_path)
-    assert session.complete and session.n_poses == 120
-    assert_every_plan_pose_once(session, 120)
+    assert session.complete and session.n_poses == WHOLE_FLOW_POSES
+    assert_every_plan_pose_once(session, WHOLE_FLOW_POSES)
     assert session.identity["operator"] == "Test Operator"
     assert session.identity["robot"]["serial"] == "virtual-0"
     assert session.identity["robot"]["controller"] == "virtual IRC5"
@@ -98,7 +104,7 @@ async def _whole_flow_120_poses(tmp_path):
     assert np.max(np.abs(session.poses.joints_deg - targets)) < 0.05
 
     cal = json.loads(cal_path.read_text())
-    assert cal["n_poses"] == 120 and cal["model"] == "cartesian"
+    assert cal["n_poses"] == WHOLE_FLOW_POSES and cal["model"] == "cartesian"
     before, after, cv = (cal["metrics"][k]["rmse_mm"] for k in ("before", "after", "cv"))
     assert after < before / 10, (before, after)  # the virtual robot's errors were found
     assert cv < 0.1
@@ -227,7 +233,8 @@ async def _attended_review_skip_abort_then_resume(tmp_path):
         assert not partial.complete and partial.n_poses == 2
 
         # resume: back to setup, unattended, pick the session from the recent list
-        app.pop_screen()
+        # awaited: a key pressed while the screens are changing went to the one leaving
+        await app.pop_screen()
         await pilot.pause(0.05)
         await press(pilot, "f4")  # unattended again
         await press(pilot, "f3")

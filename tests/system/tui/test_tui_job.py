@@ -134,7 +134,8 @@ async def _whole_job(tmp_path):
         targets = Path(screen.preview.targets_source)
         cal_path = app.state.calibration_path
         # the history: the new certificate current; a drift check says ok
-        app.pop_screen()
+        # awaited: a key pressed while the screens are changing went to the one leaving
+        await app.pop_screen()
         await pilot.pause(0.05)
         await press(pilot, "c")
         await wait_for(pilot, lambda: isinstance(app.screen, CertificateScreen), 5, "cert")

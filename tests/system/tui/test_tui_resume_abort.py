@@ -72,7 +72,8 @@ async def _resume(tmp_path):
                            "the resume question")
             return app.screen
 
-        app.pop_screen()
+        # awaited: a key pressed while the screens are changing went to the one leaving
+        await app.pop_screen()
         await pilot.pause(0.05)
         dialog = await offer()
         text = str(dialog.query_one("#resume-detail").render())
