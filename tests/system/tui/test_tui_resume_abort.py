@@ -86,14 +86,18 @@ async def _resume(tmp_path):
         assert digest(path) == before  # asked, answered no: the file is as it was
         await offer()
         await press(pilot, "y")
+        def log_text() -> str:
+            return "\n".join(str(line.text) for line in app.screen.query_one("#log").lines)
+
+        # the pose is in the file before its line reaches the screen's log (a message)
         await wait_for(pilot, lambda: isinstance(app.screen, CollectScreen)
-                       and app.run_ is not None and app.run_.writer.n_poses > len(done), 60,
-                       "the first resumed pose")
+                       and app.run_ is not None and app.run_.writer.n_poses > len(done)
+                       and "stored pose" in log_text(), 60, "the first resumed pose")
         screen = app.screen
         title = str(screen.query_one("#pose-title").render())
         counts = str(screen.query_one("#progress-line").render())
         assert f"of {POSES}" in title and f"of {POSES}" in counts  # the plan's total
-        log = "\n".join(str(line.text) for line in screen.query_one("#log").lines)
+        log = log_text()
         assert f"stored pose {following + 1}:" in log  # the plan's numbering, 1-based
         assert "stored pose 1:" not in log
         await wait_for(pilot, lambda: collect_finished(app), 90, "the rest of the plan")
