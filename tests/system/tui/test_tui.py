@@ -320,9 +320,13 @@ async def _rapid_stopped_blocks_unattended_only(tmp_path):
     async with app.run_test(size=(80, 24)) as pilot:
         await devices_ready(pilot, app)
         app.state.cell.controller.set_rapid_running(False)
+        before = app.bench
         await press(pilot, "f2")
-        await wait_for(pilot, lambda: not app.screen.busy and
-                       not app.bench.status["rws"].can_move, 20, "the controller re-tested")
+        # a new bench: the live readout can mark the old one's controller first, before the
+        # device test has even started (and that test then clears app.bench while it runs)
+        await wait_for(pilot, lambda: not app.screen.busy and app.bench is not None
+                       and app.bench is not before and not app.bench.status["rws"].can_move,
+                       20, "the controller re-tested")
         rws = app.bench.status["rws"]
         assert rws.ok and "PP to main" in rws.hint
         await press(pilot, "f5")
