@@ -21,6 +21,7 @@ from typing import Any
 
 from textual.app import App
 from textual.binding import Binding
+from textual.css.query import NoMatches
 from textual.message import Message
 from textual.screen import Screen
 
@@ -169,8 +170,15 @@ class StationApp(App):
         self.push_screen(HistoryScreen())
 
     def on_collect_message(self, message: CollectMessage) -> None:
-        if self.collect_screen is not None:
-            self.collect_screen.handle_event(message.event)
+        screen = self.collect_screen
+        if screen is None:
+            return
+        try:
+            screen.handle_event(message.event)
+        except NoMatches as exc:
+            # the app is closing and the screen's widgets went before the collection's last
+            # event ("stopped") arrived: the session file has it, the screen need not
+            log.debug("collection event for a closing screen: %s", exc)
 
     # -- the virtual cell --------------------------------------------------------------------
     def start_sim(self) -> Any:
