@@ -26,8 +26,8 @@ $(UV): tools/uv.txt
 	@touch $(UV)
 
 # --compile-bytecode and compileall: the packages' .pyc files are written once here. A machine
-# with PYTHONDONTWRITEBYTECODE set (CI's is) otherwise compiles numpy, scipy, matplotlib and
-# textual from source in every process: `station --help` took 1.7 s instead of 0.3 s.
+# with PYTHONDONTWRITEBYTECODE set (the development machine's is; README "Dependencies" has the
+# figures) otherwise compiles numpy, scipy, matplotlib and textual from source in every process.
 $(STAMP): pyproject.toml uv.lock $(UV)
 	@printf 'setting up %s from uv.lock ... ' '$(VENV)'; start=$$(date +%s%N); \
 	if { $(UV_ENV) $(UV) sync --frozen --compile-bytecode --extra test --python $(PYTHON) && \
