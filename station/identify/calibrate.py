@@ -465,11 +465,13 @@ def _condition_number(jac: np.ndarray) -> float:
     return float(singular[0] / singular[-1]) if singular[-1] > 0 else float("inf")
 
 
-def identification_problem(data: PoseData, settings: Settings) -> Problem:
+def identification_problem(data: PoseData, settings: Settings,
+                           terms: TermSet | None = None) -> Problem:
     """The problem `calibrate` hands its estimator for `data` (steps 1-2; with the prior,
-    at the cable-length sigma the fit converged to), e.g. for benchmarks."""
+    at the cable-length sigma the fit converged to), e.g. for benchmarks; with the term
+    families of `terms` (a calibration's `terms`), else the geometric model."""
     layout = ParameterLayout.for_robot(load_robot(settings.robot))
-    return _fit(data, settings, layout, None).problem
+    return _fit(data, settings, layout, None, terms=terms).problem
 
 
 def _base_set(

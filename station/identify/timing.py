@@ -40,6 +40,7 @@ from station.model.timing import (
     Readings,
     cable_speed_mm_s,
     inside_stream,
+    motion_signs_at,
     reading_weights,
     stream_at,
 )
@@ -86,7 +87,14 @@ class TimingProblem(Problem):
         self.unscaled_prior_sigma = self.prior_sigma
         if problem.prior_mean is not None:
             self.prior_mean = np.r_[problem.prior_mean, self.start_ms]
-        samples = PoseData(stream.joints_deg, np.zeros(stream.time_s.size), stream.flange_mm)
+        # the stream's samples as poses of the model: each joint's direction of motion (the
+        # lost motion), the cable about as long as the readings say (its spring's pull)
+        offset0 = float(start_ms[0] if fixed_offset_ms is None else fixed_offset_ms)
+        host = stream.time_s - offset0 * 1e-3
+        samples = PoseData(stream.joints_deg,
+                           np.interp(host, readings.time_s, readings.length_mm),
+                           stream.flange_mm,
+                           approach=motion_signs_at(stream, stream.time_s))
         self.stream_model = problem.model.for_data(samples)
         self.at_s = readings.time_s[self.rows]
         self.measured_mm = readings.length_mm[self.rows]
@@ -230,9 +238,10 @@ def fit_timing(problem_of, stream: JointStream, readings: Readings, *,
         raise ValueError(f"only {rows.size} readings usable (at most the sensor's speed, "
                          f"inside the joint stream): too few to identify")
     offset0, lag0 = (float(v) for v in start_ms)
-    joints, flange = stream_at(stream, readings.time_s[rows] + offset0 * 1e-3)
+    t_c = readings.time_s[rows] + offset0 * 1e-3
+    joints, flange = stream_at(stream, t_c)
     start = PoseData(joints, readings.length_mm[rows], flange, source=source,
-                     time_s=readings.time_s[rows])
+                     time_s=readings.time_s[rows], approach=motion_signs_at(stream, t_c))
     problem = problem_of(start)
     timing = TimingProblem(problem, stream, readings, rows, (offset0, lag0),
                            None if identify_offset else offset0)
@@ -250,9 +259,11 @@ def fit_timing(problem_of, stream: JointStream, readings: Readings, *,
     sigma = timing.sigma(result.x)
     offset, lag = timing.timing_ms(result.x)
     offset_sigma = float(sigma[-2]) if identify_offset else float("nan")
-    joints, flange = stream_at(stream, readings.time_s[rows] + offset * 1e-3)
+    t_c = readings.time_s[rows] + offset * 1e-3
+    joints, flange = stream_at(stream, t_c)
     data = PoseData(joints, timing.corrected_lengths(result.x), flange, source=source,
-                    time_s=readings.time_s[rows], weight=weights if weigh else None)
+                    time_s=readings.time_s[rows], weight=weights if weigh else None,
+                    approach=motion_signs_at(stream, t_c))
     pairing = Pairing(data, rows, speed, dropped, outside)
     return TimingFit(offset, offset_sigma, lag, float(sigma[-1]), jitter, int(rows.size),
                      dropped, outside, pairing, identify_offset)

@@ -117,6 +117,30 @@ def stream_at(stream: JointStream, controller_time_s: np.ndarray
     return joints, flange
 
 
+def motion_signs_at(stream: JointStream, controller_time_s: np.ndarray) -> np.ndarray:
+    """(N, 6) +-1: the direction each joint moves in at each controller time, from the
+    stream's rounded joints. Rounding is monotone, so a joint's rounded samples step only
+    in its direction of motion; a reversal lies between its last step one way and its
+    first step back, and is placed midway (each time takes the sign of the joint's
+    nearest step in time). A joint that never steps: +1 (approached from below)."""
+    t = np.atleast_1d(np.asarray(controller_time_s, float))
+    q = np.asarray(stream.joints_deg, float)
+    stamps = np.asarray(stream.time_s, float)
+    signs = np.ones((t.size, q.shape[1]))
+    for j in range(q.shape[1]):
+        step = np.diff(q[:, j])
+        moved = np.flatnonzero(step != 0.0)
+        if moved.size == 0:
+            continue
+        at = 0.5 * (stamps[moved] + stamps[moved + 1])
+        k = np.clip(np.searchsorted(at, t), 1, max(at.size - 1, 1))
+        k = np.minimum(k, at.size - 1)
+        before = np.maximum(k - 1, 0)
+        nearest = np.where(np.abs(t - at[before]) <= np.abs(at[k] - t), before, k)
+        signs[:, j] = np.sign(step[moved])[nearest]
+    return signs
+
+
 def lag_corrected_mm(length_mm: np.ndarray, speed_mm_s: np.ndarray, lag_ms: float
                      ) -> np.ndarray:
     """The true length behind first-order-lagged readings: y + tau dy/dt."""
@@ -175,7 +199,8 @@ def pair(stream: JointStream, readings: Readings, offset_ms: float, lag_ms: floa
     if not np.all(np.isfinite(joints)):
         raise ValueError("a reading paired outside the joint stream (offset too large)")
     length = lag_corrected_mm(readings.length_mm[rows], speed[rows], lag_ms)
-    data = PoseData(joints, length, flange, source=source, time_s=readings.time_s[rows])
+    data = PoseData(joints, length, flange, source=source, time_s=readings.time_s[rows],
+                    approach=motion_signs_at(stream, t_c))
     return Pairing(data, rows, speed, int(np.count_nonzero(fast)),
                    int(np.count_nonzero(~inside)))
 

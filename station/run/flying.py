@@ -6,7 +6,10 @@ timing, not through the drivers' fakes), store both raw streams with their clock
 DIR/flying.h5 (`station.session.streams`, block by block), identify the clock offset and
 the sensor's lag with the kinematics (`station.identify.timing`), then the calibration
 from the readings paired at that timing (`station.identify.calibrate`, cartesian model:
-EGM gives the controller's flange position), DIR/calibration-cartesian.json with its
+EGM gives the controller's flange position). When that calibration keeps term families,
+the timing is fitted again with them and the calibration repeated: lost motion flips with
+each joint's direction of motion, so a geometric model lets the clock offset take it
+(1.1 ms on sim-real.toml seed 0). Then DIR/calibration-cartesian.json with its
 `timing`, and check it against the cell's truth (DIR/run-summary.json). No certificate:
 a certificate's rules are written for stop-and-go sessions.
 """
@@ -119,25 +122,30 @@ def run_flying(request: FlyingRequest, out: Path, *, report: Callable[[str], Non
     report(f"collect: flying {robot_time_s:.1f} s of robot time, {stream.time_s.size} EGM "
            f"samples, {readings.time_s.size} readings -> {streams_path}")
 
-    def timing_fit(terms: tuple[str, ...], start_ms: tuple[float, float]) -> Any:
-        quick = _settings(config, request, seed, method="lm", cv_folds=0, terms=terms,
-                          loss="linear")
-        found = fit_timing(lambda data: identification_problem(data, quick), stream,
+    def timing_fit(terms: Any, start_ms: tuple[float, float]) -> Any:
+        quick = _settings(config, request, seed, method="lm", cv_folds=0, loss="linear",
+                          terms=() if terms is None else terms.families)
+        found = fit_timing(lambda data: identification_problem(data, quick, terms), stream,
                            readings, max_speed_mm_s=max_speed, start_ms=start_ms,
                            identify_offset=request.identify_offset, weigh=request.weigh,
                            source=str(streams_path))
         sigma = ("held" if not request.identify_offset
                  else f"+- {found.offset_sigma_ms:.3f} ms")
-        report(f"timing ({', '.join(terms) or 'geometric model'}): offset "
+        named = ", ".join(() if terms is None else terms.families) or "geometric model"
+        report(f"timing ({named}): offset "
                f"{found.offset_ms:.3f} ms ({sigma}), lag {found.lag_ms:.3f} +- "
                f"{found.lag_sigma_ms:.3f} ms, jitter {found.jitter_ms:.2f} ms; "
                f"{found.readings_used} readings used, {found.readings_dropped} dropped "
                f"(cable faster than {max_speed:g} mm/s)")
         return found
 
-    found = timing_fit((), (0.0, START_LAG_MS))
+    found = timing_fit(None, (0.0, START_LAG_MS))
     settings = _settings(config, request, seed)
     calibration = calibrate(found.pairing.data, settings)
+    if calibration.terms is not None:  # the timing again with the terms the data chose:
+        # lost motion flips with each joint's direction as a clock offset shifts it
+        found = timing_fit(calibration.terms, (found.offset_ms, found.lag_ms))
+        calibration = calibrate(found.pairing.data, settings)
     calibration.extra["timing"] = found.to_json()
     cal_path = out / f"calibration-{MODEL}.json"
     calibration.write(cal_path)

@@ -328,7 +328,8 @@ class VirtualCell:
         read_q = quantize(joints_deg, s.joint_resolution_deg)
         flange = quantize(self.truth.controller_flange_mm(joints_deg), s.flange_resolution_mm)
         true_mm = self.settled_truth.length_mm(joints_deg)
-        return PoseData(read_q, true_mm, flange, source="virtual cell truth")
+        return PoseData(read_q, true_mm, flange, source="virtual cell truth",
+                        approach=np.ones_like(read_q))  # as the truth: every joint from below
 
     # -- the fakes -------------------------------------------------------------------------
     def _move(self, target: Sequence[float]) -> None:

@@ -12,6 +12,7 @@ from station.model.timing import (
     first_order_lag,
     jitter_ms,
     lag_corrected_mm,
+    motion_signs_at,
     pair,
     reading_weights,
     stream_at,
@@ -101,3 +102,22 @@ def test_reading_weights_are_the_inverse_variance_relative_to_a_still_reading() 
     assert w[3] == pytest.approx(1 / 10)
     assert np.all(np.diff(w[[0, 1, 3]]) < 0) and 0 < w[4] < w[3]
     np.testing.assert_array_equal(reading_weights(speed, 0.0, jitter), np.ones(speed.size))
+
+
+def test_motion_signs_flip_midway_between_the_rounded_steps_of_a_reversal() -> None:
+    """A joint rising then falling (true reversal at t = 101.0 s), read rounded to 0.01 deg
+    at 250 Hz: the sign flips between its last step up and its first step down, and the
+    joints that never step are approached from below."""
+    t = 100.0 + np.arange(0.0, 2.0, 1 / 250)
+    joints = np.zeros((t.size, 6))
+    joints[:, 0] = np.round((5.0 - 5.0 * (t - 101.0) ** 2) / 0.01) * 0.01
+    joints[:, 1] = np.round((t - 100.0) * 3.0 / 0.01) * 0.01  # always rising
+    stream = JointStream(t, joints)
+    at = np.array([100.2, 100.99, 101.01, 101.8])
+    signs = motion_signs_at(stream, at)
+    np.testing.assert_array_equal(signs[:, 0], [1, 1, -1, -1])
+    np.testing.assert_array_equal(signs[:, 1], [1, 1, 1, 1])
+    np.testing.assert_array_equal(signs[:, 2:], np.ones((4, 4)))
+    host = np.linspace(100.1, 101.9, 50)
+    paired = pair(stream, Readings(host, np.full(50, 500.0)), offset_ms=0.0, lag_ms=0.0)
+    np.testing.assert_array_equal(paired.data.approach, motion_signs_at(stream, host))

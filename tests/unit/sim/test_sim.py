@@ -59,6 +59,9 @@ def test_fresh_poses_are_read_as_the_station_would_with_true_lengths():
     np.testing.assert_allclose(data.joints_deg[0, 0], 10.12)
     np.testing.assert_allclose(data.length_mm, cell.truth.length_mm(q))
     np.testing.assert_allclose(data.cartesian_mm, np.round(cell.truth.controller_flange_mm(q), 2))
+    # approached as the truth is (every joint from below), whatever order they come in: a
+    # calibration identified with "row order" signs must not give fresh poses random ones
+    np.testing.assert_array_equal(data.approach, np.ones((1, 6)))
 
 
 def test_smoothstep_ends():
