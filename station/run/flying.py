@@ -8,9 +8,8 @@ the sensor's lag with the kinematics (`station.identify.timing`), then the calib
 from the readings paired at that timing (`station.identify.calibrate`, cartesian model:
 EGM gives the controller's flange position). When that calibration keeps term families,
 the timing is fitted again with them and the calibration repeated: lost motion flips with
-each joint's direction of motion, so a geometric model lets the clock offset take it
-(1.1 ms on sim-real.toml seed 0). Then DIR/calibration-cartesian.json with its
-`timing`, and check it against the cell's truth (DIR/run-summary.json). No certificate:
+each joint's direction of motion, so a geometric model lets the clock offset take it.
+Then DIR/calibration-cartesian.json with its `timing`, and check it against the cell's truth (DIR/run-summary.json). No certificate:
 a certificate's rules are written for stop-and-go sessions.
 """
 
