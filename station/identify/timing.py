@@ -21,7 +21,10 @@ Levenberg-Marquardt (`station.identify.lm`) solves it, and the sigmas are the La
 posterior's (J_f^T J_f)^-1 as for any MAP problem here (the offset's and the lag's
 include their correlation). o and tau have a weak prior (sigma `TIMING_PRIOR_MS`).
 The readings used are fixed before the fit (inside the stream, below the sensor's rated
-speed), so every evaluation sees the same rows.
+speed), so every evaluation sees the same rows. A stream with gaps (a restarted path, lost
+feedback) is fitted piece by piece (`station.model.timing.stream_pieces`): the filter
+starts at rest at each piece's start, and readings `MARGIN_S` from a piece's ends are
+left out, which its settling cannot reach.
 """
 
 from __future__ import annotations
@@ -41,8 +44,10 @@ from station.model.timing import (
     cable_speed_mm_s,
     inside_stream,
     motion_signs_at,
+    piece_of,
     reading_weights,
     stream_at,
+    stream_pieces,
 )
 from station.model.timing import jitter_ms as estimate_jitter_ms
 
@@ -97,6 +102,10 @@ class TimingProblem(Problem):
                            approach=motion_signs_at(stream, stream.time_s))
         self.stream_model = problem.model.for_data(samples)
         self.at_s = readings.time_s[self.rows]
+        # each reading's piece of the stream: the lag filter runs over each piece alone
+        where = piece_of(stream, self.at_s + offset0 * 1e-3)
+        self.pieces = [(piece, np.flatnonzero(where == k))
+                       for k, piece in enumerate(stream_pieces(stream))]
         self.measured_mm = readings.length_mm[self.rows]
         self.root_weight = None  # `with_weights`
 
@@ -129,10 +138,17 @@ class TimingProblem(Problem):
     def _host_s(self, offset_ms: float) -> np.ndarray:
         return self.stream.time_s - offset_ms * 1e-3
 
+    def _lagged(self, host_s: np.ndarray, values: np.ndarray, lag_ms: float) -> np.ndarray:
+        """`lagged_at` over each piece of the stream, read at the readings of that piece."""
+        out = np.empty((self.at_s.size, *np.shape(values)[1:]))
+        for piece, rows in self.pieces:
+            if rows.size:
+                out[rows] = lagged_at(host_s[piece], values[piece], lag_ms, self.at_s[rows])
+        return out
+
     def predicted_readings(self, values: np.ndarray, offset_ms: float, lag_ms: float
                            ) -> np.ndarray:
-        return lagged_at(self._host_s(offset_ms), self.stream_model.predict(values), lag_ms,
-                         self.at_s)
+        return self._lagged(self._host_s(offset_ms), self.stream_model.predict(values), lag_ms)
 
     def residuals(self, x: np.ndarray) -> np.ndarray:
         offset, lag = self.timing_ms(x)
@@ -147,17 +163,17 @@ class TimingProblem(Problem):
         values = self.values(x)
         length, jac = self.stream_model.predict_and_jacobian(values)
         host = self._host_s(offset)
-        both = lagged_at(host, np.column_stack([length, jac[:, self.free]]), lag, self.at_s)
+        both = self._lagged(host, np.column_stack([length, jac[:, self.free]]), lag)
         r = both[:, 0] - self.measured_mm
         columns = [both[:, 1:]]
         if self.n_timing == 2:
             h = OFFSET_STEP_MS
-            ahead = lagged_at(host - h * 1e-3, length, lag, self.at_s)
-            behind = lagged_at(host + h * 1e-3, length, lag, self.at_s)
+            ahead = self._lagged(host - h * 1e-3, length, lag)
+            behind = self._lagged(host + h * 1e-3, length, lag)
             columns.append(((ahead - behind) / (2 * h))[:, None])
         h = LAG_STEP_MS
-        more = lagged_at(host, length, lag + h, self.at_s)
-        less = lagged_at(host, length, max(lag - h, 0.0), self.at_s)
+        more = self._lagged(host, length, lag + h)
+        less = self._lagged(host, length, max(lag - h, 0.0))
         columns.append(((more - less) / (lag + h - max(lag - h, 0.0)))[:, None])
         jac = np.hstack(columns)
         if self.root_weight is not None:
@@ -177,8 +193,8 @@ class TimingProblem(Problem):
         values = self.values(x)
         host = self._host_s(offset)
         length = self.stream_model.predict(values)
-        return self.measured_mm + (lagged_at(host, length, 0.0, self.at_s)
-                                   - lagged_at(host, length, lag, self.at_s))
+        return self.measured_mm + (self._lagged(host, length, 0.0)
+                                   - self._lagged(host, length, lag))
 
     def pose_prediction_batch(self, xs: np.ndarray, pose: int) -> np.ndarray:
         raise NotImplementedError("the timing problem is solved by LM")

@@ -40,6 +40,8 @@ import scipy.interpolate
 from station.model.data import PoseData
 
 MIN_STREAM_SAMPLES = 4
+STREAM_GAP_S = 0.1  # a longer gap between EGM samples parts the stream (a restarted path,
+# feedback lost): nothing is interpolated or lagged across it
 SPEED_WINDOW_S = 0.03  # the cable-speed filter: ~7 readings, short against a move's corners
 
 
@@ -96,24 +98,53 @@ def cable_speed_mm_s(readings: Readings, window_s: float = SPEED_WINDOW_S) -> np
     return np.interp(t, grid, speed)
 
 
+def stream_pieces(stream: JointStream) -> list[slice]:
+    """The stream's unbroken pieces: runs of samples no more than `STREAM_GAP_S` apart
+    (pieces of fewer than `MIN_STREAM_SAMPLES` left out)."""
+    t = np.asarray(stream.time_s, float)
+    bounds = np.r_[0, np.flatnonzero(np.diff(t) > STREAM_GAP_S) + 1, t.size]
+    return [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:], strict=True)
+            if b - a >= MIN_STREAM_SAMPLES]
+
+
+def piece_of(stream: JointStream, controller_time_s: np.ndarray, margin_s: float = 0.0
+             ) -> np.ndarray:
+    """(N,) int: the piece (`stream_pieces`) each controller time lies in, at least
+    margin_s inside it; -1 for none."""
+    t = np.atleast_1d(np.asarray(controller_time_s, float))
+    out = np.full(t.shape, -1)
+    for k, piece in enumerate(stream_pieces(stream)):
+        start, end = stream.time_s[piece][[0, -1]]
+        out[(t >= start + margin_s) & (t <= end - margin_s)] = k
+    return out
+
+
 def inside_stream(stream: JointStream, readings: Readings, offset_ms: float,
                   margin_s: float = 0.0) -> np.ndarray:
-    """(N,) bool: the readings whose paired controller time lies inside the stream."""
-    t_c = readings.time_s + offset_ms * 1e-3
-    return (t_c >= stream.time_s[0] + margin_s) & (t_c <= stream.time_s[-1] - margin_s)
+    """(N,) bool: the readings whose paired controller time lies inside a piece of the
+    stream (`stream_pieces`), at least margin_s from its ends."""
+    return piece_of(stream, readings.time_s + offset_ms * 1e-3, margin_s) >= 0
 
 
 def stream_at(stream: JointStream, controller_time_s: np.ndarray
               ) -> tuple[np.ndarray, np.ndarray | None]:
-    """Joints (N, 6) and flange (N, 3) or None interpolated at controller times (cubic
-    spline through the stream, not extrapolated: times outside it are NaN)."""
-    t = np.asarray(controller_time_s, float)
-    joints = scipy.interpolate.CubicSpline(stream.time_s, stream.joints_deg,
-                                           extrapolate=False)(t)
-    flange = None
-    if stream.flange_mm is not None:
-        flange = scipy.interpolate.CubicSpline(stream.time_s, stream.flange_mm,
-                                               extrapolate=False)(t)
+    """Joints (N, 6) and flange (N, 3) or None interpolated at controller times (a cubic
+    spline through each piece of the stream, not extrapolated: times outside every piece
+    are NaN)."""
+    t = np.atleast_1d(np.asarray(controller_time_s, float))
+    where = piece_of(stream, t)
+    pieces = stream_pieces(stream)
+    joints = np.full((t.size, 6), np.nan)
+    flange = None if stream.flange_mm is None else np.full((t.size, 3), np.nan)
+    for k, piece in enumerate(pieces):
+        rows = where == k
+        if not rows.any():
+            continue
+        joints[rows] = scipy.interpolate.CubicSpline(stream.time_s[piece],
+                                                     stream.joints_deg[piece])(t[rows])
+        if flange is not None:
+            flange[rows] = scipy.interpolate.CubicSpline(stream.time_s[piece],
+                                                         stream.flange_mm[piece])(t[rows])
     return joints, flange
 
 

@@ -217,18 +217,8 @@ def truth_lines(truth: dict[str, Any]) -> list[str]:
 def _validate(request: PipelineRequest, result: PipelineResult, sim: SimRequest,
               report: Callable[[str], None], subscribers: Sequence[Callable]) -> dict[str, Any]:
     """The validation run of one of the calibrations just made (station.validate.evaluation)."""
-    from station.run.validate import ValidationRequest, run_validation
-    from station.validate.evaluation import format_report
+    from station.run.validate import validate_run_calibration
 
-    validation = ValidationRequest(
-        calibration=result.out / f"calibration-{request.validate_model}.json", cell=request.cell,
-        sim=sim, n_poses=request.validate_poses, seed=result.seed)
-    doc = run_validation(validation, result.out / "validation.json",
-                         result.out / "validation.h5", report=report, subscribers=subscribers)
-    for line in format_report(doc):
-        report(line)
-    truth = doc["truth_3d_mm"] or {}
-    return {"model": request.validate_model, "path": str(result.out / "validation.json"),
-            **{k: doc[k]["rmse_mm"] for k in ("uncompensated", "compensated")},
-            "truth_3d_rmse_mm": {k: truth[k]["rmse_mm"] for k in ("uncompensated", "compensated")}
-            if truth else None}
+    return validate_run_calibration(
+        result.out, request.validate_model, request.cell, sim, request.validate_poses,
+        result.seed, report=report, subscribers=subscribers)

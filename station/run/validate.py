@@ -157,3 +157,24 @@ def run_validation(
                            f"({outcome.summary.stop_reason}); run it again")
     return finish_validation(prepared, session_path, out_json, sim=outcome.config.sim,
                              truth=None if outcome.cell is None else outcome.cell.settled_truth)
+
+
+def validate_run_calibration(out: Path, model: str, cell: Any, sim: Any, n_poses: int,
+                             seed: int, *, report: Any = print, subscribers: Any = ()
+                             ) -> dict[str, Any]:
+    """The validation run of `station run --validate N`: DIR/calibration-<model>.json on the
+    cell into DIR/validation.json and DIR/validation.h5, its report lines told; returns
+    run-summary.json's `validation` entry (RMSEs in mm)."""
+    from station.validate.evaluation import format_report
+
+    request = ValidationRequest(calibration=out / f"calibration-{model}.json", cell=cell,
+                                sim=sim, n_poses=n_poses, seed=seed)
+    doc = run_validation(request, out / "validation.json", out / "validation.h5",
+                         report=report, subscribers=subscribers)
+    for line in format_report(doc):
+        report(line)
+    truth = doc["truth_3d_mm"] or {}
+    return {"model": model, "path": str(out / "validation.json"),
+            **{k: doc[k]["rmse_mm"] for k in ("uncompensated", "compensated")},
+            "truth_3d_rmse_mm": {k: truth[k]["rmse_mm"] for k in ("uncompensated", "compensated")}
+            if truth else None}

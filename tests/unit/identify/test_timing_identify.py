@@ -74,3 +74,23 @@ def test_readings_are_weighted_by_their_speed_and_the_problem_scales_their_rows(
     np.testing.assert_allclose(weighted.residuals(x), r_w, rtol=1e-9, atol=1e-12)
     unweighted = fit_timing(problem_of, stream, readings, max_speed_mm_s=2000.0, weigh=False)
     assert unweighted.pairing.data.weight is None
+
+
+def test_a_stream_with_a_gap_is_fitted_piece_by_piece() -> None:
+    """A second of feedback and readings missing (a restarted path, lost EGM): nothing is
+    interpolated or lagged across the gap, and the timing is still found."""
+    from station.model.timing import JointStream, Readings, stream_at, stream_pieces
+
+    truth = FlightTiming(offset_ms=8.2, lag_ms=11.0)
+    stream, readings, problem_of = _flight(truth)
+    t0 = stream.time_s[0] + 0.45 * (stream.time_s[-1] - stream.time_s[0])
+    keep = (stream.time_s < t0) | (stream.time_s > t0 + 1.0)
+    gapped = JointStream(stream.time_s[keep], stream.joints_deg[keep], stream.flange_mm[keep])
+    host_keep = (readings.time_s < t0 - 0.1) | (readings.time_s > t0 + 1.1)
+    held = Readings(readings.time_s[host_keep], readings.length_mm[host_keep])
+    assert len(stream_pieces(gapped)) == 2
+    joints, _ = stream_at(gapped, np.array([t0 + 0.5]))
+    assert np.all(np.isnan(joints))
+    found = fit_timing(problem_of, gapped, held, max_speed_mm_s=2000.0)
+    assert found.offset_ms == pytest.approx(truth.offset_ms, abs=0.5)
+    assert found.lag_ms == pytest.approx(truth.lag_ms, rel=0.2)

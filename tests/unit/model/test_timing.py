@@ -121,3 +121,16 @@ def test_motion_signs_flip_midway_between_the_rounded_steps_of_a_reversal() -> N
     host = np.linspace(100.1, 101.9, 50)
     paired = pair(stream, Readings(host, np.full(50, 500.0)), offset_ms=0.0, lag_ms=0.0)
     np.testing.assert_array_equal(paired.data.approach, motion_signs_at(stream, host))
+
+
+def test_a_gap_in_the_stream_parts_it_into_pieces() -> None:
+    from station.model.timing import piece_of, stream_pieces
+
+    t = np.r_[np.arange(0.0, 1.0, 0.004), np.arange(3.0, 4.0, 0.004), [9.0, 9.004]]
+    stream = JointStream(t, np.zeros((t.size, 6)))
+    pieces = stream_pieces(stream)  # the last two samples: too few for a piece
+    assert [(p.start, p.stop) for p in pieces] == [(0, 250), (250, 500)]
+    np.testing.assert_array_equal(piece_of(stream, np.array([0.5, 2.0, 3.5, 9.002])),
+                                  [0, -1, 1, -1])
+    np.testing.assert_array_equal(piece_of(stream, np.array([0.05, 0.5]), margin_s=0.1),
+                                  [-1, 0])
