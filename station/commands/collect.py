@@ -73,7 +73,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "models), write the calibrations (and the certificate) into DIR, and check the "
         "calibration against the virtual cell's hidden truth on fresh poses. Exit as "
         "certify: 0 for a PASS certificate (it needs --operator and --validate N), 1 "
-        "otherwise, 2 bad input.",
+        "otherwise, 2 bad input. With --flying (no certificate): 0 once --validate N "
+        "shows the compensation reduce the error, 1 otherwise.",
     )
     r.add_argument("--sim", action="store_true", required=True,
                    help="run on the virtual cell (the only cell `run` supports)")
@@ -110,6 +111,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     r.add_argument("--clock-offset", choices=("identify", "none"), default="identify",
                    help="--flying: identify the clock offset (default) or take the clocks as "
                         "one (the benchmark's comparison)")
+    r.add_argument("--resume", action="store_true",
+                   help="--flying: restart a killed flight in DIR/flying.h5 at the move it "
+                        "stopped in (the stored readings are kept), then identify")
     add_sim_options(r)
     r.set_defaults(run=run_run)
 
@@ -312,6 +316,15 @@ def run_collect(args: argparse.Namespace) -> int:
 
 # -- run -----------------------------------------------------------------------------------
 
+def flying_exit_code(summary: dict) -> int:
+    """A flying run writes no certificate: 0 once a validation run showed its compensation
+    reduce the distance error (as `station validate`), else 1."""
+    validation = summary.get("validation")
+    if validation is None:
+        return 1
+    return 0 if validation["compensated"] < validation["uncompensated"] else 1
+
+
 def run_run(args: argparse.Namespace) -> int:
     from station.config.cell import load_config
     from station.run.pipeline import PipelineRequest, run_pipeline
@@ -323,13 +336,18 @@ def run_run(args: argparse.Namespace) -> int:
     from station.model.terms.families import parse_terms
 
     terms = parse_terms(args.terms)
+    if args.resume and args.flying is None:
+        raise StationError("--resume needs --flying (a stopped stop-and-go run continues "
+                           "with station collect --resume)")
     if args.flying is not None:
         from station.run.flying import FlyingRequest, run_flying
 
-        run_flying(FlyingRequest(load_config(args.config), args.flying, seed=sim.seed,
-                                 cv_folds=args.cv, truth_poses=args.truth_poses, terms=terms,
-                                 identify_offset=args.clock_offset == "identify"), args.out)
-        return 1  # as certify's INCOMPLETE: a flying run writes no certificate
+        summary = run_flying(FlyingRequest(
+            load_config(args.config), args.flying, seed=sim.seed, cv_folds=args.cv,
+            truth_poses=args.truth_poses, terms=terms,
+            identify_offset=args.clock_offset == "identify", time_scale=sim.time_scale,
+            resume=args.resume, validate_poses=args.validate), args.out)
+        return flying_exit_code(summary)
     request = PipelineRequest(cell=load_config(args.config), sim=sim, n_poses=args.n,
                               truth_poses=args.truth_poses, method=args.method, cv_folds=args.cv,
                               reference_every=args.reference_every,

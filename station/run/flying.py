@@ -1,16 +1,19 @@
 """A flying calibration on the virtual cell (`station run --sim --flying SECONDS`).
 
-Plan a flying path (`station.plan.flying`), fly the virtual cell along it
-(`station.sim.flying`: the streams come from the cell's truth with EGM's and the bus's
-timing, not through the drivers' fakes), store both raw streams with their clocks in
-DIR/flying.h5 (`station.session.streams`, block by block), identify the clock offset and
-the sensor's lag with the kinematics (`station.identify.timing`), then the calibration
-from the readings paired at that timing (`station.identify.calibrate`, cartesian model:
-EGM gives the controller's flange position). When that calibration keeps term families,
-the timing is fitted again with them and the calibration repeated: lost motion flips with
-each joint's direction of motion, so a geometric model lets the clock offset take it.
-Then DIR/calibration-cartesian.json with its `timing`, and check it against the cell's truth (DIR/run-summary.json). No certificate:
-a certificate's rules are written for stop-and-go sessions.
+Plan a flying path (`station.plan.flying`); fly the virtual cell along it into
+DIR/flying.h5, block by block at the cell's time scale, or restart a killed flight there
+(`station.run.flight`; the streams come from the cell's truth with EGM's and the bus's
+timing, `station.sim.flying`, not through the drivers' fakes). Then, from the stored
+streams: identify the clock offset and the sensor's lag with the kinematics
+(`station.identify.timing`), and the calibration from the readings paired at that timing
+(`station.identify.calibrate`, cartesian model: EGM gives the controller's flange
+position). When that calibration keeps term families, the timing is fitted again with
+them and the calibration repeated: lost motion flips with each joint's direction of
+motion, so a geometric model lets the clock offset take it. Then
+DIR/calibration-cartesian.json with its `timing`, the check against the cell's truth
+(DIR/run-summary.json) and, asked for, a stop-and-go validation run of the calibration
+(`station.run.validate`). No certificate: a certificate's rules are written for
+stop-and-go sessions.
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ import numpy as np
 
 from station.config.cell import CellConfig
 from station.errors import StationError
+from station.model.envelope import Envelope
 
 METHOD = "slm"  # ukf-slm's converging stage: its UKF updates one reading at a time
 MODEL = "cartesian"
@@ -46,6 +50,9 @@ class FlyingRequest:
     max_cable_speed_mm_s: float | None = None  # None: the plan's default
     speed_fraction: float | None = None  # the path's joint speed fraction (None: the cell's)
     weigh: bool = True  # each reading weighted by its variance at its cable speed
+    time_scale: float | None = None  # the flight's pace (None: the cell's [sim] time_scale)
+    resume: bool = False  # restart a killed flight in DIR/flying.h5 (station.run.flight)
+    validate_poses: int = 0  # > 0: a validation run of the calibration on this many poses
 
 
 def _settings(config: CellConfig, request: FlyingRequest, seed: int, **fields: Any) -> Any:
@@ -81,18 +88,20 @@ def run_flying(request: FlyingRequest, out: Path, *, report: Callable[[str], Non
     from station.identify.calibrate import calibrate, identification_problem
     from station.identify.timing import START_LAG_MS, fit_timing
     from station.plan.flying import DEFAULT_MAX_CABLE_SPEED_MM_S, make_flying_plan, write_path
+    from station.run.flight import fly_into
     from station.run.sim_cell import sim_settings
-    from station.session.streams import StreamWriter
+    from station.session.streams import read_streams
     from station.sim.cell import VirtualCell
-    from station.sim.flying import draw_timing, fly
+    from station.sim.flying import draw_timing
     from station.sim.truth_check import truth_check, truth_joints
 
     config = request.cell
     seed = config.sim.seed if request.seed is None else int(request.seed)
     out = Path(out)
     streams_path = out / "flying.h5"
-    if streams_path.exists():
-        raise StationError(f"{streams_path}: already exists; choose another --out")
+    if streams_path.exists() and not request.resume:
+        raise StationError(f"{streams_path}: already exists; choose another --out, or "
+                           f"--resume a killed flight")
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -112,14 +121,16 @@ def run_flying(request: FlyingRequest, out: Path, *, report: Callable[[str], Non
 
     cell = VirtualCell(sim_settings(config, seed=seed))
     timing_truth = draw_timing(seed, config.sim.egm_rate_hz)
-    stream, readings = fly(cell, plan.path, timing_truth, seed=seed)
-    writer = StreamWriter.create(streams_path, config.to_json(), {
-        "t_s": plan.path.knot_times_s.tolist(), "waypoints_deg": plan.path.waypoints_deg.tolist()})
-    writer.append(stream, readings)
-    writer.close(complete=True)
-    robot_time_s = plan.path.duration_s
-    report(f"collect: flying {robot_time_s:.1f} s of robot time, {stream.time_s.size} EGM "
-           f"samples, {readings.time_s.size} readings -> {streams_path}")
+    time_scale = config.sim.time_scale if request.time_scale is None else request.time_scale
+    flown = fly_into(plan.path, cell, timing_truth, streams_path, config_json=config.to_json(),
+                     seed=seed, time_scale=time_scale, resume=request.resume, report=report)
+    stored = read_streams(streams_path)
+    stream, readings = stored.stream, stored.readings
+    robot_time_s = flown.total_robot_time_s
+    restarted = f", {flown.restarts} restart(s)" if flown.restarts else ""
+    report(f"collect: flying {robot_time_s:.1f} s of robot time{restarted}, "
+           f"{stream.time_s.size} EGM samples, {readings.time_s.size} readings -> "
+           f"{streams_path}")
 
     def timing_fit(terms: Any, start_ms: tuple[float, float]) -> Any:
         quick = _settings(config, request, seed, method="lm", cv_folds=0, loss="linear",
@@ -146,6 +157,9 @@ def run_flying(request: FlyingRequest, out: Path, *, report: Callable[[str], Non
         found = timing_fit(calibration.terms, (found.offset_ms, found.lag_ms))
         calibration = calibrate(found.pairing.data, settings)
     calibration.extra["timing"] = found.to_json()
+    # a path's envelope is its waypoints: readings milliseconds apart would make the widest
+    # gap between training poses, the envelope's inside radius, next to nothing
+    calibration.envelope = Envelope.from_joints(plan.path.waypoints_deg)
     cal_path = out / f"calibration-{MODEL}.json"
     calibration.write(cal_path)
 
@@ -168,6 +182,7 @@ def run_flying(request: FlyingRequest, out: Path, *, report: Callable[[str], Non
         "residual_by_speed": residual_by_speed(calibration.residuals_after_mm, speed),
         "collection": {"mode": "flying", "robot_time_s": robot_time_s,
                        "path_s": plan.flying_s, "approach_s": plan.approach_s,
+                       "restarts": flown.restarts, "pieces": len(stored.pieces),
                        "n_waypoints": plan.n_waypoints, "path_check": plan.check.to_json()},
         "plan": {"n_poses": plan.n_waypoints, "condition_number": plan.condition_number},
         "timing": found.to_json(),
@@ -177,6 +192,14 @@ def run_flying(request: FlyingRequest, out: Path, *, report: Callable[[str], Non
         "truth_check": {"n_poses": int(fresh.n_poses), MODEL: checked},
         "elapsed_s": time.monotonic() - started,
     }
+    if request.validate_poses:
+        from station.run.collection import SimRequest
+        from station.run.validate import validate_run_calibration
+
+        summary["validation"] = validate_run_calibration(
+            out, MODEL, config, SimRequest(seed=seed, time_scale=time_scale),
+            request.validate_poses, seed, report=report)
+        summary["elapsed_s"] = time.monotonic() - started
     path = out / "run-summary.json"
     path.write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
     report(f"done in {summary['elapsed_s']:.1f} s -> {path}")

@@ -5,7 +5,9 @@ Layout of DIR/flying.h5 (format "station-flying", version 1; a stop-and-go sessi
 unchanged and keeps its own format and version, `station.session.schema`):
 
     /            attrs: format, version, created (UTC ISO), complete (0/1), config (JSON:
-                 the cell configuration), plan (JSON: the flying plan's waypoints and times)
+                 the cell configuration), plan (JSON: the flying plan's waypoints and times),
+                 pieces (JSON: one {path_start_s, controller_start_s, started} per start
+                 of the path, a restart after a kill being the second; optional)
     /egm         time_s (M,) controller clock, s; joints_deg (M, 6); flange_mm (M, 3)
     /indicator   time_s (N,) host clock, s; length_mm (N,)
 
@@ -75,6 +77,29 @@ class StreamWriter:
         read_streams(path)  # refuses what is not one
         return cls(path, h5py.File(path, "a"))
 
+    @property
+    def stored_until_s(self) -> float | None:
+        """The last stored EGM sample's controller time, s; None before any."""
+        times = self._f["egm"]["time_s"]
+        return float(times[-1]) if times.shape[0] else None
+
+    @property
+    def pieces(self) -> list[dict[str, Any]]:
+        return json.loads(self._f.attrs.get("pieces", "[]"))
+
+    @property
+    def plan(self) -> dict[str, Any]:
+        return json.loads(self._f.attrs.get("plan", "{}"))
+
+    def start_piece(self, path_start_s: float, controller_start_s: float) -> None:
+        """Record that the path (re)starts at its time path_start_s, s, at that controller
+        time (`StoredStreams.pieces`)."""
+        pieces = self.pieces
+        pieces.append({"path_start_s": float(path_start_s),
+                       "controller_start_s": float(controller_start_s), "started": _utc_now()})
+        self._f.attrs["pieces"] = json.dumps(pieces)
+        self._f.flush()
+
     def append(self, stream: JointStream, readings: Readings) -> None:
         """Add a block of both streams (times after those stored) and flush."""
         blocks = {"egm": {"time_s": stream.time_s, "joints_deg": stream.joints_deg,
@@ -100,6 +125,7 @@ class StoredStreams:
     complete: bool
     config: dict[str, Any]
     plan: dict[str, Any]
+    pieces: tuple[dict[str, Any], ...] = ()
 
     @property
     def resume_time_s(self) -> float:
@@ -123,6 +149,7 @@ def read_streams(path: str | Path) -> StoredStreams:
             complete = bool(f.attrs.get("complete", 0))
             config = json.loads(f.attrs.get("config", "{}"))
             plan = json.loads(f.attrs.get("plan", "{}"))
+            pieces = tuple(json.loads(f.attrs.get("pieces", "[]")))
     except (OSError, KeyError, ValueError) as exc:
         raise StationError(f"{path}: cannot read the flying collection ({exc})") from None
     try:
@@ -130,4 +157,4 @@ def read_streams(path: str | Path) -> StoredStreams:
         readings = Readings(ind["time_s"], ind["length_mm"])
     except ValueError as exc:
         raise StationError(f"{path}: {exc}") from None
-    return StoredStreams(stream, readings, complete, config, plan)
+    return StoredStreams(stream, readings, complete, config, plan, pieces)

@@ -89,23 +89,28 @@ def true_length_mm(cell: VirtualCell, joints_deg: np.ndarray) -> np.ndarray:
 
 
 def fly(cell: VirtualCell, path: FlyingPath, timing: FlightTiming, *, seed: int = 0,
-        start_s: float = 0.0) -> tuple[JointStream, Readings]:
+        start_s: float = 0.0, controller_start_s: float | None = None, piece: int = 0
+        ) -> tuple[JointStream, Readings]:
     """The EGM stream and the indicator readings of the path from start_s (its time, s)
-    to its end (module docstring)."""
+    to its end (module docstring), the robot at rest there at controller time
+    controller_start_s (default: `CONTROLLER_EPOCH_S` + start_s); `piece` > 0: a restart,
+    with its own draws."""
     s = cell.settings
-    rng = np.random.default_rng([seed, 2603])
+    rng = np.random.default_rng([seed, 2603, piece] if piece else [seed, 2603])
     end_s = path.duration_s
     offset_s = timing.offset_ms * 1e-3
+    clock_s = (CONTROLLER_EPOCH_S + start_s if controller_start_s is None
+               else controller_start_s) - start_s  # the controller's time at path time 0
     # EGM: controller clock
     period = 1.0 / timing.egm_rate_hz
-    stamps = CONTROLLER_EPOCH_S + np.arange(start_s, end_s + 0.5 * period, period)
+    stamps = clock_s + start_s + np.arange(0.0, end_s - start_s + 0.5 * period, period)
     actual = stamps + rng.normal(0.0, timing.egm_jitter_ms * 1e-3, stamps.size)
-    q = path.joints_at(actual - CONTROLLER_EPOCH_S)
+    q = path.joints_at(actual - clock_s)
     flange = quantize(cell.truth.controller_flange_mm(q), s.flange_resolution_mm)
     stream = JointStream(stamps, quantize(q, s.joint_resolution_deg), flange)
-    # the true length on a 1 ms grid of host time, lagged by the drum
-    grid = np.arange(start_s, end_s + 1e-3, 1e-3) + CONTROLLER_EPOCH_S - offset_s
-    true = true_length_mm(cell, path.joints_at(grid + offset_s - CONTROLLER_EPOCH_S))
+    # the true length on a 1 ms grid of host time, lagged by the drum (at rest at the start)
+    grid = np.arange(start_s, end_s + 1e-3, 1e-3) + clock_s - offset_s
+    true = true_length_mm(cell, path.joints_at(grid + offset_s - clock_s))
     lagged = first_order_lag(grid, true, timing.lag_ms)
     # the indicator: host clock, bus timing
     host = reading_times_s(grid[0], grid[-1], timing, rng)

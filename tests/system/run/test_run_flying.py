@@ -9,6 +9,7 @@ sigmas and 1.5 ms of the truth, the lag within 20 % (issue 26 asks 0.5 ms and 20
 from __future__ import annotations
 
 import json
+import os
 
 import numpy as np
 import pytest
@@ -62,3 +63,71 @@ def test_run_sim_flying_with_a_bad_duration_is_one_line_and_exit_2(tmp_path, cap
     code = main(["run", "--sim", "--flying", "0", "--out", str(tmp_path / "run")])
     err = capsys.readouterr().err
     assert code == 2 and "must be > 0" in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_a_killed_flight_restarts_its_move_keeps_its_readings_and_validates(tmp_path):
+    """SIGKILL during the flight (time scale 0.3: the 16 s path flies in about 5 s), then
+    `--resume --validate 10`: every stored reading is still there, first; the path
+    restarted at the move it stopped in, as a second piece of the streams; the
+    calibration validates (exit 0 for a flying run)."""
+    import subprocess
+    import sys
+
+    import h5py
+
+    from tests.conftest import ROOT
+
+    out = tmp_path / "run"
+    common = ["--sim", "--flying", "15", "--seed", "2", "--terms", "none", "--cv", "0",
+              "--truth-poses", "50", "--out", str(out)]
+    proc = subprocess.Popen([sys.executable, "-m", "station.cli", "run", *common,
+                             "--time-scale", "0.3"], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True,
+                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    lines = []
+    for line in proc.stdout:  # the progress line after 10 s of robot time
+        lines.append(line)
+        if line.startswith("flying: 10.0 of"):
+            break
+    proc.kill()  # SIGKILL: no clean-up of any kind
+    proc.wait(timeout=10)
+    assert any(line.startswith("flying: 10.0 of") for line in lines), "".join(lines)
+    with h5py.File(out / "flying.h5", "r") as f:
+        assert f.attrs["complete"] == 0
+        before = np.asarray(f["indicator/time_s"]), np.asarray(f["indicator/length_mm"])
+    assert before[0].size > 1000
+    resumed = subprocess.run([sys.executable, "-m", "station.cli", "run", *common,
+                              "--time-scale", "0.01", "--resume", "--validate", "10"],
+                             cwd=ROOT, capture_output=True, text=True, timeout=240)
+    assert resumed.returncode == 0, resumed.stdout[-2000:] + resumed.stderr[-2000:]
+    assert "restarting the path at" in resumed.stdout
+    with h5py.File(out / "flying.h5", "r") as f:
+        assert f.attrs["complete"] == 1
+        after = np.asarray(f["indicator/time_s"]), np.asarray(f["indicator/length_mm"])
+        pieces = json.loads(f.attrs["pieces"])
+    n = before[0].size
+    np.testing.assert_array_equal(after[0][:n], before[0])
+    np.testing.assert_array_equal(after[1][:n], before[1])
+    assert after[0].size > n and len(pieces) == 2
+    assert pieces[1]["path_start_s"] <= 10.0 + 1e-6
+    summary = json.loads((out / "run-summary.json").read_text())
+    collection = summary["collection"]
+    assert collection["restarts"] == 1 and collection["pieces"] == 2
+    path_s = np.loadtxt(out / "plan-flying.csv", delimiter=",", skiprows=1)[-1, 0]
+    assert path_s < collection["robot_time_s"] < path_s + 10.0  # the restarted move again
+    timing, truth = summary["timing"], summary["truth"]["timing"]
+    assert abs(timing["offset_ms"] - truth["offset_ms"]) <= OFFSET_BOUND_MS, (timing, truth)
+    validation = summary["validation"]
+    assert validation["compensated"] < validation["uncompensated"]
+    assert (out / "validation.json").exists() and (out / "validation.h5").exists()
+
+
+def test_resume_without_a_stored_flight_or_without_flying_is_one_line_and_exit_2(tmp_path,
+                                                                                  capsys):
+    for args, message in (
+        (["--flying", "15"], "no flying collection to resume"),
+        ([], "--resume needs --flying"),
+    ):
+        code = main(["run", "--sim", *args, "--resume", "--out", str(tmp_path / "run")])
+        err = capsys.readouterr().err
+        assert code == 2 and message in err and len(err.strip().splitlines()) == 1, err

@@ -1,0 +1,153 @@
+"""Fly the virtual cell along a flying path into DIR/flying.h5, and restart a killed flight.
+
+The flight (`station.sim.flying.fly`) is delivered as a real cell's would arrive: in
+blocks of `BLOCK_S` of controller time, each appended to the streams file and flushed
+(`station.session.streams`) once the cell's time scale says the robot has flown it. A
+killed collection therefore keeps every block stored before the kill.
+
+A restart (`resume=True`) reads where the stored joints end, and restarts the path at the
+start of the move it was in: the robot goes back to that move's first waypoint (a move
+read by nobody, like the approach to the path's start), waits there `RESTART_REST_S`, then
+flies the rest. The controller's clock ran on while the station was down, so the new piece
+of the streams starts later than the stored one ends, and the identification fits each
+piece alone (`station.model.timing.stream_pieces`). The stored readings are never
+touched: the restart only appends.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from station.errors import StationError
+from station.model.timing import JointStream, Readings
+from station.plan.flying import FlyingPath
+from station.session.streams import BLOCK_S, StreamWriter, read_streams
+from station.sim.flying import CONTROLLER_EPOCH_S, FlightTiming, fly
+
+RESTART_REST_S = 2.0  # the controller time between the stored end and the restarted piece
+PROGRESS_EVERY_S = 10.0  # a progress line per this much robot time
+
+
+@dataclass(frozen=True)
+class Flown:
+    """What the flight stored: the robot time flown in this call and in all (s, the
+    repeated part of a restarted move counted), and how many times the path restarted."""
+
+    robot_time_s: float
+    total_robot_time_s: float
+    restarts: int
+
+
+def _plan_json(path: FlyingPath) -> dict[str, Any]:
+    return {"t_s": path.knot_times_s.tolist(), "waypoints_deg": path.waypoints_deg.tolist()}
+
+
+def delivery_blocks(stream: JointStream, readings: Readings, offset_ms: float
+            ) -> list[tuple[float, JointStream, Readings]]:
+    """(controller end time, EGM block, readings block) per `BLOCK_S` (the last block
+    takes the remainder): each reading goes with the block its controller time (host + the
+    cell's offset) falls in."""
+    t0 = float(stream.time_s[0])
+    n = max(int((stream.time_s[-1] - t0) // BLOCK_S), 1)
+    egm_block = np.minimum(((stream.time_s - t0) // BLOCK_S).astype(int), n - 1)
+    reading_block = np.clip(((readings.time_s + offset_ms * 1e-3 - t0) // BLOCK_S).astype(int),
+                            0, n - 1)
+    out = []
+    for k in range(n):
+        e, r = egm_block == k, reading_block == k
+        end = float(stream.time_s[-1]) if k == n - 1 else t0 + (k + 1) * BLOCK_S
+        out.append((end, JointStream(stream.time_s[e], stream.joints_deg[e],
+                                     stream.flange_mm[e]),
+                    Readings(readings.time_s[r], readings.length_mm[r])))
+    return out
+
+
+def restart_point(path: FlyingPath, pieces: list[dict[str, Any]], stored_until_s: float | None
+                  ) -> tuple[float, float]:
+    """(path time to restart at, path time the stored joints reached): the start of the
+    move the stored joints end in (the path's start when nothing is stored)."""
+    if stored_until_s is None or not pieces:
+        return 0.0, 0.0
+    last = pieces[-1]
+    reached = last["path_start_s"] + stored_until_s - last["controller_start_s"]
+    knots = path.knot_times_s
+    move = int(np.clip(np.searchsorted(knots, reached, side="right") - 1, 0, len(knots) - 2))
+    return float(knots[move]), float(min(reached, path.duration_s))
+
+
+def fly_into(path: FlyingPath, cell: Any, timing: FlightTiming, streams_path: Path, *,
+             config_json: dict[str, Any], seed: int, time_scale: float, resume: bool = False,
+             report: Callable[[str], None] = print) -> Flown:
+    """Fly `path` (from its start, or with `resume` from where the stored flight stopped)
+    into `streams_path` at `time_scale` (module docstring)."""
+    if resume:
+        if not streams_path.exists():
+            raise StationError(f"{streams_path}: no flying collection to resume")
+        stored = read_streams_or_none(streams_path)
+        if stored is not None and stored.complete:
+            raise StationError(f"{streams_path}: the flying collection is complete; "
+                               f"nothing to resume")
+        writer = StreamWriter.resume(streams_path)
+        if writer.plan.get("waypoints_deg") != path.waypoints_deg.tolist():
+            writer.close(complete=False)
+            raise StationError(f"{streams_path}: its path is not the one asked for (--flying "
+                               f"and --seed as when it started, and the same cell)")
+    else:
+        writer = StreamWriter.create(streams_path, config_json, _plan_json(path))
+    try:
+        pieces = writer.pieces
+        start_s, reached_s = restart_point(path, pieces, writer.stored_until_s)
+        done_before = sum(_piece_robot_time(p, q, writer.stored_until_s)
+                          for p, q in zip(pieces, [*pieces[1:], None][:len(pieces)],
+                                          strict=True))
+        clock_s = (CONTROLLER_EPOCH_S if writer.stored_until_s is None
+                   else writer.stored_until_s + RESTART_REST_S)
+        if pieces:
+            report(f"flying: restarting the path at {start_s:.1f} s (the move the stored "
+                   f"joints end in, at {reached_s:.1f} s of {path.duration_s:.1f} s)")
+        stream, readings = fly(cell, path, timing, seed=seed, start_s=start_s,
+                               controller_start_s=clock_s, piece=len(pieces))
+        writer.start_piece(start_s, clock_s)
+        began = time.monotonic()
+        next_progress = PROGRESS_EVERY_S
+        for end_s, egm, block in delivery_blocks(stream, readings, timing.offset_ms):
+            flown = end_s - clock_s
+            wait = began + flown * time_scale - time.monotonic()
+            if wait > 0:
+                time.sleep(wait)
+            writer.append(egm, block)
+            if flown >= next_progress:
+                report(f"flying: {min(start_s + flown, path.duration_s):.1f} of "
+                       f"{path.duration_s:.1f} s stored")
+                next_progress += PROGRESS_EVERY_S
+        this_time = path.duration_s - start_s
+        writer.close(complete=True)
+    except BaseException:
+        writer.close(complete=False)
+        raise
+    return Flown(this_time, done_before + this_time, len(pieces))
+
+
+def _piece_robot_time(piece: dict[str, Any], following: dict[str, Any] | None,
+                      stored_until_s: float | None) -> float:
+    """The robot time a stored piece flew: to the next piece's start, or for the last one
+    to the stored end."""
+    end = (following["controller_start_s"] - RESTART_REST_S if following is not None
+           else stored_until_s)
+    return 0.0 if end is None else max(float(end) - piece["controller_start_s"], 0.0)
+
+
+def read_streams_or_none(path: Path) -> Any:
+    """The stored streams, or None when too few are stored to read as streams yet."""
+    try:
+        return read_streams(path)
+    except StationError as exc:
+        if "at least" in str(exc):  # killed before its first blocks: nothing to pair yet
+            return None
+        raise
