@@ -48,6 +48,7 @@ from station.model.timing import (
     reading_weights,
     stream_at,
     stream_pieces,
+    stream_rates_at,
 )
 from station.model.timing import jitter_ms as estimate_jitter_ms
 
@@ -96,10 +97,12 @@ class TimingProblem(Problem):
         # lost motion), the cable about as long as the readings say (its spring's pull)
         offset0 = float(start_ms[0] if fixed_offset_ms is None else fixed_offset_ms)
         host = stream.time_s - offset0 * 1e-3
+        speed, accel = stream_rates_at(stream, stream.time_s)
         samples = PoseData(stream.joints_deg,
                            np.interp(host, readings.time_s, readings.length_mm),
                            stream.flange_mm,
-                           approach=motion_signs_at(stream, stream.time_s))
+                           approach=motion_signs_at(stream, stream.time_s),
+                           speed_deg_s=speed, accel_deg_s2=accel)
         self.stream_model = problem.model.for_data(samples)
         self.at_s = readings.time_s[self.rows]
         # each reading's piece of the stream: the lag filter runs over each piece alone
@@ -256,8 +259,10 @@ def fit_timing(problem_of, stream: JointStream, readings: Readings, *,
     offset0, lag0 = (float(v) for v in start_ms)
     t_c = readings.time_s[rows] + offset0 * 1e-3
     joints, flange = stream_at(stream, t_c)
+    joint_speed, joint_accel = stream_rates_at(stream, t_c)
     start = PoseData(joints, readings.length_mm[rows], flange, source=source,
-                     time_s=readings.time_s[rows], approach=motion_signs_at(stream, t_c))
+                     time_s=readings.time_s[rows], approach=motion_signs_at(stream, t_c),
+                     speed_deg_s=joint_speed, accel_deg_s2=joint_accel)
     problem = problem_of(start)
     timing = TimingProblem(problem, stream, readings, rows, (offset0, lag0),
                            None if identify_offset else offset0)
@@ -277,9 +282,11 @@ def fit_timing(problem_of, stream: JointStream, readings: Readings, *,
     offset_sigma = float(sigma[-2]) if identify_offset else float("nan")
     t_c = readings.time_s[rows] + offset * 1e-3
     joints, flange = stream_at(stream, t_c)
+    joint_speed, joint_accel = stream_rates_at(stream, t_c)
     data = PoseData(joints, timing.corrected_lengths(result.x), flange, source=source,
                     time_s=readings.time_s[rows], weight=weights if weigh else None,
-                    approach=motion_signs_at(stream, t_c))
+                    approach=motion_signs_at(stream, t_c), speed_deg_s=joint_speed,
+                    accel_deg_s2=joint_accel)
     pairing = Pairing(data, rows, speed, dropped, outside)
     return TimingFit(offset, offset_sigma, lag, float(sigma[-1]), jitter, int(rows.size),
                      dropped, outside, pairing, identify_offset)

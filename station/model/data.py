@@ -43,6 +43,9 @@ class PoseData:
     weight: (N,) each pose's relative weight, sigma_ref^2 / sigma_i^2 (a flying reading
         taken at speed scatters more: `station.model.timing.reading_weights`), or None:
         all alike.
+    speed_deg_s, accel_deg_s2: (N, 6) each joint's speed and acceleration as the pose was
+        read, or None: read at rest (a flying reading in motion: its joints' inertia bends
+        them, `station.model.terms`).
     """
 
     joints_deg: np.ndarray
@@ -54,6 +57,8 @@ class PoseData:
     source_sha256: str = ""
     approach: np.ndarray | None = None
     weight: np.ndarray | None = None
+    speed_deg_s: np.ndarray | None = None
+    accel_deg_s2: np.ndarray | None = None
 
     @property
     def n_poses(self) -> int:
@@ -66,9 +71,11 @@ class PoseData:
         reference = None if self.reference is None else self.reference[rows]
         approach = None if self.approach is None else self.approach[rows]
         weight = None if self.weight is None else self.weight[rows]
+        speed = None if self.speed_deg_s is None else self.speed_deg_s[rows]
+        accel = None if self.accel_deg_s2 is None else self.accel_deg_s2[rows]
         return PoseData(self.joints_deg[rows], self.length_mm[rows], cart, self.source,
                         time_s, reference, source_sha256=self.source_sha256, approach=approach,
-                        weight=weight)
+                        weight=weight, speed_deg_s=speed, accel_deg_s2=accel)
 
 
 def read_csv(path: str | Path) -> PoseData:

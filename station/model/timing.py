@@ -148,6 +148,37 @@ def stream_at(stream: JointStream, controller_time_s: np.ndarray
     return joints, flange
 
 
+RATE_WINDOW_S = 0.06  # the joints' speed and acceleration filter: 15 EGM samples at 250 Hz
+
+
+def stream_rates_at(stream: JointStream, controller_time_s: np.ndarray,
+                    window_s: float = RATE_WINDOW_S) -> tuple[np.ndarray, np.ndarray]:
+    """(speed deg/s, acceleration deg/s^2), (N, 6) each, of the joints at controller times:
+    cubic Savitzky-Golay derivatives over `window_s` of each piece of the stream
+    (scipy.signal.savgol_filter, the samples taken as evenly spaced at their median
+    interval), interpolated; zeros outside every piece."""
+    import scipy.signal
+
+    t = np.atleast_1d(np.asarray(controller_time_s, float))
+    where = piece_of(stream, t)
+    speed, accel = np.zeros((t.size, 6)), np.zeros((t.size, 6))
+    for k, piece in enumerate(stream_pieces(stream)):
+        rows = where == k
+        if not rows.any():
+            continue
+        times, q = stream.time_s[piece], stream.joints_deg[piece]
+        step = float(np.median(np.diff(times)))
+        window = min(max(5, int(round(window_s / step)) | 1), q.shape[0] - (q.shape[0] + 1) % 2)
+        if window < 5:
+            continue
+        for order, out in ((1, speed), (2, accel)):
+            rate = scipy.signal.savgol_filter(q, window, 3, deriv=order, delta=step, axis=0,
+                                              mode="interp")
+            out[rows] = np.column_stack([np.interp(t[rows], times, rate[:, j])
+                                         for j in range(6)])
+    return speed, accel
+
+
 def motion_signs_at(stream: JointStream, controller_time_s: np.ndarray) -> np.ndarray:
     """(N, 6) +-1: the direction each joint moves in at each controller time, from the
     stream's rounded joints. Rounding is monotone, so a joint's rounded samples step only
@@ -230,8 +261,10 @@ def pair(stream: JointStream, readings: Readings, offset_ms: float, lag_ms: floa
     if not np.all(np.isfinite(joints)):
         raise ValueError("a reading paired outside the joint stream (offset too large)")
     length = lag_corrected_mm(readings.length_mm[rows], speed[rows], lag_ms)
+    speed, accel = stream_rates_at(stream, t_c)
     data = PoseData(joints, length, flange, source=source, time_s=readings.time_s[rows],
-                    approach=motion_signs_at(stream, t_c))
+                    approach=motion_signs_at(stream, t_c), speed_deg_s=speed,
+                    accel_deg_s2=accel)
     return Pairing(data, rows, speed, int(np.count_nonzero(fast)),
                    int(np.count_nonzero(~inside)))
 

@@ -40,7 +40,7 @@ import numpy as np
 from station.config.cell import ErrorsConfig
 from station.identify.adequacy import RP_PER_SIGMA
 from station.model.kinematics import Geometry
-from station.model.terms.statics import Loads, joint_torques_nm
+from station.model.terms.statics import Loads, joint_torques_nm, load_accelerations_m_s2
 from station.robots import LinkMasses, Robot
 
 ERRORS_SEED = 5_150_011
@@ -60,12 +60,18 @@ class RealErrors:
 
     def joint_offsets_rad(self, q_rad: np.ndarray, geometry: Geometry, hook_mm: np.ndarray,
                           anchor_mm: np.ndarray, length_mm: np.ndarray,
-                          approach: np.ndarray | None) -> np.ndarray:
+                          approach: np.ndarray | None,
+                          rates: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
         """Link minus motor angle (N, 6): compliance plus lost motion (approach (N, 6) or
-        (6,) signs of the last motion of each joint; None: every joint from below, +1)."""
+        (6,) signs of the last motion of each joint; None: every joint from below, +1).
+        rates (qd rad/s, qdd rad/s^2, each (N, 6)): the arm moves, and its inertia loads
+        the joints as well (`statics.load_accelerations_m_s2`)."""
         offsets = np.zeros(np.shape(np.atleast_2d(q_rad)))
         if np.any(self.compliance_rad_per_nm):
-            tau = joint_torques_nm(q_rad, geometry, self.loads, hook_mm, anchor_mm, length_mm)
+            accel = None if rates is None else load_accelerations_m_s2(
+                q_rad, rates[0], rates[1], geometry, self.loads)
+            tau = joint_torques_nm(q_rad, geometry, self.loads, hook_mm, anchor_mm, length_mm,
+                                   accel)
             offsets += tau * self.compliance_rad_per_nm
         if np.any(self.lost_motion_rad):
             signs = np.ones(6) if approach is None else np.asarray(approach, float)

@@ -15,10 +15,12 @@ hidden truth (`VirtualCell.truth`, with its [errors] on sim-real.toml) and timin
   first_order_lag`), plus the cell's Gaussian noise.
 
 The truth of the timing (offset, lag) is drawn per seed (`draw_timing`). The lost motion
-follows the sign of each joint's speed. Not modelled in flight (said in
-docs/collection.md): the arm's deflection under acceleration, the thermal growth over the
-path (the links stay as at the first visit), the repeatability scatter per visit.
-The streams are made in-process from the truth, not served through the drivers' fakes.
+follows the sign of each joint's speed. With the cell's compliance on, the joints bend
+under the arm's inertia as well as its weight: the path's joint speeds and accelerations
+load each link's mass centre (`station.model.terms.statics`, d'Alembert). Not modelled in
+flight (said in docs/collection.md): the thermal growth over the path (the links stay as
+at the first visit), the repeatability scatter per visit. The streams are made
+in-process from the truth, not served through the drivers' fakes.
 """
 
 from __future__ import annotations
@@ -80,12 +82,18 @@ def _approach(joints_deg: np.ndarray) -> np.ndarray:
     return sign
 
 
-def true_length_mm(cell: VirtualCell, joints_deg: np.ndarray) -> np.ndarray:
-    """The true cable length along a sampled path (errors on: bent and lagging joints)."""
+def true_length_mm(cell: VirtualCell, joints_deg: np.ndarray, step_s: float = 1e-3,
+                   inertia: bool = True) -> np.ndarray:
+    """The true cable length along a path sampled every step_s (errors on: joints bent by
+    the loads and, with `inertia`, by the arm's accelerations; lagging joints)."""
     truth = cell.truth_at(0)
     if truth.errors is None:
         return truth.length_mm(joints_deg)
-    return truth.length_mm(joints_deg, _approach(joints_deg))
+    rates = None
+    if inertia:
+        speed = np.gradient(joints_deg, step_s, axis=0)
+        rates = (speed, np.gradient(speed, step_s, axis=0))
+    return truth.length_mm(joints_deg, _approach(joints_deg), rates_deg=rates)
 
 
 def fly(cell: VirtualCell, path: FlyingPath, timing: FlightTiming, *, seed: int = 0,

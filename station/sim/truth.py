@@ -70,25 +70,30 @@ class CellTruth:
         return float(self.values[CABLE_ZERO])
 
     def hook_position_mm(self, joints_deg: np.ndarray, approach: np.ndarray | None = None,
-                         scatter_mm: np.ndarray | None = None) -> np.ndarray:
+                         scatter_mm: np.ndarray | None = None,
+                         rates_deg: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
         """True hook positions (N, 3) in the base frame for the joint angles (N, 6) the
         motors hold; with errors, at the link angles they bend and lag to (approach: the
-        sign of each joint's last motion, default +1, from below) plus `scatter_mm` (3,)."""
+        sign of each joint's last motion, default +1, from below) plus `scatter_mm` (3,).
+        rates_deg (joint speeds deg/s, accelerations deg/s^2, (N, 6) each): a moving arm,
+        bent by its inertia too."""
         q = np.radians(np.atleast_2d(np.asarray(joints_deg, float)))
         if self.errors is None:
             return forward_position_mm(q, self._true_geometry)
         rigid = forward_position_mm(q, self._true_geometry)
         anchor = self.values[ANCHOR]
         length = np.linalg.norm(rigid - anchor, axis=1) + self.values[CABLE_ZERO]
+        rates = None if rates_deg is None else tuple(np.radians(r) for r in rates_deg)
         offsets = self.errors.joint_offsets_rad(q, self._true_geometry, self.values[HOOK],
-                                                anchor, length, approach)
+                                                anchor, length, approach, rates)
         p = forward_position_mm(q + offsets, self._true_geometry)
         return p if scatter_mm is None else p + scatter_mm
 
     def length_mm(self, joints_deg: np.ndarray, approach: np.ndarray | None = None,
-                  scatter_mm: np.ndarray | None = None) -> np.ndarray:
+                  scatter_mm: np.ndarray | None = None,
+                  rates_deg: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
         """True cable lengths (N,) as the indicator would show them without noise."""
-        p = self.hook_position_mm(joints_deg, approach, scatter_mm)
+        p = self.hook_position_mm(joints_deg, approach, scatter_mm, rates_deg)
         if self.errors is not None:
             return self.errors.reading_mm(p, self.values[ANCHOR], float(self.values[CABLE_ZERO]))
         return np.linalg.norm(p - self.values[ANCHOR], axis=1) + self.values[CABLE_ZERO]

@@ -40,7 +40,7 @@ import numpy as np
 
 from station.errors import StationError
 from station.model.kinematics import Geometry
-from station.model.terms.statics import Loads, joint_torques_nm
+from station.model.terms.statics import Loads, joint_torques_nm, load_accelerations_m_s2
 from station.robots import Robot
 
 FAMILY_ORDER = ("compliance", "backlash", "scale", "exit")
@@ -128,10 +128,15 @@ def unavailable(name: str, robot: Robot, loads: Loads) -> str:
 
 
 def compliance_basis(q_rad: np.ndarray, length_mm: np.ndarray, robot: Robot, loads: Loads,
-                     hook_mm: np.ndarray, anchor_mm: np.ndarray) -> np.ndarray:
-    """(N, 6, 3): tau_j on the diagonal of the compliance joints (nominal kinematics)."""
-    tau = joint_torques_nm(q_rad, Geometry.nominal(robot), loads, hook_mm, anchor_mm,
-                           length_mm)
+                     hook_mm: np.ndarray, anchor_mm: np.ndarray,
+                     rates_rad: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+    """(N, 6, 3): tau_j on the diagonal of the compliance joints (nominal kinematics);
+    rates_rad (qd rad/s, qdd rad/s^2, (N, 6) each): poses read in motion, the arm's
+    inertia in the torques too (`statics.load_accelerations_m_s2`)."""
+    nominal = Geometry.nominal(robot)
+    accel = None if rates_rad is None else load_accelerations_m_s2(
+        q_rad, rates_rad[0], rates_rad[1], nominal, loads)
+    tau = joint_torques_nm(q_rad, nominal, loads, hook_mm, anchor_mm, length_mm, accel)
     basis = np.zeros((tau.shape[0], 6, len(COMPLIANCE_JOINTS)))
     for k, j in enumerate(COMPLIANCE_JOINTS):
         basis[:, j, k] = tau[:, j]

@@ -16,6 +16,13 @@ z axis (a floor-mounted robot). A joint's elastic deflection is then dq_j = tau_
 
 The sums run from the flange inward: M_j = sum_{i >= j} r_i x F_i - o_{j-1} x sum F_i.
 Positions in mm, forces in N, torques returned in N m.
+
+An arm in motion (a flying collection) carries its links' inertia too. By d'Alembert's
+principle each point mass then weighs F_i = m_i (g - a_i), a_i the acceleration of its
+centre of mass (`load_accelerations_m_s2`: the second time difference of the centres
+along the joint trajectory q(t +- h) = q +- qd h + qdd h^2 / 2, Coriolis and centripetal
+terms included). The links are point masses at their centres: their own rotational
+inertia is left out (a first approximation; Siciliano et al., Robotics, ch. 7).
 """
 
 from __future__ import annotations
@@ -87,11 +94,40 @@ def link_transforms(q_rad: np.ndarray, geometry: Geometry) -> np.ndarray:
     return out
 
 
+def mass_centres_mm(frames: np.ndarray, loads: Loads) -> np.ndarray:
+    """(N, 7, 3): the centres of mass of links 1..6 (zeros without `[masses]`) and of the
+    payload, base frame, for the chain's frames (`link_transforms`)."""
+    origins = frames[:, :, :3, 3]
+    points = np.zeros((frames.shape[0], 7, 3))
+    if loads.masses is not None:
+        points[:, :6] = origins[:, 1:] + np.einsum("nikl,il->nik", frames[:, 1:, :3, :3],
+                                                   loads.masses.com_mm)
+    flange = frames[:, 6]
+    points[:, 6] = flange[:, :3, 3] + flange[:, :3, :3] @ np.asarray(loads.payload_com_mm, float)
+    return points
+
+
+def load_accelerations_m_s2(q_rad: np.ndarray, qd_rad_s: np.ndarray, qdd_rad_s2: np.ndarray,
+                            geometry: Geometry, loads: Loads, step_s: float = 1e-3
+                            ) -> np.ndarray:
+    """(N, 7, 3), m/s^2: the accelerations of the mass centres (`mass_centres_mm`) of an
+    arm moving at qd with qdd, by the central second difference along the trajectory's
+    second-order expansion (module docstring)."""
+    q = np.atleast_2d(np.asarray(q_rad, float))
+    qd, qdd = np.atleast_2d(qd_rad_s), np.atleast_2d(qdd_rad_s2)
+    half = 0.5 * qdd * step_s**2
+    ahead = mass_centres_mm(link_transforms(q + qd * step_s + half, geometry), loads)
+    here = mass_centres_mm(link_transforms(q, geometry), loads)
+    behind = mass_centres_mm(link_transforms(q - qd * step_s + half, geometry), loads)
+    return (ahead - 2.0 * here + behind) / step_s**2 * 1e-3
+
+
 def joint_torques_nm(q_rad: np.ndarray, geometry: Geometry, loads: Loads,
-                     hook_mm: np.ndarray, anchor_mm: np.ndarray, length_mm: np.ndarray
-                     ) -> np.ndarray:
+                     hook_mm: np.ndarray, anchor_mm: np.ndarray, length_mm: np.ndarray,
+                     accel_m_s2: np.ndarray | None = None) -> np.ndarray:
     """tau (N, 6), N m, for poses q_rad (N, 6): the module docstring's sum, the hook at
-    `hook_mm` (flange frame), the cable from it to `anchor_mm` of length `length_mm` (N,)."""
+    `hook_mm` (flange frame), the cable from it to `anchor_mm` of length `length_mm` (N,);
+    with `accel_m_s2` (N, 7, 3, `load_accelerations_m_s2`) the arm's inertia as well."""
     frames = link_transforms(q_rad, geometry)
     n = frames.shape[0]
     origins = frames[:, :, :3, 3]  # (N, 7, 3)
@@ -99,13 +135,12 @@ def joint_torques_nm(q_rad: np.ndarray, geometry: Geometry, loads: Loads,
     points = np.zeros((n, 8, 3))  # loads 0..5 on links 1..6, load 6 payload, 7 cable
     forces = np.zeros((n, 8, 3))
     link_of = np.r_[np.arange(1, 7), 6, 6]
+    points[:, :7] = mass_centres_mm(frames, loads)
+    felt = np.broadcast_to(weight, (n, 7, 3)) if accel_m_s2 is None else weight - accel_m_s2
     if loads.masses is not None:
-        com = loads.masses.com_mm
-        points[:, :6] = origins[:, 1:] + np.einsum("nikl,il->nik", frames[:, 1:, :3, :3], com)
-        forces[:, :6] = loads.masses.mass_kg[None, :, None] * weight
+        forces[:, :6] = loads.masses.mass_kg[None, :, None] * felt[:, :6]
     flange = frames[:, 6]
-    points[:, 6] = flange[:, :3, 3] + flange[:, :3, :3] @ np.asarray(loads.payload_com_mm, float)
-    forces[:, 6] = loads.payload_kg * weight
+    forces[:, 6] = loads.payload_kg * felt[:, 6]
     hook = flange[:, :3, 3] + flange[:, :3, :3] @ np.asarray(hook_mm, float)
     towards = np.asarray(anchor_mm, float) - hook
     towards /= np.linalg.norm(towards, axis=1, keepdims=True)

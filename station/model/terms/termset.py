@@ -85,9 +85,11 @@ class TermSet:
         basis = np.zeros((data.n_poses, 6, self.n_parameters))
         q_rad = np.radians(data.joints_deg)
         if "compliance" in self.families:
+            rates = (None if data.speed_deg_s is None or data.accel_deg_s2 is None
+                     else (np.radians(data.speed_deg_s), np.radians(data.accel_deg_s2)))
             basis[:, :, self.slice_of("compliance")] = fam.compliance_basis(
                 q_rad, data.length_mm, robot, self.loads, np.asarray(self.hook_mm, float),
-                np.asarray(self.anchor_mm, float))
+                np.asarray(self.anchor_mm, float), rates)
         if "backlash" in self.families:
             signs = (data.approach if data.approach is not None
                      else fam.approach_signs(data.joints_deg, self.approach))

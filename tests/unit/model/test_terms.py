@@ -166,3 +166,40 @@ def test_term_set_round_trips_through_its_json():
     assert again.names[:3] == ["compliance_q2", "compliance_q3", "compliance_q5"]
     with pytest.raises(StationError, match="terms are malformed"):
         TermSet.from_json({"families": ["exit"]}, ROBOT, "test")
+
+
+def test_a_base_turning_steadily_accelerates_every_mass_centre_towards_its_axis():
+    """Joint 1 (the vertical base axis) at omega rad/s, no acceleration: each centre of
+    mass moves on a circle, a = omega^2 rho inwards (rho its distance from the axis);
+    speeding up at alpha adds alpha rho along the circle."""
+    from station.model.terms.statics import load_accelerations_m_s2, mass_centres_mm
+
+    geometry = Geometry.nominal(ROBOT)
+    q = np.radians([[20.0, -10.0, 15.0, 30.0, 40.0, 10.0]])
+    omega, alpha = 1.2, 3.0
+    centres = mass_centres_mm(link_transforms(q, geometry), LOADS)[0] * 1e-3  # m
+    rho = centres[:, :2]
+    steady = load_accelerations_m_s2(q, np.array([[omega, 0, 0, 0, 0, 0]]), np.zeros((1, 6)),
+                                     geometry, LOADS)[0]
+    np.testing.assert_allclose(steady[:, :2], -omega**2 * rho, atol=1e-5)
+    np.testing.assert_allclose(steady[:, 2], 0.0, atol=1e-5)
+    starting = load_accelerations_m_s2(q, np.zeros((1, 6)), np.array([[alpha, 0, 0, 0, 0, 0]]),
+                                       geometry, LOADS)[0]
+    tangent = np.column_stack([-rho[:, 1], rho[:, 0]])
+    np.testing.assert_allclose(starting[:, :2], alpha * tangent, atol=1e-5)
+
+
+def test_at_rest_the_inertia_adds_nothing_and_a_base_speeding_up_is_resisted():
+    from station.model.terms.statics import load_accelerations_m_s2
+
+    geometry = Geometry.nominal(ROBOT)
+    q = np.radians([[20.0, -10.0, 15.0, 30.0, 40.0, 10.0]])
+    length = np.array([600.0])
+    static = joint_torques_nm(q, geometry, LOADS, HOOK_MM, ANCHOR_MM, length)
+    still = load_accelerations_m_s2(q, np.zeros((1, 6)), np.zeros((1, 6)), geometry, LOADS)
+    np.testing.assert_allclose(joint_torques_nm(q, geometry, LOADS, HOOK_MM, ANCHOR_MM, length,
+                                                still), static, atol=1e-9)
+    speeding = load_accelerations_m_s2(q, np.zeros((1, 6)), np.array([[3.0, 0, 0, 0, 0, 0]]),
+                                       geometry, LOADS)
+    moving = joint_torques_nm(q, geometry, LOADS, HOOK_MM, ANCHOR_MM, length, speeding)
+    assert moving[0, 0] - static[0, 0] < 0  # d'Alembert: the inertia's torque opposes alpha

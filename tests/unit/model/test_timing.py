@@ -134,3 +134,17 @@ def test_a_gap_in_the_stream_parts_it_into_pieces() -> None:
                                   [0, -1, 1, -1])
     np.testing.assert_array_equal(piece_of(stream, np.array([0.05, 0.5]), margin_s=0.1),
                                   [-1, 0])
+
+
+def test_stream_rates_are_the_joints_speed_and_acceleration() -> None:
+    from station.model.timing import stream_rates_at
+
+    stream = _stream()  # 10 sin(t + k) deg
+    t = np.array([100.7, 101.9, 102.6])
+    speed, accel = stream_rates_at(stream, t)
+    expected_speed = np.column_stack([10.0 * np.cos(t + k) for k in range(6)])
+    expected_accel = np.column_stack([-10.0 * np.sin(t + k) for k in range(6)])
+    np.testing.assert_allclose(speed, expected_speed, atol=1e-3)
+    np.testing.assert_allclose(accel, expected_accel, atol=1e-2)
+    outside_speed, _ = stream_rates_at(stream, np.array([99.0]))
+    np.testing.assert_array_equal(outside_speed, np.zeros((1, 6)))
