@@ -23,9 +23,11 @@ from station.errors import StationError
 
 CONFIGS = (str(FIXTURES_DIR / "cells" / "sim.toml"), str(FIXTURES_DIR / "cells" / "sim-real.toml"))
 STOP_AND_GO_POSES = (30, 60, 120)
-FLYING_S = (15.0, 30.0, 60.0, 120.0)
+FLYING_S = (15.0, 30.0, 45.0, 60.0, 120.0)
 OFFSET_NONE_S = 60.0
-SPEED_FRACTIONS = (0.12, 0.18, 0.24)  # 0.36 takes the cable past 1000 mm/s (seed 0)
+VALIDATE_S = 60.0  # the flight validated (issue 26: compensated validation <= 0.01 mm)
+VALIDATE_POSES = 30
+SPEED_FRACTIONS = (0.12, 0.18)  # the cell's own is 0.24; 0.36 takes the cable past 1000 mm/s
 
 
 def stop_and_go(config: CellConfig, seed: int, n: int, out: Path, *, cv_folds: int = 0,
@@ -45,18 +47,23 @@ def stop_and_go(config: CellConfig, seed: int, n: int, out: Path, *, cv_folds: i
 
 def flying(config: CellConfig, seed: int, seconds: float, out: Path, *, cv_folds: int = 0,
            truth_poses: int = 300, identify_offset: bool = True,
-           speed_fraction: float | None = None) -> dict[str, Any]:
+           speed_fraction: float | None = None, validate_poses: int = 0) -> dict[str, Any]:
     """One flying run: robot time, aligned 3D error, timing found and true, the cable's
-    speed and the fit's residual RMS by cable-speed band (`run.flying.residual_by_speed`)."""
+    speed, the fit's residual RMS by cable-speed band (`run.flying.residual_by_speed`) and,
+    with validate_poses, the validation run's RMSEs (cable length, mm)."""
     from station.run.flying import FlyingRequest, run_flying
 
     summary = run_flying(FlyingRequest(config, seconds, seed=seed, cv_folds=cv_folds,
                                        truth_poses=truth_poses, identify_offset=identify_offset,
-                                       speed_fraction=speed_fraction, time_scale=0.01),
+                                       speed_fraction=speed_fraction, time_scale=0.01,
+                                       validate_poses=validate_poses),
                          out, report=lambda _: None)
     timing, truth = summary["timing"], summary["truth"]["timing"]
     bands = summary.get("residual_by_speed") or {}
+    validation = summary.get("validation") or {}
     return {"mode": "flying", "size": seconds, "seed": seed,
+            "validation_compensated_mm": validation.get("compensated"),
+            "validation_uncompensated_mm": validation.get("uncompensated"),
             "robot_time_s": summary["collection"]["robot_time_s"],
             "aligned_3d_mm": summary["truth_check"]["cartesian"]["position_3d_mm"]
             ["calibrated"]["rmse_mm"],
@@ -92,13 +99,14 @@ def run_flying_bench(seeds: tuple[int, ...], configs: tuple[str, ...] = CONFIGS,
                 for s in flights_s:
                     log(f"{name} seed {seed}: flying {s:g} s ...")
                     rows.append(flying(config, seed, s, Path(tmp) / f"f{k}-{seed}-{s:g}",
-                                       cv_folds=cv_folds, truth_poses=truth_poses))
+                                       cv_folds=cv_folds, truth_poses=truth_poses,
+                                       validate_poses=VALIDATE_POSES if s == VALIDATE_S else 0))
                 if k == 0:
                     log(f"{name} seed {seed}: flying {OFFSET_NONE_S:g} s, offset held ...")
                     rows.append(flying(config, seed, OFFSET_NONE_S,
                                        Path(tmp) / f"n{k}-{seed}", cv_folds=cv_folds,
                                        truth_poses=truth_poses, identify_offset=False))
-                    for fraction in speed_fractions:
+                    for fraction in speed_fractions if seed == seeds[0] else ():
                         log(f"{name} seed {seed}: flying {OFFSET_NONE_S:g} s at speed "
                             f"fraction {fraction:g} ...")
                         try:
@@ -139,7 +147,8 @@ def format_markdown(doc: dict[str, Any]) -> str:
         lines += [f"## {name}", "",
                   "| seed | collection | robot time s | aligned 3D mm | / stop-and-go 120 | "
                   "offset ms found (sigma) / true | lag ms found / true | readings used / "
-                  "dropped | max cable mm/s |", "|---|---|---|---|---|---|---|---|---|"]
+                  "dropped | max cable mm/s | validation compensated mm |",
+                  "|---|---|---|---|---|---|---|---|---|---|"]
         for r in rows:
             ratio = (r["aligned_3d_mm"] / reference[r["seed"]]) if r["seed"] in reference else None
             timing = cable = readings = lag = "-"
@@ -151,7 +160,8 @@ def format_markdown(doc: dict[str, Any]) -> str:
                 cable = f"{r['max_cable_speed_mm_s']:.0f}"
             lines.append(f"| {r['seed']} | {_label(r)} | {r['robot_time_s']:.1f} | "
                          f"{r['aligned_3d_mm']:.4f} | {_f(ratio, 2)} | {timing} | {lag} | "
-                         f"{readings} | {cable} |")
+                         f"{readings} | {cable} | {_f(r.get('validation_compensated_mm'))} |")
+        lines += ["", *time_to_accuracy_lines(rows)]
         banded = [r for r in rows if r.get("residual_by_speed")]
         if banded:
             bands = list(banded[0]["residual_by_speed"])
@@ -165,3 +175,38 @@ def format_markdown(doc: dict[str, Any]) -> str:
                          for r in refused]
         lines.append("")
     return "\n".join(lines)
+
+
+def time_to_accuracy(rows: list[dict[str, Any]]) -> dict[int, dict[str, Any]]:
+    """Per seed: the 120-pose stop-and-go run's robot time and error, and the shortest
+    flight (offset identified, the cell's speed) whose aligned 3D error is no larger."""
+    out: dict[int, dict[str, Any]] = {}
+    for ref in (r for r in rows if r["mode"] == "stop-and-go" and r["size"] == 120):
+        flights = sorted((r for r in rows if r["mode"] == "flying" and r["seed"] == ref["seed"]
+                          and r.get("identify_offset") and r.get("speed_fraction") is None
+                          and "refused" not in r), key=lambda r: r["robot_time_s"])
+        reached = next((r for r in flights if r["aligned_3d_mm"] <= ref["aligned_3d_mm"]), None)
+        out[ref["seed"]] = {"stop_and_go_robot_time_s": ref["robot_time_s"],
+                            "stop_and_go_aligned_3d_mm": ref["aligned_3d_mm"],
+                            "flight_s": None if reached is None else reached["size"],
+                            "robot_time_s": None if reached is None else reached["robot_time_s"],
+                            "aligned_3d_mm": None if reached is None
+                            else reached["aligned_3d_mm"]}
+    return out
+
+
+def time_to_accuracy_lines(rows: list[dict[str, Any]]) -> list[str]:
+    found = time_to_accuracy(rows)
+    if not found:
+        return []
+    lines = ["Robot time to the 120-pose stop-and-go accuracy (the shortest flight measured "
+             "that reaches it):", "",
+             "| seed | stop-and-go 120: robot time s, aligned 3D mm | flight | robot time s | "
+             "aligned 3D mm |", "|---|---|---|---|---|"]
+    for seed, f in found.items():
+        flight = "none measured" if f["flight_s"] is None else f"{f['flight_s']:g} s"
+        robot = "-" if f["robot_time_s"] is None else f"{f['robot_time_s']:.1f}"
+        lines.append(f"| {seed} | {f['stop_and_go_robot_time_s']:.1f}, "
+                     f"{f['stop_and_go_aligned_3d_mm']:.4f} | {flight} | {robot} | "
+                     f"{_f(f['aligned_3d_mm'])} |")
+    return lines

@@ -3,7 +3,7 @@ identification and IK speed, calibrations checked beyond the poses they saw, and
 realistic virtual cell (`station bench realistic [--seeds 0,1,2,3] [--configs LIST]
 [--time-scale 0.01] [--validate 30] [--out-dir DIR]`), and flying against stop-and-go
 collections (`station bench flying [--seeds 0,1,2,3] [--configs LIST] [--poses 30,60,120]
-[--flights 15,30,60,120] [--speed-fractions 0.12,0.18,0.24] [--out-dir DIR]`).
+[--flights 15,30,45,60,120] [--speed-fractions 0.12,0.18] [--out-dir DIR]`).
 
 `station bench paper [--data CSV] [--cv 10] [--seed 0] [--models joints,cartesian]
 [--out-dir DIR]` prints one table per model and writes DIR/bench-paper.md and
@@ -104,10 +104,11 @@ def _register_flying(which: argparse._SubParsersAction) -> None:
         "flying",
         help="flying against stop-and-go collections: robot time against aligned 3D error",
         description="`station run --sim` with 30, 60 and 120 poses and `station run --sim "
-        "--flying S` for 15, 30, 60 and 120 s on sim.toml and sim-real.toml; on the first "
-        "configuration also the 60 s flight with the clock offset held and at several "
-        "joint speed fractions (the error against cable speed). Prints the table and "
-        "writes bench-flying.md/.json.",
+        "--flying S` for 15, 30, 45, 60 and 120 s on sim.toml and sim-real.toml (the 60 s "
+        "flight with a 30-pose validation run); on the first configuration also the 60 s "
+        "flight with the clock offset held and, for the first seed, at slower joint speed "
+        "fractions (the error against cable speed). Prints the table, the robot time to "
+        "the 120-pose accuracy, and writes bench-flying.md/.json.",
     )
     fly.add_argument("--seeds", default="0,1,2,3", metavar="LIST",
                      help="virtual cell seeds (default 0,1,2,3)")
@@ -115,10 +116,10 @@ def _register_flying(which: argparse._SubParsersAction) -> None:
                      help="cell configurations (default: sim.toml,sim-real.toml)")
     fly.add_argument("--poses", default="30,60,120", metavar="LIST",
                      help="stop-and-go plan sizes (default 30,60,120)")
-    fly.add_argument("--flights", default="15,30,60,120", metavar="LIST",
-                     help="flying path durations, s (default 15,30,60,120)")
-    fly.add_argument("--speed-fractions", default="0.12,0.18,0.24", metavar="LIST",
-                     help="joint speed fractions of the 60 s flight (default 0.12,0.18,0.24; "
+    fly.add_argument("--flights", default="15,30,45,60,120", metavar="LIST",
+                     help="flying path durations, s (default 15,30,45,60,120)")
+    fly.add_argument("--speed-fractions", default="0.12,0.18", metavar="LIST",
+                     help="joint speed fractions of the 60 s flight, first seed (default 0.12,0.18; "
                           "'' for none)")
     fly.add_argument("--truth-poses", type=int, default=300, metavar="N",
                      help="fresh poses of the truth check (default 300)")
