@@ -119,8 +119,8 @@ def _register_flying(which: argparse._SubParsersAction) -> None:
     fly.add_argument("--flights", default="15,30,45,60,120", metavar="LIST",
                      help="flying path durations, s (default 15,30,45,60,120)")
     fly.add_argument("--speed-fractions", default="0.12,0.18", metavar="LIST",
-                     help="joint speed fractions of the 60 s flight, first seed (default 0.12,0.18; "
-                          "'' for none)")
+                     help="joint speed fractions of the first seed's 60 s flight (default "
+                          "0.12,0.18; '' for none)")
     fly.add_argument("--truth-poses", type=int, default=300, metavar="N",
                      help="fresh poses of the truth check (default 300)")
     fly.add_argument("--out-dir", type=Path, default=Path("."),
