@@ -113,7 +113,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "one (the benchmark's comparison)")
     r.add_argument("--resume", action="store_true",
                    help="--flying: restart a killed flight in DIR/flying.h5 at the move it "
-                        "stopped in (the stored readings are kept), then identify")
+                        "stopped in (the stored readings are kept; a complete one is not "
+                        "flown again), then identify")
     add_sim_options(r)
     r.set_defaults(run=run_run)
 

@@ -11,7 +11,8 @@ read by nobody, like the approach to the path's start), waits there `RESTART_RES
 flies the rest. The controller's clock ran on while the station was down, so the new piece
 of the streams starts later than the stored one ends, and the identification fits each
 piece alone (`station.model.timing.stream_pieces`). The stored readings are never
-touched: the restart only appends.
+touched: the restart only appends. A flight that was complete when its run was killed
+(identifying, checking) is not flown again.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ import numpy as np
 from station.errors import StationError
 from station.model.timing import JointStream, Readings
 from station.plan.flying import FlyingPath
-from station.session.streams import BLOCK_S, StreamWriter, read_streams
+from station.session.streams import BLOCK_S, StreamWriter
 from station.sim.flying import CONTROLLER_EPOCH_S, FlightTiming, fly
 
 RESTART_REST_S = 2.0  # the controller time between the stored end and the restarted piece
@@ -89,23 +90,23 @@ def fly_into(path: FlyingPath, cell: Any, timing: FlightTiming, streams_path: Pa
     if resume:
         if not streams_path.exists():
             raise StationError(f"{streams_path}: no flying collection to resume")
-        stored = read_streams_or_none(streams_path)
-        if stored is not None and stored.complete:
-            raise StationError(f"{streams_path}: the flying collection is complete; "
-                               f"nothing to resume")
         writer = StreamWriter.resume(streams_path)
         if writer.plan.get("waypoints_deg") != path.waypoints_deg.tolist():
-            writer.close(complete=False)
+            writer.close_unchanged()
             raise StationError(f"{streams_path}: its path is not the one asked for (--flying "
                                f"and --seed as when it started, and the same cell)")
+        if writer.complete:  # killed after its flight (identifying): nothing left to fly
+            pieces = writer.pieces
+            flown = _stored_robot_time(pieces, writer.stored_until_s)
+            writer.close_unchanged()
+            report(f"flying: the stored flight is complete ({flown:.1f} s of robot time)")
+            return Flown(0.0, flown, max(len(pieces) - 1, 0))
     else:
         writer = StreamWriter.create(streams_path, config_json, _plan_json(path))
     try:
         pieces = writer.pieces
         start_s, reached_s = restart_point(path, pieces, writer.stored_until_s)
-        done_before = sum(_piece_robot_time(p, q, writer.stored_until_s)
-                          for p, q in zip(pieces, [*pieces[1:], None][:len(pieces)],
-                                          strict=True))
+        done_before = _stored_robot_time(pieces, writer.stored_until_s)
         clock_s = (CONTROLLER_EPOCH_S if writer.stored_until_s is None
                    else writer.stored_until_s + RESTART_REST_S)
         if pieces:
@@ -134,6 +135,13 @@ def fly_into(path: FlyingPath, cell: Any, timing: FlightTiming, streams_path: Pa
     return Flown(this_time, done_before + this_time, len(pieces))
 
 
+def _stored_robot_time(pieces: list[dict[str, Any]], stored_until_s: float | None) -> float:
+    """The robot time the stored pieces flew, s."""
+    following = [*pieces[1:], None][:len(pieces)]
+    return sum(_piece_robot_time(p, q, stored_until_s)
+               for p, q in zip(pieces, following, strict=True))
+
+
 def _piece_robot_time(piece: dict[str, Any], following: dict[str, Any] | None,
                       stored_until_s: float | None) -> float:
     """The robot time a stored piece flew: to the next piece's start, or for the last one
@@ -142,12 +150,3 @@ def _piece_robot_time(piece: dict[str, Any], following: dict[str, Any] | None,
            else stored_until_s)
     return 0.0 if end is None else max(float(end) - piece["controller_start_s"], 0.0)
 
-
-def read_streams_or_none(path: Path) -> Any:
-    """The stored streams, or None when too few are stored to read as streams yet."""
-    try:
-        return read_streams(path)
-    except StationError as exc:
-        if "at least" in str(exc):  # killed before its first blocks: nothing to pair yet
-            return None
-        raise

@@ -72,10 +72,28 @@ class StreamWriter:
 
     @classmethod
     def resume(cls, path: str | Path) -> StreamWriter:
-        """Open an incomplete flying file to append to (a restarted path)."""
+        """Open a flying file to append to (a restarted path), however little it holds
+        (`complete` says whether anything is left); StationError (one line) for what is
+        not one."""
         path = Path(path)
-        read_streams(path)  # refuses what is not one
-        return cls(path, h5py.File(path, "a"))
+        try:
+            f = h5py.File(path, "a")
+        except OSError as exc:
+            raise StationError(f"{path}: cannot open the flying collection ({exc})") from None
+        try:
+            _check_format(f, path)
+        except BaseException:
+            f.close()
+            raise
+        return cls(path, f)
+
+    @property
+    def complete(self) -> bool:
+        return bool(self._f.attrs.get("complete", 0))
+
+    def close_unchanged(self) -> None:
+        """Close without marking the file complete or not."""
+        self._f.close()
 
     @property
     def stored_until_s(self) -> float | None:
@@ -133,17 +151,21 @@ class StoredStreams:
         return float(self.stream.time_s[-1])
 
 
+def _check_format(f: h5py.File, path: Path) -> None:
+    if f.attrs.get("format") != FORMAT:
+        raise StationError(f"{path}: not a flying collection (format "
+                           f"{f.attrs.get('format')!r})")
+    if int(f.attrs.get("version", 0)) > VERSION:
+        raise StationError(f"{path}: flying format version {f.attrs['version']} is newer "
+                           f"than this station's {VERSION}")
+
+
 def read_streams(path: str | Path) -> StoredStreams:
     """Read a flying file; StationError (one line) for anything that is not one."""
     path = Path(path)
     try:
         with h5py.File(path, "r") as f:
-            if f.attrs.get("format") != FORMAT:
-                raise StationError(f"{path}: not a flying collection (format "
-                                   f"{f.attrs.get('format')!r})")
-            if int(f.attrs.get("version", 0)) > VERSION:
-                raise StationError(f"{path}: flying format version {f.attrs['version']} is "
-                                   f"newer than this station's {VERSION}")
+            _check_format(f, path)
             egm = {k: np.asarray(f["egm"][k]) for k, *_ in _EGM}
             ind = {k: np.asarray(f["indicator"][k]) for k, *_ in _INDICATOR}
             complete = bool(f.attrs.get("complete", 0))

@@ -59,3 +59,18 @@ def test_existing_and_foreign_files_are_refused(tmp_path: Path) -> None:
         read_streams(foreign)
     with pytest.raises(StationError, match="already exists"):
         StreamWriter.create(foreign, {}, {})
+
+
+def test_a_file_killed_before_its_first_block_resumes_and_a_complete_one_does_not(
+        tmp_path: Path) -> None:
+    path = tmp_path / "flying.h5"
+    StreamWriter.create(path, {}, {"t_s": [0.0]})  # killed before any block
+    resumed = StreamWriter.resume(path)
+    assert resumed.stored_until_s is None and resumed.plan == {"t_s": [0.0]}
+    assert not resumed.complete
+    resumed.append(*_block(0.0, 40))
+    resumed.close(complete=True)
+    again = StreamWriter.resume(path)
+    assert again.complete and again.stored_until_s is not None
+    again.close_unchanged()
+    assert read_streams(path).complete
