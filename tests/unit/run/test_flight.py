@@ -38,3 +38,25 @@ def test_a_restart_goes_back_to_the_start_of_the_move_it_stopped_in() -> None:
     again = {"path_start_s": float(knots[1]), "controller_start_s": 2000.0}
     start, _ = restart_point(path, [piece, again], 2000.0 + (knots[2] - knots[1]) + 0.01)
     assert start == pytest.approx(knots[2])
+
+
+def test_a_complete_flight_is_not_flown_again_on_resume(tmp_path) -> None:
+    from station.run.flight import fly_into
+    from station.session.streams import read_streams
+    from station.sim.cell import SimSettings, VirtualCell
+    from station.sim.flying import FlightTiming
+
+    path = FlyingPath(WAYPOINTS, motion_profile(PlanSettings()))
+    cell, timing = VirtualCell(SimSettings(seed=0)), FlightTiming()
+    out = tmp_path / "flying.h5"
+    first = fly_into(path, cell, timing, out, config_json={}, seed=0, time_scale=0.0,
+                     report=lambda _: None)
+    assert first.restarts == 0 and first.robot_time_s == pytest.approx(path.duration_s)
+    stored = read_streams(out)
+    told: list[str] = []
+    again = fly_into(path, cell, timing, out, config_json={}, seed=0, time_scale=0.0,
+                     resume=True, report=told.append)
+    assert again.robot_time_s == 0.0 and again.restarts == 0
+    assert again.total_robot_time_s == pytest.approx(first.total_robot_time_s, abs=0.01)
+    assert "complete" in told[0]
+    np.testing.assert_array_equal(read_streams(out).readings.time_s, stored.readings.time_s)
