@@ -45,8 +45,9 @@ class Flown:
     restarts: int
 
 
-def _plan_json(path: FlyingPath) -> dict[str, Any]:
-    return {"t_s": path.knot_times_s.tolist(), "waypoints_deg": path.waypoints_deg.tolist()}
+def _plan_json(path: FlyingPath, max_cable_speed_mm_s: float | None) -> dict[str, Any]:
+    return {"t_s": path.knot_times_s.tolist(), "waypoints_deg": path.waypoints_deg.tolist(),
+            "max_cable_speed_mm_s": max_cable_speed_mm_s}
 
 
 def delivery_blocks(stream: JointStream, readings: Readings, offset_ms: float
@@ -84,6 +85,7 @@ def restart_point(path: FlyingPath, pieces: list[dict[str, Any]], stored_until_s
 
 def fly_into(path: FlyingPath, cell: Any, timing: FlightTiming, streams_path: Path, *,
              config_json: dict[str, Any], seed: int, time_scale: float, resume: bool = False,
+             max_cable_speed_mm_s: float | None = None,
              report: Callable[[str], None] = print) -> Flown:
     """Fly `path` (from its start, or with `resume` from where the stored flight stopped)
     into `streams_path` at `time_scale` (module docstring)."""
@@ -102,7 +104,8 @@ def fly_into(path: FlyingPath, cell: Any, timing: FlightTiming, streams_path: Pa
             report(f"flying: the stored flight is complete ({flown:.1f} s of robot time)")
             return Flown(0.0, flown, max(len(pieces) - 1, 0))
     else:
-        writer = StreamWriter.create(streams_path, config_json, _plan_json(path))
+        writer = StreamWriter.create(streams_path, config_json,
+                                     _plan_json(path, max_cable_speed_mm_s))
     try:
         pieces = writer.pieces
         start_s, reached_s = restart_point(path, pieces, writer.stored_until_s)

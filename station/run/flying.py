@@ -3,15 +3,10 @@
 Plan a flying path (`station.plan.flying`); fly the virtual cell along it into
 DIR/flying.h5, block by block at the cell's time scale, or restart a killed flight there
 (`station.run.flight`; the streams come from the cell's truth with EGM's and the bus's
-timing, `station.sim.flying`, not through the drivers' fakes). Then, from the stored
-streams: identify the clock offset and the sensor's lag with the kinematics
-(`station.identify.timing`), and the calibration from the readings paired at that timing
-(`station.identify.calibrate`, cartesian model: EGM gives the controller's flange
-position). When that calibration keeps term families, the timing is fitted again with
-them and the calibration repeated: lost motion flips with each joint's direction of
-motion, so a geometric model lets the clock offset take it. Then
-DIR/calibration-cartesian.json with its `timing`, the check against the cell's truth
-(DIR/run-summary.json) and, asked for, a stop-and-go validation run of the calibration
+timing, `station.sim.flying`, not through the drivers' fakes). Then identify the stored
+collection (`station.run.flying_identify`: the clock offset, the sensor's lag and the
+calibration) into DIR/calibration-cartesian.json, check it against the cell's truth
+(DIR/run-summary.json) and, asked for, validate it with a stop-and-go validation run
 (`station.run.validate`). No certificate: a certificate's rules are written for
 stop-and-go sessions.
 """
@@ -30,12 +25,6 @@ import numpy as np
 
 from station.config.cell import CellConfig
 from station.errors import StationError
-from station.model.envelope import Envelope
-
-METHOD = "slm"  # ukf-slm's converging stage: its UKF updates one reading at a time
-MODEL = "cartesian"
-APPROACH = "row order"  # each reading approached as the path moves (lost motion flips with
-# each joint's reversal), whatever [collect] approach_deg says of stop-and-go poses
 
 
 @dataclass(frozen=True)
@@ -53,18 +42,6 @@ class FlyingRequest:
     time_scale: float | None = None  # the flight's pace (None: the cell's [sim] time_scale)
     resume: bool = False  # restart a killed flight in DIR/flying.h5 (station.run.flight)
     validate_poses: int = 0  # > 0: a validation run of the calibration on this many poses
-
-
-def _settings(config: CellConfig, request: FlyingRequest, seed: int, **fields: Any) -> Any:
-    from station.config.session import SessionConfig
-    from station.identify.adequacy import SensorNoise
-    from station.run.geometry import identification_geometry
-
-    noise = SensorNoise(config.sim.length_noise_mm, "the virtual cell's reading noise")
-    geometry = identification_geometry(SessionConfig(cell=config), sensor=noise)
-    given = {"method": METHOD, "model": MODEL, "cv_folds": request.cv_folds, "seed": seed,
-             "terms": request.terms, "approach": APPROACH} | fields
-    return geometry.settings(**given)
 
 
 SPEED_BANDS_MM_S = (0.0, 100.0, 200.0, 400.0, 1000.0, float("inf"))
@@ -85,10 +62,9 @@ def residual_by_speed(residuals_mm: np.ndarray, speed_mm_s: np.ndarray) -> dict[
 def run_flying(request: FlyingRequest, out: Path, *, report: Callable[[str], None] = print
                ) -> dict[str, Any]:
     """Plan, fly, store, identify, check (module docstring); returns run-summary.json."""
-    from station.identify.calibrate import calibrate, identification_problem
-    from station.identify.timing import START_LAG_MS, fit_timing
     from station.plan.flying import DEFAULT_MAX_CABLE_SPEED_MM_S, make_flying_plan, write_path
     from station.run.flight import fly_into
+    from station.run.flying_identify import MODEL, FlyingFit, identify_flying
     from station.run.sim_cell import sim_settings
     from station.session.streams import read_streams
     from station.sim.cell import VirtualCell
@@ -123,43 +99,20 @@ def run_flying(request: FlyingRequest, out: Path, *, report: Callable[[str], Non
     timing_truth = draw_timing(seed, config.sim.egm_rate_hz)
     time_scale = config.sim.time_scale if request.time_scale is None else request.time_scale
     flown = fly_into(plan.path, cell, timing_truth, streams_path, config_json=config.to_json(),
-                     seed=seed, time_scale=time_scale, resume=request.resume, report=report)
-    stored = read_streams(streams_path)
-    stream, readings = stored.stream, stored.readings
+                     seed=seed, time_scale=time_scale, resume=request.resume,
+                     max_cable_speed_mm_s=max_speed, report=report)
     robot_time_s = flown.total_robot_time_s
+    stored = read_streams(streams_path)
     restarted = f", {flown.restarts} restart(s)" if flown.restarts else ""
     report(f"collect: flying {robot_time_s:.1f} s of robot time{restarted}, "
-           f"{stream.time_s.size} EGM samples, {readings.time_s.size} readings -> "
-           f"{streams_path}")
-
-    def timing_fit(terms: Any, start_ms: tuple[float, float]) -> Any:
-        quick = _settings(config, request, seed, method="lm", cv_folds=0, loss="linear",
-                          terms=() if terms is None else terms.families)
-        found = fit_timing(lambda data: identification_problem(data, quick, terms), stream,
-                           readings, max_speed_mm_s=max_speed, start_ms=start_ms,
-                           identify_offset=request.identify_offset, weigh=request.weigh,
-                           source=str(streams_path))
-        sigma = ("held" if not request.identify_offset
-                 else f"+- {found.offset_sigma_ms:.3f} ms")
-        named = ", ".join(() if terms is None else terms.families) or "geometric model"
-        report(f"timing ({named}): offset "
-               f"{found.offset_ms:.3f} ms ({sigma}), lag {found.lag_ms:.3f} +- "
-               f"{found.lag_sigma_ms:.3f} ms, jitter {found.jitter_ms:.2f} ms; "
-               f"{found.readings_used} readings used, {found.readings_dropped} dropped "
-               f"(cable faster than {max_speed:g} mm/s)")
-        return found
-
-    found = timing_fit(None, (0.0, START_LAG_MS))
-    settings = _settings(config, request, seed)
-    calibration = calibrate(found.pairing.data, settings)
-    if calibration.terms is not None:  # the timing again with the terms the data chose:
-        # lost motion flips with each joint's direction as a clock offset shifts it
-        found = timing_fit(calibration.terms, (found.offset_ms, found.lag_ms))
-        calibration = calibrate(found.pairing.data, settings)
-    calibration.extra["timing"] = found.to_json()
-    # a path's envelope is its waypoints: readings milliseconds apart would make the widest
-    # gap between training poses, the envelope's inside radius, next to nothing
-    calibration.envelope = Envelope.from_joints(plan.path.waypoints_deg)
+           f"{stored.stream.time_s.size} EGM samples, {stored.readings.time_s.size} readings "
+           f"-> {streams_path}")
+    identified = identify_flying(streams_path, config, FlyingFit(
+        terms=request.terms, cv_folds=request.cv_folds, seed=seed,
+        identify_offset=request.identify_offset, weigh=request.weigh,
+        max_cable_speed_mm_s=max_speed, sensor_sigma_mm=config.sim.length_noise_mm),
+        report=report)
+    calibration, found = identified.calibration, identified.timing
     cal_path = out / f"calibration-{MODEL}.json"
     calibration.write(cal_path)
 

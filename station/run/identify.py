@@ -95,7 +95,10 @@ def identify_session(path: Path, request: IdentifyRequest, *,
     from station.datafiles.identity import robot_identity
     from station.datafiles.poses import load_poses
     from station.identify.calibrate import calibrate
+    from station.session.streams import is_flying_file
 
+    if is_flying_file(path):
+        return _identify_flying(path, request, out)
     data = load_poses(path)  # a file that is not pose data is refused first
     request, note = request.for_data(data)
     geometry = request.geometry(path)
@@ -106,3 +109,27 @@ def identify_session(path: Path, request: IdentifyRequest, *,
     if out is not None:
         calibration.write(out)
     return Identified(calibration, settings, geometry, note)
+
+
+def _identify_flying(path: Path, request: IdentifyRequest, out: Path | None) -> Identified:
+    """A flying collection (DIR/flying.h5, `station.run.flying_identify`) on the cell its
+    file stores; identified with its method and model, and the request's terms, folds,
+    seed and sensor sigma."""
+    from station.config.cell import config_from_json
+    from station.errors import StationError
+    from station.run.flying_identify import METHOD, MODEL, FlyingFit, identify_flying
+    from station.session.streams import read_streams
+
+    if request.model not in (None, MODEL) or request.method not in (DEFAULT_METHOD, METHOD):
+        raise StationError(f"{path}: a flying collection is identified with --method {METHOD} "
+                           f"and the {MODEL} model (its readings' joints come with EGM's "
+                           f"flange positions)")
+    config = config_from_json(read_streams(path).config, f"{path}: its cell configuration")
+    found = identify_flying(path, config, FlyingFit(
+        terms=request.terms, cv_folds=request.cv_folds, seed=request.seed,
+        sensor_sigma_mm=request.sensor_sigma_mm), report=print)
+    if out is not None:
+        found.calibration.write(out)
+    return Identified(found.calibration, found.settings, found.geometry,
+                      f"a flying collection: {found.timing.readings_used} readings, clock "
+                      f"offset {found.timing.offset_ms:.3f} ms, lag {found.timing.lag_ms:.3f} ms")

@@ -151,6 +151,15 @@ class StoredStreams:
         return float(self.stream.time_s[-1])
 
 
+def is_flying_file(path: str | Path) -> bool:
+    """Whether `path` is an HDF5 file in the flying format (anything else: False)."""
+    try:
+        with h5py.File(path, "r") as f:
+            return f.attrs.get("format") == FORMAT
+    except (OSError, ValueError):
+        return False
+
+
 def _check_format(f: h5py.File, path: Path) -> None:
     if f.attrs.get("format") != FORMAT:
         raise StationError(f"{path}: not a flying collection (format "

@@ -57,6 +57,14 @@ def test_run_sim_flying_identifies_the_timing_and_writes_its_contract(tmp_path, 
     # a 15 s path has 8 waypoints: it calibrates, but not to the 60 s path's accuracy
     # (measured with these options: seed 0 0.097 mm, seed 1 0.50 mm; nominal 1.5 mm)
     assert checked["calibrated"]["rmse_mm"] < checked["nominal"]["rmse_mm"] / 2
+    # the stored streams replay into the same calibration
+    replay = tmp_path / "replay.json"
+    code = main(["identify", str(out / "flying.h5"), "--terms", "none", "--cv", "0",
+                 "--out", str(replay)])
+    assert code == 0, capsys.readouterr().err[-2000:]
+    again = json.loads(replay.read_text())
+    np.testing.assert_allclose(again["values"], cal["values"], rtol=0, atol=1e-9)
+    assert again["timing"] == timing and again["envelope"] == cal["envelope"]
 
 
 def test_run_sim_flying_with_a_bad_duration_is_one_line_and_exit_2(tmp_path, capsys):
@@ -96,6 +104,7 @@ def test_a_killed_flight_restarts_its_move_keeps_its_readings_and_validates(tmp_
         assert f.attrs["complete"] == 0
         before = np.asarray(f["indicator/time_s"]), np.asarray(f["indicator/length_mm"])
     assert before[0].size > 1000
+    assert main(["identify", str(out / "flying.h5"), "--out", str(tmp_path / "c.json")]) == 2
     resumed = subprocess.run([sys.executable, "-m", "station.cli", "run", *common,
                               "--time-scale", "0.01", "--resume", "--validate", "10"],
                              cwd=ROOT, capture_output=True, text=True, timeout=240)
