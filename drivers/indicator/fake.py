@@ -12,6 +12,8 @@ the two ptys does that on whole RTU frames. Everything on both ptys is real Modb
 
 The device model is a half-duplex RS485 slave: requests for another unit id, requests with
 a bad CRC, and requests that arrive while a delayed reply is still pending get no answer.
+`line_time_fn` gives each reply the time a real line takes (both frames at the baud rate
+and the indicator's turnaround); a pty alone answers in microseconds.
 Server and relay share one asyncio loop in a background thread. An exception inside that
 loop (a bug, or a pymodbus release that changed under us) is recorded once in
 `drivers.loopback` under the device path, and the fake stops answering: its client then
@@ -27,6 +29,7 @@ import logging
 import os
 import random
 import threading
+import time
 import tty
 from collections import deque
 from collections.abc import Callable
@@ -112,8 +115,11 @@ class FakeIndicator:
         *,
         decimals: int = 0,
         record_wire: int = 0,
+        line_time_fn: Callable[[], float] | None = None,
     ) -> None:
         self.length_fn = length_fn
+        self.line_time_fn = line_time_fn  # each reply's time on an RS485 line, s (None: 0)
+        self.last_request_s: float | None = None  # monotonic time the last request arrived
         self.register_map = register_map
         self.decimals = decimals
         if register_map.decimal_register is None and decimals:
@@ -344,6 +350,7 @@ class FakeIndicator:
     # -- relay (runs in the loop) ---------------------------------------------------------
 
     def _on_client_bytes(self) -> None:
+        arrived = time.monotonic()
         try:
             data = os.read(self._master_a, 4096)
         except (BlockingIOError, InterruptedError):
@@ -351,6 +358,7 @@ class FakeIndicator:
         except OSError:
             return
         for frame in self._from_client.feed(data):
+            self.last_request_s = arrived
             self._on_request(frame)
 
     def _on_request(self, frame: bytes) -> None:
@@ -423,12 +431,15 @@ class FakeIndicator:
             index = garble_at % len(frame)
             mask = (garble_at >> 8) % 255 + 1  # 1..255: the byte always changes
             frame = frame[:index] + bytes([frame[index] ^ mask]) + frame[index + 1 :]
+        line_s = 0.0 if self.line_time_fn is None else float(self.line_time_fn())
         if delay:
             self.stats.delayed += 1
+        if delay or line_s > 0:
             with self._lock:
                 self._pending += 1
             assert self._loop is not None
-            self._loop.call_later(delay_s, self._send_delayed, frame)
+            self._loop.call_later((delay_s if delay else 0.0) + line_s, self._send_delayed,
+                                  frame)
         else:
             self._send_reply(frame)
 

@@ -58,6 +58,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     add_sim_options(p)
     p.add_argument("--unattended", action="store_true",
                    help="move the robot through RWS (StationMove) instead of by the operator")
+    p.add_argument("--flying", type=float, metavar="SECONDS",
+                   help="a flying collection instead: the robot runs a continuous path of about "
+                        "SECONDS through D-optimal poses (the station moves it) while the "
+                        "indicator is read back to back and EGM streams the joints; both "
+                        "streams raw into --out (station identify FILE identifies it; with "
+                        "--sim the virtual cell runs in real time)")
     p.add_argument("--resume", action="store_true",
                    help="continue a stopped or killed session (--out) where it ended")
     p.add_argument("--operator", default="", help="operator name for the session")
@@ -273,6 +279,8 @@ def run_collect(args: argparse.Namespace) -> int:
     sim = sim_request(args)
     if sim is None and args.config is None and not args.resume:
         raise StationError("collect needs --config CELL.toml for a real cell (or --sim)")
+    if args.flying is not None:
+        return _collect_flying(args, sim)
     if args.resume and not args.out.exists():
         raise StationError(f"{args.out}: no such session to resume")
     check_output_file(args.out, "session")
@@ -312,6 +320,25 @@ def run_collect(args: argparse.Namespace) -> int:
               f"{args.out} --resume{' --sim' if sim is not None else ''}")
         # done, but the session is not complete: scripts must not go on to identify
         return interrupts.exit_code or 1
+    return 0
+
+
+def _collect_flying(args: argparse.Namespace, sim: Any) -> int:
+    from station.config.cell import load_config
+    from station.run.flying_collection import FlyingCollectRequest, collect_flying_cell
+
+    for given, flag in ((args.plan, "--plan"), (args.resume, "--resume"),
+                        (args.force, "--force"), (sim and sim.faults, "--faults"),
+                        (sim and sim.time_scale is not None, "--time-scale")):
+        if given:
+            raise StationError(f"--flying takes no {flag} (its path is planned for the cell; "
+                               f"the virtual cell flies in real time)")
+    check_output_file(args.out, "flying collection")
+    refuse_existing([args.out], "flying collection", force=False, record=True)
+    collect_flying_cell(FlyingCollectRequest(load_config(args.config), args.flying,
+                                             sim_seed=sim.seed if sim else None,
+                                             sim=sim is not None), args.out)
+    print(f"identify it with: station identify {args.out} --out CAL.json")
     return 0
 
 

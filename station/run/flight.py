@@ -45,7 +45,7 @@ class Flown:
     restarts: int
 
 
-def _plan_json(path: FlyingPath, max_cable_speed_mm_s: float | None) -> dict[str, Any]:
+def plan_json(path: FlyingPath, max_cable_speed_mm_s: float | None) -> dict[str, Any]:
     return {"t_s": path.knot_times_s.tolist(), "waypoints_deg": path.waypoints_deg.tolist(),
             "max_cable_speed_mm_s": max_cable_speed_mm_s}
 
@@ -105,7 +105,7 @@ def fly_into(path: FlyingPath, cell: Any, timing: FlightTiming, streams_path: Pa
             return Flown(0.0, flown, max(len(pieces) - 1, 0))
     else:
         writer = StreamWriter.create(streams_path, config_json,
-                                     _plan_json(path, max_cable_speed_mm_s))
+                                     plan_json(path, max_cable_speed_mm_s))
     try:
         pieces = writer.pieces
         start_s, reached_s = restart_point(path, pieces, writer.stored_until_s)

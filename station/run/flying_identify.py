@@ -15,6 +15,7 @@ nothing) and its `timing` the identified one.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,6 +26,7 @@ import numpy as np
 from station.config.cell import CellConfig
 from station.errors import StationError
 from station.model.envelope import Envelope
+from station.model.timing import JointStream
 
 METHOD = "slm"
 MODEL = "cartesian"
@@ -85,6 +87,11 @@ def identify_flying(streams_path: Path, config: CellConfig, fit: FlyingFit, *,
     if not stored.complete:
         raise StationError(f"{streams_path}: the flying collection is not complete (continue "
                            f"it with --resume)")
+    # the controller's times on the host's clock by the station's guess: the fit finds the
+    # rest of the offset (an epoch clock against a monotonic one differ by decades)
+    shift_s = stored.clock_offset_estimate_s
+    stream = stored.stream if not shift_s else JointStream(
+        stored.stream.time_s - shift_s, stored.stream.joints_deg, stored.stream.flange_mm)
     geometry = _geometry(config, fit)
     max_speed = (fit.max_cable_speed_mm_s or stored.plan.get("max_cable_speed_mm_s")
                  or DEFAULT_MAX_CABLE_SPEED_MM_S)
@@ -94,14 +101,14 @@ def identify_flying(streams_path: Path, config: CellConfig, fit: FlyingFit, *,
                           terms=() if terms is None else terms.families)
         try:
             found = fit_timing(lambda data: identification_problem(data, quick, terms),
-                               stored.stream, stored.readings, max_speed_mm_s=max_speed,
+                               stream, stored.readings, max_speed_mm_s=max_speed,
                                start_ms=start_ms, identify_offset=fit.identify_offset,
                                weigh=fit.weigh, source=str(streams_path))
         except ValueError as exc:
             raise StationError(f"{streams_path}: {exc}") from None
         sigma = "held" if not fit.identify_offset else f"+- {found.offset_sigma_ms:.3f} ms"
         named = ", ".join(() if terms is None else terms.families) or "geometric model"
-        report(f"timing ({named}): offset {found.offset_ms:.3f} ms ({sigma}), lag "
+        report(f"timing ({named}): offset {shift_s * 1e3 + found.offset_ms:.3f} ms ({sigma}), lag "
                f"{found.lag_ms:.3f} +- {found.lag_sigma_ms:.3f} ms, jitter "
                f"{found.jitter_ms:.2f} ms; {found.readings_used} readings used, "
                f"{found.readings_dropped} dropped (cable faster than {max_speed:g} mm/s)")
@@ -113,7 +120,9 @@ def identify_flying(streams_path: Path, config: CellConfig, fit: FlyingFit, *,
     if calibration.terms is not None:  # the timing again with the terms the data chose
         found = timing_fit(calibration.terms, (found.offset_ms, found.lag_ms))
         calibration = calibrate(found.pairing.data, settings)
-    calibration.extra["timing"] = found.to_json()
+    found = dataclasses.replace(found, offset_ms=shift_s * 1e3 + found.offset_ms)
+    calibration.extra["timing"] = found.to_json() | {
+        "clock_offset_estimate_ms": shift_s * 1e3, "egm_clock": stored.egm_clock}
     waypoints = stored.plan.get("waypoints_deg")
     if waypoints:
         calibration.envelope = Envelope.from_joints(np.asarray(waypoints, float))

@@ -7,7 +7,10 @@ unchanged and keeps its own format and version, `station.session.schema`):
     /            attrs: format, version, created (UTC ISO), complete (0/1), config (JSON:
                  the cell configuration), plan (JSON: the flying plan's waypoints and times),
                  pieces (JSON: one {path_start_s, controller_start_s, started} per start
-                 of the path, a restart after a kill being the second; optional)
+                 of the path, a restart after a kill being the second; optional),
+                 clock_offset_estimate_s (the station's guess of controller minus host
+                 clock, the identification's start; optional, 0), egm_clock
+                 ("controller": feedBack.time, or "host": receive times; optional)
     /egm         time_s (M,) controller clock, s; joints_deg (M, 6); flange_mm (M, 3)
     /indicator   time_s (N,) host clock, s; length_mm (N,)
 
@@ -109,6 +112,12 @@ class StreamWriter:
     def plan(self) -> dict[str, Any]:
         return json.loads(self._f.attrs.get("plan", "{}"))
 
+    def note_clock_offset(self, estimate_s: float, egm_clock: str) -> None:
+        """Store the guess of the clocks' offset, s, and what clock the EGM times are on."""
+        self._f.attrs["clock_offset_estimate_s"] = float(estimate_s)
+        self._f.attrs["egm_clock"] = egm_clock
+        self._f.flush()
+
     def start_piece(self, path_start_s: float, controller_start_s: float) -> None:
         """Record that the path (re)starts at its time path_start_s, s, at that controller
         time (`StoredStreams.pieces`)."""
@@ -144,6 +153,8 @@ class StoredStreams:
     config: dict[str, Any]
     plan: dict[str, Any]
     pieces: tuple[dict[str, Any], ...] = ()
+    clock_offset_estimate_s: float = 0.0
+    egm_clock: str = "controller"
 
     @property
     def resume_time_s(self) -> float:
@@ -181,6 +192,8 @@ def read_streams(path: str | Path) -> StoredStreams:
             config = json.loads(f.attrs.get("config", "{}"))
             plan = json.loads(f.attrs.get("plan", "{}"))
             pieces = tuple(json.loads(f.attrs.get("pieces", "[]")))
+            estimate = float(f.attrs.get("clock_offset_estimate_s", 0.0))
+            egm_clock = str(f.attrs.get("egm_clock", "controller"))
     except (OSError, KeyError, ValueError) as exc:
         raise StationError(f"{path}: cannot read the flying collection ({exc})") from None
     try:
@@ -188,4 +201,4 @@ def read_streams(path: str | Path) -> StoredStreams:
         readings = Readings(ind["time_s"], ind["length_mm"])
     except ValueError as exc:
         raise StationError(f"{path}: {exc}") from None
-    return StoredStreams(stream, readings, complete, config, plan, pieces)
+    return StoredStreams(stream, readings, complete, config, plan, pieces, estimate, egm_clock)

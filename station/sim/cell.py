@@ -15,7 +15,13 @@ and pushes values into the drivers' fakes, which only speak protocol:
     configuration (`station.sim.tool0`); moves requested through the
     StationMove handshake animate `Motion`.
   - `EgmStreamer` (UDP) streams the same joints and flange position to the station's
-    EGM port, if one is given.
+    EGM port, if one is given, stamped with the controller's clock.
+
+A cell read in motion (`SimSettings.flight`, `station collect --flying --sim`) adds the
+timing a flying collection identifies: the controller's clock runs `offset_ms` off the
+host's (with stamping jitter), the drawstring lags the true length as a first-order
+response, and each indicator reply takes an RS485 line's time
+(`station.sim.flight_timing`).
 
 The truth is for tests and the truth check of `station run --sim` only: `cell.truth`,
 `cell.motion.moves`, `cell.true_length_at(t)`. Nothing of it reaches the session.
@@ -40,6 +46,7 @@ from station.model.parameters import HOOK
 from station.model.terms.statics import Loads
 from station.robots import load_robot
 from station.sim.errors import draw_errors, scatter_mm
+from station.sim.flight_timing import FlightTiming, line_time_s
 from station.sim.link_drift import LinkDrift
 from station.sim.motion import Motion, MotionSettings
 from station.sim.reading_faults import ReadingFaults
@@ -53,6 +60,8 @@ log = logging.getLogger("station.sim")
 # reply took several of them, and retries; 0.5 ms keeps the fakes' replies near a real
 # device's (docs/tui.md, "Collection speed on the virtual cell": the figures).
 FAKES_SWITCH_INTERVAL_S = 0.0005
+DRUM_STEP_S = 0.005  # the drawstring's lag integrated over the true length at most this apart
+DRUM_MEMORY = 6.0  # time constants of the past the drum still shows (exp(-6): 0.25 %)
 
 HOME_DEG = (0.0, 0.0, 0.0, 0.0, 30.0, 0.0)  # StationMove's initial sm_target
 
@@ -170,6 +179,8 @@ class SimSettings:
     n_poses: int = 120  # poses the collection will take: the gross and creep faults' layout
     errors: ErrorsConfig = field(default_factory=ErrorsConfig)  # [errors]: station.sim.errors
     loads: Loads = field(default_factory=lambda: Loads(None))  # [geometry] payload, cable pull
+    flight: FlightTiming | None = None  # a cell read in motion: EGM's clock offset and
+    # jitter, the drawstring's lag, the bus's line time (station.sim.flight_timing)
 
 
 def quantize(values: np.ndarray, resolution: float) -> np.ndarray:
@@ -217,6 +228,10 @@ class VirtualCell:
         self._record_reads = False
         self._switch_interval_s: float | None = None  # the process's, while the fakes run
         self._last_readout: tuple[bytes, RobotState] | None = None  # (true joints, readout)
+        self._lagged: tuple[float, float, float] | None = None  # drum: (t, true, shown)
+        self._egm_instant = threading.local()  # the EGM thread's sampling instant
+        self._clock_rng = np.random.default_rng([s.seed, 2604])  # the EGM thread's
+        self._line_rng = np.random.default_rng([s.seed, 2605])  # the indicator loop's
 
     # -- values the devices report ---------------------------------------------------------
     def truth_at(self, visit: int) -> CellTruth:
@@ -259,29 +274,93 @@ class VirtualCell:
         return visit
 
     def indicator_length_mm(self) -> float:
-        """What the indicator shows now: true length (with ring-down) plus noise."""
+        """What the indicator shows now: true length (with ring-down, lagged by the drum
+        in a flight) plus noise. In a flight "now" is when the request reached the device
+        (`FakeIndicator.last_request_s`): a device samples then, however late the fake's
+        thread gets to it."""
         t = time.monotonic()
+        if self.settings.flight is not None and self.indicator is not None:
+            t = min(t, self.indicator.last_request_s or t)
         move = self.motion.index_at(t)
         visit = self.visit_of(move, register=True)
-        truth = self.truth_at(visit)
-        joints = self.motion.joints_at(t)
-        if truth.errors is not None:
-            true = float(truth.length_mm(joints, self.approach_at(move),
-                                         scatter_mm(truth.errors, self.settings.seed, move))[0])
-        else:
-            true = float(truth.length_mm(joints)[0])
+        true = self._true_length(t, move, visit)
         if self.reading_faults.active:
             true += self.reading_faults.offset_mm(visit)
         with self._noise_lock:
-            value = true + float(self._noise.normal(0.0, self.settings.length_noise_mm))
+            shown = self._drum(t, true)
+            value = shown + float(self._noise.normal(0.0, self.settings.length_noise_mm))
             if self._record_reads:
                 self.reads.append((t, value))
         return value
 
+    def _true_length(self, t: float, move: int, visit: int) -> float:
+        return float(self.true_lengths_at(np.array([t]), [move], visit)[0])
+
+    def true_lengths_at(self, times: np.ndarray, moves: Sequence[int], visit: int
+                        ) -> np.ndarray:
+        """Noise-free true lengths (n,) at monotonic times, each in its move, undelayed by
+        the drum (the truth of `visit`)."""
+        if len(times) == 0:
+            return np.zeros(0)
+        truth = self.truth_at(visit)
+        joints = np.array([self.motion.joints_at(float(u)) for u in times])
+        if truth.errors is None:
+            return truth.length_mm(joints)
+        approach = np.array([self.approach_at(m) for m in moves])
+        scatter = np.array([scatter_mm(truth.errors, self.settings.seed, m) for m in moves])
+        return truth.length_mm(joints, approach, scatter)
+
+    def _drum(self, t: float, true_mm: float) -> float:
+        """The drawstring's first-order lag (`SimSettings.flight`) of the true length since
+        the last read (at most `DRUM_MEMORY` time constants back: what came before has died
+        out), the true length at most `DRUM_STEP_S` apart and linear between, each step the
+        exact response to a linear input (first-order hold):
+        y1 = L1 - tau s + (y0 - L0 + tau s) exp(-h / tau), s = (L1 - L0) / h."""
+        flight = self.settings.flight
+        if flight is None or flight.lag_ms <= 0 or self._lagged is None:
+            self._lagged = (t, true_mm, true_mm)
+            return true_mm
+        t0, l0, y = self._lagged
+        tau = flight.lag_ms * 1e-3
+        if t - t0 > DRUM_MEMORY * tau:  # forgotten: at rest on the length back then
+            t0 = t - DRUM_MEMORY * tau
+            l0 = y = float(self.true_lengths_at(np.array([t0]), [self.motion.index_at(t0)],
+                                              self.visit_of(self.motion.index_at(t0)))[0])
+        n = max(int(np.ceil((t - t0) / DRUM_STEP_S)), 1)
+        times = np.linspace(t0, t, n + 1)[1:]
+        lengths = [*self.true_lengths_at(times[:-1], [self.motion.index_at(u) for u in times[:-1]],
+                                       self.visit_of(self.motion.index_at(t))), true_mm]
+        for u, l1 in zip(times, lengths, strict=True):
+            h = u - t0
+            slope = (l1 - l0) / h if h > 0 else 0.0
+            y = l1 - tau * slope + (y - l0 + tau * slope) * float(np.exp(-h / tau))
+            t0, l0 = u, l1
+        self._lagged = (t, true_mm, y)
+        return y
+
+    def controller_clock_s(self) -> float:
+        """The controller's clock (EGM's feedBack.time): the host's epoch clock, with a
+        flight's offset and stamping jitter."""
+        now_mono, now = time.monotonic(), time.time()
+        self._egm_instant.t = now_mono
+        flight = self.settings.flight
+        if flight is None:
+            return now
+        return now + (flight.offset_ms + float(self._clock_rng.normal(
+            0.0, flight.egm_jitter_ms))) * 1e-3
+
+    def line_time_s(self) -> float:
+        """One indicator read's time on the line (a flight's bus; 0 without one)."""
+        flight = self.settings.flight
+        return 0.0 if flight is None else line_time_s(flight, self._line_rng)
+
     def controller_state(self) -> RobotState:
         """The robot as the controller reports it now: joints and flange position (rounded
-        readouts), tool0's unit quaternion and cfx from its nominal model."""
-        q = self.motion.joints_at()
+        readouts), tool0's unit quaternion and cfx from its nominal model. In the EGM
+        thread, "now" is the instant its clock was last read (`controller_clock_s`): the
+        stamp and the sample are the same moment, whatever the interpreter does between."""
+        q = self.motion.joints_at(getattr(self._egm_instant, "t", None))
+        self._egm_instant.t = None
         return self.readout(q)
 
     def readout(self, true_joints_deg: np.ndarray) -> RobotState:
@@ -358,6 +437,7 @@ class VirtualCell:
             self.indicator = FakeIndicator(
                 self.indicator_length_mm, self.register_map, FaultSpec.parse(s.faults.indicator),
                 seed=s.seed, record_wire=record_wire,
+                line_time_fn=self.line_time_s if s.flight is not None else None,
             ).start()
             self.controller = FakeController(
                 s.rws_dialect, self.controller_state, self._move, port=rws_port
@@ -368,6 +448,7 @@ class VirtualCell:
                 self.egm = EgmStreamer(
                     egm_target_port, self.controller_state, rate_hz=s.egm_rate_hz,
                     loss_probability=s.faults.egm_loss, seed=s.seed,
+                    clock_fn=self.controller_clock_s,
                 ).start()
         except BaseException:
             self.stop()

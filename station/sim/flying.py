@@ -25,39 +25,16 @@ in-process from the truth, not served through the drivers' fakes.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from station.model.timing import JointStream, Readings, first_order_lag
 from station.plan.flying import FlyingPath
 from station.sim.cell import VirtualCell, quantize
+from station.sim.flight_timing import FRAME_BYTES, FlightTiming, draw_timing
 
-FRAME_BYTES = 17
+__all__ = ["FRAME_BYTES", "FlightTiming", "draw_timing", "fly", "reading_times_s",
+           "true_length_mm"]
 CONTROLLER_EPOCH_S = 1000.0  # where the controller's clock stands at the path's start
-
-
-@dataclass(frozen=True)
-class FlightTiming:
-    """The virtual cell's timing truth and bus model."""
-
-    offset_ms: float = 7.0  # t_c - t_h
-    lag_ms: float = 12.0  # the drawstring's time constant
-    jitter_ms: float = 0.2  # each reading's sampling time about its stamp
-    egm_rate_hz: float = 250.0
-    egm_jitter_ms: float = 0.02
-    baud: float = 115200.0
-    turnaround_ms: tuple[float, float] = (0.5, 4.0)
-
-    def to_json(self) -> dict:
-        return {"offset_ms": self.offset_ms, "lag_ms": self.lag_ms, "jitter_ms": self.jitter_ms}
-
-
-def draw_timing(seed: int, egm_rate_hz: float = 250.0) -> FlightTiming:
-    """The seeded timing truth: offset uniform in +-20 ms, lag in 8..16 ms."""
-    rng = np.random.default_rng([seed, 2602])
-    return FlightTiming(float(rng.uniform(-20.0, 20.0)), float(rng.uniform(8.0, 16.0)),
-                        egm_rate_hz=egm_rate_hz)
 
 
 def reading_times_s(start_s: float, end_s: float, timing: FlightTiming,

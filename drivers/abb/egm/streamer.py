@@ -41,7 +41,8 @@ def _check_probability(p: float) -> float:
 
 
 class EgmStreamer:
-    """Send EgmRobot feedback to UDP host:target_port from a thread, rate_hz times a second."""
+    """Send EgmRobot feedback to UDP host:target_port from a thread, rate_hz times a second,
+    each message stamped (feedBack.time) by `clock_fn`, the controller's clock."""
 
     def __init__(
         self,
@@ -53,12 +54,14 @@ class EgmStreamer:
         seed: int = 0,
         *,
         start_seq: int = 0,
+        clock_fn: Callable[[], float] = time.time,
     ) -> None:
         if not (math.isfinite(rate_hz) and rate_hz > 0):
             raise ValueError(f"rate_hz must be positive, got {rate_hz}")
         self.target = (host, int(target_port))
         self.rate_hz = float(rate_hz)
         self._state_fn = state_fn
+        self._clock_fn = clock_fn  # the controller's clock (EgmClock), s since 1970
         self._loss = _check_probability(loss_probability)
         self._rng = random.Random(seed)
         self._next_seq = start_seq % SEQ_MODULUS
@@ -127,14 +130,16 @@ class EgmStreamer:
                 self.dropped_seqs.append(seq)
             else:
                 try:
+                    # the clock as the state is sampled (a controller stamps its sample, not
+                    # the moment the message is done: the state's readout takes time)
+                    now_mono, clock_s = time.monotonic(), self._clock_fn()
                     state = as_state(self._state_fn())
-                    now_mono = time.monotonic()
                     data = encode_robot(
                         seq,
                         state.joints_deg,
                         state.flange_mm,
                         tm_ms=int((now_mono - t0_mono) * 1000.0),
-                        clock_s=time.time(),
+                        clock_s=clock_s,
                         orient_quat=state.orient_quat,
                     )
                 except BaseException as exc:  # a broken state_fn ends streaming, visibly

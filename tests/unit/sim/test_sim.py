@@ -111,3 +111,28 @@ def test_fault_spec_splits_cell_and_indicator_faults():
     for bad in ("egm_loss=2", "bogus=1", "crc=x", "rws503=-1"):
         with pytest.raises(StationError):
             CellFaults.parse(bad)
+
+
+def test_in_flight_the_drum_lags_the_true_length_as_a_first_order_response():
+    """Read while the robot moves (reads some ms apart, as a bus allows): each shown length
+    is the exact first-order lag of the true length, not the length itself."""
+    import time
+
+    from station.model.timing import first_order_lag
+    from station.sim.flight_timing import FlightTiming
+
+    cell = VirtualCell(SimSettings(flight=FlightTiming(lag_ms=12.0), length_noise_mm=0.0))
+    cell.motion.move([30, 20, 10, 0, 40, 0], wait=False)
+    times, shown = [], []
+    end = time.monotonic() + 0.5
+    while time.monotonic() < end:
+        times.append(time.monotonic())  # the read's moment, within microseconds
+        shown.append(cell.indicator_length_mm())
+        time.sleep(0.004)
+    t, y = np.array(times), np.array(shown)
+    grid = np.arange(t[0], t[-1], 1e-3)
+    true = cell.true_lengths_at(grid, [cell.motion.index_at(u) for u in grid], 0)
+    settled = t > t[0] + 0.1  # the drum starts at rest on the first read
+    lagged = np.interp(t, grid, first_order_lag(grid, true, 12.0))
+    assert np.sqrt(np.mean((y - lagged)[settled] ** 2)) < 0.01
+    assert np.sqrt(np.mean((y - np.interp(t, grid, true))[settled] ** 2)) > 0.1

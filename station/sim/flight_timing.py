@@ -1,0 +1,47 @@
+"""The virtual cell's timing in flight: the clocks' offset, the drawstring's lag, the bus.
+
+`FlightTiming` is the truth a flying collection identifies (the offset between the
+controller's and the host's clock, the drum's first-order lag, each reading's sampling
+jitter) and the bus the readings come over (one Modbus RTU float32 read: a request and an
+answer of `FRAME_BYTES` each at `baud`, 10 bits per byte, plus a turnaround drawn
+uniformly in `turnaround_ms`: 3-7 ms a reading at 115200 baud). `draw_timing` draws the
+truth per seed. Both the in-process flight (`station.sim.flying`) and the fakes of a
+virtual cell in motion (`station.sim.cell`, `SimSettings.flight`) use it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+FRAME_BYTES = 17
+
+
+@dataclass(frozen=True)
+class FlightTiming:
+    """The virtual cell's timing truth and bus model."""
+
+    offset_ms: float = 7.0  # t_c - t_h
+    lag_ms: float = 12.0  # the drawstring's time constant
+    jitter_ms: float = 0.2  # each reading's sampling time about its stamp
+    egm_rate_hz: float = 250.0
+    egm_jitter_ms: float = 0.02
+    baud: float = 115200.0
+    turnaround_ms: tuple[float, float] = (0.5, 4.0)
+
+    def to_json(self) -> dict:
+        return {"offset_ms": self.offset_ms, "lag_ms": self.lag_ms, "jitter_ms": self.jitter_ms}
+
+
+def draw_timing(seed: int, egm_rate_hz: float = 250.0) -> FlightTiming:
+    """The seeded timing truth: offset uniform in +-20 ms, lag in 8..16 ms."""
+    rng = np.random.default_rng([seed, 2602])
+    return FlightTiming(float(rng.uniform(-20.0, 20.0)), float(rng.uniform(8.0, 16.0)),
+                        egm_rate_hz=egm_rate_hz)
+
+
+def line_time_s(timing: FlightTiming, rng: np.random.Generator) -> float:
+    """One read's time on the RS485 line: both frames at the baud rate plus a turnaround."""
+    low, high = timing.turnaround_ms
+    return 2 * FRAME_BYTES * 10 / timing.baud + float(rng.uniform(low, high)) * 1e-3
