@@ -64,6 +64,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "indicator is read back to back and EGM streams the joints; both "
                         "streams raw into --out (station identify FILE identifies it; with "
                         "--sim the virtual cell runs in real time)")
+    p.add_argument("--max-cable-speed", type=float, metavar="MM_S",
+                   help="--flying: the sensor's rated cable speed (default 1000 mm/s)")
     p.add_argument("--resume", action="store_true",
                    help="continue a stopped or killed session (--out) where it ended")
     p.add_argument("--operator", default="", help="operator name for the session")
@@ -117,6 +119,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     r.add_argument("--clock-offset", choices=("identify", "none"), default="identify",
                    help="--flying: identify the clock offset (default) or take the clocks as "
                         "one (the benchmark's comparison)")
+    r.add_argument("--max-cable-speed", type=float, metavar="MM_S",
+                   help="--flying: the sensor's rated cable speed (default 1000 mm/s)")
     r.add_argument("--resume", action="store_true",
                    help="--flying: restart a killed flight in DIR/flying.h5 at the move it "
                         "stopped in (the stored readings are kept; a complete one is not "
@@ -337,7 +341,9 @@ def _collect_flying(args: argparse.Namespace, sim: Any) -> int:
     refuse_existing([args.out], "flying collection", force=False, record=True)
     collect_flying_cell(FlyingCollectRequest(load_config(args.config), args.flying,
                                              sim_seed=sim.seed if sim else None,
-                                             sim=sim is not None), args.out)
+                                             sim=sim is not None,
+                                             max_cable_speed_mm_s=args.max_cable_speed),
+                        args.out)
     print(f"identify it with: station identify {args.out} --out CAL.json")
     return 0
 
@@ -374,7 +380,8 @@ def run_run(args: argparse.Namespace) -> int:
             load_config(args.config), args.flying, seed=sim.seed, cv_folds=args.cv,
             truth_poses=args.truth_poses, terms=terms,
             identify_offset=args.clock_offset == "identify", time_scale=sim.time_scale,
-            resume=args.resume, validate_poses=args.validate), args.out)
+            resume=args.resume, validate_poses=args.validate,
+            max_cable_speed_mm_s=args.max_cable_speed), args.out)
         return flying_exit_code(summary)
     request = PipelineRequest(cell=load_config(args.config), sim=sim, n_poses=args.n,
                               truth_poses=args.truth_poses, method=args.method, cv_folds=args.cv,
