@@ -20,6 +20,8 @@ from typing import Any
 from station.config.cell import CellConfig
 from station.errors import StationError
 
+SIM_MOVE_POLL_S = 0.02
+
 
 @dataclass(frozen=True)
 class FlyingCollectRequest:
@@ -95,7 +97,12 @@ class _open:
                 settings = dataclasses.replace(
                     sim_settings(self.config, seed=self.seed, time_scale=1.0),
                     flight=draw_timing(self.seed, self.config.sim.egm_rate_hz))
-                self.cell, self.devices = open_sim(self.config, settings)
+                # the fakes share this process: StationMove polled every 5 ms would take
+                # the interpreter from the indicator's replies (a real controller is
+                # another machine); a move then ends up to SIM_MOVE_POLL_S later
+                config = dataclasses.replace(self.config, rws=dataclasses.replace(
+                    self.config.rws, poll_s=max(self.config.rws.poll_s, SIM_MOVE_POLL_S)))
+                self.cell, self.devices = open_sim(config, settings)
             else:
                 from station.run.devices import open_devices
 
