@@ -111,7 +111,7 @@ def run_flying(request: FlyingRequest, out: Path, *, report: Callable[[str], Non
         terms=request.terms, cv_folds=request.cv_folds, seed=seed,
         identify_offset=request.identify_offset, weigh=request.weigh,
         max_cable_speed_mm_s=max_speed, sensor_sigma_mm=config.sim.length_noise_mm),
-        report=report)
+        stored=stored, report=report)
     calibration, found = identified.calibration, identified.timing
     cal_path = out / f"calibration-{MODEL}.json"
     calibration.write(cal_path)

@@ -76,14 +76,16 @@ def _settings(geometry: Any, fit: FlyingFit, **fields: Any) -> Any:
 
 
 def identify_flying(streams_path: Path, config: CellConfig, fit: FlyingFit, *,
-                    report: Callable[[str], None] = print) -> FlyingIdentified:
-    """The calibration of the flying collection in `streams_path` (module docstring)."""
+                    stored: Any = None, report: Callable[[str], None] = print
+                    ) -> FlyingIdentified:
+    """The calibration of the flying collection in `streams_path` (module docstring);
+    `stored`: its streams, already read (`read_streams`)."""
     from station.identify.calibrate import calibrate, identification_problem
     from station.identify.timing import START_LAG_MS, fit_timing
     from station.plan.flying import DEFAULT_MAX_CABLE_SPEED_MM_S
     from station.session.streams import read_streams
 
-    stored = read_streams(streams_path)
+    stored = read_streams(streams_path) if stored is None else stored
     if not stored.complete:
         raise StationError(f"{streams_path}: the flying collection is not complete (continue "
                            f"it with --resume)")

@@ -388,11 +388,7 @@ class VirtualCell:
         """Noise-free true cable length at an epoch time (ring-down included)."""
         t = t_wall_s - self.motion.wall_offset_s
         move = self.motion.index_at(t)
-        truth = self.truth_at(self.visit_of(move))
-        if truth.errors is None:
-            return float(truth.length_mm(self.motion.joints_at(t))[0])
-        return float(truth.length_mm(self.motion.joints_at(t), self.approach_at(move),
-                                     scatter_mm(truth.errors, self.settings.seed, move))[0])
+        return self._true_length(t, move, self.visit_of(move))
 
     def reading_fault_mm_at(self, t_wall_s: float) -> float:
         """What the reading at an epoch time is off by (gross block plus creep), mm."""

@@ -41,7 +41,12 @@ def draw_timing(seed: int, egm_rate_hz: float = 250.0) -> FlightTiming:
                         egm_rate_hz=egm_rate_hz)
 
 
+def wire_time_s(timing: FlightTiming) -> float:
+    """Both frames of one read on the wire at the baud rate (10 bits per byte)."""
+    return 2 * FRAME_BYTES * 10 / timing.baud
+
+
 def line_time_s(timing: FlightTiming, rng: np.random.Generator) -> float:
-    """One read's time on the RS485 line: both frames at the baud rate plus a turnaround."""
+    """One read's time on the RS485 line: both frames plus a turnaround."""
     low, high = timing.turnaround_ms
-    return 2 * FRAME_BYTES * 10 / timing.baud + float(rng.uniform(low, high)) * 1e-3
+    return wire_time_s(timing) + float(rng.uniform(low, high)) * 1e-3

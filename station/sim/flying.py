@@ -30,7 +30,7 @@ import numpy as np
 from station.model.timing import JointStream, Readings, first_order_lag
 from station.plan.flying import FlyingPath
 from station.sim.cell import VirtualCell, quantize
-from station.sim.flight_timing import FRAME_BYTES, FlightTiming, draw_timing
+from station.sim.flight_timing import FRAME_BYTES, FlightTiming, draw_timing, wire_time_s
 
 __all__ = ["FRAME_BYTES", "FlightTiming", "draw_timing", "fly", "reading_times_s",
            "true_length_mm"]
@@ -40,7 +40,7 @@ CONTROLLER_EPOCH_S = 1000.0  # where the controller's clock stands at the path's
 def reading_times_s(start_s: float, end_s: float, timing: FlightTiming,
                     rng: np.random.Generator) -> np.ndarray:
     """Host stamps of back-to-back indicator reads from start_s to end_s (bus timing)."""
-    wire_s = 2 * FRAME_BYTES * 10 / timing.baud
+    wire_s = wire_time_s(timing)
     low, high = timing.turnaround_ms
     n = int((end_s - start_s) / (wire_s + low * 1e-3)) + 2
     gaps = wire_s + rng.uniform(low, high, n) * 1e-3
