@@ -2,7 +2,8 @@
 the 1-sigma tolerances of its parameters `[tolerances]`, axis speeds and accelerations
 `[motion]`, link capsules `[[capsules]]`, and for the statics of joint compliance the
 link masses `[masses]`, typical joint stiffness `[stiffness]` and the position
-repeatability `[repeatability]`).
+repeatability `[repeatability]`; the hyperprior of the tolerances' data-chosen scale
+`[prior_scale]` and the largest correction such a robot can need `[plausible_correction]`).
 
 Adding a 6-axis robot is adding `<key>.toml` here (or passing a path), not new code.
 """
@@ -40,6 +41,32 @@ class Tolerances:
             raise ValueError("[tolerances] figures must be > 0")
         source = {str(k): str(v) for k, v in dict(table.get("source", {})).items()}
         return cls(**values, source=source)
+
+
+@dataclass(frozen=True)
+class PriorScaleHyperprior:
+    """[prior_scale]: the log-normal hyperprior of each tolerance group's data-chosen
+    scale, ln(factor) ~ N(0, ln(factor_1sigma)^2), and the source of the figure."""
+
+    factor_1sigma: float
+    source: str = ""
+
+    @property
+    def log_sigma(self) -> float:
+        return float(np.log(self.factor_1sigma))
+
+
+@dataclass(frozen=True)
+class PlausibleCorrection:
+    """[plausible_correction]: the largest correction a robot of this kind can need, at the
+    flange (mm) and at any joint (deg); a larger one means the calibration is wrong."""
+
+    flange_mm: float
+    joint_deg: float
+    source: str = ""
+
+
+DEFAULT_PRIOR_SCALE = PriorScaleHyperprior(3.0, "default: a factor of 3 at one sigma")
 
 
 @dataclass(frozen=True)
@@ -90,6 +117,8 @@ class Robot:
     masses: LinkMasses | None = None  # [masses]
     stiffness_nm_per_rad: np.ndarray | None = None  # [stiffness] typical_nm_per_rad (6,)
     repeatability_mm: float | None = None  # [repeatability] pose_mm (ISO 9283 RP)
+    prior_scale: PriorScaleHyperprior = DEFAULT_PRIOR_SCALE  # [prior_scale]
+    plausible_correction: PlausibleCorrection | None = None  # [plausible_correction]
 
     @property
     def reach_mm(self) -> float:
@@ -149,6 +178,11 @@ def load_robot(name_or_path: str | Path = "irb120") -> Robot:
         raise StationError(f"{path}: [stiffness] typical_nm_per_rad must be 6 numbers > 0")
     if robot.repeatability_mm is not None and not robot.repeatability_mm > 0:
         raise StationError(f"{path}: [repeatability] pose_mm must be > 0")
+    if not robot.prior_scale.factor_1sigma > 1:
+        raise StationError(f"{path}: [prior_scale] factor_1sigma must be > 1")
+    plausible = robot.plausible_correction
+    if plausible is not None and not (plausible.flange_mm > 0 and plausible.joint_deg > 0):
+        raise StationError(f"{path}: [plausible_correction] flange_mm and joint_deg must be > 0")
     for capsule in robot.capsules:
         if not 0 <= capsule.link <= n or capsule.start_mm.shape != (3,) or (
                 capsule.end_mm.shape != (3,)) or not capsule.radius_mm >= 0:
@@ -176,6 +210,14 @@ def _statics(spec: dict) -> dict:
         out["stiffness_nm_per_rad"] = np.array(spec["stiffness"]["typical_nm_per_rad"], float)
     if "repeatability" in spec:
         out["repeatability_mm"] = float(spec["repeatability"]["pose_mm"])
+    if "prior_scale" in spec:
+        table = spec["prior_scale"]
+        out["prior_scale"] = PriorScaleHyperprior(float(table["factor_1sigma"]),
+                                                  str(table.get("source", "")))
+    if "plausible_correction" in spec:
+        table = spec["plausible_correction"]
+        out["plausible_correction"] = PlausibleCorrection(
+            float(table["flange_mm"]), float(table["joint_deg"]), str(table.get("source", "")))
     return out
 
 
