@@ -196,6 +196,8 @@ class ErrorsConfig:
     sensor_scale_ppm: float = 0.0  # sensor scale error, drawn in [0.5, 1] x this, +-
     exit_mm: float = 0.0  # the exit point's motion on its guide, 1-sigma per entry, mm
     repeatability_mm: float = 0.0  # ISO 9283 pose repeatability RP of the robot, mm
+    transmission_arcmin: float = 0.0  # strain-wave gears' transmission error, amplitude
+    transmission_period_deg: float = 3.6  # its period in the output angle (360 / ratio)
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -204,12 +206,14 @@ class ErrorsConfig:
                 raise ValueError(f"{f.name} must be a finite number >= 0, got {value!r}")
         if self.stiffness_spread >= 1.0:
             raise ValueError("stiffness_spread must be below 1")
+        if not self.transmission_period_deg > 0:
+            raise ValueError("transmission_period_deg must be > 0")
 
     @property
     def active(self) -> bool:
         return any(getattr(self, name) for name in (
             "compliance", "backlash_deg", "thermal_rise_k", "sensor_scale_ppm", "exit_mm",
-            "repeatability_mm"))
+            "repeatability_mm", "transmission_arcmin"))
 
 
 @dataclass(frozen=True)

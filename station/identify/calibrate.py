@@ -373,7 +373,8 @@ def _scale_at(problem: Problem, x: np.ndarray, groups: list[str | None],
     r_m = scale_fit.linearised(r, jac, x, problem.prior_mean)
     return scale_fit.maximise(jac, r_m, problem.unscaled_prior_sigma, groups,
                               problem.length_sigma_mm, factors, estimate_sigma=estimate_sigma,
-                              sigma_floor_mm=LENGTH_SIGMA_FLOOR_MM)
+                              sigma_floor_mm=LENGTH_SIGMA_FLOOR_MM,
+                              hyper_log_sigma=problem.model.layout.robot.prior_scale.log_sigma)
 
 
 def evidence_of(fit: Fit) -> float:

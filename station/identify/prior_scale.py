@@ -22,8 +22,25 @@ It is maximised by MacKay's fixed point: with gamma_j = 1 - (A^-1)_jj / (alpha s
     sigma_L^2 = |r_m + J delta|^2 / (N - sum_j gamma_j),
 
 iterated to convergence on the linear model; `calibrate` then refits the nonlinear
-model at the new factors and repeats until they settle. The factors are bounded to
-SCALE_BOUNDS. `curve` gives ln E on a grid of each factor (the others at their
+model at the new factors and repeats until they settle.
+
+A scale with no prior of its own is a switch: when the data carry an error the model
+lacks, the fixed point widens whichever group can absorb it without limit and narrows
+the others to nothing. So each factor has a log-normal hyperprior, u_g = ln alpha_g ~
+N(0, tau^2) (tau from the robot file's [prior_scale] factor_1sigma), and the factors
+maximise ln E + sum_g ln p(u_g) (type-II MAP; Gelman, "Prior distributions for variance
+parameters in hierarchical models", Bayesian Analysis 1, 2006, on weakly informative
+priors for group scales). Since d ln E / d u_g = z2_g exp(-2 u_g) - gamma_g (z2_g =
+sum_{j in g} (delta_j / s_j)^2), the fixed point's update becomes the root of
+
+    z2_g exp(-2 u_g) - gamma_g - u_g / tau^2 = 0,
+
+which is unique (the left side falls monotonically in u_g) and tends to MacKay's as tau
+grows. The factors are still clipped to SCALE_BOUNDS, a numerical guard. `pushed`
+names the groups the data hold more than PUSH_SIGMAS hyperprior sigmas from 1: an error
+source the model lacks, which a group of well-determined parameters can absorb against
+any hyperprior (`station.identify.candidates` then keeps the tolerances as they stand).
+`curve` gives ln E on a grid of each factor (the others at their
 optimum, sigma_L re-estimated), CAL.json's `prior.scale.curve`. With ln E the same for
 any model, `auto` compares term families by it (`station.identify.term_select`).
 """
@@ -38,6 +55,7 @@ SCALE_BOUNDS = (0.05, 100.0)
 INNER_ITERATIONS = 500
 INNER_RTOL = 1e-6
 CURVE_FACTORS = np.geomspace(0.1, 100.0, 16)
+PUSH_SIGMAS = 2.0  # a factor beyond tau^PUSH_SIGMAS either way: the data push the hyperprior
 LENGTHS, ANGLES = "lengths", "angles"
 
 
@@ -50,6 +68,49 @@ class ScaleFit:
     log_evidence: float
     gamma: float  # the parameters the data determine, sum_j gamma_j
     curve: dict[str, list[list[float]]] = field(default_factory=dict)
+    hyper_log_sigma: float | None = None  # tau of the hyperprior ln alpha ~ N(0, tau^2)
+
+    def pushed(self) -> dict[str, float]:
+        """The groups whose factor lies beyond PUSH_SIGMAS hyperprior sigmas, with it."""
+        if self.hyper_log_sigma is None:
+            return {}
+        limit = PUSH_SIGMAS * self.hyper_log_sigma
+        return {g: v for g, v in sorted(self.factors.items()) if abs(np.log(v)) > limit}
+
+
+def hyperprior_factor(z2: float, determined: float, tau: float | None) -> float:
+    """The group's factor at the fixed point's update: MacKay's sqrt(z2 / gamma) without a
+    hyperprior (tau None), else exp(u) with u the root of z2 exp(-2u) - gamma - u / tau^2
+    (module docstring), by Newton's method on that convex, falling function from the
+    bracket's safe side."""
+    if tau is None:
+        return float(np.sqrt(z2 / determined)) if determined > 1e-9 else SCALE_BOUNDS[0]
+    low, high = np.log(SCALE_BOUNDS)
+
+    def slope(u: float) -> float:
+        return z2 * np.exp(-2.0 * u) - determined - u / tau**2
+
+    if slope(low) <= 0.0:
+        return SCALE_BOUNDS[0]
+    if slope(high) >= 0.0:
+        return SCALE_BOUNDS[1]
+    # f is convex and decreasing: Newton from the left converges monotonically to the root
+    u = low
+    for _ in range(100):
+        f = slope(u)
+        step = f / (2.0 * z2 * np.exp(-2.0 * u) + 1.0 / tau**2)
+        u = min(u + step, high)
+        if abs(step) < 1e-12:
+            break
+    return float(np.exp(u))
+
+
+def log_hyperprior(factors: dict[str, float], tau: float | None) -> float:
+    """sum_g ln N(ln alpha_g; 0, tau^2): the hyperprior's log density at the factors."""
+    if tau is None:
+        return 0.0
+    u = np.log(np.array(list(factors.values()), float))
+    return float(np.sum(-0.5 * (u / tau) ** 2 - np.log(tau * np.sqrt(2.0 * np.pi))))
 
 
 def groups_of(names: list[str], units: list[str], families: list[str | None]) -> list[str | None]:
@@ -92,9 +153,11 @@ def log_evidence(jac: np.ndarray, r_m: np.ndarray, prior: np.ndarray, sigma: flo
 
 def maximise(jac: np.ndarray, r_m: np.ndarray, base_sigma: np.ndarray,
              groups: list[str | None], length_sigma_mm: float, factors: dict[str, float],
-             *, estimate_sigma: bool = True, sigma_floor_mm: float = 1e-3) -> ScaleFit:
+             *, estimate_sigma: bool = True, sigma_floor_mm: float = 1e-3,
+             hyper_log_sigma: float | None = None) -> ScaleFit:
     """MacKay's fixed point for the factors of `groups` (and sigma_L) on the linear model
-    r_m + J delta (module docstring), from `factors` (missing: 1)."""
+    r_m + J delta (module docstring), from `factors` (missing: 1); with `hyper_log_sigma`
+    (tau), each factor under the log-normal hyperprior ln alpha ~ N(0, tau^2)."""
     names = sorted({g for g in groups if g is not None})
     member = {g: np.array([k for k, h in enumerate(groups) if h == g]) for g in names}
     current = {g: float(factors.get(g, 1.0)) for g in names}
@@ -116,7 +179,7 @@ def maximise(jac: np.ndarray, r_m: np.ndarray, base_sigma: np.ndarray,
             k = member[g]
             determined = float(gamma[k].sum())
             z2 = float(np.sum((delta[k] / base_sigma[k]) ** 2))
-            value = np.sqrt(z2 / determined) if determined > 1e-9 else SCALE_BOUNDS[0]
+            value = hyperprior_factor(z2, determined, hyper_log_sigma)
             updated[g] = float(np.clip(value, *SCALE_BOUNDS))
         new_sigma = sigma
         if estimate_sigma:
@@ -131,7 +194,8 @@ def maximise(jac: np.ndarray, r_m: np.ndarray, base_sigma: np.ndarray,
     prior = prior_of(current)
     _, diag, _, _ = _posterior(jac, r_m, prior, sigma)
     gamma_total = float(np.clip(1.0 - diag / prior**2, 0.0, 1.0).sum())
-    return ScaleFit(current, sigma, log_evidence(jac, r_m, prior, sigma), gamma_total)
+    return ScaleFit(current, sigma, log_evidence(jac, r_m, prior, sigma), gamma_total,
+                    hyper_log_sigma=hyper_log_sigma)
 
 
 def curve(jac: np.ndarray, r_m: np.ndarray, base_sigma: np.ndarray, groups: list[str | None],

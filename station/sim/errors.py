@@ -23,6 +23,14 @@ cable does, through the true hook position and the sensor's own reading:
 
       L = (1 + s) |p - E| + l0.
 
+- Transmission error of strain-wave (harmonic) gears: the link angle runs ahead of and
+  behind the motor's by dq_j = A_j sin(2 pi q_j / P + phi_j), periodic in the joint
+  angle with the period P of the gear's wave generator referred to the output (360 deg
+  over the ratio: 3.6 deg at 100:1), A_j drawn in [0.5, 1] x `transmission_arcmin`
+  (Harmonic Drive's CSF/SHF catalogues: transmission accuracy 1 arcmin and below;
+  Tuttle & Seering, "A nonlinear model of a harmonic drive gear transmission", IEEE
+  T-RA 12, 1996). No term family models it: it is the virtual cell's error the model
+  lacks (fixtures/cells/sim-unmodelled.toml).
 - Repeatability: every visit of a pose puts the hook off by an isotropic Gaussian
   scatter of sigma = RP / 3.617 per axis, RP the ISO 9283 pose repeatability (the
   l-bar + 3 S_l of a 3D normal scatter is 3.617 sigma).
@@ -57,6 +65,9 @@ class RealErrors:
     exit_matrix_mm: np.ndarray  # (3, 3) G
     scatter_mm: float  # sigma per axis of the pose-to-pose scatter
     thermal_mm: float  # growth of the longest link over the collection
+    transmission_rad: np.ndarray = np.zeros(6)  # (6,) amplitude A_j of the gears' error
+    transmission_phase_rad: np.ndarray = np.zeros(6)  # (6,) phi_j
+    transmission_period_rad: float = np.radians(3.6)  # P
 
     def joint_offsets_rad(self, q_rad: np.ndarray, geometry: Geometry, hook_mm: np.ndarray,
                           anchor_mm: np.ndarray, length_mm: np.ndarray,
@@ -76,6 +87,10 @@ class RealErrors:
         if np.any(self.lost_motion_rad):
             signs = np.ones(6) if approach is None else np.asarray(approach, float)
             offsets -= 0.5 * self.lost_motion_rad * signs
+        if np.any(self.transmission_rad):
+            offsets += self.transmission_rad * np.sin(
+                2.0 * np.pi * np.atleast_2d(q_rad) / self.transmission_period_rad
+                + self.transmission_phase_rad)
         return offsets
 
     def reading_mm(self, hook_mm: np.ndarray, anchor_mm: np.ndarray, cable_zero_mm: float
@@ -116,8 +131,11 @@ def draw_errors(config: ErrorsConfig, robot: Robot, loads: Loads, seed: int) -> 
     exit_matrix = c.exit_mm * rng.standard_normal((3, 3))
     nominal_lengths = np.abs(np.r_[robot.a_mm, robot.d_mm])
     thermal = c.expansion_per_k * c.thermal_rise_k * float(nominal_lengths.max())
+    transmission = np.radians(c.transmission_arcmin / 60.0) * rng.uniform(0.5, 1.0, 6)
+    phase = rng.uniform(0.0, 2.0 * np.pi, 6) if c.transmission_arcmin else np.zeros(6)
     return RealErrors(compliance, true_loads, lost, float(scale), exit_matrix,
-                      c.repeatability_mm / RP_PER_SIGMA, float(thermal))
+                      c.repeatability_mm / RP_PER_SIGMA, float(thermal), transmission, phase,
+                      float(np.radians(c.transmission_period_deg)))
 
 
 def scatter_mm(errors: RealErrors | None, seed: int, move: int) -> np.ndarray:

@@ -59,3 +59,45 @@ def test_groups_of_the_parameters():
     family = [None, None, None, "compliance", None]
     assert prior_scale.groups_of(names, units, family) == ["lengths", "angles", None,
                                                            "compliance", None]
+
+
+def unmodelled_case(seed: int, n: int = 120, noise: float = 0.05):
+    """RobotCali's pattern on a linear model: the data carry an error the length
+    parameters mimic at 40 times their tolerance, and the angles are barely determined
+    (their columns 20 times weaker) and exact. MacKay's fixed point widens the lengths to
+    absorb the error and narrows the angles to their bound."""
+    jac, _, base, groups = linear_case({"lengths": 1.0, "angles": 1.0}, seed, n=n)
+    angles = np.array([g == "angles" for g in groups])
+    lengths = np.array([g == "lengths" for g in groups])
+    jac = jac.copy()
+    jac[:, angles] *= 0.05
+    rng = np.random.default_rng(seed + 7)
+    missing = jac[:, lengths] @ (40.0 * base[lengths] * rng.normal(0.0, 1.0, lengths.sum()))
+    y = missing + rng.normal(0.0, noise, n)
+    return jac, -y, base, groups
+
+
+def test_the_hyperprior_keeps_every_factor_off_its_bounds():
+    low, high = prior_scale.SCALE_BOUNDS
+    at_bound = 0
+    for seed in range(8):
+        jac, r_m, base, groups = unmodelled_case(seed)
+        free = prior_scale.maximise(jac, r_m, base, groups, 0.2, {})
+        at_bound += any(v <= low * 1.0001 or v >= high * 0.9999 for v in free.factors.values())
+        held = prior_scale.maximise(jac, r_m, base, groups, 0.2, {},
+                                    hyper_log_sigma=np.log(3.0))
+        for group, value in held.factors.items():
+            assert low * 2 < value < high / 1.5, (seed, group, value)
+        # the data still push the lengths beyond 2 hyperprior sigmas: `pushed` says so
+        assert "lengths" in held.pushed(), seed
+    assert at_bound >= 4, "the case must drive MacKay's factors to a bound, or it tests nothing"
+
+
+def test_the_hyperprior_factor_solves_its_stationarity_condition():
+    tau = np.log(3.0)
+    for z2, gamma in ((40.0, 4.0), (0.01, 3.0), (1e5, 10.0), (0.0, 0.0)):
+        u = np.log(prior_scale.hyperprior_factor(z2, gamma, tau))
+        assert z2 * np.exp(-2 * u) - gamma - u / tau**2 == pytest.approx(0.0, abs=1e-6)
+    # a wide hyperprior gives MacKay's sqrt(z2 / gamma) back
+    assert prior_scale.hyperprior_factor(40.0, 4.0, 1e3) == pytest.approx(np.sqrt(10.0),
+                                                                          rel=1e-3)

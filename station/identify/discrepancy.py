@@ -1,0 +1,288 @@
+r"""Fitting the model discrepancy (`station.model.discrepancy`) with the physical model.
+
+With the discrepancy the cable lengths' covariance is C = sigma_L^2 I + s^2 K (K the
+kernel over the poses' joints, length scale l). Linearised at the MAP estimate x_hat,
+r(m + d) ~ r_m + J d with d ~ N(0, P^2) (P the prior sigmas, each group g scaled by
+alpha_g), the lengths' marginal is r_m ~ N(0, S), S = C + J P^2 J^T, and
+
+    ln E = -1/2 r_m^T S^-1 r_m - 1/2 ln |S| - N/2 ln 2 pi
+
+(Rasmussen & Williams 2006, eq. 5.8, with the physical parameters integrated out as a
+linear model's; O'Hagan 1978). The hyperparameters (sigma_L, every alpha_g, s, l) maximise
+ln E + sum_g ln N(ln alpha_g; 0, tau^2), the groups' log-normal hyperprior
+(`prior_scale`), by L-BFGS-B on their logarithms with the analytic gradient
+d ln E / d theta = 1/2 tr((a a^T - S^-1) dS/d theta), a = S^-1 r_m (ibid. eq. 5.9).
+The discrepancy is kept only when it raises that optimum by more than GAIN_THRESHOLD
+over the best without it (the threshold the term families use).
+
+Given them, the physical parameters are the generalised least-squares MAP estimate,
+
+    x = argmin r(x)^T C^-1 r(x) + |(x - m) / p|^2,
+
+solved by Gauss-Newton on the whitened rows (Cholesky of C), step-halved; the same on
+a subset of the rows gives the cross-validation folds, whose held-out poses are then
+predicted by the physical model plus the discrepancy conditioned on the training rows.
+Region-out folds hold out the tails of one joint's range (`region_folds`): extrapolation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from station.identify.problem import Problem
+from station.model.discrepancy import Discrepancy, kernel
+
+GAIN_THRESHOLD = 3.0  # ln E gain the discrepancy must bring, as a term family must
+MAX_POSES = 2000  # C is N x N: above this (a flight's readings) no discrepancy is fitted
+SIGMA_BOUNDS_MM = (1e-3, 10.0)
+AMPLITUDE_BOUNDS_MM = (1e-4, 50.0)
+LENGTH_SCALE_BOUNDS_DEG = (2.0, 15.0)  # shorter than the kinematics' own variation (module doc)
+FACTOR_BOUNDS = (0.05, 100.0)
+LENGTH_SCALE_STARTS_DEG = (5.0, 12.0)
+REFIT_ITERATIONS = 30
+REFIT_RTOL = 1e-10
+REGION_TAIL = 0.1  # region-out folds: each joint's lower and upper 10 % held out
+REGION_JOINTS = (0, 1, 2)
+
+
+@dataclass(frozen=True)
+class Hyper:
+    """The hyperparameters the evidence chose (module docstring); amplitude_mm 0: none."""
+
+    factors: dict[str, float]
+    length_sigma_mm: float
+    amplitude_mm: float
+    length_scale_deg: float
+    log_evidence: float  # ln E at the optimum (without the hyperprior)
+    log_evidence_gain: float  # the optimum's rise over the best without the discrepancy
+
+    @property
+    def has_discrepancy(self) -> bool:
+        return self.amplitude_mm > 0.0
+
+
+def _squared_distances(joints_deg: np.ndarray) -> np.ndarray:
+    q = np.asarray(joints_deg, float)
+    d2 = np.sum(q**2, 1)[:, None] + np.sum(q**2, 1)[None, :] - 2.0 * q @ q.T
+    return np.clip(d2, 0.0, None)
+
+
+class _Evidence:
+    """-(ln E + ln hyperprior) and its gradient in theta = [ln sigma_L, ln alpha_g...,
+    (ln s, ln l)] for one linearisation."""
+
+    def __init__(self, r_m: np.ndarray, jac: np.ndarray, base_sigma: np.ndarray,
+                 groups: list[str | None], d2: np.ndarray, tau: float | None,
+                 with_gp: bool) -> None:
+        self.r_m, self.jac, self.d2, self.tau, self.with_gp = r_m, jac, d2, tau, with_gp
+        self.names = sorted({g for g in groups if g is not None})
+        self.members = [np.array([k for k, h in enumerate(groups) if h == g])
+                        for g in self.names]
+        self.base2 = np.asarray(base_sigma, float) ** 2
+        fixed = np.array([g is None for g in groups])
+        jf = jac[:, fixed]
+        self.s_fixed = (jf * self.base2[fixed]) @ jf.T
+        self.group_terms = [(jac[:, k] * self.base2[k]) @ jac[:, k].T for k in self.members]
+
+    def parts(self, theta: np.ndarray) -> tuple[float, np.ndarray]:
+        n = self.r_m.size
+        sigma2 = np.exp(2.0 * theta[0])
+        g = len(self.names)
+        factors2 = np.exp(2.0 * theta[1:1 + g])
+        s = sigma2 * np.eye(n) + self.s_fixed
+        for f2, term in zip(factors2, self.group_terms, strict=True):
+            s = s + f2 * term
+        k = None
+        if self.with_gp:
+            amp2, ell = np.exp(2.0 * theta[-2]), np.exp(theta[-1])
+            k = np.exp(-0.5 * self.d2 / ell**2)
+            s = s + amp2 * k
+        try:
+            chol = np.linalg.cholesky(s)
+        except np.linalg.LinAlgError:
+            return np.inf, np.zeros_like(theta)
+        root = np.linalg.inv(chol)  # triangular: S^-1 = root^T root
+        inverse = root.T @ root
+        a = inverse @ self.r_m
+        log_e = (-0.5 * float(self.r_m @ a) - float(np.sum(np.log(np.diag(chol))))
+                 - 0.5 * n * np.log(2.0 * np.pi))
+        q = np.outer(a, a) - inverse
+        grad = np.empty_like(theta)
+        grad[0] = sigma2 * np.trace(q)
+        for i, (f2, term) in enumerate(zip(factors2, self.group_terms, strict=True)):
+            grad[1 + i] = f2 * float(np.sum(q * term))
+        u = theta[1:1 + g]
+        hyper = 0.0
+        if self.tau is not None:
+            hyper = float(np.sum(-0.5 * (u / self.tau) ** 2))
+            grad[1:1 + g] -= u / self.tau**2
+        if k is not None:
+            amp2, ell = np.exp(2.0 * theta[-2]), np.exp(theta[-1])
+            qk = q * k
+            grad[-2] = amp2 * float(np.sum(qk))
+            grad[-1] = 0.5 * amp2 * float(np.sum(qk * self.d2)) / ell**2
+        self.last_log_evidence = log_e
+        return -(log_e + hyper), -grad
+
+
+def choose_hyper(problem: Problem, x: np.ndarray, groups: list[str | None],
+                 joints_deg: np.ndarray, start: dict[str, float], tau: float | None,
+                 sigma_start_mm: float, *, fixed_factors: bool = False,
+                 allow_discrepancy: bool = True) -> Hyper:
+    """The evidence's hyperparameters on the linearisation of the MAP `problem` at x (module
+    docstring), the discrepancy's amplitude 0 when it does not earn GAIN_THRESHOLD;
+    `fixed_factors`: the groups' factors held at 1 (the tolerances as they stand);
+    `allow_discrepancy` False: none, whatever the evidence says."""
+    names = sorted({g for g in groups if g is not None})
+    if fixed_factors:
+        groups, start = [None] * len(groups), {}
+    import scipy.optimize  # the fit's own optimiser; identify has imported scipy by now
+
+    r, jac = problem.residuals_and_jacobian(x)
+    r_m = r - jac @ (x - problem.prior_mean)
+    d2 = _squared_distances(joints_deg)
+    best: dict[bool, tuple[float, np.ndarray, float]] = {}
+    for with_gp in (False, True) if allow_discrepancy else (False,):
+        evidence = _Evidence(r_m, jac, problem.unscaled_prior_sigma, groups, d2, tau, with_gp)
+        u0 = [np.log(np.clip(start.get(g, 1.0), *FACTOR_BOUNDS)) for g in evidence.names]
+        bounds = [tuple(np.log(SIGMA_BOUNDS_MM))] + [tuple(np.log(FACTOR_BOUNDS))] * len(u0)
+        starts = [np.r_[np.log(sigma_start_mm), u0]]
+        if with_gp:
+            bounds += [tuple(np.log(AMPLITUDE_BOUNDS_MM)), tuple(np.log(LENGTH_SCALE_BOUNDS_DEG))]
+            amplitude = max(float(np.std(r)), 2 * AMPLITUDE_BOUNDS_MM[0])
+            starts = [np.r_[np.log(sigma_start_mm), u0, np.log(amplitude), np.log(ell)]
+                      for ell in LENGTH_SCALE_STARTS_DEG]
+        for theta0 in starts:
+            found = scipy.optimize.minimize(evidence.parts, theta0, jac=True,
+                                            method="L-BFGS-B", bounds=bounds)
+            if with_gp not in best or found.fun < best[with_gp][0]:
+                evidence.parts(found.x)
+                best[with_gp] = (float(found.fun), found.x, evidence.last_log_evidence)
+    gain = best[False][0] - best[True][0] if allow_discrepancy else 0.0
+    use_gp = gain > GAIN_THRESHOLD
+    _, theta, log_e = best[use_gp]
+    factors = ({g: 1.0 for g in names} if fixed_factors else
+               {g: float(np.exp(theta[1 + i])) for i, g in enumerate(names)})
+    return Hyper(factors, float(np.exp(theta[0])),
+                 float(np.exp(theta[-2])) if use_gp else 0.0,
+                 float(np.exp(theta[-1])) if use_gp else 0.0, log_e, float(gain))
+
+
+def covariance(hyper: Hyper, joints_deg: np.ndarray) -> np.ndarray:
+    """C = sigma_L^2 I + s^2 K over the poses (N, N)."""
+    n = np.asarray(joints_deg).shape[0]
+    c = hyper.length_sigma_mm**2 * np.eye(n)
+    if hyper.has_discrepancy:
+        c = c + hyper.amplitude_mm**2 * kernel(joints_deg, joints_deg, hyper.length_scale_deg)
+    return c
+
+
+def _gls_cost(r: np.ndarray, root: np.ndarray, z: np.ndarray) -> float:
+    w = root @ r
+    return float(w @ w + z @ z)
+
+
+def refit(problem: Problem, x: np.ndarray, hyper: Hyper, joints_deg: np.ndarray,
+          prior_sigma: np.ndarray, rows: np.ndarray | None = None,
+          free: np.ndarray | None = None) -> np.ndarray:
+    """The GLS MAP estimate (module docstring) on `rows` (default all), from x, moving only
+    the positions `free` of x (default all) with the prior sigmas `prior_sigma`."""
+    rows = np.arange(problem.n_poses) if rows is None else np.asarray(rows, int)
+    moving = np.arange(x.size) if free is None else np.asarray(free, int)
+    root = np.linalg.inv(np.linalg.cholesky(covariance(hyper, np.asarray(joints_deg)[rows])))
+    mean, sigma = problem.prior_mean, np.asarray(prior_sigma, float)
+    x = np.asarray(x, float).copy()
+
+    def evaluate(at: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+        r, jac = problem.residuals_and_jacobian(at)
+        z = (at - mean)[moving] / sigma[moving]
+        return r[rows], jac[np.ix_(rows, moving)], _gls_cost(r[rows], root, z)
+
+    r, jac, cost = evaluate(x)
+    for _ in range(REFIT_ITERATIONS):
+        system = np.vstack([root @ jac, np.diag(1.0 / sigma[moving])])
+        rhs = -np.r_[root @ r, (x - mean)[moving] / sigma[moving]]
+        step = np.linalg.lstsq(system, rhs, rcond=None)[0]
+        for _ in range(20):
+            trial = x.copy()
+            trial[moving] += step
+            r_t, jac_t, cost_t = evaluate(trial)
+            if cost_t <= cost:
+                break
+            step = step / 2.0
+        else:
+            break
+        improvement = (cost - cost_t) / max(cost, 1e-300)
+        x, r, jac, cost = trial, r_t, jac_t, cost_t
+        if improvement < REFIT_RTOL:
+            break
+    return x
+
+
+def conditioned(problem: Problem, x: np.ndarray, hyper: Hyper, joints_deg: np.ndarray,
+                rows: np.ndarray | None = None) -> Discrepancy | None:
+    """The discrepancy conditioned on the physical residuals at x of `rows` (default all);
+    None when the evidence chose none."""
+    if not hyper.has_discrepancy:
+        return None
+    rows = np.arange(problem.n_poses) if rows is None else np.asarray(rows, int)
+    residual = -problem.residuals(x)[rows]  # measured - physical model
+    return Discrepancy(hyper.amplitude_mm, hyper.length_scale_deg, hyper.length_sigma_mm,
+                       np.asarray(joints_deg, float)[rows], residual, hyper.log_evidence_gain)
+
+
+def held_out(problem: Problem, x: np.ndarray, hyper: Hyper, joints_deg: np.ndarray,
+             prior_sigma: np.ndarray, folds: list[np.ndarray]) -> np.ndarray:
+    """Held-out residual (predicted - measured) of every pose in `folds`: each fold's
+    physical fit on the other rows (`refit` from x), plus the discrepancy conditioned on
+    them. Poses in no fold are NaN."""
+    out = np.full(problem.n_poses, np.nan)
+    everything = np.arange(problem.n_poses)
+    for test in folds:
+        train = np.setdiff1d(everything, test)
+        x_fold = refit(problem, x, hyper, joints_deg, prior_sigma, train)
+        r = problem.residuals(x_fold)
+        found = conditioned(problem, x_fold, hyper, joints_deg, train)
+        shift = 0.0 if found is None else found.predict_mm(np.asarray(joints_deg)[test])
+        out[test] = r[test] + shift
+    return out
+
+
+def posterior_sigma(problem: Problem, x: np.ndarray, hyper: Hyper, joints_deg: np.ndarray,
+                    prior_sigma: np.ndarray) -> np.ndarray:
+    """The Laplace posterior sigma of x: sqrt diag (J^T C^-1 J + diag(1 / p^2))^-1."""
+    jac = problem.residuals_and_jacobian(x)[1]
+    root = np.linalg.inv(np.linalg.cholesky(covariance(hyper, joints_deg)))
+    white = root @ jac
+    precision = white.T @ white + np.diag(1.0 / np.asarray(prior_sigma, float) ** 2)
+    try:
+        return np.sqrt(np.clip(np.diag(np.linalg.inv(precision)), 0.0, None))
+    except np.linalg.LinAlgError:
+        return np.full(x.size, np.nan)
+
+
+def region_folds(joints_deg: np.ndarray) -> list[tuple[str, np.ndarray]]:
+    """Leave-region-out folds: for joints 1-3, the poses below the 10th or above the 90th
+    percentile of that joint (the central 80 % trains)."""
+    q = np.asarray(joints_deg, float)
+    out = []
+    for j in REGION_JOINTS:
+        low, high = np.quantile(q[:, j], [REGION_TAIL, 1.0 - REGION_TAIL])
+        tails = np.flatnonzero((q[:, j] < low) | (q[:, j] > high))
+        if tails.size:
+            out.append((f"q{j + 1}", tails))
+    return out
+
+
+def nominal_held_out(problem: Problem, joints_deg: np.ndarray, nuisance: np.ndarray,
+                     test: np.ndarray) -> np.ndarray:
+    """Held-out residual of the nominal kinematics at `test`, its anchor and cable zero
+    (the positions `nuisance` of x) fitted on the other rows by least squares."""
+    train = np.setdiff1d(np.arange(problem.n_poses), test)
+    x = problem.prior_mean.copy()
+    white = Hyper({}, 1.0, 0.0, 0.0, 0.0, 0.0)
+    loose = np.full(x.size, 1e6)
+    x = refit(problem, x, white, joints_deg, loose, train, nuisance)
+    return problem.residuals(x)[test]
