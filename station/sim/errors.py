@@ -41,7 +41,7 @@ them on at published magnitudes, with its sources).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -65,8 +65,8 @@ class RealErrors:
     exit_matrix_mm: np.ndarray  # (3, 3) G
     scatter_mm: float  # sigma per axis of the pose-to-pose scatter
     thermal_mm: float  # growth of the longest link over the collection
-    transmission_rad: np.ndarray = np.zeros(6)  # (6,) amplitude A_j of the gears' error
-    transmission_phase_rad: np.ndarray = np.zeros(6)  # (6,) phi_j
+    transmission_rad: np.ndarray = field(default_factory=lambda: np.zeros(6))  # (6,) A_j
+    transmission_phase_rad: np.ndarray = field(default_factory=lambda: np.zeros(6))  # phi_j
     transmission_period_rad: float = np.radians(3.6)  # P
 
     def joint_offsets_rad(self, q_rad: np.ndarray, geometry: Geometry, hook_mm: np.ndarray,
