@@ -4,7 +4,8 @@ Rules (the first page prints them with the outcome of each):
   identity     the robot and sensor are identified: robot serial, controller, sensor
                serial, the date and time of the measurement (pose timestamps), operator
   parameters   every identified parameter lies within PRIOR_SIGMAS prior sigmas of nominal
-               (the prior: each parameter's manufacturing tolerance, CAL.json `prior_sigma`)
+               (the prior: each parameter's manufacturing tolerance, CAL.json `prior_sigma`;
+               the rule itself is station.model.plausibility's, which compensate applies too)
   cv_rmse      the cross-validated RMSE of the cable length <= the acceptance threshold
   validation   a validation session is attached and its compensated distance error (RMSE of
                measured minus expected cable length at fresh poses) <= the same threshold
@@ -23,7 +24,8 @@ from __future__ import annotations
 
 from typing import Any
 
-PRIOR_SIGMAS = 5.0
+from station.model.plausibility import PRIOR_SIGMAS, beyond_prior
+
 MEASURABLE_RULES = ("parameters", "cv_rmse", "validation", "adequacy")
 
 RULE_TEXT = {
@@ -50,15 +52,6 @@ def missing_identity(identity: dict[str, Any], time_span: dict[str, Any]) -> lis
         ("operator", identity.get("operator")),
     ]
     return [name for name, value in wanted if not str(value or "").strip()]
-
-
-def beyond_prior(parameters: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """Identified parameters with |deviation| > PRIOR_SIGMAS * prior_sigma (rounded figures)."""
-    return [
-        p
-        for p in parameters
-        if p["identified"] and p.get("prior_sigma") and p.get("plausible") is False
-    ]
 
 
 def judge(

@@ -5,9 +5,12 @@ Writes DIR/compensated.csv, DIR/Compensated.mod and DIR/compensation.json (all o
 see station.compensate.output). One line on stderr per target with a problem. Exit 0:
 every target compensated (targets outside the envelope or near a singularity are
 compensated, with a line); 1: some target could not be (outside the joint limits, the
-calibrated IK did not converge), the others are written; 2: bad input (no target
-layout, a quaternion of norm 0, a calibration of another robot, a target out of reach:
-the reachable targets are still written).
+calibrated IK did not converge, a correction beyond the robot file's
+[plausible_correction]: implausible), the others are written, or the calibration fails
+the certificate's parameters rule (refused outright, nothing written); 2: bad input (no
+target layout, a quaternion of norm 0, a calibration of another robot, a target out of
+reach: the reachable targets are still written). --force overrides both refusals (and
+replaces the files in DIR); Compensated.mod then says so.
 """
 
 from __future__ import annotations
@@ -41,20 +44,28 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--robot-serial", metavar="SERIAL",
                    help="serial of the robot the program runs on, checked against the "
                         "calibration's")
-    from station.inputs.outputs import add_force_option
     from station.model.digest import add_other_robot_flag
 
     add_other_robot_flag(p)
-    add_force_option(p, "compensated.csv, Compensated.mod and compensation.json in DIR")
+    p.add_argument("--force", action="store_true",
+                   help="replace existing compensated.csv, Compensated.mod and "
+                        "compensation.json in DIR (without --force: exit 2), and override "
+                        "the refusals of an implausible calibration or target (exit 1 "
+                        "without --force): they are written, and the module says so")
     p.set_defaults(run=run_compensate)
 
 
 def run_compensate(args: argparse.Namespace) -> int:
+    from station.compensate.plausibility import ImplausibleCalibration
     from station.run.compensate import compensate_targets, problem_lines
 
-    outcome = compensate_targets(args.calibration, args.targets, args.tool, args.out,
-                                 robot=args.robot, robot_serial=args.robot_serial,
-                                 other_robot=args.other_robot, force=args.force)
+    try:
+        outcome = compensate_targets(args.calibration, args.targets, args.tool, args.out,
+                                     robot=args.robot, robot_serial=args.robot_serial,
+                                     other_robot=args.other_robot, force=args.force)
+    except ImplausibleCalibration as exc:
+        print(f"station: {exc}", file=sys.stderr)
+        return ImplausibleCalibration.exit_code
     if outcome.warning:
         print(outcome.warning, file=sys.stderr)
     for name, row, status, message in problem_lines(outcome):

@@ -19,9 +19,12 @@ only, so the link orientations follow from the identified kinematics, not from a
 measurement of the tool's orientation.
 
 Per target the result says whether it was reached (the nominal IK found a solution with
-its confdata), whether the calibrated IK converged, whether q' is within the joint limits
-and inside the calibration's envelope, and what it cost (correction in deg per joint and
-mm at the flange, as the nominal controller sees it).
+its confdata), whether the calibrated IK converged, whether q' is within the joint limits,
+whether the target is inside the calibration's envelope (its nominal joints q, the space
+the envelope's measured poses are in), what it cost (correction in deg per joint and mm at
+the flange, as the nominal controller sees it) and whether that is a correction a robot of
+its kind can need (the robot file's `[plausible_correction]`, `plausibility`): a larger
+one is "implausible", not written unless forced.
 """
 
 from __future__ import annotations
@@ -33,19 +36,23 @@ import numpy as np
 from station.compensate import irb120_ik
 from station.compensate.calibrated_ik import solve_pose
 from station.compensate.frames import Tool, matrix_to_quaternion, quaternion_to_matrix
+from station.compensate.plausibility import target_problems
 from station.compensate.pose import forward_pose, with_tool
 from station.compensate.targets import Targets
 from station.compensate.terms import commanded_joints_rad, terms_note
 from station.errors import StationError
 from station.model.calibration import Calibration
 from station.model.kinematics import Geometry
-from station.robots import Robot
+from station.robots import PlausibleCorrection, Robot
 
 LARGE_CORRECTION_DEG = 3.0  # a correction this large means the target is near a singularity
 
-# Status per target, worst first; the first three mean "not compensated".
+# Status per target, worst first; the first three mean "not compensated", "implausible"
+# (a correction beyond the robot file's [plausible_correction]) is not compensated either
+# unless forced.
 NOT_COMPENSATED = ("unreachable", "outside_limits", "not_converged")
-STATUSES = (*NOT_COMPENSATED, "outside_envelope", "near_singularity", "ok")
+IMPLAUSIBLE = "implausible"
+STATUSES = (*NOT_COMPENSATED, IMPLAUSIBLE, "outside_envelope", "near_singularity", "ok")
 
 
 @dataclass
@@ -68,6 +75,9 @@ class Compensation:
     robtarget_conf: np.ndarray  # (N, 4) int confdata of q'
     problems: list[tuple[int, str, str]] = field(default_factory=list)  # (row, status, text)
     terms_note: str = ""  # what the joint term families compensate, and how to approach
+    limit: PlausibleCorrection | None = None  # the largest plausible correction applied
+    force: bool = False  # implausible targets are compensated too (--force)
+    calibration_refusal: str = ""  # why the calibration was refused, overridden by force
 
     @property
     def correction_deg(self) -> np.ndarray:
@@ -83,8 +93,14 @@ class Compensation:
 
     @property
     def compensated(self) -> np.ndarray:
-        """(N,) bool: the target has corrected joints the controller can be given."""
-        return np.array([s not in NOT_COMPENSATED for s in self.status])
+        """(N,) bool: the target has corrected joints the controller is given (an
+        implausible one only when forced)."""
+        return np.array([is_compensated(s, self.force) for s in self.status])
+
+
+def is_compensated(status: str, force: bool = False) -> bool:
+    """A target of this worst status goes into the module (implausible: only forced)."""
+    return status not in NOT_COMPENSATED and (status != IMPLAUSIBLE or force)
 
 
 def _within(robot: Robot, joints_deg: np.ndarray) -> np.ndarray:
@@ -104,8 +120,13 @@ def _singularity_hint(robot: Robot, joints_deg: np.ndarray) -> str:
     return ""
 
 
-def compensate(calibration: Calibration, targets: Targets, tool: Tool) -> Compensation:
-    """Corrected joints and robtargets for every target (see the module docstring)."""
+def compensate(calibration: Calibration, targets: Targets, tool: Tool, *,
+               limit: PlausibleCorrection | None = None, force: bool = False,
+               calibration_refusal: str = "") -> Compensation:
+    """Corrected joints and robtargets for every target (see the module docstring).
+    `limit`: the largest plausible correction (default: the robot file's); `force`:
+    implausible targets are compensated too; `calibration_refusal`: the overridden
+    refusal of the calibration, for the module's header."""
     if calibration.correction is not None:
         raise StationError(
             f"the calibration ({calibration.method}) has a non-parametric correction that "
@@ -124,9 +145,13 @@ def compensate(calibration: Calibration, targets: Targets, tool: Tool) -> Compen
         corrected[rows] = np.degrees(commanded_joints_rad(calibration,
                                                           np.radians(corrected[rows])))
     within_limits = _check_limits(robot, q_deg, corrected, intended.reachable, problems)
-    in_envelope = _check_envelope(calibration, corrected, rows, problems)
+    in_envelope = _check_envelope(calibration, q_deg, rows, problems)
     _check_corrections(robot, q_deg, corrected, solved.converged, rows, problems)
     commanded = _robtargets(robot, nominal, tool, q_deg, corrected, rows)
+    plausible = limit if limit is not None else robot.plausible_correction
+    for row, text in target_problems(plausible, commanded.correction_mm, corrected - q_deg,
+                                     rows[solved.converged[rows]]):
+        problems.append((row, IMPLAUSIBLE, text))
     problems.sort(key=lambda p: (p[0], STATUSES.index(p[1])))
     return Compensation(
         targets=targets, tool=tool, nominal_deg=q_deg, corrected_deg=corrected,
@@ -135,6 +160,7 @@ def compensate(calibration: Calibration, targets: Targets, tool: Tool) -> Compen
         converged=solved.converged, within_limits=within_limits, in_envelope=in_envelope,
         robtarget_mm=commanded.position_mm, robtarget_quaternion=commanded.quaternion,
         robtarget_conf=commanded.conf, problems=problems, terms_note=terms_note(calibration),
+        limit=plausible, force=force, calibration_refusal=calibration_refusal,
     )
 
 
@@ -232,15 +258,18 @@ def _check_limits(robot: Robot, q_deg: np.ndarray, corrected: np.ndarray,
     return within_limits
 
 
-def _check_envelope(calibration: Calibration, corrected: np.ndarray, rows: np.ndarray,
+def _check_envelope(calibration: Calibration, q_deg: np.ndarray, rows: np.ndarray,
                     problems: list[tuple[int, str, str]]) -> np.ndarray | None:
-    """(N,) bool: q' inside the calibration's envelope; None when it records none."""
+    """(N,) bool: the target's nominal joints q inside the calibration's envelope; None
+    when it records none. The envelope holds the measured poses' joint readouts, the
+    joints the nominal controller commanded: the space of q, not of q' (q' differs by the
+    correction, which `plausibility` bounds)."""
     envelope = getattr(calibration, "envelope", None)
     if envelope is None:
         return None
-    in_envelope = np.zeros(corrected.shape[0], bool)
+    in_envelope = np.zeros(q_deg.shape[0], bool)
     if rows.size:
-        in_envelope[rows] = envelope.contains(corrected[rows])
+        in_envelope[rows] = envelope.contains(q_deg[rows])
     failed = {row for row, status, _ in problems if status in NOT_COMPENSATED}
     for row in rows:
         if not in_envelope[row]:

@@ -114,6 +114,11 @@ def summary(c: Compensation, identity: dict[str, Any], written_at: dt.datetime) 
         "max_residual_mm": float(np.max(c.residual_mm[finite])) if finite.any() else None,
         "max_residual_deg": float(np.max(c.residual_deg[finite])) if finite.any() else None,
         "max_correction_mm": float(np.nanmax(c.correction_mm[ok])) if ok.any() else None,
+        "plausible_correction": None if c.limit is None else {
+            "flange_mm": c.limit.flange_mm, "joint_deg": c.limit.joint_deg,
+            "source": c.limit.source},
+        "forced": c.force,
+        "calibration_refused": c.calibration_refusal or None,
         "problems": [{"name": c.targets.names[row], "status": kind, "message": text}
                      for row, kind, text in c.problems],
         "orientation_note": "orientation comes from the kinematic model; a single cable does "

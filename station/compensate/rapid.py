@@ -7,7 +7,9 @@ joints) per compensated target, in input order. RAPID conventions (RAPID referen
 data types jointtarget, robtarget, orient, confdata, extjoint): joints in deg, positions
 in mm in wobj0 (the base frame), orientation as the unit quaternion [q1, q2, q3, q4] =
 [w, x, y, z], confdata [cf1, cf4, cf6, cfx], unused external axes 9E9. Targets that could
-not be compensated are listed in a comment, not declared.
+not be compensated (or were refused as implausible) are listed in a comment, not declared;
+an implausible target written with --force has a comment line before its declarations
+saying so, and a calibration refused but forced is named in the header.
 
 The header comment names the calibration (its SHA-256 digest), the robot serial, the date
 (UTC), the TCP the robtargets are for (use the same tooldata in the move instructions) and
@@ -22,7 +24,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from station import __version__
-from station.compensate.apply import Compensation
+from station.compensate.apply import IMPLAUSIBLE, Compensation
 
 MODULE_NAME = "Compensated"
 EXTERNAL_AXES = "[9E9,9E9,9E9,9E9,9E9,9E9]"
@@ -85,12 +87,16 @@ def module_text(
         "    ! kinematic model (a single cable does not measure it); temperature is not "
         "compensated.",
         *([f"    ! {compensation.terms_note}"] if compensation.terms_note else []),
+        *_refusal_lines(compensation),
         f"    ! {int(ok.sum())} of {len(names)} targets compensated",
     ]
     for row in np.flatnonzero(~ok):
         lines.append(f"    ! not compensated: {names[row]} ({compensation.status[row]})")
     for row in np.flatnonzero(ok):
         name = names[row]
+        lines += [f"    ! {name} {IMPLAUSIBLE} (written with --force): {text}"
+                  for r, status, text in compensation.problems
+                  if r == row and status == IMPLAUSIBLE]
         lines.append(
             f"    CONST jointtarget jt_{name} := {jointtarget(compensation.corrected_deg[row])};"
         )
@@ -105,3 +111,16 @@ def module_text(
         )
     lines.append("ENDMODULE")
     return "\n".join(lines) + "\n"
+
+
+def _refusal_lines(compensation: Compensation) -> list[str]:
+    """The header's lines on an overridden refusal (none when nothing was refused)."""
+    lines = []
+    if compensation.calibration_refusal:
+        lines.append("    ! CALIBRATION REFUSED, written with --force: "
+                     f"{compensation.calibration_refusal}")
+    n = sum(status == IMPLAUSIBLE for status in compensation.status)
+    if n and compensation.force:
+        lines.append(f"    ! {n} implausible target(s) written with --force: a correction "
+                     "beyond the robot file's [plausible_correction] (see each target)")
+    return lines

@@ -7,6 +7,7 @@
   calibration  a calibration and its JSON file (`Calibration`, CAL.json)
   correction   non-parametric length corrections (RBF) and their JSON
   envelope     the joint-space region a calibration is valid in
+  plausibility the parameters rule: no deviation beyond PRIOR_SIGMAS prior sigmas
   digest       content digests (SHA-256) of calibrations and files; same-robot checks
   report       plain-text summaries of calibrations for the terminal
 """

@@ -33,18 +33,19 @@ from typing import Any
 
 import numpy as np
 
-from station.compensate.apply import NOT_COMPENSATED
+from station.compensate.apply import IMPLAUSIBLE, is_compensated
 from station.errors import StationError
 
 
 @dataclass(frozen=True)
 class TargetResult:
     """One target: its name and row (0-based, the CSV's line is row + 2), its worst status
-    (`station.compensate.apply.STATUSES`: "ok", "near_singularity", "outside_envelope", or
-    one of the NOT_COMPENSATED), the problems' lines, the nominal and the corrected joints
-    (deg; NaN where not computed), the correction at the flange (mm), the largest joint
-    correction (deg, NaN: none), whether the target is inside the calibration's envelope
-    (None: the calibration records none) and the worst problem in words ("" when ok)."""
+    (`station.compensate.apply.STATUSES`: "ok", "near_singularity", "outside_envelope",
+    "implausible", or one of the NOT_COMPENSATED), the problems' lines, the nominal and
+    the corrected joints (deg; NaN where not computed), the correction at the flange (mm),
+    the largest joint correction (deg, NaN: none), whether the target is inside the
+    calibration's envelope (None: the calibration records none), the worst problem in
+    words ("" when ok) and whether an implausible target is written anyway (--force)."""
 
     row: int
     name: str
@@ -56,11 +57,12 @@ class TargetResult:
     max_correction_deg: float = float("nan")
     in_envelope: bool | None = None
     reason: str = ""
+    forced: bool = False
 
     @property
     def compensated(self) -> bool:
-        """The target has corrected joints the controller can be given."""
-        return self.status not in NOT_COMPENSATED
+        """The target has corrected joints the controller is given."""
+        return is_compensated(self.status, self.forced)
 
 
 @dataclass(frozen=True)
@@ -82,13 +84,19 @@ class CompensationOutcome:
         return sum(t.compensated for t in self.targets)
 
     @property
+    def n_implausible(self) -> int:
+        """Targets whose correction is beyond the robot file's [plausible_correction]."""
+        return sum(t.status == IMPLAUSIBLE for t in self.targets)
+
+    @property
     def exit_code(self) -> int:
         """2: some target is out of reach (bad input); 1: some other target could not be
-        compensated; 0: every target was (`station compensate`'s exit code)."""
+        compensated (or was refused as implausible); 0: every target was (`station
+        compensate`'s exit code)."""
         statuses = {t.status for t in self.targets}
         if "unreachable" in statuses:
             return 2
-        return 1 if statuses & set(NOT_COMPENSATED) else 0
+        return 0 if all(t.compensated for t in self.targets) else 1
 
     @property
     def targets_source(self) -> str:
@@ -99,10 +107,13 @@ class CompensationOutcome:
         """`station compensate`'s last line (and the TUI's status): how many targets, the
         calibration, the TCP."""
         where = f"{out}: " if out is not None else ""
-        return (f"{where}{self.n_compensated} of {len(self.targets)} targets compensated "
-                f"(calibration {self.calibration['digest'][:12]}, TCP {self.tool.source}); "
-                "orientation comes from the kinematic model, a single cable does not "
-                "measure it")
+        forced = self.compensation.force and self.n_implausible
+        implausible = (f"{self.n_implausible} implausible"
+                       + (" (written with --force)" if forced else ""))
+        return (f"{where}{self.n_compensated} of {len(self.targets)} targets compensated, "
+                f"{implausible}, exit {self.exit_code} (calibration "
+                f"{self.calibration['digest'][:12]}, TCP {self.tool.source}); orientation "
+                "comes from the kinematic model, a single cable does not measure it")
 
 
 def compensate_targets(calibration_path: Path, targets: Path | Any, tool: str | Any | None = None,
@@ -116,11 +127,14 @@ def compensate_targets(calibration_path: Path, targets: Path | Any, tool: str | 
     `force` replaces the three files: checked before any work). robot: the model the
     targets are for (another model's calibration is refused); robot_serial: the robot the
     program runs on, checked against the calibration's unless other_robot. A TCP beyond
-    the robot's reach is refused. StationError for bad input."""
+    the robot's reach is refused. StationError for bad input; ImplausibleCalibration
+    (exit 1) for a calibration that fails the parameters rule, unless `force`, which then
+    also writes implausible targets."""
     from station.compensate.apply import compensate
     from station.compensate.calibration_file import load_calibration
     from station.compensate.frames import Tool, parse_tool
     from station.compensate.output import check_output_dir
+    from station.compensate.plausibility import check_calibration
     from station.compensate.targets import read_targets
     from station.model.digest import check_same_robot
     from station.model.parameters import HOOK
@@ -128,6 +142,7 @@ def compensate_targets(calibration_path: Path, targets: Path | Any, tool: str | 
     if out_dir is not None:
         check_output_dir(out_dir, force)
     calibration, identity = load_calibration(calibration_path, robot=robot)
+    refusal = check_calibration(calibration, Path(calibration_path).name, force)
     robot_check = check_same_robot(identity["robot_serial"], robot_serial,
                                    other_robot=other_robot, target="robot")
     if isinstance(targets, str | Path):
@@ -135,7 +150,7 @@ def compensate_targets(calibration_path: Path, targets: Path | Any, tool: str | 
     if not isinstance(tool, Tool):
         arm = calibration.layout.robot
         tool = parse_tool(tool, calibration.values[HOOK], arm.tool0_rz_rad, arm.reach_mm)
-    result = compensate(calibration, targets, tool)
+    result = compensate(calibration, targets, tool, force=force, calibration_refusal=refusal)
     outcome = CompensationOutcome(_per_target(result), result, identity, robot_check, tool,
                                   None, calibration.digest_warning)
     if out_dir is None:
@@ -176,7 +191,7 @@ def _per_target(result: Any) -> tuple[TargetResult, ...]:
                      float(np.max(correction[row])) if np.all(np.isfinite(correction[row]))
                      else float("nan"),
                      None if envelope is None else bool(envelope[row]),
-                     worst.get(row, ""))
+                     worst.get(row, ""), result.force)
         for row, name in enumerate(result.targets.names))
 
 

@@ -8,7 +8,11 @@ is the flange (tool0), the calibration's hook, or a tool frame typed as RAPID to
 (X,Y,Z[,QW,QX,QY,QZ] in tool0). The preview (`station.run.compensate.compensate_targets`
 without an output folder: the step `station compensate` runs) lists per target the
 correction at the flange, the largest joint correction, whether it is inside the
-calibration's envelope and, for a target that is not compensated, why. `w` writes that
+calibration's envelope and, for a target that is not compensated, why. A calibration
+that fails the certificate's parameters rule is refused (the status says which parameters
+and what to do) and a target whose correction is beyond the robot file's
+[plausible_correction] is "implausible", not written: the screen has no override (only
+`station compensate --force` has). `w` writes that
 preview (`write_compensation`: compensated.csv, Compensated.mod and compensation.json)
 into `<session>.compensation/` (never over an earlier one) and shows where; `l` loads the
 module onto the controller through RWS, only in manual mode and after a yes.
@@ -67,9 +71,13 @@ def preview_rows(rows: list[Any]) -> list[tuple[str, ...]]:
 def counts_line(rows: list[Any]) -> str:
     done = sum(r.compensated for r in rows)
     outside = sum(r.in_envelope is False for r in rows)
+    implausible = sum(r.status == "implausible" for r in rows)
     text = f"{len(rows)} targets: {done} compensated"
     if done < len(rows):
         text += f", {len(rows) - done} not (the highlighted row says why)"
+    if implausible:
+        text += (f"; {implausible} implausible (a correction no robot of its kind needs: "
+                 "the calibration is wrong), not written")
     if outside:
         text += f"; {outside} outside the envelope (compensated, not measured there)"
     return text

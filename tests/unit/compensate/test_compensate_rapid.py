@@ -66,7 +66,10 @@ def _pose_targets(tmp_path: Path, tool: Tool) -> Path:
     return path
 
 
-def _module_and_csv(tmp_path: Path, text: str | None = None, tool: Tool | None = None):
+def _module_and_csv(tmp_path: Path, text: str | None = None, tool: Tool | None = None,
+                    force: bool = True):
+    """The module and CSV of the truth (seed 2) for `text` (None: pose targets); `force`
+    writes the implausible targets too (p30's wrist needs 1.6 deg), with their comment."""
     path = tmp_path / "targets.csv"
     if text is not None:
         path.write_text(text, encoding="utf-8")
@@ -74,7 +77,7 @@ def _module_and_csv(tmp_path: Path, text: str | None = None, tool: Tool | None =
     tool = tool or parse_tool("hook", calibration.values[27:30], ROBOT.tool0_rz_rad)
     if text is None:
         path = _pose_targets(tmp_path, tool)
-    result = compensate(calibration, read_targets(path), tool)
+    result = compensate(calibration, read_targets(path), tool, force=force)
     module = module_text(
         result, calibration_digest="0" * 64, robot_serial="virtual-0", robot_model=ROBOT.model,
         calibration_name="cal.json", written_at=WRITTEN_AT,
@@ -114,7 +117,8 @@ def test_every_declaration_parses_back_to_compensated_csv(tmp_path, layout):
     text = JOINT_TARGETS if layout == "joints" else None
     result, module, rows = _module_and_csv(tmp_path, text)
     joints, robtargets = _parse(module)
-    compensated = [row for row in rows if row["status"] in ("ok", "near_singularity")]
+    compensated = [row for row in rows
+                   if row["status"] in ("ok", "near_singularity", "implausible")]
     assert [r["name"] for r in compensated] == list(joints) == list(robtargets)
     skipped = [row["name"] for row in rows if row not in compensated]
     for name in skipped:
