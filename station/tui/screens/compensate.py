@@ -226,6 +226,7 @@ class CompensationScreen(StepScreen):
 
     @work(thread=True, exclusive=True, group="compensate", exit_on_error=False)
     def make_preview(self, source: str, path: Path | None, tool: str | None) -> None:
+        from station.compensate.plausibility import ImplausibleCalibration
         from station.run.compensate import (
             compensate_targets,
             validation_targets,
@@ -241,10 +242,18 @@ class CompensationScreen(StepScreen):
             preview = compensate_targets(
                 state.calibration_path, path, tool,
                 robot_serial=state.config.identity.robot_serial or None)
+        except ImplausibleCalibration as exc:
+            app.call_from_thread(self._refused, str(exc))
+            return
         except (StationError, Exception) as exc:
             app.call_from_thread(self._failed, str(exc))
             return
         app.call_from_thread(self._previewed, preview)
+
+    def _refused(self, message: str) -> None:
+        """The calibration fails the parameters rule: nothing to preview or write."""
+        self._failed(message)
+        self.next_step("recalibrate (r: Identify); this calibration is not applied here")
 
     def _failed(self, message: str) -> None:
         self.busy = False
