@@ -6,6 +6,8 @@
   calibrated_ik.py    damped Newton on the calibrated model, from the nominal solution
   targets.py          TARGETS.csv (joint targets or TCP poses with confdata)
   apply.py            the compensation of each target, with its flags and problems
+  plausibility.py     no correction a real robot could not need: the calibration's
+                      parameters rule and each target's [plausible_correction]
   rapid.py            Compensated.mod (CONST jointtarget / robtarget per target)
   output.py           compensated.csv, Compensated.mod, compensation.json: all or none
   calibration_file.py the calibration with its digest and robot identity

@@ -94,6 +94,7 @@ def test_truth_errors_remove_only_the_axis1_gauge():
     assert doc["compensated"]["max_mm"] < 1e-5
     assert doc["uncompensated"]["rmse_mm"] > 0.3
     removed = doc["removed"]
-    # compensating with the truth itself leaves nothing to remove
-    assert abs(removed["rotation_about_axis1_deg"]) < 1e-7
+    # compensating with the truth itself leaves nothing to remove (but the rounding of the
+    # plan's joints to 1e-6 deg)
+    assert abs(removed["rotation_about_axis1_deg"]) < 1e-6
     assert abs(removed["shift_along_axis1_mm"]) < 1e-6
