@@ -104,8 +104,8 @@ class CompensationOutcome:
         return str(self.compensation.targets.source)
 
     def summary_line(self, out: Path | None = None) -> str:
-        """`station compensate`'s last line (and the TUI's status): how many targets, the
-        calibration, the TCP."""
+        """`station compensate`'s last line: how many targets were compensated, how many
+        are implausible, the exit code, the calibration, the TCP."""
         where = f"{out}: " if out is not None else ""
         forced = self.compensation.force and self.n_implausible
         implausible = (f"{self.n_implausible} implausible"
@@ -142,7 +142,6 @@ def compensate_targets(calibration_path: Path, targets: Path | Any, tool: str | 
     if out_dir is not None:
         check_output_dir(out_dir, force)
     calibration, identity = load_calibration(calibration_path, robot=robot)
-    refusal = check_calibration(calibration, Path(calibration_path).name, force)
     robot_check = check_same_robot(identity["robot_serial"], robot_serial,
                                    other_robot=other_robot, target="robot")
     if isinstance(targets, str | Path):
@@ -150,6 +149,7 @@ def compensate_targets(calibration_path: Path, targets: Path | Any, tool: str | 
     if not isinstance(tool, Tool):
         arm = calibration.layout.robot
         tool = parse_tool(tool, calibration.values[HOOK], arm.tool0_rz_rad, arm.reach_mm)
+    refusal = check_calibration(calibration, Path(calibration_path).name, force)  # bad input first
     result = compensate(calibration, targets, tool, force=force, calibration_refusal=refusal)
     outcome = CompensationOutcome(_per_target(result), result, identity, robot_check, tool,
                                   None, calibration.digest_warning)
