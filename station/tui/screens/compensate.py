@@ -8,7 +8,11 @@ is the flange (tool0), the calibration's hook, or a tool frame typed as RAPID to
 (X,Y,Z[,QW,QX,QY,QZ] in tool0). The preview (`station.run.compensate.compensate_targets`
 without an output folder: the step `station compensate` runs) lists per target the
 correction at the flange, the largest joint correction, whether it is inside the
-calibration's envelope and, for a target that is not compensated, why. `w` writes that
+calibration's envelope and, for a target that is not compensated, why. A calibration
+that fails the certificate's parameters rule is refused (the status says which parameters
+and what to do) and a target whose correction is beyond the robot file's
+[plausible_correction] is "implausible", not written: the screen has no override (only
+`station compensate --force` has). `w` writes that
 preview (`write_compensation`: compensated.csv, Compensated.mod and compensation.json)
 into `<session>.compensation/` (never over an earlier one) and shows where; `l` loads the
 module onto the controller through RWS, only in manual mode and after a yes.
@@ -67,9 +71,13 @@ def preview_rows(rows: list[Any]) -> list[tuple[str, ...]]:
 def counts_line(rows: list[Any]) -> str:
     done = sum(r.compensated for r in rows)
     outside = sum(r.in_envelope is False for r in rows)
+    implausible = sum(r.status == "implausible" for r in rows)
     text = f"{len(rows)} targets: {done} compensated"
     if done < len(rows):
         text += f", {len(rows) - done} not (the highlighted row says why)"
+    if implausible:
+        text += (f"; {implausible} implausible (a correction no robot of its kind needs: "
+                 "the calibration is wrong), not written")
     if outside:
         text += f"; {outside} outside the envelope (compensated, not measured there)"
     return text
@@ -218,6 +226,7 @@ class CompensationScreen(StepScreen):
 
     @work(thread=True, exclusive=True, group="compensate", exit_on_error=False)
     def make_preview(self, source: str, path: Path | None, tool: str | None) -> None:
+        from station.compensate.plausibility import ImplausibleCalibration
         from station.run.compensate import (
             compensate_targets,
             validation_targets,
@@ -233,10 +242,18 @@ class CompensationScreen(StepScreen):
             preview = compensate_targets(
                 state.calibration_path, path, tool,
                 robot_serial=state.config.identity.robot_serial or None)
+        except ImplausibleCalibration as exc:
+            app.call_from_thread(self._refused, str(exc))
+            return
         except (StationError, Exception) as exc:
             app.call_from_thread(self._failed, str(exc))
             return
         app.call_from_thread(self._previewed, preview)
+
+    def _refused(self, message: str) -> None:
+        """The calibration fails the parameters rule: nothing to preview or write."""
+        self._failed(message)
+        self.next_step("recalibrate (r: Identify); this calibration is not applied here")
 
     def _failed(self, message: str) -> None:
         self.busy = False
