@@ -59,9 +59,10 @@ test-latest: $(UV) system-deps
 	  rm -rf $(LATEST_VENV); exit $$status
 
 # Debian tools the system tests use: pdftotext (certificate), tmux (TUI at fixed sizes), socat,
-# and the PostgreSQL server (registry tests start a throw-away cluster with its initdb).
+# mbpoll and curl (tests/system/conformance: third-party Modbus and HTTP clients), and the
+# PostgreSQL server (registry tests start a throw-away cluster with its initdb).
 system-deps:
-	@missing=""; for t in pdftotext:poppler-utils tmux:tmux socat:socat; do \
+	@missing=""; for t in pdftotext:poppler-utils tmux:tmux socat:socat mbpoll:mbpoll curl:curl; do \
 	  command -v $${t%%:*} >/dev/null 2>&1 || missing="$$missing $${t##*:}"; done; \
 	command -v initdb >/dev/null 2>&1 || ls /usr/lib/postgresql/*/bin/initdb >/dev/null 2>&1 \
 	  || missing="$$missing postgresql"; \
