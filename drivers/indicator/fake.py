@@ -325,6 +325,12 @@ class FakeIndicator:
                          registers: list[int], set_values: list[int] | list[bool] | None
                          ) -> ExcCodes | None:
             if set_values is not None:
+                # Only the zero command's register takes a write: the measured value and the
+                # decimal point are read-only. Modbus Application Protocol V1.1b3, 6.6 (FC06)
+                # and 6.12 (FC16): a register address the device does not accept is
+                # exception 02, ILLEGAL DATA ADDRESS (section 7), and nothing is written.
+                if not m.writable(address, count):
+                    return ExcCodes.ILLEGAL_ADDRESS
                 if (m.zero_register is not None and address <= m.zero_register < address + count
                         and set_values[m.zero_register - address] == m.zero_value):
                     try:

@@ -221,6 +221,12 @@ class RegisterMap:
                 doc[section] = body
         return doc
 
+    def writable(self, address: int, count: int = 1) -> bool:
+        """Whether a write of `count` registers from `address` touches only writable
+        registers: the zero command's register is the map's one writable register (the
+        value and the decimal point are the indicator's read-only measurements)."""
+        return self.zero_register is not None and count == 1 and address == self.zero_register
+
     # -- encoding -------------------------------------------------------------------------
 
     @property
