@@ -1,110 +1,122 @@
 """The fake controller's program side: its file system and the modules of its task.
 
-A client uploads a file (`PUT /fileservice/$HOME/NAME.mod`) and loads it as a module
-into a task (RWS 1.0: `POST /rw/rapid/tasks/T_ROB1?action=loadmod` under edit mastership;
-RWS 2.0: `POST /rw/rapid/tasks/T_ROB1/loadmod?mastership=implicit`), with the form fields
-`modulepath` and `replace`; `GET` of the task's modules lists them. Like a controller,
-the fake refuses (`ProgramRefused`) to load while RAPID runs, a file it does not have,
-and a file that does not declare a `MODULE`. Tests read what arrived with `files` and
-`modules`.
+Files (RWS 1.0 manual 3HAC050973, "File service"): `PUT /fileservice/{path}` writes a
+file (201 when new, 200 when replaced), `GET` reads it (its bytes, whatever the query),
+`GET` of a directory lists it (`fs-dir` and `fs-file` states, each titled by its name),
+`DELETE` removes a file (204); `$HOME` and `$TEMP` always exist, and a directory exists
+while it holds a file. Modules: a client loads a file into a task (RWS 1.0
+`POST /rw/rapid/tasks/T_ROB1?action=loadmod` under explicit edit mastership; RWS 2.0
+`POST /rw/rapid/tasks/T_ROB1/loadmod?mastership=implicit`) with the form fields
+`modulepath` and `replace`. Like a controller, the fake refuses to load while RAPID runs,
+a file it does not have, and a file that declares no `MODULE`. Tests read what arrived
+with `files` and `modules()`.
 """
 
 from __future__ import annotations
 
 import re
-from typing import Any
+import threading
+import time
+
+from drivers.abb.rws.fake_wire import (
+    CODE_BAD_VALUE,
+    CODE_BUSY,
+    CODE_NOT_FOUND,
+    HttpError,
+    Resources,
+    state,
+)
 
 MODULE_LINE = re.compile(r"^\s*MODULE\s+([A-Za-z][A-Za-z0-9_]*)", re.MULTILINE)
-
-
-class ProgramRefused(Exception):
-    """A program request the controller refuses: HTTP status, message and the kind of
-    refusal ("busy", "not_found", "bad_value", "no_mastership"; the fake's return code)."""
-
-    def __init__(self, status: int, message: str, kind: str) -> None:
-        super().__init__(message)
-        self.status, self.message, self.kind = status, message, kind
+ROOTS = ("$HOME", "$TEMP")
 
 
 class ProgramStore:
-    """Mixed into `FakeController`: `route_program` answers the program requests (None
-    for any other request). Uses the controller's lock, RAPID state and mastership."""
+    """Files on the controller and the modules loaded in each task."""
 
-    def init_program(self, task: str, module: str) -> None:
+    def __init__(self, lock: threading.RLock, task: str, module: str) -> None:
+        self._lock = lock
         self.files: dict[str, bytes] = {}
+        self._mtimes: dict[str, float] = {}
         self.task_modules: dict[str, list[str]] = {task: [module]}
 
+    # --- files -------------------------------------------------------------------------
+    def put(self, path: str, data: bytes) -> int:
+        """Write a file; 201 (created) or 200 (replaced)."""
+        path = _clean(path)
+        if not path or self.is_dir(path):
+            raise HttpError(400, f"{path or '/'} is a directory, not a file", CODE_BAD_VALUE)
+        with self._lock:
+            created = path not in self.files
+            self.files[path] = bytes(data)
+            self._mtimes[path] = time.time()
+        return 201 if created else 200
+
+    def get(self, path: str) -> bytes:
+        with self._lock:
+            data = self.files.get(_clean(path))
+        if data is None:
+            raise HttpError(404, f"no file {_clean(path)}", CODE_NOT_FOUND)
+        return data
+
+    def delete(self, path: str) -> None:
+        with self._lock:
+            if self.files.pop(_clean(path), None) is None:
+                raise HttpError(404, f"no file {_clean(path)}", CODE_NOT_FOUND)
+
+    def is_dir(self, path: str) -> bool:
+        path = _clean(path)
+        with self._lock:
+            return path in ROOTS or any(name.startswith(path + "/") for name in self.files)
+
+    def listing(self, path: str) -> Resources:
+        """The directory's entries: `fs-dir` for a subdirectory, `fs-file` for a file."""
+        path = _clean(path)
+        entries: dict[str, dict[str, str]] = {}
+        with self._lock:
+            for name, data in sorted(self.files.items()):
+                if not name.startswith(path + "/"):
+                    continue
+                first, _, rest = name[len(path) + 1:].partition("/")
+                if rest:
+                    entries.setdefault(first, state("fs-dir", first))
+                else:
+                    stamp = time.strftime("%Y-%m-%d T %H:%M:%S",
+                                          time.gmtime(self._mtimes.get(name, 0)))
+                    entries[first] = state("fs-file", first, **{
+                        "fs-cdate": stamp, "fs-mdate": stamp, "fs-size": str(len(data)),
+                        "fs-readonly": "false"})
+        return Resources(f"/fileservice/{path}/", "fs", list(entries.values()))
+
+    # --- modules -----------------------------------------------------------------------
     def modules(self, task: str) -> list[str]:
         with self._lock:
             return list(self.task_modules.get(task, []))
 
-    def route_program(self, method: str, path: str, params: dict[str, str],
-                      form: dict[str, str], body: bytes, session: str) -> tuple[int, Any] | None:
-        rw6 = self.dialect == "rw6"
-        if path.startswith("/fileservice/"):
-            if method != "PUT":
-                return None
-            name = path[len("/fileservice/"):]
-            with self._lock:
-                created = name not in self.files
-                self.files[name] = body
-            return (201 if created else 200), None
-        task = self._loadmod_task(method, path, params)
-        if task is not None:
-            self._need_program_mastership(params, session)
-            modulepath = form.get("modulepath", "")
-            with self._lock:
-                if self._running:
-                    raise ProgramRefused(400, "the task is executing: stop RAPID to load a "
-                                         "module", "busy")
-                data = self.files.get(modulepath)
-                if data is None:
-                    raise ProgramRefused(400, f"no file {modulepath}", "not_found")
-                found = MODULE_LINE.search(data.decode("utf-8", "replace"))
-                if found is None:
-                    raise ProgramRefused(400, f"{modulepath} declares no MODULE", "bad_value")
-                loaded = self.task_modules.setdefault(task, [])
-                if found.group(1) in loaded and form.get("replace") != "true":
-                    raise ProgramRefused(400, f"module {found.group(1)} is already loaded",
-                                         "bad_value")
-                if found.group(1) not in loaded:
-                    loaded.append(found.group(1))
-            return 204, None
-        listed = self._modules_task(method, path, params, rw6)
-        if listed is not None:
-            rows = [{"_type": "rap-module-info-li", "_title": name, "name": name,
-                     "type": "ProgMod"} for name in self.modules(listed)]
-            links = {"base": {"href": f"{self.url}/rw/rapid/"}}
-            if rw6:
-                return 200, {"_links": links, "_embedded": {"_type": "rap", "_state": rows}}
-            return 200, {"_links": links, "state": rows}
-        return None
-
-    def _loadmod_task(self, method: str, path: str, params: dict[str, str]) -> str | None:
-        if method != "POST" or not path.startswith("/rw/rapid/tasks/"):
-            return None
-        rest = path[len("/rw/rapid/tasks/"):].split("/")
-        if self.dialect == "rw6":
-            return rest[0] if len(rest) == 1 and params.get("action") == "loadmod" else None
-        return rest[0] if len(rest) == 2 and rest[1] == "loadmod" else None
-
-    def _modules_task(self, method: str, path: str, params: dict[str, str],
-                      rw6: bool) -> str | None:
-        if method != "GET":
-            return None
-        if rw6:
-            return params.get("task") if path == "/rw/rapid/modules" else None
-        rest = path[len("/rw/rapid/tasks/"):].split("/") if path.startswith(
-            "/rw/rapid/tasks/") else []
-        return rest[0] if len(rest) == 2 and rest[1] == "modules" else None
-
-    def _need_program_mastership(self, params: dict[str, str], session: str) -> None:
+    def load(self, task: str, modulepath: str, replace: bool, running: bool) -> None:
+        """Load the module file `modulepath` into `task` (the caller checked access)."""
         with self._lock:
-            if self.dialect == "rw6":  # RWS 1.0: explicit edit mastership
-                ok = self._master == session
-            else:
-                ok = (params.get("mastership") == "implicit" and self._master in (None, session)
-                      ) or self._master == session
-        if not ok:
-            raise ProgramRefused(403, "loading a module needs edit mastership",
-                                 "no_mastership")
+            if running:
+                raise HttpError(400, "the task is executing: stop RAPID to load a module",
+                                CODE_BUSY)
+            data = self.files.get(_clean(modulepath))
+            if data is None:
+                raise HttpError(400, f"no file {modulepath}", CODE_NOT_FOUND)
+            found = MODULE_LINE.search(data.decode("utf-8", "replace"))
+            if found is None:
+                raise HttpError(400, f"{modulepath} declares no MODULE", CODE_BAD_VALUE)
+            loaded = self.task_modules.setdefault(task, [])
+            if found.group(1) in loaded and not replace:
+                raise HttpError(400, f"module {found.group(1)} is already loaded",
+                                CODE_BAD_VALUE)
+            if found.group(1) not in loaded:
+                loaded.append(found.group(1))
+
+    def module_states(self, task: str) -> Resources:
+        rows = [state("rap-module-info-li", name, name=name, type="ProgMod")
+                for name in self.modules(task)]
+        return Resources("/rw/rapid/", "rap", rows)
+
+
+def _clean(path: str) -> str:
+    return path.strip("/")
