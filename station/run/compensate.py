@@ -27,6 +27,7 @@ from __future__ import annotations
 import csv
 import io
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -252,9 +253,13 @@ def program_load_refusal(rws: Any) -> str:
     return ""
 
 
-def load_program_module(rws: Any, module: Path, task: str = "T_ROB1") -> str:
+def load_program_module(rws: Any, module: Path, task: str = "T_ROB1",
+                        notify: Callable[[str], None] | None = None) -> str:
     """Upload `module` to the controller's $HOME and load it into `task` (replacing a
-    module of the same name); where it went. StationError when the controller refuses."""
+    module of the same name); where it went. In manual mode the controller gives a remote
+    client write access only once the FlexPendant grants RMMP: `notify` tells the operator
+    to accept it there while the request is polled. StationError when the controller
+    refuses, in one line naming what it wants."""
     from drivers.errors import DeviceError
 
     refusal = program_load_refusal(rws)
@@ -262,10 +267,22 @@ def load_program_module(rws: Any, module: Path, task: str = "T_ROB1") -> str:
         raise StationError(refusal)
     remote = f"{CONTROLLER_DIR}/{module.name}"
     try:
-        rws.upload_file(remote, Path(module).read_bytes())
-        rws.load_module(remote, task, replace=True)
+        data = Path(module).read_bytes()
     except OSError as exc:
         raise StationError(f"{module}: cannot read ({exc.strerror or exc})") from None
+    if notify is not None:
+        notify(f"accept the request for write access (RMMP) on the FlexPendant to load "
+               f"{module.name}")
+    try:
+        rws.request_rmmp()
+    except DeviceError as exc:
+        raise StationError(f"{module.name} not loaded: {exc}; accept the request on the "
+                           f"FlexPendant when it asks") from None
+    try:
+        rws.upload_file(remote, data)
+        rws.load_module(remote, task, replace=True)
     except DeviceError as exc:
         raise StationError(f"the controller refused {module.name}: {exc}") from None
+    finally:
+        rws.cancel_rmmp()
     return f"{task} ({remote})"

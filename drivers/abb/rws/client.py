@@ -10,18 +10,21 @@ sessions, retries and errors. `connect()` opens a session and checks it with one
 from __future__ import annotations
 
 import logging
+import time
 from typing import Any
 
 import httpx
 
 from drivers.abb.rws.dialect import Dialect, Request, dialect_for
-from drivers.abb.rws.errors import RwsUsageError
+from drivers.abb.rws.errors import RwsAccessRefused, RwsUsageError
 from drivers.abb.rws.transport import Transport, VerifyTls
 from drivers.errors import ProtocolError
 
 log = logging.getLogger("drivers.abb.rws")
 
 DEFAULT_TIMEOUT_S = 5.0
+RMMP_WAIT_S = 60.0  # how long the operator has to accept RMMP on the FlexPendant
+RMMP_POLL_S = 0.25  # polls keep the request alive (the controller drops it after 10 s)
 
 
 def default_credentials(rw: int) -> tuple[str, str]:
@@ -124,7 +127,8 @@ class RwsClient:
     def load_module(self, remote_path: str, task: str = "T_ROB1", *, replace: bool = True
                     ) -> None:
         """Load the RAPID module file `remote_path` into `task` (replacing a module of the
-        same name). RW6 takes edit mastership for it, RW7 implicitly."""
+        same name). RW6 takes edit mastership for it, RW7 implicitly; in manual mode the
+        controller wants RMMP first (`request_rmmp`)."""
         if self._dialect.rw == 6:
             self._transport.call(self._dialect.mastership("request"))
             try:
@@ -134,6 +138,42 @@ class RwsClient:
         else:
             self._transport.call(self._dialect.load_module(task, remote_path, replace))
         log.info("RWS loaded %s into %s", remote_path, task)
+
+    # --- manual mode ------------------------------------------------------------------
+    def request_rmmp(self, timeout_s: float = RMMP_WAIT_S, poll_s: float = RMMP_POLL_S,
+                     privilege: str = "modify") -> None:
+        """Ask for write access in manual mode (RMMP) and wait, polling, until the
+        FlexPendant's operator grants it. RwsAccessRefused when the operator denies it,
+        the request lapses, or nobody answers within `timeout_s` (then it is cancelled).
+
+        RWS 1.0 manual 3HAC050973, "Operations on RMMP": the request is answered 202, the
+        pendant must accept it, and "Poll for RMMP grant status" keeps it alive."""
+        self._transport.call(self._dialect.rmmp_request(privilege))
+        deadline = time.monotonic() + timeout_s
+        log.info("RWS %s: RMMP requested; waiting for the FlexPendant", self.url)
+        while True:
+            status = _text(self._state(self._dialect.rmmp_poll(), "user-rmmp-poll"), "status")
+            if status == "GRANTED":
+                log.info("RWS %s: RMMP granted", self.url)
+                return
+            if status != "PENDING":
+                why = ("the FlexPendant operator denied it" if status == "DENIED" else
+                       f"the controller dropped the request ({status})")
+                raise RwsAccessRefused(f"RWS at {self.url}: no write access in manual mode "
+                                       f"(RMMP): {why}")
+            if time.monotonic() >= deadline:
+                self.cancel_rmmp()
+                raise RwsAccessRefused(
+                    f"RWS at {self.url}: no write access in manual mode (RMMP): nobody "
+                    f"accepted the request on the FlexPendant within {timeout_s:g} s")
+            time.sleep(poll_s)
+
+    def cancel_rmmp(self) -> None:
+        """Give back RMMP (held or requested); best effort, never raises."""
+        try:
+            self._transport.call(self._dialect.rmmp_cancel())
+        except Exception as exc:  # the privilege ends with the session or mode anyway
+            log.debug("RWS RMMP cancel failed: %s", exc)
 
     def modules(self, task: str = "T_ROB1") -> list[str]:
         """The names of the modules loaded in `task`."""

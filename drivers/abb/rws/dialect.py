@@ -130,6 +130,19 @@ class Dialect:
         """Request or release edit mastership (RWS 1.0 needs it to load a module)."""
         raise NotImplementedError
 
+    # --- manual mode: RMMP (RWS 1.0 manual 3HAC050973, "Operations on RMMP") ------------
+    def rmmp_request(self, privilege: str = "modify") -> Request:
+        """Ask the FlexPendant for manual-mode privileges (202 Accepted; then poll)."""
+        return Request("POST", "/users/rmmp", {}, {"privilege": privilege})
+
+    def rmmp_poll(self) -> Request:
+        """The request's state (user-rmmp-poll: PENDING, GRANTED, ...); keeps it alive."""
+        return Request("GET", "/users/rmmp/poll", {})
+
+    def rmmp_cancel(self) -> Request:
+        """Give back held or requested RMMP."""
+        return Request("POST", "/users/rmmp", {"action": "cancel"}, {})
+
 
 class Rws1(Dialect):
     """RWS 1.0, RobotWare 6."""

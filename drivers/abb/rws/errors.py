@@ -43,6 +43,11 @@ class RwsHttpError(ProtocolError):
         self.detail = detail
 
 
+class RwsAccessRefused(DeviceError):
+    """The controller gives no write access: in manual mode the FlexPendant did not grant
+    RMMP (denied, not answered in time, or the request lapsed)."""
+
+
 class RwsUnavailable(RwsHttpError):
     """HTTP 503 after all retries: the controller is busy or out of sessions."""
 

@@ -349,7 +349,8 @@ class CompensationScreen(StepScreen):
         from station.run.compensate import load_program_module
 
         try:
-            where = load_program_module(self.app.bench.rws, module)
+            where = load_program_module(self.app.bench.rws, module, notify=lambda text: (
+                self.app.call_from_thread(self.notify, text, title="Controller", timeout=10)))
         except (StationError, Exception) as exc:
             self.app.call_from_thread(self.notify, f"not loaded: {exc}", severity="error",
                                       timeout=10)
