@@ -276,8 +276,8 @@ def load_program_module(rws: Any, module: Path, task: str = "T_ROB1",
     try:
         rws.request_rmmp()
     except DeviceError as exc:
-        raise StationError(f"{module.name} not loaded: {exc}; accept the request on the "
-                           f"FlexPendant when it asks") from None
+        raise StationError(f"{exc}; accept the request on the FlexPendant when it asks"
+                           ) from None
     try:
         rws.upload_file(remote, data)
         rws.load_module(remote, task, replace=True)

@@ -109,4 +109,5 @@ def test_an_idle_session_expires_and_the_client_logs_in_again() -> None:
             rws.connect(fake.url) as robot:
         time.sleep(0.3)
         assert robot.operation_mode() == "AUTO"
-        assert fake.stats.sessions_expired == 1 and fake.stats.sessions_created == 2
+        assert fake.stats.sessions_created == 2  # the idle session was forgotten: 401
+        assert fake.stats.sessions_expired == 1
