@@ -10,8 +10,9 @@ It speaks the real wire and refuses what a controller refuses. Its jobs, one mod
 - `fake_faults`: injected HTTP statuses and move failures;
 - `fake_rapid`: RAPID data, execution, the task, and StationMove's main loop;
 - `fake_program`: the file service and the task's modules;
-- `fake_routes`: the two dialects' paths, media types (RW6 XHTML by default, JSON with
-  `json=1`; RW7 hal+json) and actions;
+- `fake_routes`: what each resource answers;
+- `fake_dialects`: the two dialects' paths, media types (RW6 XHTML by default, JSON
+  with `json=1`; RW7 hal+json) and actions;
 - `fake_wire`: the request, refusal and reply types and their rendering.
 
 The virtual cell owns the robot: `state_fn()` returns its state at the moment of each
@@ -35,10 +36,10 @@ from urllib.parse import parse_qs, unquote, urlsplit
 from drivers.abb import rapid
 from drivers.abb.rws.dialect import dialect_for
 from drivers.abb.rws.fake_access import MANUAL_MODES, Access
+from drivers.abb.rws.fake_dialects import routes_for
 from drivers.abb.rws.fake_faults import Faults, Pendant
 from drivers.abb.rws.fake_program import ProgramStore
 from drivers.abb.rws.fake_rapid import MoveFn, Rapid, StateFn
-from drivers.abb.rws.fake_routes import routes_for
 from drivers.abb.rws.fake_server import Handler, HttpFront
 from drivers.abb.rws.fake_sessions import DEFAULT_IDLE_TIMEOUT_S, Challenge, Sessions
 from drivers.abb.rws.fake_wire import (
