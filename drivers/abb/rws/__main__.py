@@ -17,7 +17,8 @@ import threading
 import time
 from collections.abc import Sequence
 
-from drivers.abb.rws.fake import FakeController
+from drivers.abb.rws.fake import FakeController, Pendant
+from drivers.abb.rws.fake_faults import PENDANT_ANSWERS
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -29,6 +30,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--user", help="default: the RobotWare default user")
     parser.add_argument("--password", help="default: robotics")
     parser.add_argument("--speed-deg-s", type=float, default=30.0, help="joint speed (30)")
+    parser.add_argument("--mode", choices=["AUTO", "MANR", "MANF"], default="AUTO",
+                        help="operating mode (manual modes want RMMP for writes)")
+    parser.add_argument("--pendant", choices=PENDANT_ANSWERS, default="grant",
+                        help="what the FlexPendant's operator does with an RMMP request")
+    parser.add_argument("--pendant-after-s", type=float, default=2.0,
+                        help="how long the operator takes to answer (2 s)")
     parser.add_argument("--verbose", "-v", action="store_true", help="log every request")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
@@ -48,7 +55,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             joints[:] = [float(v) for v in target]
 
     fake = FakeController(args.dialect, state, move, user=args.user, password=args.password,
-                          host=args.host, port=args.port)
+                          host=args.host, port=args.port,
+                          pendant=Pendant(args.pendant, args.pendant_after_s))
+    fake.set_operation_mode(args.mode)
     with fake:
         print(f"fake {args.dialect} controller at {fake.url} (user {fake.user!r})", flush=True)
         if fake.ca_file:
