@@ -150,3 +150,13 @@ def test_toml_errors_are_one_line_with_the_path(tmp_path: Path) -> None:
 def test_map_is_frozen() -> None:
     with pytest.raises(AttributeError):
         GENERIC_FLOAT32.register = 5  # type: ignore[misc]
+
+
+def test_only_the_zero_register_is_writable() -> None:
+    """The value and the decimal point are measurements: a write to them is refused
+    (the fake answers exception 02, Modbus Application Protocol V1.1b3, 6.6)."""
+    m = GENERIC_FLOAT32.replace(decimal_register=20)
+    assert m.writable(16)
+    assert not m.writable(0) and not m.writable(1) and not m.writable(20)
+    assert not m.writable(15, 2) and not m.writable(16, 2)
+    assert not GENERIC_FLOAT32.replace(zero_register=None).writable(16)
