@@ -39,7 +39,7 @@ def _module(result) -> str:
 
 def test_the_robot_file_states_the_plausible_correction():
     limit = ROBOT.plausible_correction
-    assert limit is not None and (limit.flange_mm, limit.joint_deg) == (5.0, 1.0)
+    assert limit is not None and (limit.flange_mm, limit.joint_deg) == (5.0, 3.0)
 
 
 def test_a_flange_correction_beyond_the_limit_is_implausible_and_not_written():
