@@ -67,7 +67,7 @@ def test_a_joint_correction_beyond_the_limit_is_implausible_and_forced_with_a_co
     assert abs(result.correction_deg[1, axis]) > 1.0 and axis in (3, 5)
     said = {(r, s): t for r, s, t in result.problems}
     assert f"joint {axis + 1} correction {result.correction_deg[1, axis]:+.3f} deg " \
-           "(limit 1 deg)" in said[(1, "implausible")]
+           "(limit 3 deg)" in said[(1, "implausible")]
     assert "jt_wrist" not in _module(result)
     forced = compensate(truth_calibration(0), targets, Tool.flange(), force=True)
     assert forced.status == ["ok", "implausible"] and forced.compensated.all()

@@ -6,7 +6,6 @@ MODULE Compensated
     ! jt_<name>: corrected joints for MoveAbsJ; <name>: their nominal pose for MoveJ/MoveL
     ! Positions are compensated within the calibration's envelope; orientation comes from the
     ! kinematic model (a single cable does not measure it); payload deflection and temperature are not compensated.
-    ! 1 implausible target(s) written with --force: a correction beyond the robot file's [plausible_correction] (see each target)
     ! 4 of 5 targets compensated
     ! not compensated: far (outside_limits)
     CONST jointtarget jt_home := [[-0.010172,-0.088324,0.175591,0.192622,29.875183,-0.195747],[9E9,9E9,9E9,9E9,9E9,9E9]];
@@ -15,7 +14,6 @@ MODULE Compensated
     CONST robtarget p10 := [[439.7862,-2.1300,735.4818],[0.66028822,0.38388395,0.08884573,0.63934265],[0,0,0,1],[9E9,9E9,9E9,9E9,9E9,9E9]];
     CONST jointtarget jt_p20 := [[-120.396004,34.890221,20.034223,-149.927320,79.857959,-300.107042],[9E9,9E9,9E9,9E9,9E9,9E9]];
     CONST robtarget p20 := [[-281.7543,-406.0357,340.3097],[0.49556552,-0.24118059,-0.51876922,0.65354819],[-2,-2,-4,0],[9E9,9E9,9E9,9E9,9E9,9E9]];
-    ! p30 implausible (written with --force): joint 6 correction +1.553 deg (limit 1 deg) beyond the robot file's [plausible_correction]: more than a robot of its kind needs (the calibration is likely wrong)
     CONST jointtarget jt_p30 := [[149.889104,-40.431861,-99.070013,98.656797,-20.119837,391.553198],[9E9,9E9,9E9,9E9,9E9,9E9]];
     CONST robtarget p30 := [[472.9441,-208.1292,721.8816],[0.74033821,-0.22088432,0.35584886,-0.52581464],[1,1,4,7],[9E9,9E9,9E9,9E9,9E9,9E9]];
 ENDMODULE
