@@ -3,7 +3,7 @@ edges against the layering and cycles, at module and at package level.
 
     python tools/import_graph.py [--packages] [--edges]
 
-A node is a module (station.identify.lm) or, with --packages, a package directly under
+A node is a module (station.identify.slm) or, with --packages, a package directly under
 station/ (station.identify; a top-level module counts as its own package). An import of
 a package counts as an edge to its __init__. Layers: a node's layer is one more than the
 highest layer it imports (the lowest layer imports nothing of the station); nodes of a

@@ -30,11 +30,11 @@ MODELS = ("joints", "cartesian")
 
 
 def _figures(cal: Any, truth: dict[str, Any]) -> dict[str, Any]:
-    adequacy = cal.extra.get("adequacy") or {}
+    adequacy = cal.report.adequacy or {}
     cv = cal.metrics.get("cv") or {}
     return {
-        "terms": list((cal.extra.get("terms") or {}).get("families") or []),
-        "prior_scale": dict(((cal.extra.get("prior") or {}).get("scale") or {}).get("factors")
+        "terms": list((cal.report.terms or {}).get("families") or []),
+        "prior_scale": dict(((cal.report.prior or {}).get("scale") or {}).get("factors")
                             or {}),
         "adequate": adequacy.get("adequate"),
         "chi2_per_dof": adequacy.get("chi2_per_dof"),
@@ -82,7 +82,7 @@ def run_one(config: CellConfig, seed: int, out: Path, *, time_scale: float, vali
         acceptance = json.loads(certificate.read_text(encoding="utf-8"))["acceptance"]
         row["certificate"] = {"verdict": acceptance["verdict"], "failed": acceptance["failed"]}
     cartesian = result.calibrations["cartesian"]
-    row["outlier_blocks"] = cartesian.extra.get("outlier_blocks") or []
+    row["outlier_blocks"] = cartesian.report.outlier_blocks or []
     row["validation"] = {"compensated_mm": validation.get("compensated"),
                          "uncompensated_mm": validation.get("uncompensated"),
                          "true_3d_compensated_mm": truth_3d.get("compensated"),

@@ -109,7 +109,7 @@ def detection(cal: Calibration, session: SimSession) -> dict:
     flagged = np.zeros(session.data.n_poses, bool)
     flagged[cal.outliers] = True
     bad = session.gross_rows
-    found = [tuple(b) for b in cal.extra.get("outlier_blocks", [])]
+    found = [tuple(b) for b in cal.report.outlier_blocks or []]
     return {
         "corrupted": int(bad.sum()),
         "corrupted_flagged_share": float(flagged[bad].mean()) if bad.any() else None,
@@ -152,9 +152,9 @@ def run_sim(seed: int = 0, log: Callable[[str], None] = print) -> dict[str, Any]
                 figures = truth_figures(cal, session.cell, *fresh)
                 figures.update({
                     "outliers": len(cal.outliers),
-                    "outlier_blocks": cal.extra.get("outlier_blocks"),
-                    "drift": (cal.extra.get("drift") or {}).get("status"),
-                    "drift_range_mm": (cal.extra.get("drift") or {}).get("range_mm"),
+                    "outlier_blocks": cal.report.outlier_blocks,
+                    "drift": (cal.report.drift or {}).get("status"),
+                    "drift_range_mm": (cal.report.drift or {}).get("range_mm"),
                 })
                 if session.gross_rows.any():
                     figures["detection"] = detection(cal, session)
@@ -277,8 +277,8 @@ def paired_creep(seed: int = 0, draws: int = 12, creep_mm: float = 0.3, every: i
             b = truth_figures(cal, cell, *fresh)
             for key, values in ratios.items():
                 values.append(b[key] / a[key])
-            found += cal.extra["drift"]["status"] == "found"
-            false_alarms += drift_free.extra["drift"]["status"] == "found"
+            found += cal.report.drift["status"] == "found"
+            false_alarms += drift_free.report.drift["status"] == "found"
         out[model] = {f"{key}_ratio_mean": float(np.mean(v)) for key, v in ratios.items()}
         out[model].update({f"{key}_ratio_max": float(np.max(v)) for key, v in ratios.items()})
         out[model].update({f"{key}_ratio_sd": float(np.std(v)) for key, v in ratios.items()})

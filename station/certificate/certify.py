@@ -109,7 +109,7 @@ def settings_for(cal: Calibration, cv_folds: int, seed: int) -> Settings:
         robot=cal.robot,
         hook_mm=tuple(float(v) for v in cal.base_values[HOOK]),  # type: ignore[arg-type]
         exclude_outliers=True,  # equivalent when none were found; implied when some were
-        **prior_settings_from_json(cal.extra.get("settings") or {}),
+        **prior_settings_from_json(cal.report.settings or {}),
     )
 
 
@@ -145,7 +145,7 @@ def check_made_from(cal: Calibration, data: PoseData, where: str) -> None:
             "certify it with the session it was made from")
     if cal.model == "cartesian" and data.cartesian_mm is None:
         raise StationError(f"{where}: cartesian calibration, but the session has no x,y,z")
-    data = apply_recorded(data, cal.extra.get("drift"))  # its residuals are after the drift
+    data = apply_recorded(data, cal.report.drift)  # its residuals are after the drift
     stored = cal.residuals_after_mm
     if stored.shape != (data.n_poses,):
         raise StationError(f"{where}: the calibration has no per-pose residuals")

@@ -33,7 +33,7 @@ import hashlib
 import json
 import math
 import platform
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -46,6 +46,7 @@ from station.certificate.figures import FORMATS, UNIT_FORMAT, round_figure, roun
 from station.errors import StationError
 from station.identify import robust
 from station.identify.calibrate import Settings, prior_settings_from_json
+from station.identify.settings import settings_json as identification_settings_json
 from station.model.calibration import Calibration
 from station.model.digest import DIGEST_VERSION, sha256_file
 from station.model.parameters import ANCHOR, CABLE_ZERO, HOOK
@@ -119,11 +120,7 @@ class SessionFile:
 
 def settings_json(settings: Settings) -> dict[str, Any]:
     """The identification settings as recorded (enough to rerun `calibrate` exactly)."""
-    doc = asdict(settings)
-    for key, value in doc.items():  # tuples (hook, loads, terms) as the JSON arrays they become
-        if isinstance(value, tuple):
-            doc[key] = [float(v) if isinstance(v, int | float) else v for v in value]
-    return doc
+    return identification_settings_json(settings)
 
 
 def settings_from_json(doc: dict[str, Any]) -> Settings:
@@ -472,8 +469,8 @@ def _acceptance(
     threshold = round_figure(threshold_mm, "length_mm")
     assert value is not None and threshold is not None
     judged = verdict.judge(identity, provenance["time_span"], parameters, value, threshold,
-                           validation, cal.extra.get("adequacy"),
-                           cal.extra.get("outlier_blocks") or [])
+                           validation, cal.report.adequacy,
+                           cal.report.outlier_blocks or [])
     return {
         "quantity": "cross-validated RMSE of the cable length",
         "rule": ACCEPTANCE_RULE,

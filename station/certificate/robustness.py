@@ -31,7 +31,7 @@ def _utc(t_s: float) -> str | None:
 def _blocks(session: Session, cal: Calibration) -> list[dict[str, Any]]:
     p = session.poses
     out = []
-    for first, last in cal.extra.get("outlier_blocks", []):
+    for first, last in cal.report.outlier_blocks or []:
         residuals = np.asarray(cal.residuals_after_mm[first : last + 1], float)
         out.append({
             "first_row": int(first),
@@ -48,7 +48,7 @@ def _blocks(session: Session, cal: Calibration) -> list[dict[str, Any]]:
 
 
 def _drift(cal: Calibration) -> dict[str, Any]:
-    doc = cal.extra.get("drift") or {"status": "no_reference",
+    doc = cal.report.drift or {"status": "no_reference",
                                      "message": "not recorded by this calibration"}
     out: dict[str, Any] = {"status": str(doc["status"]), "message": str(doc["message"]),
                            "n_visits": int(doc.get("n_visits", 0))}
@@ -62,11 +62,11 @@ def _drift(cal: Calibration) -> dict[str, Any]:
 
 def section(session: Session, cal: Calibration) -> dict[str, Any]:
     """The `robustness` entry of certificate.json (module docstring)."""
-    robust = cal.extra.get("robust") or {}
+    report = cal.report
     return {
-        "loss": str(robust.get("loss", "")),
-        "outlier_share": round(float(cal.extra.get("outlier_share", 0.0)), 4),
-        "warnings": [str(w) for w in cal.extra.get("warnings", [])],
+        "loss": str((report.robust or {}).get("loss", "")),
+        "outlier_share": round(float(report.outlier_share or 0.0), 4),
+        "warnings": [w.text for w in report.warnings or []],
         "blocks": _blocks(session, cal),
         "drift": _drift(cal),
     }

@@ -101,11 +101,10 @@ def _add_term_options(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--prior-scale",
-        default="evidence",
         choices=("evidence", "fixed"),
         help="evidence (default): the prior's scale per kind (DH lengths, DH angles, each term "
         "family) chosen by the data (type-II maximum likelihood); fixed: the tolerances as "
-        "they are",
+        "they are (with --prior tolerance only)",
     )
     parser.add_argument(
         "--sensor-sigma",
@@ -138,18 +137,23 @@ def request_from_args(args: argparse.Namespace) -> Any:
                         ("--cable-zero-sigma", args.cable_zero_sigma)):
         if value is not None and not value > 0:
             raise StationError(f"{flag} must be > 0 mm, got {value:g}")
-    from station.model.terms.families import parse_terms
+    from station.identify.settings import Prior, PriorScale, Settings, TermChoice
 
-    terms = parse_terms(args.terms)
+    terms = TermChoice.parse(args.terms)
+    prior = Prior(args.prior)
+    if args.prior_scale is not None and prior is Prior.NONE:
+        raise StationError(f"--prior-scale {args.prior_scale}: the prior's scale needs a prior "
+                           f"(--prior tolerance); --prior none has none")
     if args.sensor_sigma is not None and not args.sensor_sigma > 0:
         raise StationError(f"--sensor-sigma must be > 0 mm, got {args.sensor_sigma:g}")
-    return IdentifyRequest(method=args.method, model=args.model, cv_folds=args.cv,
-                           seed=args.seed, prior=args.prior, loss=args.loss,
-                           exclude_outliers=not args.keep_outliers,
-                           length_sigma_mm=args.length_sigma, robot=args.robot, hook_mm=hook,
+    fit = Settings(method=args.method, cv_folds=args.cv, seed=args.seed, prior=prior,
+                   loss=args.loss, exclude_outliers=not args.keep_outliers,
+                   length_sigma_mm=args.length_sigma, terms=terms,
+                   prior_scale=PriorScale(args.prior_scale or PriorScale.EVIDENCE))
+    return IdentifyRequest(fit, model=args.model, robot=args.robot, hook_mm=hook,
                            anchor_sigma_mm=args.anchor_sigma, hook_sigma_mm=args.hook_sigma,
-                           cable_zero_sigma_mm=args.cable_zero_sigma, terms=terms,
-                           prior_scale=args.prior_scale, sensor_sigma_mm=args.sensor_sigma)
+                           cable_zero_sigma_mm=args.cable_zero_sigma,
+                           sensor_sigma_mm=args.sensor_sigma)
 
 
 def run(args: argparse.Namespace) -> int:

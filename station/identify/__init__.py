@@ -1,52 +1,24 @@
 """Identification: one front end (`calibrate`), one estimator per module, one Result type.
 
-Methods (the paper's Table I numbering in brackets): `ekf` [M1], `bas` [M2], `ukf` [M3],
-`pso` [M4], `rbf` [M5], `lm` [M6], `de` [M7], `slm` [M8], `ukf-slm` [M9, default].
-Every estimator module defines `estimate(problem, x0, *, seed) -> Result`.
+settings.py (the vocabulary, parsed once) -> fit.py (steps 1-3) -> choose.py (screening,
+term families, base set) -> joint_drift.py -> crossval.py -> record.py (the Calibration);
+calibrate.py is the front door, methods/ the estimators (`ekf`, `bas`, `ukf`, `pso`,
+`rbf`, `lm`, `de`, `slm`, `ukf-slm`, the default; `station.identify.methods`).
 """
 
 from __future__ import annotations
 
-import importlib
-from collections.abc import Callable
-
-from station.errors import StationError
+from station.identify.methods import Estimator, get_estimator
 from station.identify.problem import Problem
 from station.identify.result import Result
-
-METHOD_MODULES = {
-    "ekf": "station.identify.ekf",
-    "bas": "station.identify.bas",
-    "ukf": "station.identify.ukf",
-    "pso": "station.identify.pso",
-    "rbf": "station.identify.rbf",
-    "lm": "station.identify.lm",
-    "de": "station.identify.de",
-    "slm": "station.identify.slm",
-    "ukf-slm": "station.identify.ukf_slm",
-}
-METHODS = tuple(METHOD_MODULES)
-DEFAULT_METHOD = "ukf-slm"
-
-Estimator = Callable[..., Result]
+from station.identify.settings import DEFAULT_METHOD, METHODS, Method
 
 
-def get_estimator(method: str) -> Estimator:
-    """The `estimate` function of a method, or a StationError naming the known ones."""
-    if method not in METHOD_MODULES:
-        raise StationError(f"unknown method {method!r} (choose {', '.join(METHODS)})")
-    try:
-        module = importlib.import_module(METHOD_MODULES[method])
-    except ModuleNotFoundError as exc:
-        raise StationError(f"method {method!r} is not available in this build ({exc})") from None
-    return module.estimate
-
-
-def gauss_newton_stage(method: str) -> str:
+def gauss_newton_stage(method: Method | str) -> Method:
     """The Gauss-Newton-family method that refines a `method`'s answer in the robust fit's
     IRLS steps and the joint drift fit: LM for `lm`, SLM for every other method."""
-    return "lm" if method == "lm" else "slm"
+    return Method(method).gauss_newton_stage
 
 
-__all__ = ["DEFAULT_METHOD", "METHODS", "Problem", "Result", "gauss_newton_stage",
-           "get_estimator"]
+__all__ = ["DEFAULT_METHOD", "METHODS", "Estimator", "Method", "Problem", "Result",
+           "gauss_newton_stage", "get_estimator"]

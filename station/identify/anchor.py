@@ -17,8 +17,8 @@ from typing import Any
 import numpy as np
 
 from station.identify.calibrate import NUISANCE
+from station.identify.methods.slm import estimate
 from station.identify.problem import Problem
-from station.identify.slm import estimate
 from station.model.data import PoseData
 from station.model.measurement import CableModel
 from station.model.parameters import ANCHOR, CABLE_ZERO, N_PARAMETERS

@@ -34,12 +34,13 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Literal
 
 import numpy as np
 
-Loss = Literal["linear", "huber", "tukey"]
-LOSSES: tuple[str, ...] = ("linear", "huber", "tukey")
+from station.identify.settings import Loss
+from station.model.calibration_report import LARGE_OUTLIER_SHARE, CalibrationReport, Finding
+
+LOSSES: tuple[str, ...] = tuple(loss.value for loss in Loss)
 
 # 1 / Phi^-1(3/4): the MAD of normal errors times this is their sigma (scipy.stats'
 # median_abs_deviation(scale="normal"); scipy.stats is not imported for it: its import
@@ -50,7 +51,6 @@ TUKEY_C = 4.685
 REJECT_U = TUKEY_C
 SCALE_FLOOR_MM = 1e-3
 MIN_BLOCK_ROWS = 2
-LARGE_OUTLIER_SHARE = 0.10  # above this share of flagged poses the fit warns
 MAX_ITERATIONS = 30  # per phase
 WEIGHT_TOLERANCE = 1e-3  # stop when no weight changes by more than this
 
@@ -92,13 +92,12 @@ def tukey_weights(u: np.ndarray, c: float = TUKEY_C) -> np.ndarray:
 def weights(residuals_mm: np.ndarray, loss: Loss, scale_mm: float) -> np.ndarray:
     """The IRLS weights of `loss` for residuals at scale `scale_mm` (linear: all 1)."""
     u = np.asarray(residuals_mm, float) / scale_mm
-    if loss == "linear":
-        return np.ones_like(u)
-    if loss == "huber":
+    loss = Loss(loss)
+    if loss is Loss.HUBER:
         return huber_weights(u)
-    if loss == "tukey":
+    if loss is Loss.TUKEY:
         return tukey_weights(u)
-    raise ValueError(f"unknown loss {loss!r} (choose {', '.join(LOSSES)})")
+    return np.ones_like(u)
 
 
 def blocks(flagged: np.ndarray, min_rows: int = MIN_BLOCK_ROWS) -> list[tuple[int, int]]:
@@ -114,7 +113,7 @@ def blocks(flagged: np.ndarray, min_rows: int = MIN_BLOCK_ROWS) -> list[tuple[in
 class RobustFit:
     """What IRLS ended with. residuals_mm are those of the last weighted fit."""
 
-    loss: str
+    loss: Loss
     weights: np.ndarray
     residuals_mm: np.ndarray
     scale_mm: float
@@ -136,7 +135,7 @@ class RobustFit:
     def settings_json(self) -> dict:
         """The `robust` entry of a calibration: how the weights were found."""
         return {
-            "loss": self.loss,
+            "loss": self.loss.value,
             "huber_k": HUBER_K,
             "tukey_c": TUKEY_C,
             "reject_u": REJECT_U,
@@ -157,7 +156,7 @@ def outliers_of(residuals_mm: np.ndarray, scale_mm: float) -> np.ndarray:
 def irls(
     fit: Callable[[np.ndarray, float], np.ndarray],
     residuals_mm: np.ndarray,
-    loss: Loss = "tukey",
+    loss: Loss = Loss.TUKEY,
     *,
     n_parameters: int = 0,
     max_iterations: int = MAX_ITERATIONS,
@@ -178,12 +177,13 @@ def irls(
     """
     r = np.asarray(residuals_mm, float)
     history = [mad_scale(r, n_parameters)]
-    if loss == "linear":
-        return RobustFit("linear", np.ones_like(r), r, history[0], outliers_of(r, history[0]),
+    loss = Loss(loss)
+    if not loss.is_robust:
+        return RobustFit(loss, np.ones_like(r), r, history[0], outliers_of(r, history[0]),
                          0, True, history)
-    phases: list[Loss] = ["huber", "tukey"] if loss == "tukey" else ["huber"]
-    if robust_start and loss == "tukey":
-        phases = ["tukey"]
+    phases = [Loss.HUBER, Loss.TUKEY] if loss is Loss.TUKEY else [Loss.HUBER]
+    if robust_start and loss is Loss.TUKEY:
+        phases = [Loss.TUKEY]
     total = 0
     converged = True
     w = np.ones_like(r)
@@ -212,9 +212,9 @@ def weighted_lstsq(design: np.ndarray, target: np.ndarray, w: np.ndarray) -> np.
     return b
 
 
-def screening_json(outliers: np.ndarray, n_poses: int, loss: str,
-                   fit: RobustFit | None, *, excluded: bool = True) -> dict:
-    """The calibration's `outlier_share`, `outlier_blocks`, `robust` and `warnings` entries
+def screening(outliers: np.ndarray, n_poses: int, loss: Loss,
+              fit: RobustFit | None, *, excluded: bool = True) -> CalibrationReport:
+    """The calibration report's `outlier_share`, `outlier_blocks`, `robust` and `warnings`
     for the poses flagged; `excluded` False: they were kept in the fit (--keep-outliers),
     listed under `outliers_kept`."""
     flagged = np.zeros(n_poses, bool)
@@ -223,33 +223,27 @@ def screening_json(outliers: np.ndarray, n_poses: int, loss: str,
     found = blocks(flagged)
     warnings = []
     if share > LARGE_OUTLIER_SHARE:
-        warnings.append(
-            f"{share:.0%} of the poses are outliers (more than {LARGE_OUTLIER_SHARE:.0%}): "
-            "check the set-up (hook, anchor, cable) before trusting this calibration")
+        warnings.append(Finding.many_outliers(share))
     if found:
-        warnings.append(f"{len(found)} block(s) of consecutive outliers (rows "
-                        + ", ".join(f"{a}-{b}" for a, b in found)
-                        + "): the set-up probably changed during the collection")
-    doc = {
-        "outlier_share": share,
-        "outlier_blocks": [[a, b] for a, b in found],
-        "robust": fit.settings_json() if fit is not None else {"loss": loss},
-        "warnings": warnings,
-    }
+        warnings.append(Finding.outlier_blocks(found))
+    report = CalibrationReport(
+        outlier_share=share, outlier_blocks=found,
+        robust=fit.settings_json() if fit is not None else {"loss": loss.value},
+        warnings=warnings)
     if not excluded:
-        doc["outliers_kept"] = [int(i) for i in np.flatnonzero(flagged)]
+        report.outliers_kept = [int(i) for i in np.flatnonzero(flagged)]
         if flagged.any():
-            warnings.append(f"{int(flagged.sum())} outlier pose(s) kept in the fit "
-                            "(--keep-outliers)")
-    return doc
+            warnings.append(Finding.outliers_kept(int(flagged.sum())))
+    return report
 
 
-def rule_text(loss: str) -> str:
+def rule_text(loss: Loss | str) -> str:
     """How outliers are found and treated under `loss`, in words (certificates, reports)."""
+    loss = Loss(loss)
     rule = (f"|r| / s >= {REJECT_U:g} with s the normalised MAD of the residuals "
             f"(1.4826 median|r - median r|, corrected for the fitted parameters), no cap")
-    if loss == "linear":
+    if not loss.is_robust:
         return f"{rule}; flagged poses excluded and the least-squares fit rerun"
     return (f"{rule}, at the end of IRLS ({loss} loss: Huber k = {HUBER_K:g}"
-            + (f", then Tukey's biweight c = {TUKEY_C:g}" if loss == "tukey" else "")
+            + (f", then Tukey's biweight c = {TUKEY_C:g}" if loss is Loss.TUKEY else "")
             + "); flagged poses have weight 0 in the fit")

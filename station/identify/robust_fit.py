@@ -59,13 +59,13 @@ from station.identify.result import Result
 from station.identify.robust import (
     REJECT_U,
     SCALE_FLOOR_MM,
-    Loss,
     RobustFit,
     blocks,
     inlier_sigma,
     irls,
     mad_scale,
 )
+from station.identify.settings import Loss, Method
 
 
 class WeightedProblem(Problem):
@@ -112,7 +112,7 @@ MIN_SPARE_POSES = 5  # poses beyond the free parameters a window's fit must keep
 SIGMA_ROUNDS = 3  # sigma_L re-estimations when a run is refitted without it
 
 
-def window_start(problem: Problem, start: Result, method: str, seed: int = 0
+def window_start(problem: Problem, start: Result, method: Method, seed: int = 0
                  ) -> tuple[Result, tuple[int, int]] | None:
     """The second start (module docstring) and its window (first, last row), or None when
     the poses are enough for the unweighted fit's start."""
@@ -164,7 +164,7 @@ def prediction_t(problem: Problem, weighted: Problem, x: np.ndarray, noise_mm: f
 
 
 def robust_estimate(
-    problem: Problem, start: Result, method: str, loss: Loss, seed: int = 0, *,
+    problem: Problem, start: Result, method: Method, loss: Loss, seed: int = 0, *,
     estimate_sigma: bool = True,
 ) -> tuple[Problem, Result, RobustFit]:
     """IRLS from the unweighted fit `start` of `problem`, and with few poses per
@@ -173,7 +173,8 @@ def robust_estimate(
     MAP problem's configured sigma_L."""
     clock = time.perf_counter()
     chosen = _irls(problem, start, method, loss, seed, estimate_sigma, robust_start=False)
-    second = window_start(problem, start, method, seed) if loss == "tukey" else None
+    loss = Loss(loss)
+    second = window_start(problem, start, method, seed) if loss is Loss.TUKEY else None
     if second is not None:
         begun, window = second
         other = _irls(problem, begun, method, loss, seed, estimate_sigma, robust_start=True)
@@ -191,7 +192,7 @@ def robust_estimate(
     return chosen
 
 
-def robust_from(problem: Problem, x: np.ndarray, method: str, loss: Loss, seed: int = 0, *,
+def robust_from(problem: Problem, x: np.ndarray, method: Method, loss: Loss, seed: int = 0, *,
                 estimate_sigma: bool = True) -> tuple[Problem, Result, RobustFit]:
     """IRLS of `problem` from the parameters x of a fit that did not see its outliers (the
     model fitted to the poses a first screening kept): the biweight at once, as from a
@@ -202,12 +203,12 @@ def robust_from(problem: Problem, x: np.ndarray, method: str, loss: Loss, seed: 
                    message="the fit of the poses a first screening kept")
     clock = time.perf_counter()
     found = _irls(problem, start, method, loss, seed, estimate_sigma,
-                  robust_start=loss == "tukey")
+                  robust_start=Loss(loss) is Loss.TUKEY)
     found[1].elapsed_s = time.perf_counter() - clock
     return found
 
 
-def _run_is_gross(problem: Problem, x: np.ndarray, run: tuple[int, int], method: str,
+def _run_is_gross(problem: Problem, x: np.ndarray, run: tuple[int, int], method: Method,
                   seed: int) -> bool:
     """Whether the poses of `run` (first, last row) are gross errors: refitted without
     them alone (every other pose at weight 1, sigma_L re-estimated as the plain MAP fit
@@ -229,7 +230,7 @@ def _run_is_gross(problem: Problem, x: np.ndarray, run: tuple[int, int], method:
     return bool(np.median(np.abs(t)) >= WINDOW_RUN_U)
 
 
-def _irls(problem: Problem, start: Result, method: str, loss: Loss, seed: int,
+def _irls(problem: Problem, start: Result, method: Method, loss: Loss, seed: int,
           estimate_sigma: bool, *, robust_start: bool) -> tuple[Problem, Result, RobustFit]:
     """IRLS from `start` (a weighted or unweighted fit of `problem`)."""
     inner = get_estimator(gauss_newton_stage(method))

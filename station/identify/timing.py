@@ -17,7 +17,7 @@ derivative of the noisy readings enters. To first
 order a lag is a delay and o and tau trade; they part through the length's curvature
 (y = L(t - tau) + tau^2/2 d2L/dt2 + ...), which the moves' accelerations show (Furgale
 et al. 2013 identify a camera-IMU offset so). `TimingProblem` is that problem;
-Levenberg-Marquardt (`station.identify.lm`) solves it, and the sigmas are the Laplace
+Levenberg-Marquardt (`station.identify.methods.lm`) solves it, and the sigmas are the Laplace
 posterior's (J_f^T J_f)^-1 as for any MAP problem here (the offset's and the lag's
 include their correlation). o and tau have a weak prior (sigma `TIMING_PRIOR_MS`).
 The readings used are fixed before the fit (inside the stream, below the sensor's rated
@@ -249,7 +249,7 @@ def fit_timing(problem_of, stream: JointStream, readings: Readings, *,
     pairing returned has each reading's joints at its time + o and its length with the
     lag removed (`TimingProblem.corrected_lengths`) and, with `weigh`, each reading's
     weight for its speed (`station.model.timing.reading_weights`)."""
-    from station.identify.lm import estimate
+    from station.identify.methods.lm import estimate
 
     speed = cable_speed_mm_s(readings)
     rows, dropped, outside = readings_to_use(stream, readings, speed, max_speed_mm_s)

@@ -34,6 +34,7 @@ from station import __version__
 from station.errors import StationError
 from station.inputs.files import MAX_JSON_BYTES, read_small_text
 from station.model.calibration_doc import check_calibration_doc
+from station.model.calibration_report import CalibrationReport
 from station.model.data import PoseData
 from station.model.digest import DIGEST_VERSION, check_digest, with_digest
 from station.model.envelope import Envelope
@@ -74,7 +75,7 @@ class Calibration:
     prior_sigma: np.ndarray | None = None  # (31,) tolerance 1-sigma, internal units
     chosen_prior_sigma: np.ndarray | None = None  # the same with the data-chosen prior scale
     determined: list[str] | None = None  # per parameter: "data", "partly" or "prior"
-    extra: dict[str, Any] = field(default_factory=dict)
+    report: CalibrationReport = field(default_factory=CalibrationReport)  # beside the parameters
     robot_serial: str = ""  # identity of the robot measured ("" = not recorded)
     controller: str = ""
     source_sha256: str = ""  # SHA-256 of the data file it was identified from ("" = unknown)
@@ -196,7 +197,7 @@ class Calibration:
             "provenance": dict(self.provenance),
             "correction": None if self.correction is None else self.correction.to_json(),
             "envelope": None if self.envelope is None else self.envelope.to_json(),
-            **self.extra,
+            **self.report.to_json(),
         }
         return with_digest(doc)
 
@@ -265,10 +266,7 @@ def read_calibration(path: str | Path) -> Calibration:
             determined=[p["determined"] for p in params]
             if all(p.get("determined") for p in params)
             else None,
-            extra={key: doc[key] for key in ("settings", "prior", "outlier_share", "outliers_kept",
-                                             "outlier_blocks", "robust", "warnings", "drift",
-                                             "adequacy", "terms", "timing")
-                   if key in doc},
+            report=CalibrationReport.from_json(doc),
             robot_serial=str(doc.get("robot_serial") or ""),
             controller=str(doc.get("controller") or ""),
             source_sha256=str(doc.get("source_sha256") or ""),

@@ -8,6 +8,8 @@ from typing import TextIO
 import numpy as np
 
 from station.model.calibration import Calibration
+from station.model.calibration_report import FindingKind, RobustnessSummary
+from station.model.choices import Prior
 
 CONDITION_WARNING = 1e3
 
@@ -25,10 +27,41 @@ def metrics_table(rows: dict[str, dict[str, float] | None]) -> str:
 
 def outlier_treatment(cal: Calibration) -> str:
     """How the fit treated its outlier poses, in words (`station identify`, the TUI)."""
-    if cal.extra.get("outliers_kept"):
+    if cal.report.outliers_kept:
         return "kept in the fit (--keep-outliers)"
-    loss = (cal.extra.get("robust") or {}).get("loss", "")
-    return "weighted out by the robust fit" if loss not in ("", "linear") else "excluded"
+    loss = cal.report.loss
+    return "weighted out by the robust fit" if loss and loss.is_robust else "excluded"
+
+
+def robustness_summary(cal: Calibration) -> RobustnessSummary:
+    """The robust fit's outcome, read once for every front end: the flagged poses (the
+    outliers, or those kept with --keep-outliers), their share, how the fit treated them,
+    the blocks, the drift, and the warnings (each front end leaves out the kinds it says
+    otherwise)."""
+    report = cal.report
+    flagged = list(cal.outliers) or list(report.outliers_kept or [])
+    share = (report.outlier_share if report.outlier_share is not None
+             else len(flagged) / max(cal.n_poses, 1))
+    return RobustnessSummary(
+        flagged=flagged, share=float(share), treatment=outlier_treatment(cal),
+        loss=report.loss, blocks=list(report.outlier_blocks or []), drift=report.drift,
+        warnings=list(report.warnings or []))
+
+
+def robustness_text(cal: Calibration) -> list[str]:
+    """The summary's lines for the terminal (`station identify`): outliers (1-based poses),
+    drift, warnings."""
+    summary = robustness_summary(cal)
+    lines = []
+    if cal.outliers:
+        lines.append(f"{summary.treatment}: {len(cal.outliers)} outlier pose(s) "
+                     f"({summary.share:.1%}), poses {[i + 1 for i in cal.outliers]} (1-based; "
+                     f"CAL.json 'outliers' holds the 0-based rows)")
+    if summary.drift:
+        lines.append(f"drift: {summary.drift['message']}")
+    lines += [f"warning: {w.text}" for w in summary.warnings
+              if w.kind is not FindingKind.INADEQUATE]  # the adequacy line says it
+    return lines
 
 
 def terms_line(terms: dict) -> str:
@@ -65,8 +98,8 @@ def print_calibration(cal: Calibration, source: str = "", out: TextIO | None = N
         f"identified {n_identified} of {cal.identified.size} parameters, "
         f"condition number {cal.condition_number:.3g}, {cal.elapsed_s:.3f} s ({cal.message})"
     )
-    prior = cal.extra.get("prior") or {}
-    if prior.get("kind") == "tolerance":
+    prior = cal.report.prior or {}
+    if cal.report.prior_kind is Prior.TOLERANCE:
         counts = cal.determined_counts()
         p(
             f"prior: tolerance (MAP), cable-length sigma {prior['length_sigma_mm']:.4f} mm "
@@ -74,31 +107,21 @@ def print_calibration(cal: Calibration, source: str = "", out: TextIO | None = N
             f"{counts['data']}, partly {counts['partly']}, by the prior {counts['prior']} "
             f"(gauge-fixed: {', '.join(prior.get('gauge_fixed', []))})"
         )
-    elif prior.get("kind") == "none":
+    elif cal.report.prior_kind is Prior.NONE:
         p("prior: none (unregularised least squares on the numerical base set)")
     scale = prior.get("scale") or {}
     if scale.get("factors"):
         p("prior scale (chosen by the evidence): " + ", ".join(
             f"{g} x{v:.3g}" for g, v in scale["factors"].items()))
-    terms = cal.extra.get("terms")
+    terms = cal.report.terms
     if terms is not None:
         p(f"terms: {terms_line(terms)}")
-    adequacy = cal.extra.get("adequacy")
+    adequacy = cal.report.adequacy
     if adequacy:
         p(f"adequacy: {adequacy['message']}")
-    if cal.outliers:
-        share = cal.extra.get("outlier_share", 0)
-        p(f"{outlier_treatment(cal)}: {len(cal.outliers)} outlier pose(s) ({share:.1%}), poses "
-          f"{[i + 1 for i in cal.outliers]} (1-based; CAL.json 'outliers' holds the "
-          f"0-based rows)")
-    drift = cal.extra.get("drift")
-    if drift:
-        p(f"drift: {drift['message']}")
-    for warning in cal.extra.get("warnings", []):
-        if adequacy and warning == adequacy.get("message"):
-            continue  # said above
-        p(f"warning: {warning}")
-    if prior.get("kind") == "tolerance":
+    for line in robustness_text(cal):
+        p(line)
+    if cal.report.prior_kind is Prior.TOLERANCE:
         rest = cal.determined_counts()["prior"]
         if rest:
             p(

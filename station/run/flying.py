@@ -138,7 +138,7 @@ def run_flying(request: FlyingRequest, out: Path, *, report: Callable[[str], Non
                        "restarts": flown.restarts, "pieces": len(stored.pieces),
                        "n_waypoints": plan.n_waypoints, "path_check": plan.check.to_json()},
         "plan": {"n_poses": plan.n_waypoints, "condition_number": plan.condition_number},
-        "timing": calibration.extra["timing"],
+        "timing": calibration.report.timing,
         "truth": {"timing": {"offset_ms": timing_truth.offset_ms,
                              "lag_ms": timing_truth.lag_ms,
                              "jitter_ms": timing_truth.jitter_ms}},

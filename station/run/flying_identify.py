@@ -25,6 +25,7 @@ import numpy as np
 
 from station.config.cell import CellConfig
 from station.errors import StationError
+from station.identify.settings import Settings
 from station.model.envelope import Envelope
 from station.model.timing import JointStream
 
@@ -34,20 +35,38 @@ APPROACH = "row order"  # each reading approached as the path moves (lost motion
 # each joint's reversal), whatever [collect] approach_deg says of stop-and-go poses
 
 
-@dataclass(frozen=True)
-class FlyingFit:
-    """What to identify with: term families, CV folds, seed, whether the clock offset is
-    identified (False: the clocks taken as one), weights by cable speed, the sensor's
-    rated cable speed (mm/s) and the reading noise for the adequacy test (mm; None: none
-    given)."""
+# The Settings a flight's calibration starts from: its method, model and approach; the
+# term families, folds and seed are the run's (`FlyingFit`).
+FLYING_FIT = Settings(method=METHOD, model=MODEL, approach=APPROACH)
+FLYING_CHOICES = ("terms", "cv_folds", "seed")
 
-    terms: str | tuple[str, ...] = "auto"
-    cv_folds: int = 10
-    seed: int = 0
-    identify_offset: bool = True
-    weigh: bool = True
-    max_cable_speed_mm_s: float | None = None
-    sensor_sigma_mm: float | None = None
+
+@dataclass(frozen=True, init=False)
+class FlyingFit:
+    """What to identify with: `fit` the calibration's choices (FLYING_FIT with the run's
+    term families, CV folds and seed, given as keywords: `FlyingFit(terms=..., seed=1)`),
+    whether the clock offset is identified (False: the clocks taken as one), weights by
+    cable speed, the sensor's rated cable speed (mm/s) and the reading noise for the
+    adequacy test (mm; None: none given)."""
+
+    fit: Settings
+    identify_offset: bool
+    weigh: bool
+    max_cable_speed_mm_s: float | None
+    sensor_sigma_mm: float | None
+
+    def __init__(self, fit: Settings = FLYING_FIT, *, identify_offset: bool = True,
+                 weigh: bool = True, max_cable_speed_mm_s: float | None = None,
+                 sensor_sigma_mm: float | None = None, **choices: Any) -> None:
+        unknown = sorted(set(choices) - set(FLYING_CHOICES))
+        if unknown:
+            raise TypeError(f"FlyingFit: unknown option(s) {', '.join(unknown)}")
+        given = {"fit": dataclasses.replace(fit, **choices) if choices else fit,
+                 "identify_offset": identify_offset, "weigh": weigh,
+                 "max_cable_speed_mm_s": max_cable_speed_mm_s,
+                 "sensor_sigma_mm": sensor_sigma_mm}
+        for name, value in given.items():
+            object.__setattr__(self, name, value)
 
 
 @dataclass(frozen=True)
@@ -55,7 +74,7 @@ class FlyingIdentified:
     calibration: Any  # station.model.calibration.Calibration
     timing: Any  # station.identify.timing.TimingFit
     stored: Any  # station.session.streams.StoredStreams
-    settings: Any  # station.identify.calibrate.Settings of the calibration
+    settings: Settings  # of the calibration
     geometry: Any  # station.run.geometry.IdentificationGeometry they came from
 
 
@@ -69,10 +88,11 @@ def _geometry(config: CellConfig, fit: FlyingFit) -> Any:
     return identification_geometry(SessionConfig(cell=config), sensor=noise)
 
 
-def _settings(geometry: Any, fit: FlyingFit, **fields: Any) -> Any:
-    given = {"method": METHOD, "model": MODEL, "cv_folds": fit.cv_folds, "seed": fit.seed,
-             "terms": fit.terms, "approach": APPROACH} | fields
-    return geometry.settings(**given)
+def _settings(geometry: Any, fit: FlyingFit, **fields: Any) -> Settings:
+    """The Settings of `fit` on the cell's geometry, with `fields` in place of its own."""
+    given = {"method": fit.fit.method, "model": fit.fit.model, "cv_folds": fit.fit.cv_folds,
+             "seed": fit.fit.seed, "terms": fit.fit.terms, "approach": fit.fit.approach}
+    return geometry.settings(**given | fields)
 
 
 def identify_flying(streams_path: Path, config: CellConfig, fit: FlyingFit, *,
@@ -123,7 +143,7 @@ def identify_flying(streams_path: Path, config: CellConfig, fit: FlyingFit, *,
         found = timing_fit(calibration.terms, (found.offset_ms, found.lag_ms))
         calibration = calibrate(found.pairing.data, settings)
     found = dataclasses.replace(found, offset_ms=shift_s * 1e3 + found.offset_ms)
-    calibration.extra["timing"] = found.to_json() | {
+    calibration.report.timing = found.to_json() | {
         "clock_offset_estimate_ms": shift_s * 1e3, "egm_clock": stored.egm_clock}
     waypoints = stored.plan.get("waypoints_deg")
     if waypoints:

@@ -1,11 +1,13 @@
 """The identify step on a pose file: the geometry it records, the settings, the fit, the
 robot identity stamped on the calibration.
 
-`IdentifyRequest` is every option `station identify` offers (method, model, folds, seed,
-prior, loss, outlier handling, the sigmas, robot and hook, the term families, the prior's
-scale, the sensor's noise); the TUI's identification
-screen fills in the same object from its selectors, and `station run` and `station
-certify` make theirs, so one request gives one CAL.json whichever front end asked.
+`IdentifyRequest` is every option `station identify` offers: the fit's choices are a
+`station.identify.settings.Settings` (method, folds, seed, prior, loss, outlier handling,
+length sigma, term families, the prior's scale: `FIT_CHOICES`, declared there once), and
+beside it what the session decides unless asked (model, robot, hook, the prior sigmas,
+the sensor's noise). The TUI's identification screen fills in the same object from its
+selectors, and `station run` and `station certify` make theirs, so one request gives one
+CAL.json whichever front end asked.
 """
 
 from __future__ import annotations
@@ -14,31 +16,52 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from station.identify import DEFAULT_METHOD
+from station.identify.settings import Settings
+
+# The Settings fields a request chooses; the others come from the geometry of the data.
+FIT_CHOICES = ("method", "cv_folds", "seed", "prior", "loss", "exclude_outliers",
+               "length_sigma_mm", "terms", "prior_scale")
+DEFAULT_FIT = Settings()
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class IdentifyRequest:
-    """How to identify. model None: the one default of every front end (`for_data`);
+    """How to identify: `fit` the choices (FIT_CHOICES of a Settings; given one by one as
+    keywords too, `IdentifyRequest(method="lm", cv_folds=4)`, and read as attributes,
+    `request.method`). model None: the one default of every front end (`for_data`);
     robot / hook_mm None: the session's cell, else the defaults (`station.run.geometry`);
-    the *_sigma_mm None: the cell's [geometry] prior sigmas."""
+    the *_sigma_mm None: the cell's [geometry] prior sigmas; sensor_sigma_mm None: the
+    session's repeated readings (a CSV: none)."""
 
-    method: str = DEFAULT_METHOD
-    model: str | None = None
-    cv_folds: int = 10
-    seed: int = 0
-    prior: str = "tolerance"  # "tolerance" (MAP) or "none" (the paper's unregularised fit)
-    loss: str = "tukey"
-    exclude_outliers: bool = True  # False: --keep-outliers (reported, not excluded)
-    length_sigma_mm: float | None = None  # None: estimated from the residuals
-    robot: str | None = None
-    hook_mm: tuple[float, float, float] | None = None
-    anchor_sigma_mm: float | None = None
-    hook_sigma_mm: float | None = None
-    cable_zero_sigma_mm: float | None = None
-    terms: str | tuple[str, ...] = "auto"  # station.model.terms: "auto" or the families
-    prior_scale: str = "evidence"  # "evidence": chosen by the data; "fixed": the tolerances
-    sensor_sigma_mm: float | None = None  # None: the session's repeated readings (a CSV: none)
+    fit: Settings
+    model: str | None
+    robot: str | None
+    hook_mm: tuple[float, float, float] | None
+    anchor_sigma_mm: float | None
+    hook_sigma_mm: float | None
+    cable_zero_sigma_mm: float | None
+    sensor_sigma_mm: float | None
+
+    def __init__(self, fit: Settings = DEFAULT_FIT, *, model: str | None = None,
+                 robot: str | None = None, hook_mm: tuple[float, float, float] | None = None,
+                 anchor_sigma_mm: float | None = None, hook_sigma_mm: float | None = None,
+                 cable_zero_sigma_mm: float | None = None,
+                 sensor_sigma_mm: float | None = None, **choices: Any) -> None:
+        unknown = sorted(set(choices) - set(FIT_CHOICES))
+        if unknown:
+            raise TypeError(f"IdentifyRequest: unknown option(s) {', '.join(unknown)}")
+        given = {"fit": replace(fit, **choices) if choices else fit, "model": model,
+                 "robot": robot, "hook_mm": hook_mm, "anchor_sigma_mm": anchor_sigma_mm,
+                 "hook_sigma_mm": hook_sigma_mm, "cable_zero_sigma_mm": cable_zero_sigma_mm,
+                 "sensor_sigma_mm": sensor_sigma_mm}
+        for name, value in given.items():
+            object.__setattr__(self, name, value)
+
+    def __getattr__(self, name: str) -> Any:
+        """The fit's choices as the request's own attributes (`request.method`)."""
+        if name in FIT_CHOICES and "fit" in self.__dict__:
+            return getattr(self.__dict__["fit"], name)
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     def geometry(self, path: str | Path) -> Any:
         """The `station.run.geometry.IdentificationGeometry` this request means for the
@@ -61,18 +84,14 @@ class IdentifyRequest:
         return replace(self, model=model), note
 
     def settings(self, geometry: Any) -> Any:
-        """The identification `Settings` (station.identify.calibrate) on `geometry` (model
+        """The identification `Settings` (station.identify.settings) on `geometry` (model
         None: DEFAULT_MODEL; `for_data` decides it for the poses at hand)."""
         from station.model.measurement import DEFAULT_MODEL
 
         sensor = {} if self.sensor_sigma_mm is None else {
             "sensor_sigma_mm": self.sensor_sigma_mm, "sensor_sigma_source": "--sensor-sigma"}
-        return geometry.settings(method=self.method, model=self.model or DEFAULT_MODEL,
-                                 cv_folds=self.cv_folds,
-                                 seed=self.seed, exclude_outliers=self.exclude_outliers,
-                                 loss=self.loss, prior=self.prior,
-                                 length_sigma_mm=self.length_sigma_mm, terms=self.terms,
-                                 prior_scale=self.prior_scale, **sensor)
+        choices = {name: getattr(self.fit, name) for name in FIT_CHOICES}
+        return geometry.settings(model=self.model or DEFAULT_MODEL, **choices, **sensor)
 
 
 @dataclass(frozen=True)
@@ -81,7 +100,7 @@ class Identified:
     and the geometry they came from (`station.run.geometry`)."""
 
     calibration: Any  # station.model.calibration.Calibration
-    settings: Any  # station.identify.calibrate.Settings
+    settings: Settings
     geometry: Any  # station.run.geometry.IdentificationGeometry
     note: str = ""  # the model the data gave, when not the default ("" otherwise)
 
@@ -120,13 +139,13 @@ def _identify_flying(path: Path, request: IdentifyRequest, out: Path | None) -> 
     from station.run.flying_identify import METHOD, MODEL, FlyingFit, identify_flying
     from station.session.streams import read_streams
 
-    if request.model not in (None, MODEL) or request.method not in (DEFAULT_METHOD, METHOD):
+    if request.model not in (None, MODEL) or request.method not in (DEFAULT_FIT.method, METHOD):
         raise StationError(f"{path}: a flying collection is identified with --method {METHOD} "
                            f"and the {MODEL} model (its readings' joints come with EGM's "
                            f"flange positions)")
     config = config_from_json(read_streams(path).config, f"{path}: its cell configuration")
     found = identify_flying(path, config, FlyingFit(
-        terms=request.terms, cv_folds=request.cv_folds, seed=request.seed,
+        terms=request.fit.terms, cv_folds=request.fit.cv_folds, seed=request.fit.seed,
         sensor_sigma_mm=request.sensor_sigma_mm), report=print)
     if out is not None:
         found.calibration.write(out)

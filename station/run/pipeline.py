@@ -192,8 +192,8 @@ def _identify_and_check(request: PipelineRequest, result: PipelineResult, plan_s
         report(f"identify {model:9s}: in-sample RMSE {cal.metrics['after']['rmse_mm']:.4f} mm, "
                f"CV {cv.get('rmse_mm', float('nan')):.4f} mm, condition number "
                f"{cal.condition_number:.3g} -> {path}")
-        report(f"  terms: {terms_line(cal.extra['terms'])}")
-        report(f"  adequacy: {cal.extra['adequacy']['message']}")
+        report(f"  terms: {terms_line(cal.report.terms or {})}")
+        report(f"  adequacy: {(cal.report.adequacy or {})['message']}")
     return settings_used
 
 

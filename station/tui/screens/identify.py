@@ -36,8 +36,9 @@ from textual.widgets import (
 )
 
 from station.errors import StationError
+from station.model.calibration_report import FindingKind
 from station.model.held import Held, HoldCause
-from station.model.report import outlier_treatment
+from station.model.report import robustness_summary
 from station.tui.screens.step_screen import STEP_BINDINGS, StepScreen
 from station.tui.sessions import beside_session
 from station.tui.widgets.notice_line import NoticeLine
@@ -102,30 +103,27 @@ def robustness_lines(cal: Any) -> list[str]:
     """The summary's lines on the robust fit (markup): the outlier poses and their share,
     the blocks of consecutive outliers, the cable-zero drift found from the reference
     visits, and the fit's other warnings. Pose numbers are 1-based (CAL.json: 0-based)."""
-    extra = cal.extra or {}
-    loss = (extra.get("robust") or {}).get("loss", "")
-    kept = extra.get("outliers_kept")
-    flagged = list(cal.outliers) or list(kept or [])
+    summary = robustness_summary(cal)
+    flagged = summary.flagged
     lines = []
     if flagged:
-        share = extra.get("outlier_share", len(flagged) / max(cal.n_poses, 1))
-        lines.append(f"[yellow]{len(flagged)} outlier pose(s)[/yellow] ({share:.1%}), "
-                     f"{outlier_treatment(cal)}: "
+        lines.append(f"[yellow]{len(flagged)} outlier pose(s)[/yellow] ({summary.share:.1%}), "
+                     f"{summary.treatment}: "
                      f"poses {_poses_text(flagged)}")
     else:
-        lines.append("no outlier poses" + (f" ({loss} loss)" if loss else ""))
-    found = extra.get("outlier_blocks") or []
-    if found:
-        spans = ", ".join(f"{a + 1}-{b + 1}" for a, b in found)
-        lines.append(f"[yellow]{len(found)} block(s) of consecutive outliers[/yellow]: poses "
-                     f"{spans} (the set-up probably changed there)")
-    drift = extra.get("drift")
+        lines.append("no outlier poses" + (f" ({summary.loss} loss)" if summary.loss else ""))
+    if summary.blocks:
+        spans = ", ".join(f"{a + 1}-{b + 1}" for a, b in summary.blocks)
+        lines.append(f"[yellow]{len(summary.blocks)} block(s) of consecutive outliers[/yellow]: "
+                     f"poses {spans} (the set-up probably changed there)")
+    drift = summary.drift
     if drift:
         colour = "yellow" if drift.get("status") == "found" else "dim"
         lines.append(f"[{colour}]drift:[/{colour}] {escape(str(drift.get('message', '')))}")
-    for warning in extra.get("warnings", []):
-        if "block(s) of consecutive outliers" not in warning and "kept in the fit" not in warning:
-            lines.append(f"[yellow]warning:[/yellow] {escape(warning)}")
+    said = (FindingKind.OUTLIER_BLOCKS, FindingKind.OUTLIERS_KEPT)  # the lines above say them
+    for warning in summary.warnings:
+        if warning.kind not in said:
+            lines.append(f"[yellow]warning:[/yellow] {escape(warning.text)}")
     return lines
 
 

@@ -116,7 +116,7 @@ def tame(calibration):
     and, as if its session's noise were known, a model that explains the data."""
     out = copy.deepcopy(calibration)
     out.values[:24] = 0.0
-    out.extra["adequacy"] = {"chi2_per_dof": 1.0, "sensor_sigma_mm": 0.3,
+    out.report.adequacy = {"chi2_per_dof": 1.0, "sensor_sigma_mm": 0.3,
                              "residual_sigma_mm": 0.3, "adequate": True,
                              "message": "the model explains the data (set by the test)"}
     return out

@@ -10,7 +10,7 @@ import pytest
 from station.benchmarks.synthetic import synthetic_poses
 from station.identify import get_estimator
 from station.identify.calibrate import prior_sigma
-from station.identify.ekf import pose_problems
+from station.identify.methods.ekf import pose_problems
 from station.identify.prior import GeometrySigma
 from station.identify.problem import Problem
 from station.model.correction import RBFCorrection, correction_from_json
@@ -150,11 +150,11 @@ def test_malformed_correction_json_is_rejected(change, error):
 
 
 def test_our_ukf_steps_are_filterpys():
-    """station.identify.ukf does filterpy's Merwe sigma points, predict and update in
+    """station.identify.methods.ukf does filterpy's Merwe sigma points, predict and update in
     closed form (without importing filterpy): the same numbers."""
     from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
 
-    from station.identify.ukf import ALPHA, BETA, KAPPA, _ParameterUKF, _SigmaPoints
+    from station.identify.methods.ukf import ALPHA, BETA, KAPPA, _ParameterUKF, _SigmaPoints
 
     rng = np.random.default_rng(3)
     n = 5

@@ -17,8 +17,8 @@ from station.identify.calibrate import (
     prior_sigma,
 )
 from station.identify.drift import apply_recorded, fit_drift
+from station.identify.methods.slm import estimate
 from station.identify.problem import OffsetProblem, Problem, Repeats
-from station.identify.slm import estimate
 from station.model.measurement import CableModel
 from station.model.parameters import N_PARAMETERS, ParameterLayout
 from station.robots import load_robot

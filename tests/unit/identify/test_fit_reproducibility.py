@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from station.identify.calibrate import Settings, calibrate
-from station.identify.slm import STALL_RTOL, STALL_WINDOW, _stalled
+from station.identify.methods.slm import STALL_RTOL, STALL_WINDOW, _stalled
 from station.model.data import read_csv
 
 

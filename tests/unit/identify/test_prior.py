@@ -7,9 +7,9 @@ import pytest
 
 from station.benchmarks.synthetic import measured_poses, synthetic_poses, true_values
 from station.identify.calibrate import Settings, calibrate, prior_sigma
+from station.identify.methods.slm import TERMINATIONS
 from station.identify.prior import GAUGE_FIXED, GeometrySigma, determined, gauge_fixed
 from station.identify.problem import Problem
-from station.identify.slm import TERMINATIONS
 from station.model.data import PoseData
 from station.model.measurement import CableModel
 from station.model.parameters import N_PARAMETERS, ParameterLayout
@@ -123,14 +123,14 @@ def test_sigma_l_is_estimated_or_configured():
     data, truth = synthetic_poses(80, seed=9, noise_mm=0.05)
     hook = tuple(truth[27:30])
     estimated = calibrate(data, Settings(cv_folds=0, hook_mm=hook, geometry_sigma=KNOWN))
-    prior = estimated.extra["prior"]
+    prior = estimated.report.prior
     assert "estimated" in prior["length_sigma_source"]
     assert 0.03 < prior["length_sigma_mm"] < 0.08  # the noise (0.05) plus joint rounding
     configured = calibrate(
         data, Settings(cv_folds=0, hook_mm=hook, geometry_sigma=KNOWN, length_sigma_mm=0.2)
     )
-    assert configured.extra["prior"]["length_sigma_mm"] == 0.2
-    assert "configured" in configured.extra["prior"]["length_sigma_source"]
+    assert configured.report.prior["length_sigma_mm"] == 0.2
+    assert "configured" in configured.report.prior["length_sigma_source"]
 
 
 def test_rigid_alignment_absorbs_a_base_motion_and_keeps_shape_errors():

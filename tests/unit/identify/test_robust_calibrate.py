@@ -11,6 +11,7 @@ import pytest
 from station.benchmarks.synthetic import HOOK_MM, measured_poses, true_values
 from station.errors import StationError
 from station.identify.calibrate import Settings, calibrate
+from station.model.calibration_report import FindingKind
 from station.model.parameters import ParameterLayout
 from station.robots import load_robot
 
@@ -35,10 +36,10 @@ def test_a_block_of_15_bad_poses_is_flagged_and_reported_as_one_block(poses):
     lengths[40:55] += np.linspace(0.5, 3.0, 15)  # a slipped hook: 15 poses in a row
     cal = calibrate(_with_lengths(data, lengths), SETTINGS)
     assert cal.outliers == list(range(40, 55))  # all of them, and nothing else: no cap
-    assert cal.extra["outlier_blocks"] == [[40, 54]]
-    assert cal.extra["outlier_share"] == pytest.approx(15 / 120)
-    assert any("12% of the poses are outliers" in w for w in cal.extra["warnings"])
-    assert cal.extra["robust"]["loss"] == "tukey" and cal.extra["robust"]["converged"]
+    assert cal.report.outlier_blocks == [(40, 54)]
+    assert cal.report.outlier_share == pytest.approx(15 / 120)
+    assert any("12% of the poses are outliers" in w.text for w in cal.report.warnings)
+    assert cal.report.robust["loss"] == "tukey" and cal.report.robust["converged"]
     # the fit is as good as without the block, judged by the true lengths
     clean = calibrate(data, SETTINGS)
     good = np.setdiff1d(np.arange(120), np.arange(40, 55))
@@ -51,11 +52,11 @@ def test_clean_poses_flag_nothing_and_match_the_plain_fit(poses):
     data, _ = poses
     robust = calibrate(data, SETTINGS)
     plain = calibrate(data, dataclasses.replace(SETTINGS, loss="linear"))
-    assert robust.outliers == [] and robust.extra["outlier_blocks"] == []
-    assert robust.extra["warnings"] == []
+    assert robust.outliers == [] and robust.report.outlier_blocks == []
+    assert robust.report.warnings == []
     # nothing rejected: the calibration is the plain fit itself
     np.testing.assert_array_equal(robust.values, plain.values)
-    assert plain.extra["robust"] == {"loss": "linear"}
+    assert plain.report.robust == {"loss": "linear"}
     assert robust.to_json()["settings"]["loss"] == "tukey"
 
 
@@ -108,9 +109,9 @@ def test_keep_outliers_reports_the_block_but_fits_every_pose(poses):
     cal = calibrate(_with_lengths(data, lengths),
                     dataclasses.replace(SETTINGS, exclude_outliers=False))
     assert cal.outliers == []  # nothing excluded
-    assert cal.extra["outliers_kept"] == list(range(40, 55))
-    assert cal.extra["outlier_blocks"] == [[40, 54]]
-    assert any("kept in the fit" in w for w in cal.extra["warnings"])
+    assert cal.report.outliers_kept == list(range(40, 55))
+    assert cal.report.outlier_blocks == [(40, 54)]
+    assert any(w.kind is FindingKind.OUTLIERS_KEPT for w in cal.report.warnings)
 
 
 def test_a_drift_in_pose_order_without_timestamps_is_found_and_refined(poses):

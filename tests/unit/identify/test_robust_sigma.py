@@ -53,8 +53,8 @@ def test_the_fit_of_a_session_with_30_percent_outliers_weighs_its_data_by_the_no
     assert set(bad.tolist()) <= set(cal.outliers)
     assert len(cal.outliers) <= bad.size + 3
     floor = np.hypot(NOISE_MM, 0.01 / np.sqrt(12) * 1.3)  # the noise and the flange rounding
-    assert cal.extra["prior"]["length_sigma_mm"] == pytest.approx(floor, rel=0.35)
-    assert cal.extra["robust"]["scale_mm"] < 3 * floor
+    assert cal.report.prior["length_sigma_mm"] == pytest.approx(floor, rel=0.35)
+    assert cal.report.robust["scale_mm"] < 3 * floor
     clean = calibrate(dataclasses.replace(data, length_mm=truth.length_mm(q)
                                           + rng.normal(0.0, NOISE_MM, n)), settings)
     assert cal.metrics["after"]["rmse_mm"] == pytest.approx(clean.metrics["after"]["rmse_mm"],

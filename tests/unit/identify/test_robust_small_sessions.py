@@ -37,10 +37,10 @@ def test_a_block_in_a_small_session_is_found_and_reported_as_one_block(small_ses
     cal = identify(dataclasses.replace(small_session, length_mm=lengths), "cartesian",
                    cv_folds=0)
     assert cal.outliers == list(range(13, 19))
-    assert cal.extra["outlier_blocks"] == [[13, 18]]
+    assert cal.report.outlier_blocks == [(13, 18)]
 
 
 def test_a_clean_small_session_gets_no_block(small_session):
     cal = identify(small_session, "cartesian", cv_folds=0)
-    assert cal.extra["outlier_blocks"] == []
+    assert cal.report.outlier_blocks == []
     assert len(cal.outliers) <= 1

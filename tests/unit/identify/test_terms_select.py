@@ -54,13 +54,13 @@ def settings(**changes):
 @pytest.mark.parametrize("seed", [0, 1])
 def test_the_evidence_keeps_compliance_when_the_robot_bends(seed):
     cal = calibrate(synthetic(compliance_only(1.0), seed), settings())
-    terms = cal.extra["terms"]
+    terms = cal.report.terms
     assert terms["families"] == ["compliance"], terms["selection"]["comparison"]
     first = {tuple(row["families"]): row["gain"] for row in terms["selection"]["comparison"]}
     assert first[("compliance",)] > 10 * terms["selection"]["threshold"]
-    assert cal.extra["adequacy"]["adequate"]
+    assert cal.report.adequacy["adequate"]
     geometric = calibrate(synthetic(compliance_only(1.0), seed), settings(terms=()))
-    assert not geometric.extra["adequacy"]["adequate"]
+    assert not geometric.report.adequacy["adequate"]
     names = cal.names
     assert [n for n in names if n.startswith("compliance")] == ["compliance_q2",
                                                                 "compliance_q3",
@@ -70,13 +70,13 @@ def test_the_evidence_keeps_compliance_when_the_robot_bends(seed):
 @pytest.mark.parametrize("seed", [0, 1])
 def test_the_evidence_keeps_nothing_on_a_stiff_robot(seed):
     cal = calibrate(synthetic(None, seed), settings())
-    terms = cal.extra["terms"]
+    terms = cal.report.terms
     assert terms["families"] == [], terms["selection"]["comparison"]
     assert all(row["gain"] <= terms["selection"]["threshold"]
                for row in terms["selection"]["comparison"])
-    assert cal.extra["adequacy"]["adequate"]
+    assert cal.report.adequacy["adequate"]
     assert cal.to_json()["terms"]["families"] == []
-    factors = cal.extra["prior"]["scale"]["factors"]
+    factors = cal.report.prior["scale"]["factors"]
     assert set(factors) == {"lengths", "angles"}
 
 
@@ -90,12 +90,12 @@ def test_a_hook_moved_after_half_the_poses_is_found_or_said_inadequate():
     length = data.length_mm.copy()
     length[50:] += moved.length_mm(q[50:]) - truth.length_mm(q[50:])
     cal = calibrate(dataclasses.replace(data, length_mm=length), settings())
-    blocks = cal.extra["outlier_blocks"]
-    assert blocks or not cal.extra["adequacy"]["adequate"]
+    blocks = cal.report.outlier_blocks
+    assert blocks or not cal.report.adequacy["adequate"]
     from station.certificate.verdict import judge
 
     verdict = judge({}, {}, [], 0.01, 0.3, {"compensated": {"rmse_mm": 0.01}},
-                    cal.extra["adequacy"], blocks)
+                    cal.report.adequacy, blocks)
     assert verdict["verdict"] != "PASS" and "adequacy" in verdict["failed"]
 
 

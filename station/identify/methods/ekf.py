@@ -23,9 +23,9 @@ import time
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 
+from station.identify.methods.ukf import MEASUREMENT_SIGMA_MM
 from station.identify.problem import Problem
 from station.identify.result import Result
-from station.identify.ukf import MEASUREMENT_SIGMA_MM
 from station.model.data import PoseData
 from station.model.kinematics import Geometry, forward_position_mm
 

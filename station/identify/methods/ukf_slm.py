@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 
-from station.identify import slm, ukf
+from station.identify.methods import slm, ukf
 from station.identify.problem import Problem
 from station.identify.result import Result
 
