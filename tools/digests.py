@@ -50,6 +50,13 @@ IDENTIFY = {
     "joints-lm-prior-none-length-sigma": [CSV, "--model", "joints", "--method", "lm",
                                           "--length-sigma", "0.3", "--cv", "0",
                                           "--terms", "none"],
+    "joints-ekf": [CSV, "--model", "joints", "--method", "ekf", "--cv", "2", "--terms", "none"],
+    "joints-bas-prior-none": [CSV, "--model", "joints", "--method", "bas", "--prior", "none",
+                              "--cv", "0", "--terms", "none"],
+    "joints-pso": [CSV, "--model", "joints", "--method", "pso", "--cv", "0", "--terms", "none"],
+    "joints-de": [CSV, "--model", "joints", "--method", "de", "--cv", "0", "--terms", "none"],
+    "cartesian-ukf": [CSV, "--model", "cartesian", "--method", "ukf", "--cv", "2",
+                      "--terms", "none"],
     "sim-default": [SIM],
     "sim-joints-prior-none": [SIM, "--model", "joints", "--prior", "none", "--cv", "3"],
     "real-h5-default": [REAL_H5, "--cv", "3"],
@@ -72,8 +79,9 @@ def strip(doc: object) -> object:
 
 
 def digest_text(text: str, work: Path) -> str:
-    """sha256 of printed text, the work directory's name as "WORK"."""
-    text = re.sub(r"entry \d+", "entry N", text.replace(str(work), "WORK"))
+    """sha256 of printed text, the work directory's name as "WORK", the tree's as "ROOT"."""
+    text = text.replace(str(work), "WORK").replace(str(ROOT), "ROOT")
+    text = re.sub(r"entry \d+", "entry N", text)
     return hashlib.sha256(text.encode()).hexdigest()
 
 

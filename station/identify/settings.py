@@ -106,13 +106,15 @@ class TermChoice:
         if not any(names):
             raise StationError(f"{flag}: give auto, none, or a list of "
                                f"{', '.join(term_families.FAMILY_ORDER)}")
+        if not all(names):
+            raise StationError(f"{flag} {text!r}: an empty name in the list")
         if names == ["auto"]:
             return cls(auto=True)
         if names == ["none"]:
             return cls(auto=False)
         if "auto" in names or "none" in names:
             raise StationError(f"{flag}: auto and none cannot be combined with families")
-        return cls.of(tuple(name for name in names if name), flag)
+        return cls.of(tuple(names), flag)
 
     @classmethod
     def of(cls, value: object, flag: str = "--terms") -> TermChoice:

@@ -18,11 +18,10 @@ d = delta (an antenna as long as a step), b ~ N(0, I) normalised.
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
-from station.identify.problem import PopulationCost, Problem
+from station.identify.methods.population import SearchFrame
+from station.identify.problem import Problem
 from station.identify.result import Result
 
 MAX_ITERATIONS = 1000
@@ -39,37 +38,27 @@ def estimate(
     step_start: float = STEP_START,
     step_end: float = STEP_END,
 ) -> Result:
-    start = time.perf_counter()
+    frame = SearchFrame.open(problem, x0)
     rng = np.random.default_rng(seed)
-    x0 = np.array(x0, float)
-    scale = problem.prior_sigma
-    cost = PopulationCost(problem)
+    cost = frame.cost
     k = problem.n_free
     decay = (step_end / step_start) ** (1.0 / max(1, max_iterations - 1))
     step = step_start
     z = np.zeros(k)
-    best_z, best_f = z.copy(), float(cost.cost(x0[None])[0])
-    history = [float(np.sqrt(best_f / problem.n_poses))]
+    best_z, best_f = z.copy(), float(cost.cost(frame.x0[None])[0])
+    history = [frame.rmse_mm(best_f)]
     for _ in range(max_iterations):
         b = rng.standard_normal(k)
         b /= np.linalg.norm(b)
         d = ANTENNA_TO_STEP * step
         antennae = np.stack([z + d * b, z - d * b])  # right, left
-        f_r, f_l = cost.cost(x0 + antennae * scale)
+        f_r, f_l = cost.cost(frame.x_of(antennae))
         z = z + step * b * np.sign(f_l - f_r)
         for candidate, value in ((antennae[0], f_r), (antennae[1], f_l)):
             if value < best_f:
                 best_z, best_f = candidate.copy(), float(value)
         step *= decay
-        history.append(float(np.sqrt(best_f / problem.n_poses)))
-    x = x0 + best_z * scale
-    return Result(
-        x=x,
-        sigma=problem.sigma(x),
-        residuals_mm=problem.residuals(x),
-        history=history,
-        elapsed_s=time.perf_counter() - start,
-        status="max_iterations",
-        message=f"{max_iterations} iterations ({cost.n_evaluations} cost evaluations)",
-        n_iterations=max_iterations,
-    )
+        history.append(frame.rmse_mm(best_f))
+    return frame.close(frame.x_of(best_z), history, "max_iterations",
+                       f"{max_iterations} iterations ({cost.n_evaluations} cost evaluations)",
+                       max_iterations)

@@ -16,12 +16,11 @@ generations, BOX = 3, tol = 0 (runs the generations it is given), Latin hypercub
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import scipy.optimize
 
-from station.identify.problem import PopulationCost, Problem
+from station.identify.methods.population import SearchFrame
+from station.identify.problem import Problem
 from station.identify.result import Result
 
 BOX = 3.0
@@ -38,18 +37,16 @@ def estimate(
     popsize: int = POPSIZE,
     box: float = BOX,
 ) -> Result:
-    start = time.perf_counter()
-    x0 = np.array(x0, float)
-    scale = problem.prior_sigma
-    cost = PopulationCost(problem)
+    frame = SearchFrame.open(problem, x0)
+    cost = frame.cost
     history: list[float] = []
 
     def evaluate(zs: np.ndarray) -> np.ndarray:
         # vectorized=True: zs is (k, S), one column per member.
-        return cost.cost(x0 + zs.T * scale)
+        return cost.cost(frame.x_of(zs.T))
 
     def record(intermediate_result: scipy.optimize.OptimizeResult) -> None:
-        history.append(float(np.sqrt(intermediate_result.fun / problem.n_poses)))
+        history.append(frame.rmse_mm(intermediate_result.fun))
 
     solution = scipy.optimize.differential_evolution(
         evaluate,
@@ -65,15 +62,7 @@ def estimate(
         updating="deferred",
         callback=record,
     )
-    x = x0 + solution.x * scale
-    return Result(
-        x=x,
-        sigma=problem.sigma(x),
-        residuals_mm=problem.residuals(x),
-        history=history,
-        elapsed_s=time.perf_counter() - start,
-        status="converged" if solution.success else "max_iterations",
-        message=f"{solution.nit} generations, {cost.n_evaluations} cost evaluations "
-        f"({solution.message})",
-        n_iterations=int(solution.nit),
-    )
+    return frame.close(frame.x_of(solution.x), history,
+                       "converged" if solution.success else "max_iterations",
+                       f"{solution.nit} generations, {cost.n_evaluations} cost evaluations "
+                       f"({solution.message})", int(solution.nit))

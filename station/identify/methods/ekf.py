@@ -23,13 +23,11 @@ import time
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 
-from station.identify.methods.ukf import MEASUREMENT_SIGMA_MM
+from station.identify.methods.kalman import PASSES, close, initialise, pass_rmse_mm
 from station.identify.problem import Problem
 from station.identify.result import Result
 from station.model.data import PoseData
 from station.model.kinematics import Geometry, forward_position_mm
-
-PASSES = 1
 
 
 def pose_problems(problem: Problem) -> list[Problem]:
@@ -100,12 +98,7 @@ def estimate(
     start = time.perf_counter()
     n = problem.n_free
     ekf = ExtendedKalmanFilter(dim_x=n, dim_z=1)
-    ekf.x = np.array(x0, float)
-    ekf.P = np.diag(problem.prior_sigma**2)
-    ekf.Q = np.diag((1e-6 * problem.prior_sigma) ** 2)
-    if measurement_sigma_mm is None:  # the MAP problem's length sigma, else the default
-        measurement_sigma_mm = problem.length_sigma_mm or MEASUREMENT_SIGMA_MM
-    ekf.R = np.array([[measurement_sigma_mm**2]])
+    initialise(ekf, problem, x0, measurement_sigma_mm)
     linear = _Linearisation(pose_problems(problem))
     history: list[float] = []
     for _ in range(passes):
@@ -119,15 +112,6 @@ def estimate(
                 hx_args=(pose,),
             )
             ekf.P = 0.5 * (ekf.P + ekf.P.T)
-        history.append(float(np.sqrt(np.mean(problem.residuals(ekf.x) ** 2))))
+        history.append(pass_rmse_mm(problem, ekf.x))
     x = np.array(ekf.x, float).reshape(n)
-    return Result(
-        x=x,
-        sigma=problem.sigma(x),
-        residuals_mm=problem.residuals(x),
-        history=history,
-        elapsed_s=time.perf_counter() - start,
-        status="converged",
-        message=f"{passes} pass(es) over {problem.n_poses} poses",
-        n_iterations=passes * problem.n_poses,
-    )
+    return close(problem, x, problem.sigma(x), problem.residuals(x), history, passes, start)

@@ -20,11 +20,10 @@ w 0.9 -> 0.4, BOX = 3 prior sigmas.
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
-from station.identify.problem import PopulationCost, Problem
+from station.identify.methods.population import SearchFrame
+from station.identify.problem import Problem
 from station.identify.result import Result
 
 N_PARTICLES = 30
@@ -45,15 +44,13 @@ def estimate(
     max_iterations: int = MAX_ITERATIONS,
     box: float = BOX,
 ) -> Result:
-    start = time.perf_counter()
+    frame = SearchFrame.open(problem, x0)
     rng = np.random.default_rng(seed)
-    x0 = np.array(x0, float)
-    scale = problem.prior_sigma
-    cost = PopulationCost(problem)
+    cost = frame.cost
     k = problem.n_free
 
     def evaluate(z: np.ndarray) -> np.ndarray:
-        return cost.cost(x0 + z * scale)
+        return cost.cost(frame.x_of(z))
 
     z = rng.uniform(-box, box, (n_particles, k))
     z[0] = 0.0  # x0 is a particle
@@ -62,7 +59,7 @@ def estimate(
     f = evaluate(z)
     best_z, best_f = z.copy(), f.copy()
     g = int(np.argmin(best_f))
-    history = [float(np.sqrt(best_f[g] / problem.n_poses))]
+    history = [frame.rmse_mm(best_f[g])]
     for iteration in range(max_iterations):
         w = W_START + (W_END - W_START) * iteration / max(1, max_iterations - 1)
         r1, r2 = rng.random((2, n_particles, k))
@@ -73,16 +70,7 @@ def estimate(
         better = f < best_f
         best_z[better], best_f[better] = z[better], f[better]
         g = int(np.argmin(best_f))
-        history.append(float(np.sqrt(best_f[g] / problem.n_poses)))
-    x = x0 + best_z[g] * scale
-    return Result(
-        x=x,
-        sigma=problem.sigma(x),
-        residuals_mm=problem.residuals(x),
-        history=history,
-        elapsed_s=time.perf_counter() - start,
-        status="max_iterations",
-        message=f"{n_particles} particles, {max_iterations} iterations "
-        f"({cost.n_evaluations} cost evaluations)",
-        n_iterations=max_iterations,
-    )
+        history.append(frame.rmse_mm(best_f[g]))
+    return frame.close(frame.x_of(best_z[g]), history, "max_iterations",
+                       f"{n_particles} particles, {max_iterations} iterations "
+                       f"({cost.n_evaluations} cost evaluations)", max_iterations)

@@ -35,12 +35,11 @@ import time
 
 import numpy as np
 
+from station.identify.methods.kalman import PASSES, close, initialise, pass_rmse_mm
 from station.identify.problem import Problem
 from station.identify.result import Result
 
 ALPHA, BETA, KAPPA = 0.5, 2.0, 0.0
-MEASUREMENT_SIGMA_MM = 0.3
-PASSES = 1
 
 
 class _SigmaPoints:
@@ -100,12 +99,7 @@ def estimate(
     n = problem.n_free
     points = _SigmaPoints(n, alpha=ALPHA, beta=BETA, kappa=KAPPA)
     ukf = _ParameterUKF(points)
-    ukf.x = np.array(x0, float)
-    ukf.P = np.diag(problem.prior_sigma**2)
-    ukf.Q = np.diag((1e-6 * problem.prior_sigma) ** 2)
-    if measurement_sigma_mm is None:  # the MAP problem's length sigma, else the default
-        measurement_sigma_mm = problem.length_sigma_mm or MEASUREMENT_SIGMA_MM
-    ukf.R = np.array([[measurement_sigma_mm**2]])
+    initialise(ukf, problem, x0, measurement_sigma_mm)
     history: list[float] = []
     for _ in range(passes):
         for pose in range(problem.n_poses):
@@ -113,15 +107,7 @@ def estimate(
             predictions = problem.pose_prediction_batch(ukf.sigmas_f, pose)
             ukf.update_scalar(float(problem.measured_mm[pose]), predictions)
             ukf.P = 0.5 * (ukf.P + ukf.P.T)
-        history.append(float(np.sqrt(np.mean(problem.residuals(ukf.x) ** 2))))
+        history.append(pass_rmse_mm(problem, ukf.x))
     residuals = problem.residuals(ukf.x)
-    return Result(
-        x=ukf.x.copy(),
-        sigma=np.sqrt(np.clip(np.diag(ukf.P), 0, None)),
-        residuals_mm=residuals,
-        history=history,
-        elapsed_s=time.perf_counter() - start,
-        status="converged",
-        message=f"{passes} pass(es) over {problem.n_poses} poses",
-        n_iterations=passes * problem.n_poses,
-    )
+    return close(problem, ukf.x.copy(), np.sqrt(np.clip(np.diag(ukf.P), 0, None)), residuals,
+                 history, passes, start)
