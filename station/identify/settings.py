@@ -1,13 +1,13 @@
 """The identification's settings: one vocabulary, parsed once where a setting comes in.
 
 Every choice is an enum (`enum.StrEnum`: its value is the word the CLI takes and the JSON
-stores, so a file on disk reads as before), and the term families a `TermChoice`
-(auto, none, or the families; `Prior` and `Loss` come from `station.model.choices`, as
-the calibration's record reads them too). `Settings.__post_init__` is the door: whatever a front end
-hands in (the CLI's words, a recorded settings dict, the TUI's selectors) becomes its enum
-there, or a StationError that names the choices; nothing deeper compares strings.
-`settings_json` and `settings_from_json` are the record's round trip (CAL.json
-`settings`).
+stores, so a file on disk reads as before), and the term families a `TermChoice` (auto,
+none, or the families). `Prior`, `Loss` and `Approach` come from `station.model.choices`,
+as the calibration's record and the term families read them too. `Settings.__post_init__`
+is the door: whatever a front end hands in (the CLI's words, a recorded settings dict,
+the TUI's selectors) becomes its enum there, or a StationError that names the choices;
+nothing deeper compares strings. `settings_json` and `prior_settings_from_json` are the
+record's round trip (CAL.json `settings`).
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from typing import Any
 
 from station.errors import StationError
 from station.identify.prior import GeometrySigma
-from station.model.choices import Loss, Prior
+from station.model.choices import Approach, Loss, Prior
 from station.model.measurement import ModelKind
 from station.model.terms import families as term_families
 from station.model.terms.statics import Loads
@@ -68,13 +68,6 @@ class PriorScale(enum.StrEnum):
 
     EVIDENCE = "evidence"
     FIXED = "fixed"
-
-
-class Approach(enum.StrEnum):
-    """How the poses were approached (`station.model.terms.families.approach_signs`)."""
-
-    FIXED = "fixed"
-    ROW_ORDER = "row order"
 
 
 DEFAULT_METHOD = Method.UKF_SLM

@@ -1,7 +1,7 @@
-"""The words a calibration records for its prior and its loss, as enums (`enum.StrEnum`:
-the value is the word in CAL.json). They sit in the model, below the identification, so
-the calibration's reader and report parse them too; `station.identify.settings` offers
-them with the other settings' enums.
+"""The words a calibration records for its prior, its loss and the poses' approach, as
+enums (`enum.StrEnum`: the value is the word in CAL.json). They sit in the model, below
+the identification, so the calibration's reader, its report and the term families parse
+them too; `station.identify.settings` offers them with the other settings' enums.
 """
 
 from __future__ import annotations
@@ -26,3 +26,11 @@ class Loss(enum.StrEnum):
     @property
     def is_robust(self) -> bool:
         return self is not Loss.LINEAR
+
+
+class Approach(enum.StrEnum):
+    """How the poses were approached (`station.model.terms.families.approach_signs`):
+    `fixed`, every joint from below; `row order`, as the poses follow each other."""
+
+    FIXED = "fixed"
+    ROW_ORDER = "row order"

@@ -39,6 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from station.errors import StationError
+from station.model.choices import Approach
 from station.model.kinematics import Geometry
 from station.model.terms.statics import Loads, joint_torques_nm, load_accelerations_m_s2
 from station.robots import Robot
@@ -48,7 +49,7 @@ COMPLIANCE_JOINTS = (1, 2, 4)  # 0-based: joints 2, 3 and 5
 LOST_MOTION_SIGMA_DEG = 0.02  # ~1 arcmin: the lost motion of small arms' gears
 SCALE_SIGMA_PPM = 100.0  # 0.01 %: a drawstring's scale after its own calibration
 EXIT_SIGMA_MM = 0.5  # an exit eyelet or guide roller of 1-3 mm
-APPROACHES = ("fixed", "row order")
+APPROACHES = tuple(a.value for a in Approach)
 
 
 @dataclass(frozen=True)
@@ -157,10 +158,10 @@ def approach_signs(joints_deg: np.ndarray, approach: str) -> np.ndarray:
     a fixed approach from below; in row order, the sign of q_k - q_{k-1} (a joint that
     did not move keeps its last sign; the first pose: +1)."""
     joints = np.atleast_2d(np.asarray(joints_deg, float))
-    if approach == "fixed":
-        return np.ones_like(joints)
-    if approach != "row order":
+    if approach not in APPROACHES:
         raise ValueError(f"approach must be one of {APPROACHES}, got {approach!r}")
+    if Approach(approach) is Approach.FIXED:
+        return np.ones_like(joints)
     signs = np.ones_like(joints)
     for k in range(1, joints.shape[0]):
         delta = joints[k] - joints[k - 1]

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from station.errors import StationError
+from station.model.choices import Approach
 from station.model.data import PoseData
 from station.model.terms import families as fam
 from station.model.terms.statics import Loads
@@ -127,7 +128,7 @@ class TermSet:
             "approach": self.approach,
             "approach_note": ("every joint approached each pose from below (moving up): "
                               "compensated targets must be approached the same way")
-            if self.approach == "fixed" else
+            if Approach(self.approach) is Approach.FIXED else
             "the poses were approached as they follow each other; compensated targets "
             "assume every joint approaches from below (moving up)",
         }
