@@ -14,10 +14,11 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TypeVar
 
 from station.errors import StationError
 from station.identify.prior import GeometrySigma
+from station.model.calibration_report import JsonDoc
 from station.model.choices import Approach, Loss, Prior
 from station.model.measurement import ModelKind
 from station.model.terms import families as term_families
@@ -70,11 +71,12 @@ class PriorScale(enum.StrEnum):
     FIXED = "fixed"
 
 
+Choice = TypeVar("Choice", bound=enum.StrEnum)
 DEFAULT_METHOD = Method.UKF_SLM
 METHODS = tuple(m.value for m in Method)
 
 
-def choose(kind: type[enum.StrEnum], value: object, what: str) -> Any:
+def choose(kind: type[Choice], value: object, what: str) -> Choice:
     """`value` as a member of `kind`, or a StationError naming the choices."""
     try:
         return kind(value)
@@ -182,7 +184,7 @@ class Settings:
                      self.cable_force_n, self.cable_range_mm)
 
 
-def settings_json(settings: Settings) -> dict[str, Any]:
+def settings_json(settings: Settings) -> JsonDoc:
     """The settings a calibration was made with, so it can be reproduced exactly."""
     g = settings.geometry_sigma
     return {
@@ -224,7 +226,7 @@ def _recorded_terms(terms: object) -> TermChoice:
     return TermChoice.of(tuple(str(f) for f in terms or ()), "recorded terms")  # type: ignore[attr-defined]
 
 
-def prior_settings_from_json(doc: dict) -> dict[str, Any]:
+def prior_settings_from_json(doc: JsonDoc) -> dict[str, object]:
     """The prior's Settings fields from a recorded settings dict (`settings_json`, or
     dataclasses.asdict of Settings), as enums. Records from before the prior existed were
     made without one: prior "none"; from before the robust fit, with the plain one: loss

@@ -26,7 +26,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -34,7 +34,7 @@ from station import __version__
 from station.errors import StationError
 from station.inputs.files import MAX_JSON_BYTES, read_small_text
 from station.model.calibration_doc import check_calibration_doc
-from station.model.calibration_report import CalibrationReport
+from station.model.calibration_report import CalibrationReport, JsonDoc
 from station.model.data import PoseData
 from station.model.digest import DIGEST_VERSION, check_digest, with_digest
 from station.model.envelope import Envelope
@@ -42,6 +42,10 @@ from station.model.held import Held, HoldCause
 from station.model.measurement import CableModel
 from station.model.parameters import ANCHOR, N_PARAMETERS, ParameterLayout
 from station.robots import load_robot
+
+if TYPE_CHECKING:
+    from station.model.correction import RBFCorrection
+    from station.model.terms.termset import TermSet
 
 FORMAT = "station-calibration"
 VERSION = 1
@@ -70,7 +74,7 @@ class Calibration:
     history: list[float] = field(default_factory=list)
     status: str = ""
     message: str = ""
-    correction: Any = None  # optional non-parametric compensation (rbf)
+    correction: RBFCorrection | None = None  # optional non-parametric compensation (rbf)
     envelope: Envelope | None = None  # where the calibration was identified (joint space)
     prior_sigma: np.ndarray | None = None  # (31,) tolerance 1-sigma, internal units
     chosen_prior_sigma: np.ndarray | None = None  # the same with the data-chosen prior scale
@@ -79,10 +83,10 @@ class Calibration:
     robot_serial: str = ""  # identity of the robot measured ("" = not recorded)
     controller: str = ""
     source_sha256: str = ""  # SHA-256 of the data file it was identified from ("" = unknown)
-    provenance: dict[str, Any] = field(default_factory=dict)  # host, time, file: not digested
+    provenance: dict[str, str] = field(default_factory=dict)  # host, time, file: not digested
     digest: str = ""  # as read from CAL.json (station.model.digest); to_json() computes it afresh
     digest_warning: str = ""  # read_calibration's one-line warning ("" = the digest checked)
-    terms: Any = None  # station.model.terms.termset.TermSet: the term families, or None
+    terms: TermSet | None = None  # the term families, or None
 
     @property
     def names(self) -> list[str]:
@@ -131,7 +135,7 @@ class Calibration:
             predicted = predicted + self.correction.predict_mm(data.joints_deg)
         return predicted
 
-    def to_json(self) -> dict[str, Any]:
+    def to_json(self) -> JsonDoc:
         layout = self.layout
         scale = self.display_scale
         units = self.units
@@ -288,11 +292,11 @@ def _internal(vector: np.ndarray) -> list[float | None]:
     return [float(v) if np.isfinite(v) else None for v in vector]
 
 
-def _vector_back(values: list[Any]) -> np.ndarray:
+def _vector_back(values: list[float | None]) -> np.ndarray:
     return np.array([np.nan if v is None else v for v in values], float)
 
 
-def _read_sigma(doc: dict[str, Any], scale: np.ndarray) -> np.ndarray:
+def _read_sigma(doc: JsonDoc, scale: np.ndarray) -> np.ndarray:
     """The posterior sigma in internal units: `sigma_values` as written, or (files from
     before issue 24) the parameters' display sigma scaled back."""
     if doc.get("sigma_values") is not None:
@@ -300,7 +304,7 @@ def _read_sigma(doc: dict[str, Any], scale: np.ndarray) -> np.ndarray:
     return _vector_back([p["sigma"] for p in doc["parameters"]]) / scale
 
 
-def _read_prior_sigma(doc: dict[str, Any], scale: np.ndarray, key: str = "prior_sigma"
+def _read_prior_sigma(doc: JsonDoc, scale: np.ndarray, key: str = "prior_sigma"
                       ) -> np.ndarray | None:
     """A prior sigma vector in internal units: `<key>_values` as written, or (older files)
     the parameters' display values scaled back; None when the file has none."""
@@ -312,7 +316,7 @@ def _read_prior_sigma(doc: dict[str, Any], scale: np.ndarray, key: str = "prior_
     return np.array([p[key] for p in params], float) / scale
 
 
-def _read_terms(path: Path, doc: dict) -> Any:
+def _read_terms(path: Path, doc: JsonDoc) -> TermSet | None:
     """The calibration's TermSet (None: no term families, or a file from before them)."""
     record = doc.get("terms")
     if not isinstance(record, dict) or not record.get("families"):
@@ -322,7 +326,7 @@ def _read_terms(path: Path, doc: dict) -> Any:
     return TermSet.from_json(record, load_robot(doc.get("robot", "irb120")), str(path))
 
 
-def _read_envelope(path: Path, record: Any) -> Envelope | None:
+def _read_envelope(path: Path, record: object) -> Envelope | None:
     """The envelope of a calibration file (None in files written before it existed)."""
     if not record:
         return None

@@ -14,9 +14,14 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TypeVar
 
 from station.model.choices import Loss, Prior
+
+# A JSON document as json.loads gives it: CAL.json's entries are read and written as such.
+JsonValue = None | bool | int | float | str | list["JsonValue"] | dict[str, "JsonValue"]
+JsonDoc = dict[str, JsonValue]
+Choice = TypeVar("Choice", bound=enum.StrEnum)
 
 LARGE_OUTLIER_SHARE = 0.10  # above this share of flagged poses the fit warns
 
@@ -58,7 +63,7 @@ class Finding:
                    f"{n_kept} outlier pose(s) kept in the fit (--keep-outliers)")
 
 
-def _choice(kind: type[enum.StrEnum], word: object) -> Any:
+def _choice(kind: type[Choice], word: object) -> Choice | None:
     """The member of `kind` a recorded word names, or None."""
     try:
         return kind(word)
@@ -70,17 +75,17 @@ def _choice(kind: type[enum.StrEnum], word: object) -> Any:
 class CalibrationReport:
     """CAL.json's entries beside the parameters (module docstring); None: not recorded."""
 
-    settings: dict[str, Any] | None = None  # station.identify.settings.settings_json
-    prior: dict[str, Any] | None = None  # kind, length sigma and its source, gauge, scale
+    settings: JsonDoc | None = None  # station.identify.settings.settings_json
+    prior: JsonDoc | None = None  # kind, length sigma and its source, gauge, scale
     outlier_share: float | None = None
     outlier_blocks: list[tuple[int, int]] | None = None  # (first, last) row of each run
-    robust: dict[str, Any] | None = None  # the robust fit's settings (loss, ...)
+    robust: JsonDoc | None = None  # the robust fit's settings (loss, ...)
     warnings: list[Finding] | None = None
     outliers_kept: list[int] | None = None  # --keep-outliers: the flagged rows kept
-    drift: dict[str, Any] | None = None  # station.identify.drift.DriftFit.to_json
-    adequacy: dict[str, Any] | None = None  # station.identify.adequacy.assess
-    terms: dict[str, Any] | None = None  # families, inputs, selection, identifiability
-    timing: dict[str, Any] | None = None  # a flying collection's clock offset and lag
+    drift: JsonDoc | None = None  # station.identify.drift.DriftFit.to_json
+    adequacy: JsonDoc | None = None  # station.identify.adequacy.assess
+    terms: JsonDoc | None = None  # families, inputs, selection, identifiability
+    timing: JsonDoc | None = None  # a flying collection's clock offset and lag
 
     @property
     def loss(self) -> Loss | None:
@@ -95,9 +100,9 @@ class CalibrationReport:
     def warnings_except(self, *kinds: FindingKind) -> list[Finding]:
         return [w for w in self.warnings or [] if w.kind not in kinds]
 
-    def to_json(self) -> dict[str, Any]:
+    def to_json(self) -> JsonDoc:
         """The entries as CAL.json holds them (those recorded, in the file's order)."""
-        doc: dict[str, Any] = {}
+        doc: JsonDoc = {}
         for key in ("settings", "prior", "outlier_share"):
             if getattr(self, key) is not None:
                 doc[key] = getattr(self, key)
@@ -113,7 +118,7 @@ class CalibrationReport:
         return doc
 
     @classmethod
-    def from_json(cls, doc: dict[str, Any]) -> CalibrationReport:
+    def from_json(cls, doc: JsonDoc) -> CalibrationReport:
         """The entries of a CAL.json document (those it has). A warning's kind is the one
         whose line this station writes for the recorded figures, else OTHER."""
         blocks = doc.get("outlier_blocks")
@@ -156,5 +161,5 @@ class RobustnessSummary:
     treatment: str
     loss: Loss | None
     blocks: list[tuple[int, int]] = field(default_factory=list)
-    drift: dict[str, Any] | None = None
+    drift: JsonDoc | None = None
     warnings: list[Finding] = field(default_factory=list)

@@ -19,7 +19,7 @@ import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -28,6 +28,13 @@ from station.errors import StationError
 from station.identify.settings import Settings
 from station.model.envelope import Envelope
 from station.model.timing import JointStream
+
+if TYPE_CHECKING:
+    from station.identify.timing import TimingFit
+    from station.model.calibration import Calibration
+    from station.model.terms.termset import TermSet
+    from station.run.geometry import IdentificationGeometry
+    from station.session.streams import StoredStreams
 
 METHOD = "slm"
 MODEL = "cartesian"
@@ -57,7 +64,7 @@ class FlyingFit:
 
     def __init__(self, fit: Settings = FLYING_FIT, *, identify_offset: bool = True,
                  weigh: bool = True, max_cable_speed_mm_s: float | None = None,
-                 sensor_sigma_mm: float | None = None, **choices: Any) -> None:
+                 sensor_sigma_mm: float | None = None, **choices: object) -> None:
         unknown = sorted(set(choices) - set(FLYING_CHOICES))
         if unknown:
             raise TypeError(f"FlyingFit: unknown option(s) {', '.join(unknown)}")
@@ -71,14 +78,14 @@ class FlyingFit:
 
 @dataclass(frozen=True)
 class FlyingIdentified:
-    calibration: Any  # station.model.calibration.Calibration
-    timing: Any  # station.identify.timing.TimingFit
-    stored: Any  # station.session.streams.StoredStreams
+    calibration: Calibration
+    timing: TimingFit
+    stored: StoredStreams
     settings: Settings  # of the calibration
-    geometry: Any  # station.run.geometry.IdentificationGeometry they came from
+    geometry: IdentificationGeometry  # they came from
 
 
-def _geometry(config: CellConfig, fit: FlyingFit) -> Any:
+def _geometry(config: CellConfig, fit: FlyingFit) -> IdentificationGeometry:
     from station.config.session import SessionConfig
     from station.identify.adequacy import SensorNoise
     from station.run.geometry import identification_geometry
@@ -88,7 +95,7 @@ def _geometry(config: CellConfig, fit: FlyingFit) -> Any:
     return identification_geometry(SessionConfig(cell=config), sensor=noise)
 
 
-def _settings(geometry: Any, fit: FlyingFit, **fields: Any) -> Settings:
+def _settings(geometry: IdentificationGeometry, fit: FlyingFit, **fields: object) -> Settings:
     """The Settings of `fit` on the cell's geometry, with `fields` in place of its own."""
     given = {"method": fit.fit.method, "model": fit.fit.model, "cv_folds": fit.fit.cv_folds,
              "seed": fit.fit.seed, "terms": fit.fit.terms, "approach": fit.fit.approach}
@@ -96,7 +103,8 @@ def _settings(geometry: Any, fit: FlyingFit, **fields: Any) -> Settings:
 
 
 def identify_flying(streams_path: Path, config: CellConfig, fit: FlyingFit, *,
-                    stored: Any = None, report: Callable[[str], None] = print
+                    stored: StoredStreams | None = None,
+                    report: Callable[[str], None] = print
                     ) -> FlyingIdentified:
     """The calibration of the flying collection in `streams_path` (module docstring);
     `stored`: its streams, already read (`read_streams`)."""
@@ -118,7 +126,7 @@ def identify_flying(streams_path: Path, config: CellConfig, fit: FlyingFit, *,
     max_speed = (fit.max_cable_speed_mm_s or stored.plan.get("max_cable_speed_mm_s")
                  or DEFAULT_MAX_CABLE_SPEED_MM_S)
 
-    def timing_fit(terms: Any, start_ms: tuple[float, float]) -> Any:
+    def timing_fit(terms: TermSet | None, start_ms: tuple[float, float]) -> TimingFit:
         quick = _settings(geometry, fit, method="lm", cv_folds=0, loss="linear",
                           terms=() if terms is None else terms.families)
         try:

@@ -14,9 +14,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 from station.identify.settings import Settings
+
+if TYPE_CHECKING:
+    from station.identify.crossval import Progress
+    from station.model.calibration import Calibration
+    from station.model.data import PoseData
+    from station.run.geometry import IdentificationGeometry
 
 # The Settings fields a request chooses; the others come from the geometry of the data.
 FIT_CHOICES = ("method", "cv_folds", "seed", "prior", "loss", "exclude_outliers",
@@ -46,7 +52,7 @@ class IdentifyRequest:
                  robot: str | None = None, hook_mm: tuple[float, float, float] | None = None,
                  anchor_sigma_mm: float | None = None, hook_sigma_mm: float | None = None,
                  cable_zero_sigma_mm: float | None = None,
-                 sensor_sigma_mm: float | None = None, **choices: Any) -> None:
+                 sensor_sigma_mm: float | None = None, **choices: object) -> None:
         unknown = sorted(set(choices) - set(FIT_CHOICES))
         if unknown:
             raise TypeError(f"IdentifyRequest: unknown option(s) {', '.join(unknown)}")
@@ -57,13 +63,13 @@ class IdentifyRequest:
         for name, value in given.items():
             object.__setattr__(self, name, value)
 
-    def __getattr__(self, name: str) -> Any:
+    def __getattr__(self, name: str) -> object:
         """The fit's choices as the request's own attributes (`request.method`)."""
         if name in FIT_CHOICES and "fit" in self.__dict__:
             return getattr(self.__dict__["fit"], name)
         raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
-    def geometry(self, path: str | Path) -> Any:
+    def geometry(self, path: str | Path) -> IdentificationGeometry:
         """The `station.run.geometry.IdentificationGeometry` this request means for the
         data file at `path` (robot, hook and prior sigmas, and where each came from)."""
         from station.run.geometry import geometry_for
@@ -72,7 +78,7 @@ class IdentifyRequest:
             anchor_mm=self.anchor_sigma_mm, hook_mm=self.hook_sigma_mm,
             cable_zero_mm=self.cable_zero_sigma_mm)
 
-    def for_data(self, data: Any) -> tuple[IdentifyRequest, str]:
+    def for_data(self, data: PoseData) -> tuple[IdentifyRequest, str]:
         """This request with its model decided for the poses `data` (PoseData): as asked,
         else `station.model.measurement.default_model` (cartesian; joints for data without
         controller positions), and the note that says so ("" for the default itself)."""
@@ -83,7 +89,7 @@ class IdentifyRequest:
         model, note = default_model(data)
         return replace(self, model=model), note
 
-    def settings(self, geometry: Any) -> Any:
+    def settings(self, geometry: IdentificationGeometry) -> Settings:
         """The identification `Settings` (station.identify.settings) on `geometry` (model
         None: DEFAULT_MODEL; `for_data` decides it for the poses at hand)."""
         from station.model.measurement import DEFAULT_MODEL
@@ -99,14 +105,14 @@ class Identified:
     """One identification of a session: the calibration, the settings it was made with
     and the geometry they came from (`station.run.geometry`)."""
 
-    calibration: Any  # station.model.calibration.Calibration
+    calibration: Calibration
     settings: Settings
-    geometry: Any  # station.run.geometry.IdentificationGeometry
+    geometry: IdentificationGeometry
     note: str = ""  # the model the data gave, when not the default ("" otherwise)
 
 
 def identify_session(path: Path, request: IdentifyRequest, *,
-                     out: Path | None = None, progress: Any = None) -> Identified:
+                     out: Path | None = None, progress: Progress | None = None) -> Identified:
     """The identify step on a pose file (CSV or session): the poses, the geometry the
     request means for them, the fit, the robot identity stamped on the calibration,
     written to `out` when given. progress(text, fraction): the fit's stages as they start
