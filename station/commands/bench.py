@@ -10,7 +10,8 @@ collections (`station bench flying [--seeds 0,1,2,3] [--configs LIST] [--poses 3
 DIR/bench-paper.json. `station bench speed [--data CSV] [--sizes 1000,10000]
 [--repeats 5] [--seed 0] [--out-dir DIR]` prints the timings (and writes
 DIR/bench-speed.md and .json when --out-dir is given). `station bench ik [--n 1000]
-[--seed 0] [--repeats 5]` times the inverse kinematics. `station bench extrapolation
+[--seed 0] [--repeats 5]` times the inverse kinematics; `station bench ik --robot KEY|all
+[--poses 10000]` checks it on every configuration of each robot file. `station bench extrapolation
 [--seeds 0,1,2,3] [--config CELL.toml] [--out-dir DIR]` calibrates virtual cells on narrow
 poses and checks them on wide ones (DIR/bench-extrapolation.md/.json). See
 station.benchmarks.
@@ -78,6 +79,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     ik.add_argument("--n", type=int, default=1000, help="calibrated IK targets (default 1000)")
     ik.add_argument("--seed", type=int, default=0, help="virtual cell and target seed")
     ik.add_argument("--repeats", type=int, default=5, help="timed runs per case (median)")
+    ik.add_argument("--robot", default=None, metavar="KEY[,KEY]|all",
+                    help="check the IK of these robot files instead (all: every one): "
+                         "--poses random poses, every configuration, FK(IK(x)) - x, nominal and "
+                         "through the calibrated IK with a calibration drawn from the prior")
+    ik.add_argument("--poses", type=int, default=10_000, help="poses per robot (--robot)")
     ik.set_defaults(run=run_ik)
     extrapolation = which.add_parser(
         "extrapolation",
@@ -344,7 +350,13 @@ def run_ik(args: argparse.Namespace) -> int:
     from station.benchmarks.ik import format_ik, run_ik_bench
     from station.errors import StationError
 
-    if args.n < 10 or args.repeats < 1:
-        raise StationError("--n must be at least 10 and --repeats at least 1")
+    if args.n < 10 or args.repeats < 1 or args.poses < 10:
+        raise StationError("--n and --poses must be at least 10 and --repeats at least 1")
+    if args.robot is not None:
+        from station.benchmarks.ik import format_family, run_family
+
+        keys = None if args.robot == "all" else [k for k in args.robot.split(",") if k]
+        print(format_family(run_family(keys, args.poses, args.seed)))
+        return 0
     print(format_ik(run_ik_bench(args.n, args.seed, args.repeats)))
     return 0

@@ -2,7 +2,7 @@
 
   frames.py           quaternions (RAPID order w, x, y, z), tool0 and the TCP (`--tool`)
   pose.py             full-pose forward kinematics and the joint Jacobian
-  irb120_ik.py        the nominal model's closed-form inverse kinematics, ABB confdata
+  ik.py               the nominal closed-form IK of ABB spherical-wrist arms, confdata
   calibrated_ik.py    damped Newton on the calibrated model, from the nominal solution
   targets.py          TARGETS.csv (joint targets or TCP poses with confdata)
   apply.py            the compensation of each target, with its flags and problems

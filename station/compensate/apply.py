@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from station.compensate import irb120_ik
+from station.compensate import ik
 from station.compensate.calibrated_ik import solve_pose
 from station.compensate.frames import Tool, matrix_to_quaternion, quaternion_to_matrix
 from station.compensate.pose import forward_pose, with_tool
@@ -112,7 +112,7 @@ def compensate(calibration: Calibration, targets: Targets, tool: Tool) -> Compen
             f"inverse kinematics cannot use; compensate needs a kinematic calibration"
         )
     robot = calibration.layout.robot
-    irb120_ik.check_structure(robot)
+    ik.check_structure(robot)
     tcp_dh = tool.position_dh_mm(robot.tool0_rz_rad)
     nominal = with_tool(Geometry.nominal(robot), tcp_dh)
     calibrated = with_tool(calibration.layout.geometry(calibration.values), tcp_dh)
@@ -166,7 +166,7 @@ def _intended(robot: Robot, nominal: Geometry, targets: Targets, tool: Tool,
     tool_r = tool.rotation_dh(robot.tool0_rz_rad)  # TCP frame in DH frame 6
     target_r = quaternion_to_matrix(targets.quaternion) @ tool_r.T  # flange (DH frame 6)
     target_p = np.asarray(targets.position_mm, float)
-    q_rad, reachable = irb120_ik.solve(robot, target_r, target_p - target_r @ tcp_dh,
+    q_rad, reachable = ik.solve(robot, target_r, target_p - target_r @ tcp_dh,
                                        targets.conf)
     q_deg = np.degrees(q_rad)
     for row in np.flatnonzero(~reachable):
@@ -288,7 +288,7 @@ def _robtargets(robot: Robot, nominal: Geometry, tool: Tool, q_deg: np.ndarray,
     commanded.position_mm[rows] = pose.position_mm
     commanded.quaternion[rows] = matrix_to_quaternion(
         pose.rotation @ tool.rotation_dh(robot.tool0_rz_rad))
-    commanded.conf[rows] = irb120_ik.confdata(robot, np.radians(corrected[rows]))
+    commanded.conf[rows] = ik.confdata(robot, np.radians(corrected[rows]))
     before = forward_pose(np.radians(q_deg[rows]), flange).position_mm
     after = forward_pose(np.radians(corrected[rows]), flange).position_mm
     commanded.correction_mm[rows] = np.linalg.norm(after - before, axis=1)

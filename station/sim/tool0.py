@@ -7,7 +7,7 @@ R_tool0 = R_6 Rz(180 deg). At the IRB 120's home (all joints 0) that gives tool0
 (q1 scalar first, q1 >= 0), the robtarget RobotStudio shows there.
 
 The quaternion and cfx are the compensation's own (`station.compensate.frames.
-matrix_to_quaternion`, `station.compensate.irb120_ik.confdata`), so the fakes report what
+matrix_to_quaternion`, `station.compensate.ik.confdata`), so the fakes report what
 the RAPID module the station writes would say. Reference: ABB Technical reference manual
 RAPID, data type confdata (table of cfx).
 """
@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from station.compensate.frames import matrix_to_quaternion, rz
-from station.compensate.irb120_ik import confdata
+from station.compensate.ik import confdata
 from station.model.kinematics import Geometry, JointChain
 from station.robots import Robot
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from station.benchmarks.ik import clear_of_singularities
-from station.compensate import irb120_ik
+from station.compensate import ik
 from station.compensate.calibrated_ik import solve_pose
 from station.compensate.frames import matrix_to_quaternion, rotation_error, rz
 from station.compensate.pose import forward_pose, with_tool
@@ -61,7 +61,7 @@ def test_tool0_at_the_zero_pose_is_the_controllers():
     ],
 )
 def test_confdata(joints, expected):
-    assert irb120_ik.confdata(ROBOT, np.radians([joints]))[0].tolist() == expected
+    assert ik.confdata(ROBOT, np.radians([joints]))[0].tolist() == expected
 
 
 def test_closed_form_returns_every_configuration_and_matches_fk():
@@ -70,7 +70,7 @@ def test_closed_form_returns_every_configuration_and_matches_fk():
                                    _every_quadrant_combination(rng, 10)]))
     assert q.shape[0] == 10_000
     pose = forward_pose(q, NOMINAL)
-    solutions, valid = irb120_ik.inverse_kinematics(ROBOT, pose.rotation, pose.position_mm)
+    solutions, valid = ik.inverse_kinematics(ROBOT, pose.rotation, pose.position_mm)
     assert solutions.shape == (10_000, 8, 6)
     assert valid.all()  # a_1 = 0: both sides of axis 1 are as far from axis 2
     back = forward_pose(solutions[valid], NOMINAL)
@@ -79,13 +79,13 @@ def test_closed_form_returns_every_configuration_and_matches_fk():
     assert np.max(np.linalg.norm(back.position_mm - target_p, axis=1)) <= 1e-9
     assert np.max(rotation_error(back.rotation, target_r)[1]) <= 1e-12
     # the eight are distinct configurations: each one's confdata cfx is its index
-    cfx = irb120_ik.confdata(ROBOT, solutions[valid])[:, 3]
+    cfx = ik.confdata(ROBOT, solutions[valid])[:, 3]
     index = np.broadcast_to(np.arange(8), valid.shape)[valid]
     assert np.mean(cfx == index) > 0.999  # (a pose exactly at a singularity may tie)
 
     # the confdata of each pose selects exactly that pose, quadrants of 1, 4, 6 included
-    conf = irb120_ik.confdata(ROBOT, q)
-    joints, ok = irb120_ik.solve(ROBOT, pose.rotation, pose.position_mm, conf)
+    conf = ik.confdata(ROBOT, q)
+    joints, ok = ik.solve(ROBOT, pose.rotation, pose.position_mm, conf)
     assert ok.all()
     assert np.max(np.abs(np.degrees(joints - q))) < 1e-6
     combinations = {tuple(c) for c in conf[:, :3]}
@@ -96,10 +96,10 @@ def test_a_confdata_the_pose_cannot_have_is_reported():
     q = np.radians([[10.0, 20.0, -30.0, 40.0, 50.0, 60.0]])
     pose = forward_pose(q, NOMINAL)
     wrong_quadrant = np.array([[1, 0, 0, 0]])  # axis 1 at 10 deg is in quadrant 0
-    _, ok = irb120_ik.solve(ROBOT, pose.rotation, pose.position_mm, wrong_quadrant)
+    _, ok = ik.solve(ROBOT, pose.rotation, pose.position_mm, wrong_quadrant)
     assert not ok[0]
     far = pose.position_mm + np.array([[2000.0, 0.0, 0.0]])
-    _, ok = irb120_ik.solve(ROBOT, pose.rotation, far, np.array([[0, 0, 0, 0]]))
+    _, ok = ik.solve(ROBOT, pose.rotation, far, np.array([[0, 0, 0, 0]]))
     assert not ok[0]
 
 
@@ -126,8 +126,8 @@ def test_calibrated_ik_reproduces_the_intended_pose():
     # axes 4 and 6 near the wrist singularity, where they trade)
     correction = np.abs(np.degrees(result.joints_rad) - q_deg)
     assert np.median(correction.max(axis=1)) < 0.5 and correction.max() < 10.0
-    after = irb120_ik.confdata(ROBOT, result.joints_rad)[:, 3]
-    assert np.array_equal(after, irb120_ik.confdata(ROBOT, np.radians(q_deg))[:, 3])
+    after = ik.confdata(ROBOT, result.joints_rad)[:, 3]
+    assert np.array_equal(after, ik.confdata(ROBOT, np.radians(q_deg))[:, 3])
 
 
 def test_calibrated_ik_says_when_the_true_robot_cannot_reach():

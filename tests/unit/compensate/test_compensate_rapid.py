@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from station.compensate import irb120_ik
+from station.compensate import ik
 from station.compensate.apply import compensate
 from station.compensate.frames import Tool, matrix_to_quaternion, parse_tool, quaternion_to_matrix
 from station.compensate.output import csv_text
@@ -55,7 +55,7 @@ def _pose_targets(tmp_path: Path, tool: Tool) -> Path:
     rz = ROBOT.tool0_rz_rad
     pose = forward_pose(np.radians(q), with_tool(Geometry.nominal(ROBOT), tool.position_dh_mm(rz)))
     quaternion = matrix_to_quaternion(pose.rotation @ tool.rotation_dh(rz))
-    conf = irb120_ik.confdata(ROBOT, np.radians(q))
+    conf = ik.confdata(ROBOT, np.radians(q))
     lines = ["name,x,y,z,qw,qx,qy,qz,cf1,cf4,cf6,cfx"]
     for k in range(12):
         values = [*pose.position_mm[k], *quaternion[k]]
@@ -147,7 +147,7 @@ def test_the_controller_turns_the_robtargets_back_into_the_corrected_joints(tmp_
         tcp_r = quaternion_to_matrix(np.array(quaternion))
         flange_r = tcp_r @ tool.rotation_dh(rz).T
         flange_p = np.array(position) - flange_r @ tool.position_dh_mm(rz)
-        q, ok = irb120_ik.solve(ROBOT, flange_r[None], flange_p[None], np.array([conf]))
+        q, ok = ik.solve(ROBOT, flange_r[None], flange_p[None], np.array([conf]))
         assert ok[0]
         np.testing.assert_allclose(np.degrees(q[0]), joints[name], atol=1e-4)
     # and the true robot at the corrected joints is where the targets said
