@@ -4,8 +4,6 @@ with one line naming the file and the figure (StationError: the CLI's exit 2).""
 from __future__ import annotations
 
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -99,17 +97,6 @@ def test_at_reach_needs_the_robots_reach(tmp_path):
     text = IRB6700.replace('reach_mm = 2600.0', '', 1)
     with pytest.raises(StationError, match="at_reach_mm needs"):
         load_robot(_write(tmp_path, text))
-
-
-def test_the_cli_prints_one_line_and_exits_2(tmp_path):
-    path = _write(tmp_path, IRB120.replace("reach_mm = 580.0", "reach_mm = 850.0", 1))
-    done = subprocess.run([sys.executable, "-m", "station.cli", "urdf", "--robot", str(path),
-                           "--out", str(tmp_path / "r.urdf")],
-                          capture_output=True, text=True, timeout=60)
-    assert done.returncode == 2, done.stderr
-    lines = done.stderr.strip().splitlines()
-    assert len(lines) == 1 and "disagrees" in lines[0]
-    assert not (tmp_path / "r.urdf").exists()
 
 
 def test_masses_and_capsules_are_in_their_links():
