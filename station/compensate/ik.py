@@ -38,7 +38,8 @@ far side of the elbow singularity where W lies on the line of the lower arm
 (q_3 = -phi: -76.95 deg on the IRB 120, -90 deg where a_3 = 0). `inverse_kinematics`
 returns all eight configurations, indexed by cfx, with q_1, q_4, q_6 in (-180, 180];
 `solve` picks the one a robtarget's confdata names, turning axes 1, 4 and 6 by whole turns
-into its quadrants, and axes 2 and 3 by a turn into their limits where only that is inside. Joint limits are the caller's (`within_limits`).
+into its quadrants, and axes 2 and 3 by a turn into their limits where only that is
+inside. Joint limits are the caller's (`within_limits`).
 """
 
 from __future__ import annotations

@@ -17,7 +17,6 @@ import yourdfpy
 
 from station.compensate.frames import rotation_error, rz
 from station.compensate.pose import forward_pose
-from station.export.urdf import build_urdf
 from station.model.calibration import Calibration
 from station.model.digest import with_digest
 from station.model.kinematics import Geometry
