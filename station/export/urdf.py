@@ -109,12 +109,14 @@ def not_carried(calibration: Calibration | None) -> tuple[str, ...]:
 
 def build_urdf(robot: Robot, calibration: Calibration | None = None) -> UrdfDocument:
     """The URDF of `robot`'s nominal chain, or of the geometry `calibration` identified."""
+    digest = ""
     if calibration is None:
         geometry = Geometry.nominal(robot)
         title = f"{robot.model}: nominal kinematics of the robot file {robot.key}.toml"
     else:
         geometry = calibration.layout.geometry(calibration.values)
-        title = (f"{robot.model}: calibrated kinematics, calibration {calibration.digest} "
+        digest = calibration.digest or calibration.to_json()["digest"]  # in memory: computed
+        title = (f"{robot.model}: calibrated kinematics, calibration {digest} "
                  f"({calibration.method}, {calibration.model} model, {calibration.n_poses} "
                  f"poses)")
     constants = link_constants(geometry)
@@ -146,8 +148,7 @@ def build_urdf(robot: Robot, calibration: Calibration | None = None) -> UrdfDocu
     lines += _fixed("joint_6-flange", "link_6", "flange", constants[5] @ flange_from_dh6(robot))
     lines += _fixed("link_6-tool0", "flange", "tool0", _ry(np.pi / 2))
     lines.append("</robot>")
-    return UrdfDocument("\n".join(lines) + "\n", left,
-                        "" if calibration is None else calibration.digest)
+    return UrdfDocument("\n".join(lines) + "\n", left, "" if calibration is None else digest)
 
 
 def _fixed(name: str, parent: str, child: str, transform_mm: np.ndarray) -> list[str]:
