@@ -99,8 +99,8 @@ def not_carried(calibration: Calibration | None) -> tuple[str, ...]:
     left = []
     if calibration.terms is not None and calibration.terms.families:
         left.append("term families " + ", ".join(calibration.terms.families)
-                    + " (joint compliance, lost motion and the like: pose-dependent, not "
-                      "geometry)")
+                    + " (joint compliance, lost motion, the sensor's scale and exit point: "
+                      "pose- or cable-dependent, not geometry)")
     if calibration.correction is not None:
         left.append("the non-parametric correction")
     left.append(CELL_PARAMETERS)
