@@ -192,10 +192,11 @@ def load_robot(name_or_path: str | Path = "irb120") -> Robot:
 
 def _check(robot: Robot, path: Path) -> None:
     """StationError (one line) for a figure no robot can have."""
-    n = robot.n_joints
-    shapes = {robot.d_mm.shape, robot.alpha_rad.shape, robot.theta_offset_rad.shape}
-    if n != 6 or shapes != {(6,)} or robot.joint_min_deg.shape != (6,):
+    shapes = {robot.a_mm.shape, robot.d_mm.shape, robot.alpha_rad.shape,
+              robot.theta_offset_rad.shape, robot.joint_min_deg.shape, robot.joint_max_deg.shape}
+    if shapes != {(6,)}:
         raise StationError(f"{path}: expected 6 joints in every DH and limit list")
+    n = robot.n_joints
     for name in ("max_speed_deg_s", "max_accel_deg_s2"):
         value = getattr(robot, name)
         if value is not None and (value.shape != (6,) or not np.all(value > 0)):
