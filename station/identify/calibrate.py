@@ -31,6 +31,7 @@ import numpy as np
 from station.errors import StationError
 from station.identify import drift as drift_fit
 from station.identify.base_set import NUISANCE
+from station.identify.candidates import final_stage
 from station.identify.choose import choose_model
 from station.identify.crossval import FIT_SHARE, Progress, cross_validate
 from station.identify.drift import remove_drift
@@ -104,11 +105,14 @@ def calibrate(data: PoseData, settings: Settings = DEFAULT_SETTINGS, *,
         fit, drift = joint_drift_fit(fit, measured.subset(kept), drift, settings)
         data = drift_fit.corrected(measured, drift)
         used = data.subset(kept)
+    tell("the final fit: the model discrepancy and the prior's scale by region-out "
+         "cross-validation", FIT_SHARE * 0.8)
+    fit, final = final_stage(fit, used, settings)
     elapsed = time.perf_counter() - start
     residuals_before = model.predict(fit.base_values) - data.length_mm  # the anchor fit in use
-    residuals_after = fit.residuals_mm(model, data)
-    cv_residuals = None
-    if settings.cv_folds:
+    residuals_after = fit.with_discrepancy_mm(data, fit.residuals_mm(model, data))
+    cv_residuals = None if final is None else final.cv_residuals_mm
+    if settings.cv_folds and cv_residuals is None:
         cv_residuals = cross_validate(used, settings, layout, fit.problem.free, fit, progress)
     inliers = np.setdiff1d(np.arange(data.n_poses), outliers)
     metrics = {
@@ -119,7 +123,7 @@ def calibrate(data: PoseData, settings: Settings = DEFAULT_SETTINGS, *,
     return record_calibration(
         settings, layout, fit, chosen, held, metrics,
         (residuals_before, residuals_after, cv_residuals), outliers, condition, elapsed,
-        used, drift, measured)
+        used, drift, measured, final)
 
 
 def identification_problem(data: PoseData, settings: Settings,

@@ -1,13 +1,17 @@
 r"""The final estimate: the discrepancy kept apart, the prior's scale chosen for extrapolation.
 
-After the model is chosen (families, outliers), the MAP estimate is solved once more with
-the model discrepancy (`station.identify.discrepancy`) for each candidate prior scale:
+After the model is chosen (families, outliers), the MAP estimate is solved once more for
+each candidate prior scale:
 
-- `evidence`: every group's factor and the discrepancy's hyperparameters chosen by the
-  evidence under the groups' log-normal hyperprior (`prior_scale`);
-- `fixed`: the robot file's tolerances as they stand (factors 1), the discrepancy's
-  hyperparameters and sigma_L still chosen by the evidence;
-- each of the two without the discrepancy as well (the physical model alone).
+- `evidence`: every group's factor chosen by the evidence under the groups' log-normal
+  hyperprior (`prior_scale`), with sigma_L;
+- `fixed`: the robot file's tolerances as they stand (factors 1), sigma_L by the evidence;
+- each of the two with the model discrepancy (`station.identify.discrepancy`) fitted to
+  its residuals, when the evidence earns one: the same physical parameters, their
+  predictions plus what the physical model misses near the measured poses. The physical
+  fit itself never takes the discrepancy's covariance: on RobotCali's real poses a fit
+  that did extrapolated worse (a smooth discrepancy takes the structure the parameters
+  need beyond the data; Brynjarsdottir & O'Hagan 2014 on the confounding).
 
 Each is scored on a leave-region-out cross-validation (`discrepancy.region_folds`: the
 tails of joints 1-3 held out, predicted from the central 80 %), as the ratio of its
@@ -24,20 +28,24 @@ of its generalised least-squares fit, the folds predicted with the discrepancy.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
 from station.identify import discrepancy as gp
+from station.identify.base_set import NUISANCE
+from station.identify.fit import Fit, scale_groups
 from station.identify.problem import Problem
+from station.identify.settings import PriorScale, Settings
+from station.model.data import PoseData
 from station.model.discrepancy import Discrepancy
 
 PLAUSIBLE_SIGMAS = 5.0  # the certificate's parameters rule (certificate.verdict.PRIOR_SIGMAS)
 RATIO_TIE = 0.02  # region ratios this close count as a tie (evidence preferred)
 EVIDENCE, FIXED = "evidence", "fixed"
-WITHOUT = ", no discrepancy"
-LABELS = (EVIDENCE, FIXED, EVIDENCE + WITHOUT, FIXED + WITHOUT)
+WITH = " + discrepancy"
+SCALES = (EVIDENCE, FIXED)
 
 
 @dataclass(frozen=True)
@@ -64,11 +72,12 @@ class Candidate:
     """One prior scale's final fit and its scores."""
 
     label: str
-    hyper: gp.Hyper
+    hyper: gp.Hyper  # the physical fit's (no discrepancy)
     x: np.ndarray
     prior_sigma: np.ndarray  # the free parameters' prior sigmas as scaled
     implausible: list[str]
     region: list[RegionScore] = field(default_factory=list)
+    predict: gp.Hyper | None = None  # the discrepancy its predictions add (None: none)
 
     @property
     def mean_ratio(self) -> float:
@@ -79,10 +88,13 @@ class Candidate:
         return float(np.max([s.ratio for s in self.region])) if self.region else np.nan
 
     def to_json(self) -> dict[str, Any]:
+        found = self.predict
         return {"factors": dict(sorted(self.hyper.factors.items())),
                 "length_sigma_mm": self.hyper.length_sigma_mm,
-                "discrepancy_amplitude_mm": self.hyper.amplitude_mm,
-                "discrepancy_length_scale_deg": self.hyper.length_scale_deg,
+                "discrepancy_amplitude_mm": 0.0 if found is None else found.amplitude_mm,
+                "discrepancy_length_scale_deg": 0.0 if found is None
+                else found.length_scale_deg,
+                "discrepancy_noise_mm": None if found is None else found.length_sigma_mm,
                 "implausible": list(self.implausible),
                 "region_out": [s.to_json() for s in self.region],
                 "region_out_mean_ratio": self.mean_ratio,
@@ -99,6 +111,7 @@ class FinalChoice:
     discrepancy: Discrepancy | None
     sigma: np.ndarray  # posterior sigma of the free parameters (GLS, Laplace)
     cv_residuals_mm: np.ndarray | None
+    hyper_log_sigma: float | None = None  # tau of the groups' hyperprior
 
     def to_json(self) -> dict[str, Any]:
         return {"method": "leave-region-out cross-validation (the tails of joints 1-3 "
@@ -129,28 +142,46 @@ def _implausible(problem: Problem, x: np.ndarray, groups: list[str | None],
 
 def _candidate(label: str, problem: Problem, x: np.ndarray, groups: list[str | None],
                names: list[str], joints_deg: np.ndarray, start: dict[str, float],
-               tau: float | None, sigma_mm: float, nuisance: np.ndarray,
-               nominal: dict[str, np.ndarray]) -> Candidate:
-    fixed, allow = label.startswith(FIXED), not label.endswith(WITHOUT)
-    hyper = gp.choose_hyper(problem, x, groups, joints_deg, start, tau, sigma_mm,
-                            fixed_factors=fixed, allow_discrepancy=allow)
-    for _ in range(2):  # the linearisation moves with the estimate: once more from there
-        sigma = _prior_sigma(problem, groups, hyper.factors)
-        x = gp.refit(problem, x, hyper, joints_deg, sigma)
-        hyper = gp.choose_hyper(problem, x, groups, joints_deg, hyper.factors, tau,
-                                hyper.length_sigma_mm, fixed_factors=fixed,
-                                allow_discrepancy=allow)
+               tau: float | None, sigma_mm: float, fixed_sigma: bool) -> Candidate:
+    """One prior scale's physical GLS fit: its hyperparameters chosen on the linearisation
+    at x, the fit refitted, chosen again at its answer and refitted."""
+    fixed = label == FIXED
+
+    def hyper_at(at: np.ndarray, factors: dict[str, float], sigma: float) -> gp.Hyper:
+        return gp.choose_hyper(problem, at, groups, joints_deg, factors, tau, sigma,
+                               fixed_factors=fixed, allow_discrepancy=False,
+                               fixed_sigma=fixed_sigma)
+
+    hyper = hyper_at(x, start, sigma_mm)
+    x = gp.refit(problem, x, hyper, joints_deg, _prior_sigma(problem, groups, hyper.factors))
+    hyper = hyper_at(x, hyper.factors, hyper.length_sigma_mm)
     sigma = _prior_sigma(problem, groups, hyper.factors)
     x = gp.refit(problem, x, hyper, joints_deg, sigma)
-    candidate = Candidate(label, hyper, x, sigma, _implausible(problem, x, groups, names))
+    return Candidate(label, hyper, x, sigma, _implausible(problem, x, groups, names))
+
+
+def _with_discrepancy(candidate: Candidate, problem: Problem, joints_deg: np.ndarray,
+                      fixed_sigma: bool) -> Candidate | None:
+    """The candidate's predictions with the discrepancy its residuals earn (None: none)."""
+    found = gp.discrepancy_hyper(problem.residuals(candidate.x), joints_deg,
+                                 candidate.hyper.length_sigma_mm, fixed_sigma)
+    if not found.has_discrepancy:
+        return None
+    return Candidate(candidate.label + WITH, candidate.hyper, candidate.x,
+                     candidate.prior_sigma, candidate.implausible, predict=found)
+
+
+def _score(candidate: Candidate, problem: Problem, joints_deg: np.ndarray,
+           nuisance: np.ndarray, nominal: dict[str, np.ndarray]) -> None:
+    """The candidate's leave-region-out scores (nominal's held-out residuals cached)."""
     for name, test in gp.region_folds(joints_deg):
-        held = gp.held_out(problem, x, hyper, joints_deg, sigma, [test])[test]
+        held = gp.held_out(problem, candidate.x, candidate.hyper, joints_deg,
+                           candidate.prior_sigma, [test], candidate.predict)[test]
         if name not in nominal:
             nominal[name] = gp.nominal_held_out(problem, joints_deg, nuisance, test)
         candidate.region.append(RegionScore(name, int(test.size),
                                             float(np.sqrt(np.mean(held**2))),
                                             float(np.sqrt(np.mean(nominal[name] ** 2)))))
-    return candidate
 
 
 def _pick(candidates: list[Candidate]) -> tuple[Candidate, str]:
@@ -174,23 +205,60 @@ def _pick(candidates: list[Candidate]) -> tuple[Candidate, str]:
 def choose_final(problem: Problem, x: np.ndarray, groups: list[str | None], names: list[str],
                  joints_deg: np.ndarray, start: dict[str, float], tau: float | None,
                  nuisance: np.ndarray, *, scale_by_evidence: bool, cv_folds: int = 0,
-                 seed: int = 0) -> FinalChoice:
+                 seed: int = 0, fixed_sigma: bool = False) -> FinalChoice:
     """The candidates (module docstring) from the MAP estimate x of `problem` (free
     parameter `names`, their scale `groups`, the positions `nuisance` of the anchor and
     cable zero), the chosen one, its discrepancy, posterior sigma and 10-fold CV."""
     joints = np.asarray(joints_deg, float)
-    labels = [label for label in LABELS if scale_by_evidence or label.startswith(FIXED)]
     nominal: dict[str, np.ndarray] = {}
     sigma_mm = float(problem.length_sigma_mm)
-    candidates = [_candidate(label, problem, x, groups, names, joints, start, tau, sigma_mm,
-                             nuisance, nominal) for label in labels]
+    candidates: list[Candidate] = []
+    for label in SCALES if scale_by_evidence else (FIXED,):
+        physical = _candidate(label, problem, x, groups, names, joints, start, tau, sigma_mm,
+                              fixed_sigma)
+        for candidate in (physical, _with_discrepancy(physical, problem, joints, fixed_sigma)):
+            if candidate is not None:
+                _score(candidate, problem, joints, nuisance, nominal)
+                candidates.append(candidate)
     chosen, reason = _pick(candidates)
-    found = gp.conditioned(problem, chosen.x, chosen.hyper, joints)
+    found = (None if chosen.predict is None
+             else gp.conditioned(problem, chosen.x, chosen.predict, joints))
     cv = None
     if cv_folds:
         order = np.random.default_rng(seed).permutation(problem.n_poses)
         cv = gp.held_out(problem, chosen.x, chosen.hyper, joints, chosen.prior_sigma,
-                         list(np.array_split(order, cv_folds)))
+                         list(np.array_split(order, cv_folds)), chosen.predict)
     return FinalChoice(chosen, candidates, reason, found,
                        gp.posterior_sigma(problem, chosen.x, chosen.hyper, joints,
-                                          chosen.prior_sigma), cv)
+                                          chosen.prior_sigma), cv, tau)
+
+
+def final_stage(fit: Fit, used: PoseData, settings: Settings) -> tuple[Fit, FinalChoice | None]:
+    """The fit of the kept poses `used` replaced by the chosen candidate's (module
+    docstring), with its discrepancy, prior scale and sigma_L; unchanged (and None) when the
+    stage does not apply (no prior, a correction method, a flight, drift rows)."""
+    problem = fit.problem
+    if not settings.has_prior or settings.method.is_correction or not applicable(problem):
+        return fit, None
+    layout = problem.model.layout
+    groups = scale_groups(problem, fit.terms)
+    names = [*layout.names, *([] if fit.terms is None else fit.terms.names)]
+    free_names = [names[k] for k in problem.free]
+    nuisance = np.flatnonzero(np.isin(problem.free, NUISANCE))
+    start = {} if fit.scale is None else dict(fit.scale.factors)
+    final = choose_final(problem, fit.result.x, groups, free_names, used.joints_deg, start,
+                         layout.robot.prior_scale.log_sigma, nuisance,
+                         scale_by_evidence=settings.prior_scale is PriorScale.EVIDENCE,
+                         cv_folds=settings.cv_folds, seed=settings.seed,
+                         fixed_sigma=settings.length_sigma_mm is not None)
+    chosen = final.chosen
+    scale = np.array([1.0 if g is None else chosen.hyper.factors.get(g, 1.0) for g in groups])
+    solved = problem.with_prior_scale(scale).with_length_sigma(chosen.hyper.length_sigma_mm)
+    result = replace(fit.result, x=chosen.x, sigma=final.sigma,
+                     residuals_mm=solved.residuals(chosen.x))
+    found = None
+    if fit.scale is not None:
+        found = replace(fit.scale, factors=dict(chosen.hyper.factors),
+                        length_sigma_mm=chosen.hyper.length_sigma_mm)
+    return replace(fit, problem=solved, result=result, scale=found,
+                   discrepancy=final.discrepancy), final

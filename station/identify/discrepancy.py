@@ -81,7 +81,7 @@ class _Evidence:
         self.members = [np.array([k for k, h in enumerate(groups) if h == g])
                         for g in self.names]
         self.base2 = np.asarray(base_sigma, float) ** 2
-        fixed = np.array([g is None for g in groups])
+        fixed = np.array([g is None for g in groups], bool)
         jf = jac[:, fixed]
         self.s_fixed = (jf * self.base2[fixed]) @ jf.T
         self.group_terms = [(jac[:, k] * self.base2[k]) @ jac[:, k].T for k in self.members]
@@ -130,11 +130,12 @@ class _Evidence:
 def choose_hyper(problem: Problem, x: np.ndarray, groups: list[str | None],
                  joints_deg: np.ndarray, start: dict[str, float], tau: float | None,
                  sigma_start_mm: float, *, fixed_factors: bool = False,
-                 allow_discrepancy: bool = True) -> Hyper:
+                 allow_discrepancy: bool = True, fixed_sigma: bool = False) -> Hyper:
     """The evidence's hyperparameters on the linearisation of the MAP `problem` at x (module
     docstring), the discrepancy's amplitude 0 when it does not earn GAIN_THRESHOLD;
     `fixed_factors`: the groups' factors held at 1 (the tolerances as they stand);
-    `allow_discrepancy` False: none, whatever the evidence says."""
+    `allow_discrepancy` False: none, whatever the evidence says; `fixed_sigma`: sigma_L
+    held at `sigma_start_mm` (a configured --length-sigma)."""
     names = sorted({g for g in groups if g is not None})
     if fixed_factors:
         groups, start = [None] * len(groups), {}
@@ -147,7 +148,9 @@ def choose_hyper(problem: Problem, x: np.ndarray, groups: list[str | None],
     for with_gp in (False, True) if allow_discrepancy else (False,):
         evidence = _Evidence(r_m, jac, problem.unscaled_prior_sigma, groups, d2, tau, with_gp)
         u0 = [np.log(np.clip(start.get(g, 1.0), *FACTOR_BOUNDS)) for g in evidence.names]
-        bounds = [tuple(np.log(SIGMA_BOUNDS_MM))] + [tuple(np.log(FACTOR_BOUNDS))] * len(u0)
+        sigma_bounds = ((np.log(sigma_start_mm),) * 2 if fixed_sigma
+                        else tuple(np.log(SIGMA_BOUNDS_MM)))
+        bounds = [sigma_bounds] + [tuple(np.log(FACTOR_BOUNDS))] * len(u0)
         starts = [np.r_[np.log(sigma_start_mm), u0]]
         if with_gp:
             bounds += [tuple(np.log(AMPLITUDE_BOUNDS_MM)), tuple(np.log(LENGTH_SCALE_BOUNDS_DEG))]
@@ -233,18 +236,54 @@ def conditioned(problem: Problem, x: np.ndarray, hyper: Hyper, joints_deg: np.nd
                        np.asarray(joints_deg, float)[rows], residual, hyper.log_evidence_gain)
 
 
+def discrepancy_hyper(residual_mm: np.ndarray, joints_deg: np.ndarray, sigma_start_mm: float,
+                      fixed_sigma: bool = False) -> Hyper:
+    """The discrepancy's hyperparameters (and sigma_L) for the residuals of a physical fit,
+    by the same evidence with no parameters left to integrate (amplitude 0 when it does
+    not earn GAIN_THRESHOLD)."""
+    import scipy.optimize
+
+    r = np.asarray(residual_mm, float)
+    d2 = _squared_distances(joints_deg)
+    empty = np.zeros((r.size, 0))
+    sigma_bounds = ((np.log(sigma_start_mm),) * 2 if fixed_sigma
+                    else tuple(np.log(SIGMA_BOUNDS_MM)))
+    best: dict[bool, tuple[float, np.ndarray, float]] = {}
+    for with_gp in (False, True):
+        evidence = _Evidence(r, empty, np.zeros(0), [], d2, None, with_gp)
+        bounds = [sigma_bounds]
+        starts = [np.r_[np.log(sigma_start_mm)]]
+        if with_gp:
+            bounds += [tuple(np.log(AMPLITUDE_BOUNDS_MM)), tuple(np.log(LENGTH_SCALE_BOUNDS_DEG))]
+            amplitude = max(float(np.std(r)), 2 * AMPLITUDE_BOUNDS_MM[0])
+            starts = [np.r_[np.log(sigma_start_mm), np.log(amplitude), np.log(ell)]
+                      for ell in LENGTH_SCALE_STARTS_DEG]
+        for theta0 in starts:
+            found = scipy.optimize.minimize(evidence.parts, theta0, jac=True,
+                                            method="L-BFGS-B", bounds=bounds)
+            if with_gp not in best or found.fun < best[with_gp][0]:
+                evidence.parts(found.x)
+                best[with_gp] = (float(found.fun), found.x, evidence.last_log_evidence)
+    gain = best[False][0] - best[True][0]
+    use_gp = gain > GAIN_THRESHOLD
+    _, theta, log_e = best[use_gp]
+    return Hyper({}, float(np.exp(theta[0])), float(np.exp(theta[-2])) if use_gp else 0.0,
+                 float(np.exp(theta[-1])) if use_gp else 0.0, log_e, float(gain))
+
+
 def held_out(problem: Problem, x: np.ndarray, hyper: Hyper, joints_deg: np.ndarray,
-             prior_sigma: np.ndarray, folds: list[np.ndarray]) -> np.ndarray:
+             prior_sigma: np.ndarray, folds: list[np.ndarray],
+             predict: Hyper | None = None) -> np.ndarray:
     """Held-out residual (predicted - measured) of every pose in `folds`: each fold's
-    physical fit on the other rows (`refit` from x), plus the discrepancy conditioned on
-    them. Poses in no fold are NaN."""
+    physical fit on the other rows (`refit` from x with `hyper`), plus the discrepancy of
+    `predict` (default `hyper`) conditioned on them. Poses in no fold are NaN."""
     out = np.full(problem.n_poses, np.nan)
     everything = np.arange(problem.n_poses)
     for test in folds:
         train = np.setdiff1d(everything, test)
         x_fold = refit(problem, x, hyper, joints_deg, prior_sigma, train)
         r = problem.residuals(x_fold)
-        found = conditioned(problem, x_fold, hyper, joints_deg, train)
+        found = conditioned(problem, x_fold, predict or hyper, joints_deg, train)
         shift = 0.0 if found is None else found.predict_mm(np.asarray(joints_deg)[test])
         out[test] = r[test] + shift
     return out

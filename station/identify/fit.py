@@ -34,6 +34,7 @@ from station.identify.problem import Problem
 from station.identify.result import Result
 from station.identify.settings import Method, PriorScale, Settings
 from station.model.data import PoseData
+from station.model.discrepancy import Discrepancy
 from station.model.held import Held
 from station.model.measurement import CableModel
 from station.model.parameters import ANCHOR, CABLE_ZERO, HOOK, N_PARAMETERS, ParameterLayout
@@ -76,6 +77,7 @@ class Fit:
     length_sigma_source: str = ""  # with a prior: "configured" or "estimated"
     terms: TermSet | None = None  # the term families of the model
     scale: scale_fit.ScaleFit | None = None  # the prior's scale the evidence chose
+    discrepancy: Discrepancy | None = None  # what the physical model cannot explain
 
     @property
     def values(self) -> np.ndarray:
@@ -89,9 +91,16 @@ class Fit:
             predicted = predicted + self.result.correction.predict_mm(data.joints_deg)
         return predicted
 
+    def with_discrepancy_mm(self, data: PoseData, residuals_mm: np.ndarray) -> np.ndarray:
+        """`residuals_mm` of `data`'s poses with the model discrepancy's mean added (the
+        lengths the physical model misses there; unchanged without one)."""
+        if self.discrepancy is None:
+            return residuals_mm
+        return residuals_mm + self.discrepancy.predict_mm(data.joints_deg)
+
     def residuals_mm(self, model: CableModel, data: PoseData) -> np.ndarray:
         """Predicted minus measured cable lengths of `data` on `model`, with the method's
-        correction (`rbf`) when it has one."""
+        correction (`rbf`) when it has one (the physical model: no discrepancy)."""
         r = model.predict(self.values) - data.length_mm
         if self.result.correction is not None:
             r = r + self.result.correction.predict_mm(data.joints_deg)

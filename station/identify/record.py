@@ -16,6 +16,7 @@ from station.identify import adequacy as adequacy_test
 from station.identify import prior_scale as scale_fit
 from station.identify import robust
 from station.identify.base_set import NUISANCE, base_set
+from station.identify.candidates import EVIDENCE, FinalChoice
 from station.identify.choose import ChosenModel
 from station.identify.drift import DriftFit
 from station.identify.fit import Fit, evidence_of, prior_sigma, scale_groups
@@ -35,6 +36,7 @@ def record_calibration(
     settings: Settings, layout: ParameterLayout, fit: Fit, chosen: ChosenModel,
     held: dict[int, Held], metrics: dict, residuals: tuple, outliers: np.ndarray,
     condition: float, elapsed: float, used: PoseData, drift: DriftFit, measured: PoseData,
+    final: FinalChoice | None = None,
 ) -> Calibration:
     """The Calibration of the final fit on the kept poses `used`: which parameters it
     identified, their sigmas, the prior as given and as the data scaled it, its report
@@ -60,14 +62,15 @@ def record_calibration(
         envelope=Envelope.from_joints(used.joints_deg), prior_sigma=tolerance,
         chosen_prior_sigma=chosen_sigma if settings.has_prior else None,
         determined=[determined(chosen_sigma[k], sigma[k]) for k in range(n_values)],
-        report=_report(settings, layout, fit, chosen, used, drift, measured.n_poses),
-        terms=fit.terms, source_sha256=measured.source_sha256,
+        report=_report(settings, layout, fit, chosen, used, drift, measured.n_poses, final),
+        terms=fit.terms, discrepancy=fit.discrepancy, source_sha256=measured.source_sha256,
         provenance=provenance(measured),
     )
 
 
 def _report(settings: Settings, layout: ParameterLayout, fit: Fit, chosen: ChosenModel,
-            used: PoseData, drift: DriftFit, n_poses: int) -> CalibrationReport:
+            used: PoseData, drift: DriftFit, n_poses: int,
+            final: FinalChoice | None = None) -> CalibrationReport:
     """CAL.json's entries beside the parameters: the settings, the prior, the screening of
     the `n_poses` poses, the drift, the adequacy (a warning when the model does not
     explain the data) and the term families."""
@@ -78,10 +81,31 @@ def _report(settings: Settings, layout: ParameterLayout, fit: Fit, chosen: Chose
     report.prior = _prior_json(settings, layout, fit)
     report.drift, report.adequacy = drift.to_json(), adequacy
     report.terms = _terms_json(fit, chosen.terms, chosen.selection)
+    pushed = _pushed(final)
+    if pushed is not None:
+        adequacy = {**adequacy, "adequate": False, "pushed": pushed.text}
+        report.adequacy = adequacy
     if not adequacy["adequate"] and adequacy["chi2_per_dof"] is not None:
         report.warnings = [*(report.warnings or []),
                            Finding(FindingKind.INADEQUATE, adequacy["message"])]
+    if pushed is not None:
+        report.warnings = [*(report.warnings or []), pushed]
+    if final is not None:
+        report.final = final.to_json()
     return report
+
+
+def _pushed(final: FinalChoice | None) -> Finding | None:
+    """The finding that the data push a group's scale beyond its hyperprior (the evidence
+    candidate's factors), or None."""
+    if final is None:
+        return None
+    evidence = next((c for c in final.candidates if c.label == EVIDENCE), None)
+    if evidence is None or final.hyper_log_sigma is None:
+        return None
+    limit = scale_fit.PUSH_SIGMAS * final.hyper_log_sigma
+    pushed = {g: v for g, v in sorted(evidence.hyper.factors.items()) if abs(np.log(v)) > limit}
+    return Finding.pushed(pushed) if pushed else None
 
 
 def _prior_json(settings: Settings, layout: ParameterLayout, fit: Fit) -> dict[str, object]:

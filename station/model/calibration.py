@@ -45,6 +45,7 @@ from station.robots import load_robot
 
 if TYPE_CHECKING:
     from station.model.correction import RBFCorrection
+    from station.model.discrepancy import Discrepancy
     from station.model.terms.termset import TermSet
 
 FORMAT = "station-calibration"
@@ -75,6 +76,7 @@ class Calibration:
     status: str = ""
     message: str = ""
     correction: RBFCorrection | None = None  # optional non-parametric compensation (rbf)
+    discrepancy: Discrepancy | None = None  # what the physical model cannot explain (a GP)
     envelope: Envelope | None = None  # where the calibration was identified (joint space)
     prior_sigma: np.ndarray | None = None  # (31,) tolerance 1-sigma, internal units
     chosen_prior_sigma: np.ndarray | None = None  # the same with the data-chosen prior scale
@@ -133,6 +135,8 @@ class Calibration:
         predicted = model.predict(self.values)
         if self.correction is not None:
             predicted = predicted + self.correction.predict_mm(data.joints_deg)
+        if self.discrepancy is not None:
+            predicted = predicted + self.discrepancy.predict_mm(data.joints_deg)
         return predicted
 
     def to_json(self) -> JsonDoc:
@@ -203,6 +207,8 @@ class Calibration:
             "envelope": None if self.envelope is None else self.envelope.to_json(),
             **self.report.to_json(),
         }
+        if self.discrepancy is not None:  # absent, not null: earlier files stay byte-equal
+            doc["discrepancy"] = self.discrepancy.to_json()
         return with_digest(doc)
 
     def determined_counts(self) -> dict[str, int]:
@@ -240,6 +246,11 @@ def read_calibration(path: str | Path) -> Calibration:
             from station.model.correction import correction_from_json
 
             correction = correction_from_json(doc["correction"])
+        discrepancy = None
+        if doc.get("discrepancy"):
+            from station.model.discrepancy import discrepancy_from_json
+
+            discrepancy = discrepancy_from_json(doc["discrepancy"])
         return Calibration(
             method=doc["method"],
             model=doc["model"],
@@ -264,6 +275,7 @@ def read_calibration(path: str | Path) -> Calibration:
             status=doc.get("status", ""),
             message=doc.get("message", ""),
             correction=correction,
+            discrepancy=discrepancy,
             envelope=_read_envelope(path, doc.get("envelope")),
             prior_sigma=_read_prior_sigma(doc, scale),
             chosen_prior_sigma=_read_prior_sigma(doc, scale, "chosen_prior_sigma"),

@@ -33,6 +33,7 @@ class FindingKind(enum.StrEnum):
     OUTLIER_BLOCKS = "outlier blocks"  # runs of consecutive outliers
     OUTLIERS_KEPT = "outliers kept"  # --keep-outliers: flagged poses stayed in the fit
     INADEQUATE = "inadequate"  # the residual is many times the measurement's noise
+    PUSHED = "pushed"  # the data push a tolerance group's scale beyond its hyperprior
     OTHER = "other"  # a warning this station did not write (an older or newer file)
 
 
@@ -56,6 +57,16 @@ class Finding:
                    f"{len(blocks)} block(s) of consecutive outliers (rows "
                    + ", ".join(f"{a}-{b}" for a, b in blocks)
                    + "): the set-up probably changed during the collection")
+
+    @classmethod
+    def pushed(cls, factors: dict[str, float]) -> Finding:
+        """The data want these groups' tolerances scaled by these factors, beyond what
+        the hyperprior allows (`station.identify.prior_scale`)."""
+        wants = ", ".join(f"the {g} x{v:.3g} {'wider' if v > 1 else 'narrower'}"
+                          for g, v in factors.items())
+        return cls(FindingKind.PUSHED,
+                   f"the data want {wants}: an error source the model lacks (the "
+                   "calibration keeps the candidate the region-out cross-validation chose)")
 
     @classmethod
     def outliers_kept(cls, n_kept: int) -> Finding:
@@ -86,6 +97,7 @@ class CalibrationReport:
     adequacy: JsonDoc | None = None  # station.identify.adequacy.assess
     terms: JsonDoc | None = None  # families, inputs, selection, identifiability
     timing: JsonDoc | None = None  # a flying collection's clock offset and lag
+    final: JsonDoc | None = None  # the final candidates and the one chosen (identify.candidates)
 
     @property
     def loss(self) -> Loss | None:
@@ -112,7 +124,7 @@ class CalibrationReport:
             doc["robust"] = self.robust
         if self.warnings is not None:
             doc["warnings"] = [w.text for w in self.warnings]
-        for key in ("outliers_kept", "drift", "adequacy", "terms", "timing"):
+        for key in ("outliers_kept", "drift", "adequacy", "terms", "timing", "final"):
             if getattr(self, key) is not None:
                 doc[key] = getattr(self, key)
         return doc
@@ -128,7 +140,7 @@ class CalibrationReport:
             outlier_blocks=None if blocks is None else [(int(a), int(b)) for a, b in blocks],
             robust=doc.get("robust"), outliers_kept=doc.get("outliers_kept"),
             drift=doc.get("drift"), adequacy=doc.get("adequacy"), terms=doc.get("terms"),
-            timing=doc.get("timing"))
+            timing=doc.get("timing"), final=doc.get("final"))
         if doc.get("warnings") is not None:
             report.warnings = [report._finding(str(text)) for text in doc["warnings"]]
         return report
@@ -144,6 +156,8 @@ class CalibrationReport:
             known.append(Finding.outliers_kept(len(self.outliers_kept)))
         if self.adequacy and self.adequacy.get("message"):
             known.append(Finding(FindingKind.INADEQUATE, str(self.adequacy["message"])))
+        if self.adequacy and self.adequacy.get("pushed"):
+            known.append(Finding(FindingKind.PUSHED, str(self.adequacy["pushed"])))
         for finding in known:
             if finding.text == text:
                 return finding

@@ -8,7 +8,7 @@ from typing import TextIO
 import numpy as np
 
 from station.model.calibration import Calibration
-from station.model.calibration_report import FindingKind, RobustnessSummary
+from station.model.calibration_report import FindingKind, JsonDoc, RobustnessSummary
 from station.model.choices import Prior
 
 CONDITION_WARNING = 1e3
@@ -110,7 +110,11 @@ def print_calibration(cal: Calibration, source: str = "", out: TextIO | None = N
     elif cal.report.prior_kind is Prior.NONE:
         p("prior: none (unregularised least squares on the numerical base set)")
     scale = prior.get("scale") or {}
-    if scale.get("factors"):
+    final = cal.report.final
+    if final is not None:
+        for line in final_lines(final):
+            p(line)
+    elif scale.get("factors"):
         p("prior scale (chosen by the evidence): " + ", ".join(
             f"{g} x{v:.3g}" for g, v in scale["factors"].items()))
     terms = cal.report.terms
@@ -135,3 +139,25 @@ def print_calibration(cal: Calibration, source: str = "", out: TextIO | None = N
             "poses determine individual parameters poorly (see their sigma); the calibration is "
             "trustworthy inside the measured workspace only"
         )
+
+
+def final_lines(final: JsonDoc) -> list[str]:
+    """The final fit's choice (`station.identify.candidates`): the prior scale and the
+    discrepancy chosen, and why, in a few lines."""
+    chosen = final["candidates"][final["chosen"]]
+    factors = ", ".join(f"{g} x{v:.3g}" for g, v in chosen["factors"].items())
+    lines = [f"prior scale: {final['chosen']} ({factors}), chosen by the region-out "
+             f"cross-validation (held-out tails of joints 1-3 against nominal: mean ratio "
+             f"{chosen['region_out_mean_ratio']:.3f}, max {chosen['region_out_max_ratio']:.3f})"]
+    others = [f"{label}: " + (f"beyond {', '.join(c['implausible'])}" if c["implausible"]
+                              else f"mean ratio {c['region_out_mean_ratio']:.3f}")
+              for label, c in final["candidates"].items() if label != final["chosen"]]
+    if others:
+        lines.append("  not chosen: " + "; ".join(others))
+    amplitude = chosen["discrepancy_amplitude_mm"]
+    if amplitude:
+        lines.append(f"model discrepancy: {amplitude:.3f} mm (length scale "
+                     f"{chosen['discrepancy_length_scale_deg']:.1f} deg) the physical model "
+                     f"cannot explain, beside {chosen['length_sigma_mm']:.4f} mm of noise; "
+                     "kept apart from the parameters, not compensated")
+    return lines
