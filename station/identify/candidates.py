@@ -43,6 +43,7 @@ from station.model.discrepancy import Discrepancy
 
 PLAUSIBLE_SIGMAS = 5.0  # the certificate's parameters rule (certificate.verdict.PRIOR_SIGMAS)
 RATIO_TIE = 0.02  # region ratios this close count as a tie (evidence preferred)
+TIE_FOLDS = 10  # the k-fold CV that decides whether the chosen fit adds its discrepancy
 EVIDENCE, FIXED = "evidence", "fixed"
 WITH = " + discrepancy"
 SCALES = (EVIDENCE, FIXED)
@@ -221,13 +222,25 @@ def choose_final(problem: Problem, x: np.ndarray, groups: list[str | None], name
                 _score(candidate, problem, joints, nuisance, nominal)
                 candidates.append(candidate)
     chosen, reason = _pick(candidates)
+    folds = list(np.array_split(np.random.default_rng(seed).permutation(problem.n_poses),
+                                max(cv_folds, TIE_FOLDS)))
+    cv = None
+    twins = [c for c in candidates if c.x is chosen.x]
+    if len(twins) == 2:  # the discrepancy only adds where the region-out tails cannot tell
+        scores = {c.label: gp.held_out(problem, c.x, c.hyper, joints, c.prior_sigma, folds,
+                                       c.predict) for c in twins}
+        rmse = {label: float(np.sqrt(np.mean(r**2))) for label, r in scores.items()}
+        best = min(twins, key=lambda c: rmse[c.label])
+        if best is not chosen:
+            reason += (f"; {best.label} in its place: the same parameters, 10-fold CV "
+                       f"{rmse[best.label]:.4f} mm against {rmse[chosen.label]:.4f}")
+            chosen = best
+        cv = scores[chosen.label] if cv_folds else None
+    elif cv_folds:
+        cv = gp.held_out(problem, chosen.x, chosen.hyper, joints, chosen.prior_sigma, folds,
+                         chosen.predict)
     found = (None if chosen.predict is None
              else gp.conditioned(problem, chosen.x, chosen.predict, joints))
-    cv = None
-    if cv_folds:
-        order = np.random.default_rng(seed).permutation(problem.n_poses)
-        cv = gp.held_out(problem, chosen.x, chosen.hyper, joints, chosen.prior_sigma,
-                         list(np.array_split(order, cv_folds)), chosen.predict)
     return FinalChoice(chosen, candidates, reason, found,
                        gp.posterior_sigma(problem, chosen.x, chosen.hyper, joints,
                                           chosen.prior_sigma), cv, tau)

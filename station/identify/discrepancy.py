@@ -15,6 +15,10 @@ d ln E / d theta = 1/2 tr((a a^T - S^-1) dS/d theta), a = S^-1 r_m (ibid. eq. 5.
 The discrepancy is kept only when it raises that optimum by more than GAIN_THRESHOLD
 over the best without it (the threshold the term families use).
 
+A calibration adds the discrepancy inside its envelope only (`model.envelope`): beyond the
+poses it was conditioned on, a Gaussian process extrapolates its last trend, which on
+RobotCali's real poses made the held-out tails of joint 3 worse than nominal.
+
 Given them, the physical parameters are the generalised least-squares MAP estimate,
 
     x = argmin r(x)^T C^-1 r(x) + |(x - m) / p|^2,
@@ -33,6 +37,7 @@ import numpy as np
 
 from station.identify.problem import Problem
 from station.model.discrepancy import Discrepancy, kernel
+from station.model.envelope import Envelope
 
 GAIN_THRESHOLD = 3.0  # ln E gain the discrepancy must bring, as a term family must
 MAX_POSES = 2000  # C is N x N: above this (a flight's readings) no discrepancy is fitted
@@ -284,8 +289,11 @@ def held_out(problem: Problem, x: np.ndarray, hyper: Hyper, joints_deg: np.ndarr
         x_fold = refit(problem, x, hyper, joints_deg, prior_sigma, train)
         r = problem.residuals(x_fold)
         found = conditioned(problem, x_fold, predict or hyper, joints_deg, train)
-        shift = 0.0 if found is None else found.predict_mm(np.asarray(joints_deg)[test])
-        out[test] = r[test] + shift
+        out[test] = r[test]
+        if found is not None:  # inside the training poses' envelope only, as a calibration
+            joints = np.asarray(joints_deg, float)
+            inside = Envelope.from_joints(joints[train]).contains(joints[test])
+            out[test[inside]] += found.predict_mm(joints[test[inside]])
     return out
 
 

@@ -135,8 +135,11 @@ class Calibration:
         predicted = model.predict(self.values)
         if self.correction is not None:
             predicted = predicted + self.correction.predict_mm(data.joints_deg)
-        if self.discrepancy is not None:
-            predicted = predicted + self.discrepancy.predict_mm(data.joints_deg)
+        if self.discrepancy is not None:  # inside the envelope only (model.discrepancy)
+            inside = (np.ones(data.n_poses, bool) if self.envelope is None
+                      else self.envelope.contains(data.joints_deg))
+            predicted = predicted.copy()
+            predicted[inside] += self.discrepancy.predict_mm(data.joints_deg[inside])
         return predicted
 
     def to_json(self) -> JsonDoc:

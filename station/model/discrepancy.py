@@ -22,6 +22,8 @@ and its sigma grows to s, the size of what the model cannot explain. The JSON ke
 the training joints, their residuals and the hyperparameters; reading it solves the
 same linear system again (deterministic), as `correction.RBFCorrection` does.
 
+A calibration adds delta inside its envelope only (`Calibration.predict_mm`): beyond the
+poses it was conditioned on its mean extrapolates their last trend before it decays.
 delta is a cable length, a scalar along the cable: it has no 3D part a robot could be
 moved by, so compensation uses the physical model alone (docs/methods.md).
 """
