@@ -1,7 +1,16 @@
-"""Errors raised by the drivers. Each one is a device problem with a one-line message."""
+"""Errors raised by the drivers. Each one is a device problem with a one-line message.
+
+`ActionableError` is the root of every error a user can act on, the station's as well
+(`station.errors.StationError` derives from it; the drivers never import the station):
+the CLI prints one as one line on stderr with exit code 2, never as a traceback.
+"""
 
 
-class DeviceError(Exception):
+class ActionableError(Exception):
+    """A problem the user can act on (input, files, devices), told in one line."""
+
+
+class DeviceError(ActionableError):
     """A device did not answer, answered wrongly, or refused us."""
 
 

@@ -4,8 +4,8 @@ Subcommands live in `station/commands/`, one module each (see that package's doc
 Exit codes (a contract scripts gate on; README "Exit codes"): 0 done; 1 done, but the
 result fails its criteria (a FAIL or INCOMPLETE certificate, a stopped collection, a
 verify mismatch, ...); 2 bad input or a device error: any `StationError` or driver
-`DeviceError`, as one line on stderr, and argparse's usage errors; 3 a bug in the station
-(with its traceback); 130 Ctrl-C.
+`DeviceError` (their root, `drivers.errors.ActionableError`), as one line on stderr,
+and argparse's usage errors; 3 a bug in the station (with its traceback); 130 Ctrl-C.
 """
 
 from __future__ import annotations
@@ -18,9 +18,8 @@ import sys
 import traceback
 from collections.abc import Sequence
 
-from drivers.errors import DeviceError
+from drivers.errors import ActionableError
 from station import __version__, commands
-from station.errors import StationError
 
 EXIT_DONE, EXIT_FAILS_CRITERIA, EXIT_BAD_INPUT, EXIT_BUG = 0, 1, 2, 3
 
@@ -43,7 +42,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.run(args) or 0)
-    except (StationError, DeviceError) as exc:
+    except ActionableError as exc:  # StationError, DeviceError: one line
         print(f"station: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:

@@ -1,7 +1,9 @@
 """The station's import graph, function-local imports included: modules, layers, edges,
-edges against the layering and cycles, at module and at package level.
+edges against the layering and cycles, at module and at package level; with --faces the
+loops through package faces (`face_loops`: a module that imports `pkg`, whose
+`__init__` imports that module back).
 
-    python tools/import_graph.py [--packages] [--edges]
+    python tools/import_graph.py [--packages] [--edges] [--faces]
 
 A node is a module (station.identify.slm) or, with --packages, a package directly under
 station/ (station.identify; a top-level module counts as its own package). An import of
@@ -71,6 +73,62 @@ def graph(top: str = "station", packages: bool = False) -> dict[str, set[str]]:
         for t in targets:
             edges.setdefault(t, set())
     return edges
+
+
+def _runs(tree: ast.AST) -> list[ast.AST]:
+    """The nodes of a module that can run: all but the bodies of `if TYPE_CHECKING:`."""
+    found, todo = [], [tree]
+    while todo:
+        node = todo.pop()
+        found.append(node)
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+            todo.extend(node.orelse)
+            continue
+        todo.extend(ast.iter_child_nodes(node))
+    return found
+
+
+def face_graph(top: str = "station") -> dict[str, set[str]]:
+    """The module graph as the interpreter runs it through package faces: the edges of
+    `graph` outside `if TYPE_CHECKING:` blocks, and an edge to a package's `__init__`
+    (its face, the node named as the package) from every import statement that names the
+    package itself (`import pkg`, `from pkg import anything`), submodules included."""
+    files = [p for p in sorted((ROOT / top).rglob("*.py")) if not p.name.endswith("_pb2.py")]
+    known = {module_name(p) for p in files}
+    faces = {module_name(p) for p in files if p.name == "__init__.py"}
+    edges: dict[str, set[str]] = {}
+    for path in files:
+        src = module_name(path)
+        package = src if path.name == "__init__.py" else src.rpartition(".")[0]
+        found: set[str] = set()
+        for node in _runs(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.Import):
+                names = [alias.name for alias in node.names]
+                targets = list(names)
+            elif isinstance(node, ast.ImportFrom):
+                stem = node.module or ""
+                if node.level:
+                    base = package.split(".")
+                    stem = ".".join(base[: len(base) - node.level + 1] + ([stem] if stem else []))
+                names = [stem]
+                targets = [stem] + [f"{stem}.{alias.name}" for alias in node.names]
+            else:
+                continue
+            for target in targets:
+                while target and target not in known:
+                    target = target.rpartition(".")[0]
+                if target and (target not in faces or target in names):
+                    found.add(target)
+        edges[src] = found - {src}
+    return edges
+
+
+def face_loops(top: str = "station") -> list[list[str]]:
+    """The cycles of `face_graph` that pass through a package face."""
+    edges = face_graph(top)
+    faces = {m for m in edges if (ROOT / top).joinpath(*m.split(".")[1:], "__init__.py").exists()
+             or m == top}
+    return [c for c in strongly_connected(edges) if len(c) > 1 and set(c) & faces]
 
 
 def package_of(module: str, top: str) -> str:
@@ -147,7 +205,16 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--packages", action="store_true", help="one node per package")
     parser.add_argument("--edges", action="store_true", help="list the nodes by layer")
+    parser.add_argument("--faces", action="store_true",
+                        help="the loops through package faces (station and drivers)")
     args = parser.parse_args()
+    if args.faces:
+        for top in ("station", "drivers"):
+            loops = face_loops(top)
+            print(f"{top}: {len(loops)} loop(s) through package faces")
+            for loop in loops:
+                print("loop:", " ".join(loop))
+        return 0
     s = summary(graph(packages=args.packages))
     print(f"{s['nodes']} nodes, {s['layers']} layers, {s['edges']} edges, "
           f"{len(s['edges_against_layering'])} against the layering, {len(s['cycles'])} cycles")

@@ -6,24 +6,39 @@
     with IndicatorClient("/dev/ttyUSB0", register_map) as client:
         length_mm = client.read_length_mm()
 
-The fake (`FakeIndicator`) is imported lazily so that using the client does not load the
-pymodbus server.
+Every name is resolved on first use (PEP 562): using the client does not load the
+pymodbus server the fake needs, and the face imports none of its modules, so a module of
+the package may import a sibling through it (`from drivers.indicator import rtu`) without
+a loop.
 """
 
 from __future__ import annotations
 
+import importlib
 import logging
 from typing import TYPE_CHECKING
-
-from drivers.indicator.client import ClientStats, IndicatorClient, ModbusExceptionError
-from drivers.indicator.faults import FaultSpec, FaultSpecError
-from drivers.indicator.registermap import GENERIC_FLOAT32, RegisterMap, RegisterMapError
 
 # Faults are logged to "drivers.indicator"; the application decides where they go.
 logging.getLogger("drivers.indicator").addHandler(logging.NullHandler())
 
 if TYPE_CHECKING:
+    from drivers.indicator.client import ClientStats, IndicatorClient, ModbusExceptionError
     from drivers.indicator.fake import FakeIndicator, FakeStats
+    from drivers.indicator.faults import FaultSpec, FaultSpecError
+    from drivers.indicator.registermap import GENERIC_FLOAT32, RegisterMap, RegisterMapError
+
+_EXPORTS = {
+    "ClientStats": "client",
+    "IndicatorClient": "client",
+    "ModbusExceptionError": "client",
+    "FakeIndicator": "fake",
+    "FakeStats": "fake",
+    "FaultSpec": "faults",
+    "FaultSpecError": "faults",
+    "GENERIC_FLOAT32": "registermap",
+    "RegisterMap": "registermap",
+    "RegisterMapError": "registermap",
+}
 
 __all__ = [
     "GENERIC_FLOAT32",
@@ -40,8 +55,13 @@ __all__ = [
 
 
 def __getattr__(name: str) -> object:
-    if name in ("FakeIndicator", "FakeStats"):
-        from drivers.indicator import fake
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'drivers.indicator' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"drivers.indicator.{module}"), name)
+    globals()[name] = value
+    return value
 
-        return getattr(fake, name)
-    raise AttributeError(f"module 'drivers.indicator' has no attribute {name!r}")
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_EXPORTS))

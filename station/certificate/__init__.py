@@ -10,14 +10,35 @@ is the one rounding and printing rule for every figure, `document` reads, valida
 the PDF, `certify` issues, `verify` checks. docs/certificate.md describes the fields.
 """
 
-from station.certificate.certify import (
-    DEFAULT_ACCEPT_RMSE_MM,
-    DEFAULT_SETTINGS,
-    Issued,
-    write_certificate,
-)
-from station.certificate.document import read_certificate, schema, validate_certificate
-from station.certificate.verify import Verification, verify_certificate
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from station.certificate.certify import (
+        DEFAULT_ACCEPT_RMSE_MM,
+        DEFAULT_SETTINGS,
+        Issued,
+        write_certificate,
+    )
+    from station.certificate.document import read_certificate, schema, validate_certificate
+    from station.certificate.verify import Verification, verify_certificate
+
+# Names resolved on first use (PEP 562): the face imports none of its modules, so a module
+# of the package may import a sibling through it (`from station.certificate import
+# robustness`) without a loop back through `certify`, and `station --help` pays for none.
+_EXPORTS = {
+    "DEFAULT_ACCEPT_RMSE_MM": "certify",
+    "DEFAULT_SETTINGS": "certify",
+    "Issued": "certify",
+    "write_certificate": "certify",
+    "read_certificate": "document",
+    "schema": "document",
+    "validate_certificate": "document",
+    "Verification": "verify",
+    "verify_certificate": "verify",
+}
 
 __all__ = [
     "DEFAULT_ACCEPT_RMSE_MM",
@@ -30,3 +51,16 @@ __all__ = [
     "verify_certificate",
     "write_certificate",
 ]
+
+
+def __getattr__(name: str) -> object:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'station.certificate' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"station.certificate.{module}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_EXPORTS))

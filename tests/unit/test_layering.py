@@ -24,6 +24,28 @@ def test_no_cycles_between_packages():
     assert summary["cycles"] == []
 
 
+def test_no_loops_through_package_faces():
+    """A module that imports its package's face (`from pkg import x`) while the face
+    imports that module back is a loop the module graph does not show; the station has
+    none. The drivers' loops are counted: the two in drivers/abb (owned elsewhere) are
+    the known ones, and no new one may join them."""
+    assert import_graph.face_loops("station") == []
+    known = [["drivers.abb.egm", "drivers.abb.egm.codec", "drivers.abb.egm.listener",
+              "drivers.abb.egm.streamer"], ["drivers.abb.rws", "drivers.abb.rws.mover"]]
+    loops = import_graph.face_loops("drivers")
+    assert len(loops) <= 2 and all(loop in known for loop in loops)
+
+
+def test_a_planted_face_loop_is_found(tmp_path, monkeypatch):
+    package = tmp_path / "pkg"
+    package.mkdir()
+    (package / "__init__.py").write_text("from pkg.a import f\n")
+    (package / "a.py").write_text("from pkg import b\n\ndef f():\n    pass\n")
+    (package / "b.py").write_text("import typing\n")
+    monkeypatch.setattr(import_graph, "ROOT", tmp_path)
+    assert import_graph.face_loops("pkg") == [["pkg", "pkg.a"]]
+
+
 def test_front_ends_sit_on_top():
     """Nothing below the front ends imports them: commands/ and tui/ only ask and show."""
     edges = import_graph.graph(packages=True)
