@@ -1,5 +1,2 @@
-"""Benchmarks printed by `make bench`: speed and accuracy figures, never pass/fail tests.
-
-Each `bench/bench_*.py` module defines `main() -> None` that prints its figures.
-`python -m bench [NAME ...]` runs them all (or the named ones) in order.
-"""
+"""`make bench` (`python -m bench [NAME ...]`): the entry to the benchmarks, which live in
+`station.benchmarks` (`station.benchmarks.suite` lists them); figures, never pass/fail."""

@@ -1,25 +1,21 @@
-"""Run every benchmark module (`bench/bench_*.py`), or those named on the command line."""
+"""`make bench`: run every benchmark of `station.benchmarks.suite`, or those named."""
 
 from __future__ import annotations
 
-import importlib
-import pkgutil
 import sys
 
-import bench
+from station.benchmarks.suite import SUITE
 
 
 def main(argv: list[str]) -> int:
-    names = sorted(
-        m.name for m in pkgutil.iter_modules(bench.__path__) if m.name.startswith("bench_")
-    )
-    wanted = [n if n.startswith("bench_") else f"bench_{n}" for n in argv] or names
+    wanted = [name.removeprefix("bench_") for name in argv] or sorted(SUITE)
     for name in wanted:
-        if name not in names:
-            print(f"bench: no benchmark {name!r}; have {', '.join(names)}", file=sys.stderr)
+        if name not in SUITE:
+            print(f"bench: no benchmark {name!r}; have {', '.join(sorted(SUITE))}",
+                  file=sys.stderr)
             return 2
-        print(f"\n## {name}\n", flush=True)
-        importlib.import_module(f"bench.{name}").main()
+        print(f"\n## bench_{name}\n", flush=True)
+        SUITE[name]()
     return 0
 
 

@@ -23,7 +23,7 @@ import json
 import sys
 from pathlib import Path
 
-DEFAULT_DATA = Path(__file__).resolve().parents[2] / "fixtures" / "robotcali" / "robotcali_120.csv"
+from station.benchmarks.inputs import DEFAULT_DATA, parse_list
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -204,7 +204,7 @@ def run_paper(args: argparse.Namespace) -> int:
     from station.errors import StationError
     from station.model.measurement import MODELS
 
-    models = tuple(m.strip() for m in args.models.split(",") if m.strip())
+    models = parse_list(args.models, "--models", str)
     unknown = [m for m in models if m not in MODELS]
     if not models or unknown:
         raise StationError(f"--models {args.models!r}: choose from {', '.join(MODELS)}")
@@ -222,10 +222,7 @@ def run_speed(args: argparse.Namespace) -> int:
     from station.benchmarks.speed import format_speed, run_speed
     from station.errors import StationError
 
-    try:
-        sizes = tuple(int(s) for s in args.sizes.split(",") if s.strip())
-    except ValueError:
-        sizes = ()
+    sizes = _list_or_empty(args.sizes, "--sizes", int)
     if not sizes or min(sizes) < 50:
         raise StationError(f"--sizes {args.sizes!r}: comma-separated pose counts of 50 or more")
     if args.repeats < 1:
@@ -243,15 +240,9 @@ def run_speed(args: argparse.Namespace) -> int:
 def run_extrapolation(args: argparse.Namespace) -> int:
     from station.benchmarks.extrapolation import format_markdown, run_extrapolation
     from station.config.cell import load_config
-    from station.errors import StationError
     from station.model.data import write_csv
 
-    try:
-        seeds = tuple(int(s) for s in args.seeds.split(",") if s.strip())
-    except ValueError:
-        seeds = ()
-    if not seeds:
-        raise StationError(f"--seeds {args.seeds!r}: comma-separated integers")
+    seeds = _seeds(args.seeds)
     out_dir = _out_dir(args.out_dir)
     keep: dict = {}
     doc = run_extrapolation(seeds, load_config(args.config), log=_log, keep=keep)
@@ -273,19 +264,10 @@ def run_realistic(args: argparse.Namespace) -> int:
     from station.benchmarks.realistic import CONFIGS, format_markdown, run_realistic
     from station.errors import StationError
 
-    try:
-        seeds = tuple(int(s) for s in args.seeds.split(",") if s.strip())
-    except ValueError:
-        seeds = ()
-    if not seeds:
-        raise StationError(f"--seeds {args.seeds!r}: comma-separated integers")
+    seeds = _seeds(args.seeds)
     if not args.time_scale > 0 or args.validate < 3:
         raise StationError("--time-scale must be > 0 and --validate at least 3")
-    configs = CONFIGS if args.configs is None else tuple(
-        c.strip() for c in args.configs.split(",") if c.strip())
-    for path in configs:
-        if not Path(path).is_file():
-            raise StationError(f"--configs: {path}: no such cell configuration file")
+    configs = _configs(args.configs, CONFIGS)
     out_dir = _out_dir(args.out_dir)
     doc = run_realistic(seeds, configs, time_scale=args.time_scale, validate=args.validate,
                         log=_log)
@@ -296,40 +278,50 @@ def run_realistic(args: argparse.Namespace) -> int:
     return 0
 
 
-def _numbers(text: str, option: str, kind: type) -> tuple:
+def _list_or_empty(text: str, option: str, kind: type) -> tuple:
+    """A comma list; () when an item is not of `kind` (the caller's check names the rule)."""
     from station.errors import StationError
 
     try:
-        values = tuple(kind(v) for v in text.split(",") if v.strip())
-    except ValueError:
-        raise StationError(f"{option} {text!r}: comma-separated numbers") from None
-    if any(not v > 0 for v in values):
-        raise StationError(f"{option} {text!r}: every value must be > 0")
-    return values
+        return parse_list(text, option, kind)
+    except StationError:
+        return ()
+
+
+def _seeds(text: str) -> tuple[int, ...]:
+    """--seeds: one integer or more."""
+    from station.errors import StationError
+
+    seeds = _list_or_empty(text, "--seeds", int)
+    if not seeds:
+        raise StationError(f"--seeds {text!r}: comma-separated integers")
+    return seeds
+
+
+def _configs(text: str | None, default: tuple[str, ...]) -> tuple[str, ...]:
+    """--configs: cell configuration files that exist (None: `default`)."""
+    from station.errors import StationError
+
+    configs = default if text is None else parse_list(text, "--configs", str)
+    for path in configs:
+        if not Path(path).is_file():
+            raise StationError(f"--configs: {path}: no such cell configuration file")
+    return configs
 
 
 def run_flying(args: argparse.Namespace) -> int:
     from station.benchmarks.flying import CONFIGS, format_markdown, run_flying_bench
     from station.errors import StationError
 
-    try:
-        seeds = tuple(int(s) for s in args.seeds.split(",") if s.strip())
-    except ValueError:
-        seeds = ()
-    if not seeds:
-        raise StationError(f"--seeds {args.seeds!r}: comma-separated integers")
-    poses = _numbers(args.poses, "--poses", int)
-    flights = _numbers(args.flights, "--flights", float)
-    fractions = _numbers(args.speed_fractions, "--speed-fractions", float)
+    seeds = _seeds(args.seeds)
+    poses = parse_list(args.poses, "--poses", int, positive=True)
+    flights = parse_list(args.flights, "--flights", float, positive=True)
+    fractions = parse_list(args.speed_fractions, "--speed-fractions", float, positive=True)
     if any(f > 1 for f in fractions):
         raise StationError(f"--speed-fractions {args.speed_fractions!r}: each in (0, 1]")
     if args.truth_poses < 10:
         raise StationError("--truth-poses must be at least 10")
-    configs = CONFIGS if args.configs is None else tuple(
-        c.strip() for c in args.configs.split(",") if c.strip())
-    for path in configs:
-        if not Path(path).is_file():
-            raise StationError(f"--configs: {path}: no such cell configuration file")
+    configs = _configs(args.configs, CONFIGS)
     out_dir = _out_dir(args.out_dir)
     doc = run_flying_bench(seeds, configs, poses=poses, flights_s=flights,
                            speed_fractions=fractions, truth_poses=args.truth_poses, log=_log)

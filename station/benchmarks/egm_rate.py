@@ -12,7 +12,6 @@ BENCH_EGM_DURATION_S sets the streaming time (default 60 s); BENCH_EGM_RATE_HZ t
 
 from __future__ import annotations
 
-import os
 import resource
 import statistics
 import subprocess
@@ -21,8 +20,9 @@ import time
 from pathlib import Path
 
 from drivers.abb.egm import EgmListener
+from station.benchmarks.inputs import env_number
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _process_cpu_s() -> float:
@@ -31,8 +31,8 @@ def _process_cpu_s() -> float:
 
 
 def main() -> None:
-    duration_s = float(os.environ.get("BENCH_EGM_DURATION_S", "60"))
-    rate_hz = float(os.environ.get("BENCH_EGM_RATE_HZ", "250"))
+    duration_s = env_number("BENCH_EGM_DURATION_S", "60", float)
+    rate_hz = env_number("BENCH_EGM_RATE_HZ", "250", float)
     buffer_len = int(rate_hz * duration_s * 1.2) + 1000
     with EgmListener(buffer_len=buffer_len) as listener:
         cmd = [sys.executable, "-m", "drivers.abb.egm", "--port", str(listener.port),
@@ -95,7 +95,3 @@ def main() -> None:
     )
     if stats.received:
         print(f"per message       {1e6 * cpu_thread_s / stats.received:.1f} us listener CPU")
-
-
-if __name__ == "__main__":
-    main()

@@ -10,7 +10,6 @@ BENCH_SESSION_POSES sets the poses per case (default 300).
 
 from __future__ import annotations
 
-import os
 import statistics
 import tempfile
 import time
@@ -18,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from station.benchmarks.inputs import env_number
 from station.session import PoseRecord, SessionWriter, read_session
 
 RAW_SAMPLES = 50
@@ -74,11 +74,7 @@ def _case(label: str, n_poses: int, fsync: bool) -> None:
 
 
 def main() -> None:
-    n_poses = int(os.environ.get("BENCH_SESSION_POSES", "300"))
+    n_poses = env_number("BENCH_SESSION_POSES", "300", int)
     print(f"{n_poses} poses, {RAW_SAMPLES} raw samples each (target: well under 10 ms/pose)")
     _case("flush (default)", n_poses, fsync=False)
     _case("flush + fsync", n_poses, fsync=True)
-
-
-if __name__ == "__main__":
-    main()

@@ -14,16 +14,16 @@ Collects BENCH_COLLECT_POSES poses (default 40) of a D-optimal plan on the virtu
 
 from __future__ import annotations
 
-import os
 import statistics
 import tempfile
 from pathlib import Path
 
+from station.benchmarks.inputs import env_number
 from station.config.cell import load_config
 from station.plan.design import make_plan
 from station.run.collection import CollectRequest, SimRequest, collect_session
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _ms(values: list[float]) -> str:
@@ -34,8 +34,8 @@ def _ms(values: list[float]) -> str:
 
 
 def main() -> None:
-    n = int(os.environ.get("BENCH_COLLECT_POSES", "40"))
-    time_scale = float(os.environ.get("BENCH_COLLECT_TIME_SCALE", "0.1"))
+    n = env_number("BENCH_COLLECT_POSES", "40", int)
+    time_scale = env_number("BENCH_COLLECT_TIME_SCALE", "0.1", float)
     config = load_config(ROOT / "fixtures" / "cells" / "sim.toml")
     collect = config.collect_settings().time_scaled(time_scale)
     plan = make_plan(config.plan_settings(n=max(n, 30), seed=1), compare_random=False)
@@ -68,7 +68,3 @@ def main() -> None:
     reads = collect.n_samples / statistics.fmean([t.sample_s for t in timings])
     print(f"  sampling rate   {reads:.0f} paired readings/s "
           f"(indicator over pty + {config.joint_source})")
-
-
-if __name__ == "__main__":
-    main()

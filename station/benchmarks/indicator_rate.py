@@ -10,7 +10,6 @@ BENCH_INDICATOR_READS sets the number of reads per case (default 2000).
 
 from __future__ import annotations
 
-import os
 import statistics
 import subprocess
 import sys
@@ -19,8 +18,9 @@ from pathlib import Path
 
 from drivers.indicator import GENERIC_FLOAT32, IndicatorClient
 from drivers.indicator.client import inter_frame_gap_s
+from station.benchmarks.inputs import env_number
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _percentile(sorted_values: list[float], q: float) -> float:
@@ -66,7 +66,7 @@ def _line_time_ms(baudrate: int, bits_per_char: int = 10) -> float:
 
 
 def main() -> None:
-    reads = int(os.environ.get("BENCH_INDICATOR_READS", "2000"))
+    reads = env_number("BENCH_INDICATOR_READS", "2000", int)
     print(f"{reads} reads per case, generic-float32 map, client and fake in separate processes")
     _run_case("as shipped (1.75 ms RTU gap)", reads, timeout_s=0.5)
     _run_case("no RTU gap (pty + pymodbus only)", reads, timeout_s=0.5, inter_frame_s=0.0)
@@ -76,7 +76,3 @@ def main() -> None:
         line_ms = _line_time_ms(baud)
         print(f"real RS485 at {baud:>6} baud adds {line_ms:5.1f} ms per read "
               f"(at most {1e3 / line_ms:4.0f} reads/s before the device's own reply time)")
-
-
-if __name__ == "__main__":
-    main()

@@ -9,13 +9,13 @@ over 12 noise draws of the same poses (about a minute each).
 from __future__ import annotations
 
 import json
-import os
 
+from station.benchmarks.inputs import env_number
 from station.benchmarks.robust import paired_creep, paired_gross, run_robotcali, run_sim
 
 
 def main() -> None:
-    seed = int(os.environ.get("BENCH_ROBUST_SEED", "0"))
+    seed = env_number("BENCH_ROBUST_SEED", "0", int)
     sim = run_sim(seed)
     clean, gross = sim["clean"], sim["gross=0.2"]
     drift_free, creep = sim["clean, reference every 10"], sim["creep=0.3, reference every 10"]

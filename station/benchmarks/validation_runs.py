@@ -10,19 +10,19 @@ against uncompensated. About a minute per seed on 2 cores.
 from __future__ import annotations
 
 import json
-import os
 import tempfile
 from pathlib import Path
 
+from station.benchmarks.inputs import env_list, env_number
 from station.config.cell import load_config
 from station.run.collection import SimRequest
 from station.run.pipeline import PipelineRequest, run_pipeline
 
 
 def main() -> None:
-    seeds = [int(s) for s in os.environ.get("BENCH_VALIDATE_SEEDS", "0,1,2,3").split(",")]
-    n = int(os.environ.get("BENCH_VALIDATE_N", "30"))
-    scale = float(os.environ.get("BENCH_VALIDATE_TIME_SCALE", "0.03"))
+    seeds = list(env_list("BENCH_VALIDATE_SEEDS", "0,1,2,3", int))
+    n = env_number("BENCH_VALIDATE_N", "30", int)
+    scale = env_number("BENCH_VALIDATE_TIME_SCALE", "0.03", float)
     print(f"# Compensation on the virtual cell ({n} validation poses, cartesian calibration)\n")
     print("| seed | distance RMSE uncompensated | compensated | ratio | true 3D RMSE "
           "uncompensated | compensated | ratio | removed about / along axis 1 |")
@@ -41,7 +41,3 @@ def main() -> None:
             print(f"| {seed} | {u:.4f} mm | {c:.4f} mm | {c / u:.3f} | {tu:.4f} mm | {tc:.4f} mm"
                   f" | {tc / tu:.3f} | {removed['rotation_about_axis1_deg']:+.4f} deg / "
                   f"{removed['shift_along_axis1_mm']:+.4f} mm |", flush=True)
-
-
-if __name__ == "__main__":
-    main()
