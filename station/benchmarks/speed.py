@@ -29,14 +29,13 @@ import scipy.optimize
 from station.datafiles.poses import load_poses
 from station.identify import get_estimator
 from station.identify.calibrate import (
-    LENGTH_SIGMA_START_MM,
     NUISANCE,
     Settings,
     fit_before,
     identification_problem,
-    map_estimate,
     prior_sigma,
 )
+from station.identify.fit import LENGTH_SIGMA_START_MM, map_estimate
 from station.identify.identifiability import base_parameters
 from station.identify.problem import Problem
 from station.model.data import PoseData

@@ -10,7 +10,13 @@ import importlib
 import sys
 from collections.abc import Callable
 
+from station.benchmarks import downtime as downtime_bench
+from station.benchmarks import extrapolation as extrapolation_bench
+from station.benchmarks import flying as flying_bench
+from station.benchmarks import ik, paper, speed
+from station.benchmarks import realistic as realistic_bench
 from station.benchmarks.inputs import DEFAULT_DATA, env_list, env_number
+from station.datafiles.poses import load_poses
 
 
 def _log(text: str) -> None:
@@ -21,25 +27,20 @@ def identify() -> None:
     """The paper's Table II re-run (both models) and the speed runs, as `station bench
     paper` and `station bench speed` print them. BENCH_IDENTIFY_CV: the table's CV folds
     (default 10); BENCH_IDENTIFY_SIZES: the synthetic pose counts (default 1000,10000)."""
-    from station.benchmarks.paper import format_markdown, run_paper
-    from station.benchmarks.speed import format_speed, run_speed
-    from station.datafiles.poses import load_poses
-
     cv = env_number("BENCH_IDENTIFY_CV", "10", int)
     sizes = env_list("BENCH_IDENTIFY_SIZES", "1000,10000", int)
-    table = run_paper(load_poses(DEFAULT_DATA), ("joints", "cartesian"), cv, 0, log=_log)
-    print(format_markdown(table), flush=True)
+    table = paper.run_paper(load_poses(DEFAULT_DATA), ("joints", "cartesian"), cv, 0, log=_log)
+    print(paper.format_markdown(table), flush=True)
     print("# Identification speed\n", flush=True)
-    print(format_speed(run_speed(DEFAULT_DATA, sizes, seed=0, log=_log)), flush=True)
+    print(speed.format_speed(speed.run_speed(DEFAULT_DATA, sizes, seed=0, log=_log)), flush=True)
 
 
 def compensate() -> None:
     """Closed-form and calibrated inverse kinematics (`station bench ik`). BENCH_IK_N: the
     calibrated-IK targets (default 1000)."""
-    from station.benchmarks.ik import format_ik, run_ik_bench
 
-    print(format_ik(run_ik_bench(env_number("BENCH_IK_N", "1000", int), seed=0, repeats=5)),
-          flush=True)
+    print(ik.format_ik(ik.run_ik_bench(env_number("BENCH_IK_N", "1000", int), seed=0,
+                                       repeats=5)), flush=True)
 
 
 def downtime() -> None:
@@ -47,36 +48,30 @@ def downtime() -> None:
     time and predicted aligned 3D error per n, and cold wall times of identify, certify,
     verify and the TUI's identification step beside `python -c "import numpy"`.
     BENCH_DOWNTIME_RUNS: timed runs per command (default 5; 0 skips the wall times)."""
-    from station.benchmarks.downtime import (
-        format_downtime,
-        motion_figures,
-        prediction_figures,
-        wall_figures,
-    )
 
     runs = env_number("BENCH_DOWNTIME_RUNS", "5", int)
-    wall = wall_figures(runs) if runs > 0 else None
-    print(format_downtime(motion_figures(), prediction_figures(), wall), flush=True)
+    wall = downtime_bench.wall_figures(runs) if runs > 0 else None
+    print(downtime_bench.format_downtime(downtime_bench.motion_figures(),
+                                         downtime_bench.prediction_figures(), wall), flush=True)
 
 
 def extrapolation() -> None:
     """What `station bench extrapolation` prints. BENCH_EXTRAPOLATION_SEEDS: the virtual
     cell seeds (default 0,1,2,3)."""
-    from station.benchmarks.extrapolation import format_markdown, run_extrapolation
 
     seeds = env_list("BENCH_EXTRAPOLATION_SEEDS", "0,1,2,3", int)
-    print(format_markdown(run_extrapolation(seeds, log=_log)), flush=True)
+    doc = extrapolation_bench.run_extrapolation(seeds, log=_log)
+    print(extrapolation_bench.format_markdown(doc), flush=True)
 
 
 def flying() -> None:
     """Flying against stop-and-go collections (`station.benchmarks.flying`) for seeds
     BENCH_FLYING_SEEDS (default 0,1,2,3) on sim.toml and sim-real.toml. Long: about 1 min
     per run on 2 cores (some 70 runs for four seeds)."""
-    from station.benchmarks.flying import format_markdown, run_flying_bench
 
     seeds = env_list("BENCH_FLYING_SEEDS", "0,1,2,3", int)
-    doc = run_flying_bench(seeds, log=lambda text: print(f"  {text}", flush=True))
-    print(format_markdown(doc), flush=True)
+    doc = flying_bench.run_flying_bench(seeds, log=lambda text: print(f"  {text}", flush=True))
+    print(flying_bench.format_markdown(doc), flush=True)
 
 
 def realistic() -> None:
@@ -84,12 +79,12 @@ def realistic() -> None:
     sim-real.toml, `--terms auto` against `none`, for seeds BENCH_REALISTIC_SEEDS (default
     0,1,2,3) at time scale BENCH_REALISTIC_TIME_SCALE (default 0.01), each run validated
     on 30 fresh poses. About 1.5 min per seed and cell on 2 cores."""
-    from station.benchmarks.realistic import format_markdown, run_realistic
 
     seeds = env_list("BENCH_REALISTIC_SEEDS", "0,1,2,3", int)
     scale = env_number("BENCH_REALISTIC_TIME_SCALE", "0.01", float)
-    doc = run_realistic(seeds, time_scale=scale, log=lambda text: print(f"  {text}", flush=True))
-    print(format_markdown(doc), flush=True)
+    doc = realistic_bench.run_realistic(seeds, time_scale=scale,
+                                        log=lambda text: print(f"  {text}", flush=True))
+    print(realistic_bench.format_markdown(doc), flush=True)
 
 
 def _module_main(module: str) -> Callable[[], None]:

@@ -34,7 +34,7 @@ from station.identify.drift import apply_recorded
 from station.inputs.outputs import ARCHIVE_FOLDER, archive
 from station.model.calibration import Calibration
 from station.model.data import PoseData, validate
-from station.model.digest import sha256_file
+from station.model.digest import check_same_robot, sha256_file
 from station.model.measurement import DEFAULT_MODEL
 from station.model.parameters import HOOK
 from station.session import Session, read_session
@@ -228,8 +228,6 @@ def check_given(calibration: Calibration, settings: Settings, session: Session,
                 data: PoseData, session_path: Path) -> None:
     """StationError unless a given calibration was made from this session's poses, of its
     robot, with `settings`, and has cross-validated figures for the verdict."""
-    from station.model.digest import check_same_robot
-
     check_made_from(calibration, data, str(session_path))
     same = check_same_robot(calibration.robot_serial,
                             (session.identity.get("robot") or {}).get("serial"),

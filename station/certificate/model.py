@@ -49,6 +49,7 @@ from station.identify.calibrate import Settings, prior_settings_from_json
 from station.identify.settings import settings_json as identification_settings_json
 from station.model.calibration import Calibration
 from station.model.digest import DIGEST_VERSION, sha256_file
+from station.model.envelope import MARGIN_FRACTION, Envelope
 from station.model.parameters import ANCHOR, CABLE_ZERO, HOOK
 from station.robots import load_robot
 from station.session import PoseFlag, Session, schema
@@ -498,8 +499,6 @@ def _uncertainty(session: Session, cal: Calibration, identity: dict[str, Any],
 
 def _envelope(cal: Calibration, session: Session) -> dict[str, Any]:
     """The calibration's validity envelope: per-joint ranges (deg) and the inside radius."""
-    from station.model.envelope import MARGIN_FRACTION, Envelope
-
     env = cal.envelope
     if env is None:  # an older calibration: the envelope of the poses it was fitted on
         rows = np.setdiff1d(np.arange(session.n_poses), cal.outliers)

@@ -10,18 +10,17 @@ The outliers themselves, one by one, are in `provenance.outliers`.
 
 from __future__ import annotations
 
+import datetime as dt
 from typing import Any
 
 import numpy as np
 
-from station.certificate.figures import round_figure
+from station.certificate.figures import format_figure, round_figure
 from station.model.calibration import Calibration
 from station.session.reader import Session
 
 
 def _utc(t_s: float) -> str | None:
-    import datetime as dt
-
     if not np.isfinite(t_s):
         return None
     return dt.datetime.fromtimestamp(float(t_s), dt.UTC).isoformat(timespec="seconds").replace(
@@ -74,8 +73,6 @@ def section(session: Session, cal: Calibration) -> dict[str, Any]:
 
 def listings(cert: dict[str, Any]) -> list[tuple[str, list[str]]]:
     """(title, lines) for the PDF's outlier section: blocks, drift, warnings."""
-    from station.certificate.figures import format_figure
-
     r = cert.get("robustness")
     if not r:
         return []

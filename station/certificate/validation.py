@@ -25,6 +25,8 @@ from typing import Any
 
 import numpy as np
 
+from station.certificate.figures import L
+
 FIGURES = ("rmse_mm", "mean_abs_mm", "max_mm", "n_measured", "repeatability_mm")
 UNCOMPENSATED = "#d9822b"
 COMPENSATED = "#1f5fa8"
@@ -62,7 +64,6 @@ def validation_section(path: str | Path, calibration: Any = None,
 
 def render(doc: Any, cert: dict[str, Any]) -> None:
     """The PDF section: before/after table, per-pose plot, the session's hash."""
-    from station.certificate.figures import L
     from station.certificate.layout import LEFT_MM, RIGHT_MM, Column
 
     section = cert.get("validation")

@@ -1,24 +1,46 @@
 """Identification: one front end (`calibrate`), one estimator per module, one Result type.
 
 settings.py (the vocabulary, parsed once) -> fit.py (steps 1-3) -> choose.py (screening,
-term families, base set) -> joint_drift.py -> crossval.py -> record.py (the Calibration);
-calibrate.py is the front door, methods/ the estimators (`ekf`, `bas`, `ukf`, `pso`,
-`rbf`, `lm`, `de`, `slm`, `ukf-slm`, the default; `station.identify.methods`).
+term families) -> joint_drift.py -> crossval.py -> record.py (the Calibration), with
+base_set.py (the identifiable parameters); calibrate.py is the front door, methods/ the
+estimators (`ekf`, `bas`, `ukf`, `pso`, `rbf`, `lm`, `de`, `slm`, `ukf-slm`, the
+default). The names below are resolved on first use (PEP 562): the face imports none of
+its modules.
 """
 
 from __future__ import annotations
 
-from station.identify.methods import Estimator, get_estimator
-from station.identify.problem import Problem
-from station.identify.result import Result
-from station.identify.settings import DEFAULT_METHOD, METHODS, Method
+import importlib
+from typing import TYPE_CHECKING
 
+if TYPE_CHECKING:
+    from station.identify.methods import Estimator, get_estimator
+    from station.identify.problem import Problem
+    from station.identify.result import Result
+    from station.identify.settings import DEFAULT_METHOD, METHODS, Method
 
-def gauss_newton_stage(method: Method | str) -> Method:
-    """The Gauss-Newton-family method that refines a `method`'s answer in the robust fit's
-    IRLS steps and the joint drift fit: LM for `lm`, SLM for every other method."""
-    return Method(method).gauss_newton_stage
-
+_EXPORTS = {
+    "DEFAULT_METHOD": "settings",
+    "METHODS": "settings",
+    "Method": "settings",
+    "Estimator": "methods",
+    "get_estimator": "methods",
+    "Problem": "problem",
+    "Result": "result",
+}
 
 __all__ = ["DEFAULT_METHOD", "METHODS", "Estimator", "Method", "Problem", "Result",
-           "gauss_newton_stage", "get_estimator"]
+           "get_estimator"]
+
+
+def __getattr__(name: str) -> object:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'station.identify' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"station.identify.{module}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_EXPORTS))

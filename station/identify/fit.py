@@ -28,7 +28,7 @@ import numpy as np
 from station.errors import StationError
 from station.identify import prior_scale as scale_fit
 from station.identify.base_set import NUISANCE, base_set
-from station.identify.methods import get_estimator
+from station.identify.methods import get_estimator, slm
 from station.identify.prior import GeometrySigma, gauge_fixed, gauge_held, tolerance_sigma
 from station.identify.problem import Problem
 from station.identify.result import Result
@@ -115,10 +115,8 @@ def fit_before(model: CableModel, measured_mm: np.ndarray, hook_mm: np.ndarray,
 
     # then the nonlinear fit of (P0, l0) alone, by our LM (`slm`; scipy.optimize's would
     # cost its import, a third of a second at the command line, for four parameters)
-    from station.identify.methods.slm import estimate
-
     problem = Problem(model, measured_mm, NUISANCE, values, np.ones(model.n_values))
-    values[NUISANCE] = estimate(problem, values[NUISANCE]).x
+    values[NUISANCE] = slm.estimate(problem, values[NUISANCE]).x
     return values
 
 

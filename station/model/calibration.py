@@ -41,11 +41,12 @@ from station.model.envelope import Envelope
 from station.model.held import Held, HoldCause
 from station.model.measurement import CableModel
 from station.model.parameters import ANCHOR, N_PARAMETERS, ParameterLayout
+from station.model.terms.model import cable_model
+from station.model.terms.termset import TermSet
 from station.robots import load_robot
 
 if TYPE_CHECKING:
     from station.model.correction import RBFCorrection
-    from station.model.terms.termset import TermSet
 
 FORMAT = "station-calibration"
 VERSION = 1
@@ -105,8 +106,6 @@ class Calibration:
 
     def cable_model(self, data: PoseData) -> CableModel:
         """This calibration's cable model on `data` (with its term families)."""
-        from station.model.terms.model import cable_model
-
         return cable_model(self.layout, data, self.model, self.terms)  # type: ignore[arg-type]
 
     @property
@@ -321,8 +320,6 @@ def _read_terms(path: Path, doc: JsonDoc) -> TermSet | None:
     record = doc.get("terms")
     if not isinstance(record, dict) or not record.get("families"):
         return None
-    from station.model.terms.termset import TermSet
-
     return TermSet.from_json(record, load_robot(doc.get("robot", "irb120")), str(path))
 
 
