@@ -31,7 +31,7 @@ import numpy as np
 from station.errors import StationError
 from station.identify import drift as drift_fit
 from station.identify.base_set import NUISANCE
-from station.identify.candidates import final_stage
+from station.identify.candidates import final_stage, pushed_scale
 from station.identify.choose import choose_model
 from station.identify.crossval import FIT_SHARE, Progress, cross_validate
 from station.identify.drift import remove_drift
@@ -42,6 +42,7 @@ from station.identify.metrics import length_metrics
 from station.identify.problem import Problem
 from station.identify.record import record_calibration
 from station.identify.settings import (
+    PriorScale,
     Settings,
     TermChoice,
     prior_settings_from_json,
@@ -90,6 +91,15 @@ def calibrate(data: PoseData, settings: Settings = DEFAULT_SETTINGS, *,
     measured = data
     data, drift = remove_drift(data)
     chosen = choose_model(data, settings, layout, tell)
+    model_settings = settings
+    if settings.chooses_scale and pushed_scale(chosen.fit, layout):
+        # the evidence's scale absorbs an error the model lacks: it would choose the term
+        # families and outliers for bent parameters, so they are chosen at the tolerances
+        # as they stand; the final stage still weighs the evidence's scale as a candidate
+        tell("the data push the prior's scale past its hyperprior: choosing the model at "
+             "the tolerances as they stand", FIT_SHARE / 2)
+        model_settings = replace(settings, prior_scale=PriorScale.FIXED)
+        chosen = choose_model(data, model_settings, layout, tell)
     fit, flagged, terms = chosen.fit, chosen.flagged, chosen.terms
     model, held, condition = fit.model, fit.held, fit.condition_number
     # --keep-outliers: reported (outlier_share, blocks, warnings), not excluded
@@ -97,12 +107,12 @@ def calibrate(data: PoseData, settings: Settings = DEFAULT_SETTINGS, *,
     used = data
     if outliers.size:
         used = data.subset(np.setdiff1d(np.arange(data.n_poses), outliers))
-        fit = fit_poses(used, settings, layout, fit.problem.free, terms=terms, start=fit)
+        fit = fit_poses(used, model_settings, layout, fit.problem.free, terms=terms, start=fit)
         if settings.has_prior:
             condition = fit.condition_number  # of the MAP problem actually solved
     kept = np.setdiff1d(np.arange(data.n_poses), outliers)
     if drift.found and not settings.method.is_correction:
-        fit, drift = joint_drift_fit(fit, measured.subset(kept), drift, settings)
+        fit, drift = joint_drift_fit(fit, measured.subset(kept), drift, model_settings)
         data = drift_fit.corrected(measured, drift)
         used = data.subset(kept)
     tell("the final fit: the model discrepancy and the prior's scale by region-out "

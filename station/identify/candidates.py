@@ -34,12 +34,14 @@ from typing import Any
 import numpy as np
 
 from station.identify import discrepancy as gp
+from station.identify import prior_scale as scale_fit
 from station.identify.base_set import NUISANCE
 from station.identify.fit import Fit, scale_groups
 from station.identify.problem import Problem
 from station.identify.settings import PriorScale, Settings
 from station.model.data import PoseData
 from station.model.discrepancy import Discrepancy
+from station.model.parameters import ParameterLayout
 
 PLAUSIBLE_SIGMAS = 5.0  # the certificate's parameters rule (certificate.verdict.PRIOR_SIGMAS)
 RATIO_TIE = 0.02  # region ratios this close count as a tie (evidence preferred)
@@ -244,6 +246,15 @@ def choose_final(problem: Problem, x: np.ndarray, groups: list[str | None], name
     return FinalChoice(chosen, candidates, reason, found,
                        gp.posterior_sigma(problem, chosen.x, chosen.hyper, joints,
                                           chosen.prior_sigma), cv, tau)
+
+
+def pushed_scale(fit: Fit, layout: ParameterLayout) -> bool:
+    """Whether the evidence put some group's factor beyond PUSH_SIGMAS hyperprior sigmas
+    (`prior_scale.ScaleFit.pushed`): an error source the model lacks."""
+    if fit.scale is None:
+        return False
+    tau = layout.robot.prior_scale.log_sigma
+    return any(abs(np.log(v)) > scale_fit.PUSH_SIGMAS * tau for v in fit.scale.factors.values())
 
 
 def final_stage(fit: Fit, used: PoseData, settings: Settings) -> tuple[Fit, FinalChoice | None]:
