@@ -92,6 +92,14 @@ def _report(settings: Settings, layout: ParameterLayout, fit: Fit, chosen: Chose
         report.warnings = [*(report.warnings or []), pushed]
     if final is not None:
         report.final = final.to_json()
+        report.prior = {**report.prior, "scale": {
+            "method": "the final stage: the candidate prior scales compared by leave-region-out "
+                      "cross-validation (station.identify.candidates; CAL.json final)",
+            "chosen": final.chosen.label,
+            "factors": dict(sorted(final.chosen.hyper.factors.items())),
+            "bounds": list(scale_fit.SCALE_BOUNDS),
+            "hyperprior_factor_1sigma": float(np.exp(final.hyper_log_sigma or 0.0)),
+            "evidence": report.prior.get("scale")}}
     return report
 
 
