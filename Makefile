@@ -75,7 +75,7 @@ demo: $(STAMP)
 
 test: $(STAMP) system-deps
 	$(VENV)/bin/ruff check station drivers tests bench
-	$(PY) -m pytest -q -n auto
+	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 $(PY) -m pytest -q -n auto
 
 test-unit: $(STAMP)
 	$(PY) -m pytest -q -n auto tests/unit
