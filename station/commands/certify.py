@@ -87,9 +87,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run_certify(args: argparse.Namespace) -> int:
     from station.commands.identify import parse_triple
     from station.inputs.files import check_output_dir
+    from station.inputs.kinds import require_kinds
     from station.run.certify import CertifyRequest, certify_session
     from station.run.identify import IdentifyRequest
 
+    require_kinds(("certify SESSION", args.session), ("certify --validation", args.validation),
+                  ("certify --cal", args.cal))
     if args.cv < 2:
         raise StationError("--cv must be at least 2: the verdict is on the cross-validated RMSE")
     check_output_dir(args.out, "certificate")
@@ -124,7 +127,10 @@ def run_certify(args: argparse.Namespace) -> int:
 
 def run_verify(args: argparse.Namespace) -> int:
     from station.certificate import verify_certificate
+    from station.inputs.kinds import require_kinds
 
+    require_kinds(("verify CERTIFICATE", args.certificate), ("verify SESSION", args.session),
+                  ("verify --validation", args.validation))
     result = verify_certificate(args.certificate, args.session, validation_session=args.validation)
     for note in result.notes:
         print(f"note: {note}", file=sys.stderr)

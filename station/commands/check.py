@@ -53,9 +53,11 @@ def run(args: argparse.Namespace) -> int:
     from station.config.cell import load_config
     from station.errors import StationError
     from station.inputs.files import check_output_file
+    from station.inputs.kinds import require_kinds
     from station.inputs.outputs import refuse_existing
     from station.run.check import CheckRequest, check_outputs, run_check
 
+    require_kinds(("check --cal", args.cal))
     if args.drift is not None and not args.sim:
         raise StationError("--drift needs --sim")
     check_outputs(args.out, args.out.with_suffix(".h5"), args.force)  # before the cell starts

@@ -50,8 +50,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run_compensate(args: argparse.Namespace) -> int:
+    from station.inputs.kinds import require_kinds
     from station.run.compensate import compensate_targets, problem_lines
 
+    require_kinds(("compensate CALIBRATION", args.calibration))
     outcome = compensate_targets(args.calibration, args.targets, args.tool, args.out,
                                  robot=args.robot, robot_serial=args.robot_serial,
                                  other_robot=args.other_robot, force=args.force)

@@ -56,10 +56,12 @@ def envelope_warning(result: dict) -> str | None:
 
 def run(args: argparse.Namespace) -> int:
     from station.inputs.files import check_output_file
+    from station.inputs.kinds import require_kinds
     from station.inputs.outputs import refuse_existing
     from station.model.report import metrics_table
     from station.run.evaluate import evaluate_poses
 
+    require_kinds(("evaluate CALIBRATION", args.calibration), ("evaluate DATA", args.data))
     check_output_file(args.out, "evaluation JSON")
     refuse_existing([args.out], "evaluation JSON", force=args.force, record=False)
     result = evaluate_poses(args.calibration, args.data, other_robot=args.other_robot)

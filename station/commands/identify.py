@@ -154,10 +154,12 @@ def request_from_args(args: argparse.Namespace) -> Any:
 
 def run(args: argparse.Namespace) -> int:
     from station.inputs.files import check_output_file
+    from station.inputs.kinds import require_kinds
     from station.inputs.outputs import refuse_existing
     from station.model.report import print_calibration
     from station.run.identify import identify_session
 
+    require_kinds(("identify DATA", args.data))
     check_output_file(args.out, "calibration JSON")
     refuse_existing([args.out], "calibration JSON", force=args.force, record=False)
     identified = identify_session(args.data, request_from_args(args), out=args.out)

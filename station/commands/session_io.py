@@ -58,10 +58,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def _run_import(args: argparse.Namespace) -> int:
     from station.inputs.files import check_output_file
+    from station.inputs.kinds import require_kinds
     from station.inputs.outputs import archive, archived_line, refuse_existing
     from station.model.data import read_csv
     from station.session.convert import import_csv
 
+    require_kinds(("import CSV", args.csv))
     check_output_file(args.out, "session")
     refuse_existing([args.out], "session", force=args.force, record=True)
     read_csv(args.csv)  # a bad CSV is refused before an old session is archived
@@ -86,9 +88,11 @@ def _run_import(args: argparse.Namespace) -> int:
 
 def _run_export(args: argparse.Namespace) -> int:
     from station.inputs.files import check_output_file
+    from station.inputs.kinds import require_kinds
     from station.inputs.outputs import refuse_existing
     from station.session.convert import export_csv, is_complete
 
+    require_kinds(("export SESSION", args.session))
     check_output_file(args.out, "CSV")
     refuse_existing([args.out], "CSV", force=args.force, record=False)
     complete, stored, planned = is_complete(args.session)
@@ -103,9 +107,16 @@ def _run_export(args: argparse.Namespace) -> int:
 
 
 def _run_info(args: argparse.Namespace) -> int:
+    from station.inputs.kinds import USES, Kind
     from station.session.reader import read_session
     from station.session.summary import render, summarize
 
+    if USES["info SESSION"].require(args.session) is Kind.FLIGHT:
+        from station.session.flight_info import render_flight, summarize_flight
+
+        flight = summarize_flight(args.session)
+        print(json.dumps(flight, indent=2) if args.json else render_flight(flight))
+        return 0
     summary = summarize(read_session(args.session))
     if args.json:
         print(json.dumps(summary, indent=2))

@@ -48,9 +48,11 @@ def run_validate(args: argparse.Namespace) -> int:
     from station.commands.collect import ProgressPrinter, sim_request
     from station.config.cell import load_config
     from station.errors import StationError
+    from station.inputs.kinds import require_kinds
     from station.run.validate import ValidationRequest, run_validation
     from station.validate.evaluation import format_report
 
+    require_kinds(("validate CALIBRATION", args.calibration))
     if not args.sim and args.config is None:
         raise StationError("validate needs --sim or --config CELL.toml")
     if args.n < 3:

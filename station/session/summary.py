@@ -46,6 +46,8 @@ def summarize(session: Session) -> dict[str, Any]:
     }
     return {
         "path": session.path,
+        "purpose": str((session.config or {}).get("purpose") or "calibration")
+        if isinstance(session.config, dict) else "calibration",
         "format_version": session.version,
         "created": session.created,
         "completed": session.attributes.get("completed", "") or None,
@@ -112,6 +114,7 @@ def render(summary: dict[str, Any]) -> str:
         f"format     station-session v{summary['format_version']}, created {summary['created']}"
         f" by station {summary['station_version']}",
         f"status     {status}",
+        f"purpose    {summary.get('purpose', 'calibration')}",
         f"robot      {val(robot['model'])}, serial {val(robot['serial'])}, controller "
         f"{val(robot['controller'])}, RobotWare {val(robot['robotware'])}",
         f"sensor     {val(sensor['model'])}, serial {val(sensor['serial'])}",
