@@ -19,6 +19,7 @@ confirmation jogs the virtual robot, standing in for the teach pendant). Exit 0 
 from __future__ import annotations
 
 import argparse
+import math
 import signal
 import sys
 from pathlib import Path
@@ -89,7 +90,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     r.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory")
     r.add_argument("--config", type=Path, metavar="CELL.toml",
                    help="cell configuration (default: fixtures/cells/sim.toml)")
-    r.add_argument("--n", type=int, default=120, help="poses in the plan (default 120)")
+    r.add_argument("--n", type=int, help="poses in the plan (default 120; not with --flying)")
     from station.commands.history import add_registry_option
 
     add_registry_option(r)
@@ -102,8 +103,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     r.add_argument("--operator", default="",
                    help="operator name for the session and the certificate (without it the "
                    "certificate is INCOMPLETE: exit 1)")
-    r.add_argument("--validate", type=int, metavar="N", default=0,
-                   help="after identification, a validation run on N fresh poses "
+    r.add_argument("--validate", type=int, metavar="N",
+                   help="after identification, a validation run on N fresh poses, 3 to 500 "
                         "(DIR/validation.json, DIR/validation.h5; station validate)")
     from station.model.measurement import DEFAULT_MODEL, MODELS
 
@@ -116,7 +117,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     r.add_argument("--flying", type=float, metavar="SECONDS",
                    help="a flying collection of about SECONDS of readings along a continuous "
                         "path (cartesian calibration, no certificate; default: stop-and-go)")
-    r.add_argument("--clock-offset", choices=("identify", "none"), default="identify",
+    r.add_argument("--clock-offset", choices=("identify", "none"),
                    help="--flying: identify the clock offset (default) or take the clocks as "
                         "one (the benchmark's comparison)")
     r.add_argument("--max-cable-speed", type=float, metavar="MM_S",
@@ -124,7 +125,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     r.add_argument("--resume", action="store_true",
                    help="--flying: restart a killed flight in DIR/flying.h5 at the move it "
                         "stopped in (the stored readings are kept; a complete one is not "
-                        "flown again), then identify")
+                        "flown again), then identify; what the earlier run recorded is kept")
+    r.add_argument("--force", action="store_true",
+                   help="DIR holding an earlier run: move everything in it into "
+                        "DIR/archived/<UTC time>/ first (without it: exit 2, a run folder is "
+                        "a record)")
     add_sim_options(r)
     r.set_defaults(run=run_run)
 
@@ -270,8 +275,13 @@ def sim_request(args: argparse.Namespace):
             if getattr(args, name, None) is not None:
                 raise StationError(f"--{name.replace('_', '-')} needs --sim")
         return None
-    if args.time_scale is not None and not args.time_scale > 0:
-        raise StationError(f"--time-scale {args.time_scale}: must be > 0")
+    if args.time_scale is not None and not (math.isfinite(args.time_scale)
+                                            and args.time_scale > 0):
+        raise StationError(f"--time-scale {args.time_scale}: must be a number > 0")
+    if args.faults:
+        from station.sim.cell import CellFaults
+
+        CellFaults.parse(args.faults)  # a bad spec is refused before anything is written
     return SimRequest(seed=args.seed, faults=args.faults, time_scale=args.time_scale)
 
 
@@ -285,6 +295,9 @@ def run_collect(args: argparse.Namespace) -> int:
         raise StationError("collect needs --config CELL.toml for a real cell (or --sim)")
     if args.flying is not None:
         return _collect_flying(args, sim)
+    if args.max_cable_speed is not None:
+        raise StationError("--max-cable-speed needs --flying (a stop-and-go collection reads "
+                           "the cable at rest)")
     if args.resume and not args.out.exists():
         raise StationError(f"{args.out}: no such session to resume")
     check_output_file(args.out, "session")
@@ -329,8 +342,11 @@ def run_collect(args: argparse.Namespace) -> int:
 
 def _collect_flying(args: argparse.Namespace, sim: Any) -> int:
     from station.config.cell import load_config
+    from station.inputs import bounds
     from station.run.flying_collection import FlyingCollectRequest, collect_flying_cell
 
+    bounds.FLYING_S.check("--flying", args.flying)
+    bounds.MAX_CABLE_SPEED_MM_S.check("--max-cable-speed", args.max_cable_speed)
     for given, flag in ((args.plan, "--plan"), (args.resume, "--resume"),
                         (args.force, "--force"), (sim and sim.faults, "--faults"),
                         (sim and sim.time_scale is not None, "--time-scale")):
@@ -359,37 +375,110 @@ def flying_exit_code(summary: dict) -> int:
     return 0 if validation["compensated"] < validation["uncompensated"] else 1
 
 
+def check_run_args(args: argparse.Namespace) -> None:
+    """`station run`'s sizes within their bounds (station.inputs.bounds) and no option that
+    means nothing with the others, before anything is written or started."""
+    from station.inputs import bounds
+
+    bounds.POSES.check("--n", args.n)
+    bounds.TRUTH_POSES.check("--truth-poses", args.truth_poses)
+    bounds.CV_FOLDS.check("--cv", args.cv)
+    bounds.VALIDATION_POSES.check("--validate", args.validate)
+    bounds.FLYING_S.check("--flying", args.flying)
+    bounds.MAX_CABLE_SPEED_MM_S.check("--max-cable-speed", args.max_cable_speed)
+    if args.flying is None:
+        for flag, given in (("--max-cable-speed", args.max_cable_speed),
+                            ("--clock-offset", args.clock_offset)):
+            if given is not None:
+                raise StationError(f"{flag} needs --flying (a stop-and-go run reads the cable "
+                                   f"at rest, on one clock)")
+        if args.resume:
+            raise StationError("--resume needs --flying (a stopped stop-and-go run continues "
+                               "with station collect --resume)")
+        return
+    for flag, given in (("--n", args.n), ("--reference-every", args.reference_every),
+                        ("--faults", args.faults), ("--operator", args.operator or None),
+                        ("--registry", args.registry)):
+        if given is not None:
+            raise StationError(f"--flying takes no {flag} (a flight's path is planned for its "
+                               f"duration and it writes no certificate)")
+    if args.method != "ukf-slm":
+        raise StationError(f"--flying takes no --method {args.method}: a flight is "
+                           f"identified with slm (its readings come with EGM's flange "
+                           f"positions: the cartesian model)")
+
+
 def run_run(args: argparse.Namespace) -> int:
     from station.config.cell import load_config
-    from station.run.pipeline import PipelineRequest, run_pipeline
-
-    sim = sim_request(args)
-    if args.validate and args.validate < 3:
-        raise StationError(f"--validate {args.validate}: a validation needs at least 3 poses")
-    check_output_dir(args.out, "run's files")
+    from station.inputs.run_folder import claim_run_folder
     from station.model.terms.families import parse_terms
 
+    sim = sim_request(args)
+    check_run_args(args)
+    check_output_dir(args.out, "run's files")
     terms = parse_terms(args.terms)
-    if args.resume and args.flying is None:
-        raise StationError("--resume needs --flying (a stopped stop-and-go run continues "
-                           "with station collect --resume)")
-    if args.flying is not None:
-        from station.run.flying import FlyingRequest, run_flying
+    cell = load_config(args.config)
+    registry = None
+    if args.flying is None or args.force:
+        from station.run.certify import checked_registry
 
-        summary = run_flying(FlyingRequest(
-            load_config(args.config), args.flying, seed=sim.seed, cv_folds=args.cv,
-            truth_poses=args.truth_poses, terms=terms,
-            identify_offset=args.clock_offset == "identify", time_scale=sim.time_scale,
-            resume=args.resume, validate_poses=args.validate,
-            max_cable_speed_mm_s=args.max_cable_speed), args.out)
-        return flying_exit_code(summary)
-    request = PipelineRequest(cell=load_config(args.config), sim=sim, n_poses=args.n,
-                              truth_poses=args.truth_poses, method=args.method, cv_folds=args.cv,
-                              reference_every=args.reference_every,
-                              validate_poses=args.validate, validate_model=args.model,
-                              registry=args.registry, operator=args.operator, terms=terms)
-    result = run_pipeline(request, args.out, subscribers=[ProgressPrinter()])
+        registry = checked_registry(args.registry, cell)  # before any device starts
+    with claim_run_folder(args.out, force=args.force, resume=args.resume) as claimed:
+        if claimed.archived:
+            _note_archived(claimed.archived, registry)
+        if args.flying is not None:
+            return _run_flying(args, cell, sim, terms)
+        from station.run.pipeline import PipelineRequest, run_pipeline
+
+        request = PipelineRequest(
+            cell=cell, sim=sim, n_poses=120 if args.n is None else args.n,
+            truth_poses=args.truth_poses, method=args.method, cv_folds=args.cv,
+            reference_every=args.reference_every, validate_poses=args.validate or 0,
+            validate_model=args.model, registry=registry, operator=args.operator,
+            terms=terms)
+        result = run_pipeline(request, args.out, subscribers=[ProgressPrinter()])
     if not result.complete:
         print(f"collection was stopped; continue with: station collect --out "
               f"{result.session_path} --resume --sim")
+    elif result.certificate is None:
+        print("exit 1: the certificate was not written (the line \"certificate: not "
+              "written\" above says why)")
+    elif result.exit_code:
+        print(f"exit 1: the certificate is {result.certificate.verdict} "
+              f"(the rules above say what to do)")
     return result.exit_code
+
+
+def _note_archived(moves: list, registry: Any) -> None:
+    """Say where --force moved the earlier run, and tell the history where its recorded
+    files went (a certificate of it stays verifiable)."""
+    from station.inputs.outputs import archived_line
+    from station.model.digest import sha256_file
+    from station.registry import Registry
+
+    print(archived_line(moves, "run"))
+    files = [(old, new, sha256_file(new)) for old, new in moves if new.is_file()]
+    if registry is not None and files:
+        with Registry.open(registry) as reg:
+            reg.record_moves(files)
+
+
+def _run_flying(args: argparse.Namespace, cell: Any, sim: Any, terms: Any) -> int:
+    from station.run.flying import FlyingRequest, run_flying
+
+    summary = run_flying(FlyingRequest(
+        cell, args.flying, seed=sim.seed, cv_folds=args.cv, truth_poses=args.truth_poses,
+        terms=terms, identify_offset=args.clock_offset != "none", time_scale=sim.time_scale,
+        resume=args.resume, validate_poses=args.validate or 0,
+        max_cable_speed_mm_s=args.max_cable_speed), args.out)
+    code = flying_exit_code(summary)
+    if code:
+        validation = summary.get("validation")
+        if validation is None:
+            print("exit 1: a flight writes no certificate and no validation was run, so "
+                  "nothing shows its compensation helps; add --validate N (3 to 500)")
+        else:
+            print(f"exit 1: the compensation did not reduce the distance error at the "
+                  f"validation poses ({validation['compensated']:.4f} mm compensated, "
+                  f"{validation['uncompensated']:.4f} mm uncompensated)")
+    return code

@@ -93,12 +93,49 @@ def request_from_args(args: argparse.Namespace, *, predict: bool) -> Any:
         target_mm=args.target_mm, length_sigma_mm=args.length_sigma_mm, predict=predict)
 
 
+def check_plan_args(args: argparse.Namespace) -> None:
+    """The size options within their bounds (station.inputs.bounds) and no option that
+    means nothing with the others, before anything is planned or written."""
+    from station.inputs import bounds
+
+    bounds.POSES.check("--n", args.n)
+    bounds.POOL.check("--pool", args.pool)
+    bounds.FLYING_S.check("--flying", args.flying)
+    bounds.MAX_CABLE_SPEED_MM_S.check("--max-cable-speed", args.max_cable_speed)
+    bounds.TARGET_MM.check("--target-mm", args.target_mm)
+    if args.flying is None and args.max_cable_speed is not None:
+        raise StationError("--max-cable-speed needs --flying (a stop-and-go plan's cable "
+                           "stands still while it is read)")
+    if args.flying is not None:
+        for flag, given in (("--target-mm", args.target_mm), ("--from", args.source),
+                            ("--reference-every", args.reference_every)):
+            if given is not None:
+                raise StationError(f"--flying takes no {flag} (its waypoints are planned for "
+                                   f"its duration)")
+
+
+def stage_printer() -> Any:
+    """progress(stage, text) that prints each planning stage on stderr as it starts (a
+    plan of hundreds of poses takes tens of seconds)."""
+    import sys
+    import time
+
+    started = time.monotonic()
+
+    def tell(stage: str, text: str) -> None:
+        print(f"planning ({time.monotonic() - started:.0f} s): {text}", file=sys.stderr,
+              flush=True)
+
+    return tell
+
+
 def _run_flying(args: argparse.Namespace, config: Any) -> int:
     """`station plan --flying SECONDS`: the flying path, and what it keeps to."""
     from station.plan.flying import DEFAULT_MAX_CABLE_SPEED_MM_S, make_flying_plan, write_path
 
     speed = DEFAULT_MAX_CABLE_SPEED_MM_S if args.max_cable_speed is None else args.max_cable_speed
-    plan = make_flying_plan(config.plan_settings(n=args.n, seed=args.seed), args.flying, speed)
+    plan = make_flying_plan(config.plan_settings(n=args.n, seed=args.seed), args.flying, speed,
+                            progress=stage_printer())
     write_path(plan.path, args.out)
     c = plan.check
     print(f"flying path: {plan.n_waypoints} D-optimal waypoints, {plan.path.duration_s:.1f} s "
@@ -117,6 +154,7 @@ def run(args: argparse.Namespace) -> int:
     from station.plan.design import plan_condition_number, usable_cable_range_mm, write_plan
     from station.run.plan import cell_plan, plan_from_file
 
+    check_plan_args(args)
     check_output_file(args.out, "plan CSV")
     refuse_existing([args.out], "plan CSV", force=args.force, record=False)
     config = load_config(args.config)
@@ -134,7 +172,7 @@ def run(args: argparse.Namespace) -> int:
         return 0
     if args.pool < args.n:
         raise StationError(f"--pool {args.pool} must be at least --n {args.n}")
-    planned = cell_plan(config, request)
+    planned = cell_plan(config, request, progress=stage_printer())
     plan, joints, settings = planned.plan, planned.joints_deg, planned.settings
     write_plan(joints, args.out)
     print(f"{args.out}: {len(joints)} poses, {len(plan.base_names)} identifiable parameters"

@@ -36,7 +36,7 @@ import numpy as np
 from station.errors import StationError
 from station.model.kinematics import Geometry, forward_position_mm
 from station.plan.clearance import check_poses
-from station.plan.design import PlanSettings, make_plan, motion_profile
+from station.plan.design import PlanProgress, PlanSettings, make_plan, motion_profile
 from station.plan.motion import MotionProfile, progress
 from station.robots import load_robot
 
@@ -156,13 +156,19 @@ def _path(settings: PlanSettings, poses: np.ndarray) -> FlyingPath:
 
 
 def make_flying_plan(settings: PlanSettings, duration_s: float,
-                     max_cable_speed_mm_s: float = DEFAULT_MAX_CABLE_SPEED_MM_S) -> FlyingPlan:
-    """The flying plan whose readings take about duration_s (module docstring)."""
-    if not np.isfinite(duration_s) or duration_s <= 0:
-        raise StationError(f"--flying {duration_s:g}: the path's duration must be > 0 s")
-    if not max_cable_speed_mm_s > 0:
-        raise StationError(f"max cable speed {max_cable_speed_mm_s:g} mm/s must be > 0")
-    base = make_plan(dataclasses.replace(settings, n=DESIGN_MIN), compare_random=False)
+                     max_cable_speed_mm_s: float = DEFAULT_MAX_CABLE_SPEED_MM_S, *,
+                     progress: PlanProgress | None = None) -> FlyingPlan:
+    """The flying plan whose readings take about duration_s (module docstring); the
+    duration and the speed within station.inputs.bounds. progress(stage, text): each
+    D-optimal plan's stages as they start (`make_plan`)."""
+    from station.inputs.bounds import FLYING_S, MAX_CABLE_SPEED_MM_S
+
+    FLYING_S.check("--flying", float(duration_s))
+    MAX_CABLE_SPEED_MM_S.check("--max-cable-speed", float(max_cable_speed_mm_s))
+    tell = progress or (lambda stage, text: None)
+    tell("flying", f"the time per move from a plan of {DESIGN_MIN} poses")
+    base = make_plan(dataclasses.replace(settings, n=DESIGN_MIN), compare_random=False,
+                     progress=progress)
     path = _path(settings, base.joints_deg)
     per_move_s = (path.duration_s - path.move_times_s[0]) / max(DESIGN_MIN - 1, 1)
     n = int(round(duration_s / per_move_s)) + 1
@@ -170,7 +176,9 @@ def make_flying_plan(settings: PlanSettings, duration_s: float,
     for _ in range(RESIZE_ROUNDS):  # a larger plan's tour has shorter moves: grow it again
         if n <= DESIGN_MIN or n <= plan.joints_deg.shape[0]:
             break
-        plan = make_plan(dataclasses.replace(settings, n=n), compare_random=False)
+        tell("flying", f"a plan of {n} poses for {duration_s:g} s of path")
+        plan = make_plan(dataclasses.replace(settings, n=n), compare_random=False,
+                         progress=progress)
         path = _path(settings, plan.joints_deg)
         flown = path.duration_s - path.move_times_s[0]
         if flown >= duration_s:
@@ -180,6 +188,7 @@ def make_flying_plan(settings: PlanSettings, duration_s: float,
     flying = path.knot_times_s - path.knot_times_s[1]
     k = max(MIN_WAYPOINTS, int(np.searchsorted(flying, duration_s * (1 + 1e-9), side="right")) - 1)
     path = _path(settings, plan.joints_deg[:k])
+    tell("flying", "checking the path's cable speed and clearance")
     check = check_path(path, settings, max_cable_speed_mm_s)
     if not check.ok:
         raise StationError(

@@ -110,6 +110,26 @@ class Registry:
             raise
         return registry
 
+    @classmethod
+    def check_writable(cls, location: RegistryLocation) -> None:
+        """Before any work: the registry opens (its schema made if missing) and takes a
+        write (a transaction that inserts nothing); StationError naming it otherwise."""
+        with cls.open(location) as registry:
+            registry.probe_write()
+
+    def probe_write(self) -> None:
+        """A write this registry would take, tried without inserting anything."""
+        with self._errors("write"):
+            if self.dialect.name == "postgresql":
+                allowed = self.conn.execute(
+                    "SELECT has_table_privilege(current_user, 'entries', 'INSERT')").fetchone()
+                if not allowed or not allowed[0]:
+                    raise StationError(f"registry {self.location.shown}: this user may not "
+                                       "add entries")
+                return
+            self.conn.execute("BEGIN IMMEDIATE")
+            self.conn.execute("ROLLBACK")
+
     def _create_schema(self) -> None:
         """Create the missing tables. A registry that has them is only read (a read-only
         file opens); creating is one transaction under the dialect's schema lock, so two
@@ -181,6 +201,13 @@ class Registry:
             if on_before_commit is not None:
                 on_before_commit()
         return entry_id
+
+    def record_moves(self, moves: Sequence[tuple[Path, Path, str]]) -> None:
+        """`_record_moves` in a transaction of its own (files archived with no new entry:
+        `station run --force` moving an old run folder aside)."""
+        with self._errors("record where the archived files went"), \
+                self.dialect.transaction(self.conn):
+            self._record_moves(moves)
 
     def _record_moves(self, moves: Sequence[tuple[Path, Path, str]]) -> None:
         """Note where archived files went, for every entry that recorded them (same path

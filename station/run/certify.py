@@ -20,6 +20,23 @@ def registry_location(given: str | None, cell: CellConfig) -> Any:
     return resolve(given, config_url=cell.registry.url, password_env=cell.registry.password_env)
 
 
+def checked_registry(given: Any, cell: CellConfig | None = None) -> Any:
+    """The registry a certificate will be recorded in (`registry_location`, or `given`
+    as a location, URL or path; None: the environment's or the default), opened and
+    written to once before any work: a missing folder or a registry that refuses a write
+    is exit 2 before a device starts or a fit runs (docs/records.md)."""
+    from station.registry import Registry, RegistryLocation, resolve
+
+    if isinstance(given, RegistryLocation):
+        location = given
+    elif cell is not None:
+        location = registry_location(given, cell)
+    else:
+        location = resolve(given)
+    Registry.check_writable(location)
+    return location
+
+
 def certify(session_path: Path, calibration: Any, settings: Any, out: Path, *,
             validation_session: Path | None = None, registry: Any = None,
             issued: Any = None, overwrite: bool = False,
@@ -96,6 +113,7 @@ class Certified:
 def certify_session(session_path: Path, request: CertifyRequest, out: Path) -> Certified:
     """The certify step as `station certify` runs it: the settings of the request (or of
     the given calibration), the certificate written into `out`, recorded in the history."""
+    registry = checked_registry(request.registry)  # before the fit
     # the session's geometry: robot, hook and the prior sigmas of its [geometry]
     geometry, calibration, note, warning = request.identify.geometry(session_path), None, "", ""
     if request.calibration_path is not None:
@@ -115,7 +133,7 @@ def certify_session(session_path: Path, request: CertifyRequest, out: Path) -> C
     issued = certify(session_path, calibration, settings, out,
                      accept_rmse_mm=request.accept_rmse_mm,
                      allow_incomplete=request.allow_incomplete, overwrite=request.overwrite,
-                     registry=request.registry, validation_session=request.validation_session)
+                     registry=registry, validation_session=request.validation_session)
     return Certified(issued, geometry, note, warning)
 
 

@@ -59,6 +59,16 @@ def residual_by_speed(residuals_mm: np.ndarray, speed_mm_s: np.ndarray) -> dict[
     return out
 
 
+def earlier_summary(out: Path) -> dict[str, Any]:
+    """DIR/run-summary.json of the run a --resume continues ({} when there is none)."""
+    path = Path(out) / "run-summary.json"
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {}
+    return doc if isinstance(doc, dict) else {}
+
+
 def run_flying(request: FlyingRequest, out: Path, *, report: Callable[[str], None] = print
                ) -> dict[str, Any]:
     """Plan, fly, store, identify, check (module docstring); returns run-summary.json."""
@@ -78,6 +88,10 @@ def run_flying(request: FlyingRequest, out: Path, *, report: Callable[[str], Non
     if streams_path.exists() and not request.resume:
         raise StationError(f"{streams_path}: already exists; choose another --out, or "
                            f"--resume a killed flight")
+    earlier = earlier_summary(out) if request.resume else {}
+    if request.validate_poses and (out / "validation.json").exists():
+        raise StationError(f"{out / 'validation.json'}: the earlier run's validation is a "
+                           f"record and is kept; leave out --validate (or choose another --out)")
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -153,6 +167,9 @@ def run_flying(request: FlyingRequest, out: Path, *, report: Callable[[str], Non
             out, MODEL, config, SimRequest(seed=seed, time_scale=time_scale),
             request.validate_poses, seed, report=report)
         summary["elapsed_s"] = time.monotonic() - started
+    elif earlier.get("validation") is not None:  # a resume keeps what was recorded
+        summary["validation"] = earlier["validation"]
+        report(f"validation: the earlier run's, kept ({out / 'validation.json'})")
     path = out / "run-summary.json"
     path.write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
     report(f"done in {summary['elapsed_s']:.1f} s -> {path}")

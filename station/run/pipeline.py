@@ -24,7 +24,7 @@ import numpy as np
 from station.config.cell import CellConfig
 from station.errors import StationError
 from station.model.measurement import DEFAULT_MODEL
-from station.run.certify import certify_reported, registry_location
+from station.run.certify import certify_reported, checked_registry
 from station.run.collection import CollectOutcome, CollectRequest, SimRequest, collect_session
 from station.run.identify import IdentifyRequest, identify_session
 from station.run.plan import PlanRequest, cell_plan
@@ -45,7 +45,7 @@ class PipelineRequest:
     reference_every: int | None = None  # visit the first pose again after every N poses
     validate_poses: int = 0  # > 0: a validation run of this many fresh poses (run.validate)
     validate_model: str = DEFAULT_MODEL  # the calibration the validation applies
-    registry: str | None = None  # --registry (None: STATION_REGISTRY, the cell's [registry])
+    registry: Any = None  # --registry or its location (None: STATION_REGISTRY, the cell's)
     operator: str = ""  # who ran it (overrides the cell's [identity] operator)
     terms: str | tuple[str, ...] = "auto"  # --terms (station.model.terms)
 
@@ -88,6 +88,7 @@ def run_pipeline(request: PipelineRequest, out: Path, *, report: Callable[[str],
     session_path = result.session_path
     if session_path.exists():
         raise StationError(f"{session_path}: already exists; choose another --out")
+    registry = checked_registry(request.registry, request.cell)  # before the cell starts
     try:
         result.out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -122,7 +123,7 @@ def run_pipeline(request: PipelineRequest, out: Path, *, report: Callable[[str],
         session_path, result.calibrations["cartesian"], settings_used["cartesian"], result.out,
         report=report, validation_session=result.out / "validation.h5"
         if validation and request.validate_model == "cartesian" else None,
-        registry=registry_location(request.registry, request.cell))
+        registry=registry)
     truth = result.truth
     for line in truth_lines(truth):
         report(line)

@@ -12,6 +12,7 @@ cell is measured at do not depend on the front end that asked:
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -23,6 +24,7 @@ from station.errors import StationError
 
 BASE_PARAMETERS = 25  # a plan needs more poses than the base set's parameters
 MAX_TARGET_POSES = 480
+TARGET_MARGIN = 0.5  # refused at once below this fraction of the 1/sqrt(n) extrapolation
 
 
 @dataclass(frozen=True)
@@ -179,13 +181,25 @@ def plan_for_target(settings: Any, prediction: Prediction, target_mm: float, *,
         return prediction.sigma_mm(plans[n].joints_deg) <= target_mm
 
     low, high = BASE_PARAMETERS, max(settings.n, BASE_PARAMETERS + 1)
-    while not meets(high):
+    met = meets(high)
+    if not met:
+        first = prediction.sigma_mm(plans[high].joints_deg)
+        # the error falls no faster than 1/sqrt(n): a target far below what the most poses
+        # could reach at that rate is refused now, not after every plan up to them
+        floor = first * math.sqrt(high / MAX_TARGET_POSES)
+        if target_mm < TARGET_MARGIN * floor:
+            raise StationError(
+                f"--target-mm {target_mm:g}: {high} poses predict {first:.4f} mm, so even "
+                f"{MAX_TARGET_POSES} poses (the most a plan for a target has) predict about "
+                f"{floor:.4f} mm or more; lower the cable noise or accept a larger error")
+    while not met:
         if high >= MAX_TARGET_POSES:
             raise StationError(
                 f"--target-mm {target_mm:g}: even {high} poses predict "
                 f"{prediction.sigma_mm(plans[high].joints_deg):.4f} mm; lower the cable noise "
                 f"or accept a larger error")
         low, high = high, min(2 * high, MAX_TARGET_POSES)
+        met = meets(high)
     while high - low > 1:
         middle = (low + high) // 2
         if meets(middle):
