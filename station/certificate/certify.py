@@ -173,6 +173,7 @@ def write_certificate(
     validation: dict[str, Any] | None = None,
     validation_session: str | Path | None = None,
     progress: Callable[[str], None] | None = None,
+    operator: str = "",
 ) -> Issued:
     """Write `out_dir/certificate.pdf` and `out_dir/certificate.json` for a session.
 
@@ -191,6 +192,8 @@ def write_certificate(
     Recording it in the history is the run layer's (`station.run.certify.certify`).
     progress(text): each slow stage as it starts (identifying, the reproduction check, the
     validation section, the PDF).
+    operator: who collected a session that records no operator (`certify --operator`;
+    kept as added at certification); a session that records another is refused.
     """
     tell = progress or (lambda text: None)
     session_path, out_dir = Path(session_path), Path(out_dir)
@@ -198,6 +201,7 @@ def write_certificate(
     outputs = certificate_files(out_dir)
     _refuse_existing(outputs, overwrite)  # before the identification: fail fast
     session, data, file = load_session_checked(session_path, allow_incomplete)
+    operator = check_operator(session, session_path, operator)
     given = calibration is not None
     if calibration is None:
         settings = settings or DEFAULT_SETTINGS
@@ -216,12 +220,26 @@ def write_certificate(
         tell("reading the validation session")
         validation = validation_section(validation_session, calibration, aliases=names)
     cert = build_certificate(session, file, calibration, settings, accept_rmse_mm, issued,
-                             validation=validation)
+                             validation=validation, operator_added=operator)
     if given and check_reproducible:
         tell("checking that the calibration reproduces from the session (identifying again)")
         _check_reproducible(cert, session, file, data, settings, accept_rmse_mm, issued,
-                            validation)
+                            validation, operator)
     return _write_files(cert, calibration, data, outputs, issued, overwrite, tell)
+
+
+def check_operator(session: Session, session_path: Path, operator: str) -> str:
+    """The operator to add to the certificate ("" when none is to be added): a session
+    that records one keeps it (the same name given again adds nothing; another is
+    StationError: the session is a record)."""
+    operator = str(operator or "").strip()
+    recorded = str((session.identity or {}).get("operator") or "").strip()
+    if not operator or not recorded:
+        return operator
+    if operator != recorded:
+        raise StationError(f"{session_path}: the session records operator {recorded!r}; "
+                           f"--operator {operator!r} cannot replace it (a session is a record)")
+    return ""
 
 
 def check_given(calibration: Calibration, settings: Settings, session: Session,
@@ -327,6 +345,7 @@ def _check_reproducible(
     accept_rmse_mm: float,
     issued: dt.datetime,
     validation: dict[str, Any] | None,
+    operator: str = "",
 ) -> None:
     """Only for a given calibration: rerun it as `station verify` will and compare."""
     from station.certificate.verify import compare
@@ -334,7 +353,7 @@ def _check_reproducible(
     again = calibrate(data, settings)
     stamp_identity(again, session, file.sha256)
     rerun = build_certificate(session, file, again, settings, accept_rmse_mm, issued,
-                              validation=validation)
+                              validation=validation, operator_added=operator)
     differences = compare(cert, rerun)
     if differences:
         raise StationError(

@@ -536,10 +536,13 @@ def build_certificate(
     accept_rmse_mm: float,
     issued: dt.datetime,
     validation: dict[str, Any] | None = None,
+    operator_added: str = "",
 ) -> dict[str, Any]:
     """The certificate dict (without `pdf_sha256` and `digest_sha256`, added on writing).
     validation: the validation section (figures of a validation session), put in as given;
-    None: no validation attached (the verdict is then at best INCOMPLETE)."""
+    None: no validation attached (the verdict is then at best INCOMPLETE).
+    operator_added: the operator of a session that records none, given at certification
+    (`certify --operator`): identity says so (`operator_added_at_certification`)."""
     if not (math.isfinite(accept_rmse_mm) and accept_rmse_mm > 0):
         raise StationError(f"--accept-rmse must be a positive number of mm, got {accept_rmse_mm}")
     if cal.n_poses != session.n_poses:
@@ -549,6 +552,9 @@ def build_certificate(
     issued = issued.astimezone(dt.UTC).replace(microsecond=0)
     date = issued.date().isoformat()
     identity = _identity(session)
+    if operator_added.strip() and not identity["operator"]:
+        identity["operator"] = operator_added.strip()
+        identity["operator_added_at_certification"] = True
     provenance = _provenance(session, file, cal)
     results = _results(cal)
     cert = {

@@ -37,7 +37,7 @@ from station.certificate.layout import (
     Page,
     wrap,
 )
-from station.certificate.verdict import outcome_text
+from station.certificate.verdict import advice, outcome_text, shown_detail
 
 CONDITION_WARNING = 1e3
 ANNEX_ROWS_PER_COLUMN = 62
@@ -121,7 +121,9 @@ def _title_block(doc: Document, cert: dict[str, Any]) -> None:
         ("Result", acc["verdict"]),
         ("Item calibrated", f"{_or_dash(robot['model'])}, serial {_or_dash(robot['serial'])}"),
         ("Date of measurement", measured),
-        ("Operator", _or_dash(ident["operator"])),
+        ("Operator", _or_dash(ident["operator"]) + (
+            " (added at certification, not recorded in the session)"
+            if ident.get("operator_added_at_certification") else "")),
     ]
     page = doc.page
     top = doc.y + 1.0
@@ -257,7 +259,8 @@ def _verdict(doc: Document, cert: dict[str, Any]) -> None:
     doc.paragraph(f"Rule: {acc['rule']}.", size=6.8, x_mm=LEFT_MM + 52,
                   width_mm=RIGHT_MM - LEFT_MM - 55)
     doc.y = top + 22.0
-    doc.fields([(f"{r['id']}: {outcome_text(r)}", f"{r['rule']}. Outcome: {r['detail']}")
+    doc.fields([(f"{r['id']}: {outcome_text(r)}", f"{r['rule']}. Outcome: {shown_detail(r)}"
+                 + (f". To do: {advice(r)}" if r["held"] is not True else ""))
                 for r in acc["rules"]], label_mm=34.0, size=7.4)
     doc.y += 1.0
 

@@ -39,6 +39,52 @@ RULE_TEXT = {
 }
 
 
+# What to do about a rule that does not hold (held False) or cannot be judged (None), at
+# the command line and on the PDF (the TUI words its own, naming its screens).
+RULE_ADVICE = {
+    "identity": "enter the serial numbers and the controller in the cell file's [identity] "
+                "and collect again (the session records them)",
+    "parameters": "check the cell file's geometry (anchor, hook, cable zero) and the robot "
+                  "model, then collect again",
+    "cv_rmse": "look for bad poses (station identify lists the outliers), check the cable, "
+               "the hook and the fixture, then collect again (more poses help)",
+    "validation": "the compensated error at fresh poses is above the limit: check the "
+                  "set-up, identify again and validate again",
+    "adequacy": "the model leaves more than the sensor's noise, or the set-up changed during "
+                "the collection: check the cell (hook, anchor, cable) and collect again",
+}
+NO_VALIDATION_ADVICE = ("validate the calibration on fresh poses (station validate "
+                        "--config CELL.toml DIR/calibration.json --out V.json), then certify "
+                        "again with --validation V.h5")
+NO_OPERATOR_ADVICE = ("add the operator who collected it: station certify SESSION.h5 "
+                      "--operator NAME (the certificate says it was added at certification)")
+NOT_JUDGED_ADVICE = ("give the sensor's noise (station identify --sensor-sigma MM) or "
+                     "collect with repeated readings per pose")
+
+
+def shown_detail(rule: dict[str, Any]) -> str:
+    """A rule's detail as shown (the stored "all within" of the parameters rule, which a
+    certificate's content keeps as issued, said in full)."""
+    if rule["id"] == "parameters" and rule["detail"] == "all within":
+        return f"all within {PRIOR_SIGMAS:g} prior sigmas of nominal"
+    return str(rule["detail"])
+
+
+def advice(rule: dict[str, Any]) -> str:
+    """What to do about `rule` ("" when it held)."""
+    if rule["held"] is True:
+        return ""
+    if rule["id"] == "validation" and rule["held"] is None:
+        return NO_VALIDATION_ADVICE
+    if rule["id"] == "adequacy" and rule["held"] is None:
+        return NOT_JUDGED_ADVICE
+    if rule["id"] == "identity" and rule["detail"].endswith("not recorded: operator"):
+        return NO_OPERATOR_ADVICE
+    if rule["id"] == "identity" and "operator" in rule["detail"]:
+        return RULE_ADVICE["identity"] + "; or, for the operator alone, " + NO_OPERATOR_ADVICE
+    return RULE_ADVICE[rule["id"]]
+
+
 def missing_identity(identity: dict[str, Any], time_span: dict[str, Any]) -> list[str]:
     """The identity items the verdict needs that the session does not record."""
     robot, sensor = identity.get("robot") or {}, identity.get("sensor") or {}
@@ -152,8 +198,10 @@ def verdict_report(cert: dict[str, Any]) -> list[str]:
     acc = cert["acceptance"]
     lines = [f"certificate {cert['certificate_id']}: {acc['verdict']} (cross-validated RMSE "
              f"{acc['value_mm']:.4f} mm, threshold {acc['threshold_mm']:.4f} mm)"]
-    lines += [f"  {rule['id']:<11} {outcome_text(rule):<7} {rule['detail']}"
-              for rule in acc["rules"]]
+    for rule in acc["rules"]:
+        lines.append(f"  {rule['id']:<11} {outcome_text(rule):<7} {shown_detail(rule)}")
+        if rule["held"] is not True:
+            lines.append(f"  {'':<11} -> {advice(rule)}")
     if acc["verdict"] != "PASS":
         lines.append(verdict_line(acc))
     return lines

@@ -247,6 +247,8 @@ def verify_certificate(
             cert["acceptance"]["threshold_mm"],
             parse_issued(cert["issued_utc"]),
             validation=validation,
+            operator_added=cert["identity"]["operator"]
+            if cert["identity"].get("operator_added_at_certification") else "",
         )
     except StationError as exc:
         result.differences.append(f"identification from the session failed: {exc}")

@@ -65,6 +65,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--out", type=Path, required=True, metavar="DIR",
                         help="directory for certificate.pdf and certificate.json")
     add_registry_option(parser)
+    parser.add_argument("--operator", default="", metavar="NAME",
+                        help="who collected the session, for a session that records no "
+                        "operator (the certificate says it was added at certification)")
     parser.add_argument("--validation", type=Path, metavar="V.h5",
                         help="a validation session of this calibration (station validate): "
                         "its before/after figures go into the certificate and its verdict")
@@ -102,7 +105,7 @@ def run_certify(args: argparse.Namespace) -> int:
     certified = certify_session(args.session, CertifyRequest(
         identify=identify, calibration_path=args.cal, accept_rmse_mm=args.accept_rmse,
         allow_incomplete=args.allow_incomplete, overwrite=args.force, registry=args.registry,
-        validation_session=args.validation), args.out)
+        validation_session=args.validation, operator=args.operator), args.out)
     issued = certified.issued
     from station.certificate.verdict import verdict_report
 

@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from station.errors import StationError
+from station.inputs.progress import StageProgress
 
 
 def _numbers(text: str, count: int, what: str) -> tuple[float, ...]:
@@ -114,28 +115,14 @@ def check_plan_args(args: argparse.Namespace) -> None:
                                    f"its duration)")
 
 
-def stage_printer() -> Any:
-    """progress(stage, text) that prints each planning stage on stderr as it starts (a
-    plan of hundreds of poses takes tens of seconds)."""
-    import sys
-    import time
-
-    started = time.monotonic()
-
-    def tell(stage: str, text: str) -> None:
-        print(f"planning ({time.monotonic() - started:.0f} s): {text}", file=sys.stderr,
-              flush=True)
-
-    return tell
-
-
 def _run_flying(args: argparse.Namespace, config: Any) -> int:
     """`station plan --flying SECONDS`: the flying path, and what it keeps to."""
     from station.plan.flying import DEFAULT_MAX_CABLE_SPEED_MM_S, make_flying_plan, write_path
 
     speed = DEFAULT_MAX_CABLE_SPEED_MM_S if args.max_cable_speed is None else args.max_cable_speed
-    plan = make_flying_plan(config.plan_settings(n=args.n, seed=args.seed), args.flying, speed,
-                            progress=stage_printer())
+    with StageProgress("planning") as progress:
+        plan = make_flying_plan(config.plan_settings(n=args.n, seed=args.seed), args.flying,
+                                speed, progress=progress)
     write_path(plan.path, args.out)
     c = plan.check
     print(f"flying path: {plan.n_waypoints} D-optimal waypoints, {plan.path.duration_s:.1f} s "
@@ -172,7 +159,8 @@ def run(args: argparse.Namespace) -> int:
         return 0
     if args.pool < args.n:
         raise StationError(f"--pool {args.pool} must be at least --n {args.n}")
-    planned = cell_plan(config, request, progress=stage_printer())
+    with StageProgress("planning") as progress:
+        planned = cell_plan(config, request, progress=progress)
     plan, joints, settings = planned.plan, planned.joints_deg, planned.settings
     write_plan(joints, args.out)
     print(f"{args.out}: {len(joints)} poses, {len(plan.base_names)} identifiable parameters"

@@ -95,6 +95,7 @@ class CertifyRequest:
     overwrite: bool = False
     registry: str | None = None  # None: STATION_REGISTRY, the user's data folder
     validation_session: Path | None = None
+    operator: str = ""  # who collected a session that records no operator (--operator)
 
 
 @dataclass(frozen=True)
@@ -133,7 +134,8 @@ def certify_session(session_path: Path, request: CertifyRequest, out: Path) -> C
     issued = certify(session_path, calibration, settings, out,
                      accept_rmse_mm=request.accept_rmse_mm,
                      allow_incomplete=request.allow_incomplete, overwrite=request.overwrite,
-                     registry=registry, validation_session=request.validation_session)
+                     registry=registry, validation_session=request.validation_session,
+                     operator=request.operator)
     return Certified(issued, geometry, note, warning)
 
 

@@ -76,7 +76,7 @@ def labelled(lines: list[str]) -> Any:
 
 def rule_lines(acceptance: dict[str, Any]) -> list[str]:
     """The verdict's rules as markup lines: outcome, the rule's figure, and what to do."""
-    from station.certificate.verdict import outcome_text
+    from station.certificate.verdict import outcome_text, shown_detail
 
     lines = []
     for rule in acceptance.get("rules") or []:
@@ -84,7 +84,7 @@ def rule_lines(acceptance: dict[str, Any]) -> list[str]:
         colour = "green" if rule["held"] is True else "red" if rule["held"] is False \
             and rule["id"] != "identity" else "yellow"
         lines.append(f"[{colour}]{'✔' if rule['held'] is True else '✖'} {outcome:<8}[/{colour}]"
-                     f" [b]{escape(rule['id'])}[/b]: {escape(rule['detail'])}")
+                     f" [b]{escape(rule['id'])}[/b]: {escape(shown_detail(rule))}")
         if rule["held"] is not True:
             todo = NO_VALIDATION if rule["id"] == "validation" and rule["held"] is None \
                 else ADVICE.get(rule["id"], "")

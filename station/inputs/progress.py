@@ -1,0 +1,58 @@
+"""What a command tells on stderr while a long step works (planning, say).
+
+`StageProgress` is a progress(stage, text) callback: quiet for a step that ends within
+`QUIET_S` (bad input stays one line), then the stage in progress, each later stage as it
+starts, and the same stage again every `REPEAT_S` while it lasts, so no step is silent
+for longer than that.
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+import time
+from typing import TextIO
+
+QUIET_S = 2.0
+REPEAT_S = 5.0
+
+
+class StageProgress:
+    """Use as a context manager around the step; call it with (stage, text)."""
+
+    def __init__(self, what: str, stream: TextIO | None = None) -> None:
+        self.what, self.stream = what, stream or sys.stderr
+        self._started = time.monotonic()
+        self._text, self._said = "starting", False
+        self._done = threading.Event()
+        self._lock = threading.Lock()
+        self._thread = threading.Thread(target=self._beat, daemon=True)
+
+    def __call__(self, stage: str, text: str) -> None:
+        with self._lock:
+            self._text = text
+            if self._said:
+                self._say()
+
+    def _say(self) -> None:
+        elapsed = time.monotonic() - self._started
+        self.stream.write(f"{self.what} ({elapsed:.0f} s): {self._text}\n")
+        self.stream.flush()
+
+    def _beat(self) -> None:
+        if self._done.wait(QUIET_S):
+            return
+        while True:
+            with self._lock:
+                self._said = True
+                self._say()
+            if self._done.wait(REPEAT_S):
+                return
+
+    def __enter__(self) -> StageProgress:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._done.set()
+        self._thread.join()
