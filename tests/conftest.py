@@ -46,3 +46,12 @@ def postgres_server():
         yield server
     finally:
         server.stop()
+
+
+@pytest.fixture(scope="session")
+def kinds(tmp_path_factory):
+    """A small file of every kind the station writes, built once (tests/kinds.py)."""
+    from tests.kinds import build_kinds
+
+    folder = tmp_path_factory.mktemp("kinds")
+    return build_kinds(folder)

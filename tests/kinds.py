@@ -3,7 +3,7 @@
 Real formats throughout: the recorded calibration session, copies of it that store the
 `purpose` a validation or a check session stores, a short flight written by the flying
 format's own writer, a calibration identified from the recording, a certificate of it
-(`station certify --cal`), the figures of a validation and of a check as their writers
+(not recorded in any registry), the figures of a validation and of a check as their writers
 lay them out (format and calibration digest), and a run folder.
 """
 
@@ -18,7 +18,7 @@ import numpy as np
 
 from station.inputs.kinds import Kind
 from station.session import schema
-from tests.cli import ROOT, station
+from tests.cli import ROOT
 
 RECORDING = ROOT / "recordings" / "sim_irb120_seed0.h5"
 
@@ -53,16 +53,17 @@ def short_flight(path: Path) -> Path:
     return path
 
 
-def build_kinds(folder: Path, registry: Path) -> dict[Kind, Path]:
+def build_kinds(folder: Path) -> dict[Kind, Path]:
     """A file (or folder) of every kind the station writes, in `folder`."""
+    from station.certificate import write_certificate
+    from station.run.identify import IdentifyRequest, identify_session
+
     cal = folder / "CAL.json"
-    done = station("identify", RECORDING, "--out", cal, "--method", "lm", "--cv", "2",
-                   "--terms", "none")
-    assert done.returncode == 0, done.stderr
+    identified = identify_session(RECORDING, IdentifyRequest(
+        method="lm", cv_folds=2, terms=()), out=cal)
     certified = folder / "certified"
-    done = station("certify", RECORDING, "--cal", cal, "--method", "lm", "--cv", "2",
-                   "--out", certified, "--registry", registry)
-    assert done.returncode in (0, 1), done.stderr
+    write_certificate(RECORDING, identified.calibration, certified,
+                      settings=identified.settings, check_reproducible=False)
     digest = json.loads(cal.read_text())["digest"]
     v_json, check_json = folder / "V.json", folder / "CHECK.json"
     v_json.write_text(json.dumps({"format": "station-validation", "calibration_digest": digest}))

@@ -96,16 +96,23 @@ def run_certify(args: argparse.Namespace) -> int:
 
     require_kinds(("certify SESSION", args.session), ("certify --validation", args.validation),
                   ("certify --cal", args.cal))
+    from station.inputs.bounds import CV_FOLDS
+
     if args.cv < 2:
         raise StationError("--cv must be at least 2: the verdict is on the cross-validated RMSE")
+    CV_FOLDS.check("--cv", args.cv)
     check_output_dir(args.out, "certificate")
     hook = None if args.hook is None else parse_triple(args.hook, "--hook")
     identify = IdentifyRequest(method=args.method, model=args.model, cv_folds=args.cv,
                                seed=args.seed, prior=args.prior, robot=args.robot, hook_mm=hook)
-    certified = certify_session(args.session, CertifyRequest(
-        identify=identify, calibration_path=args.cal, accept_rmse_mm=args.accept_rmse,
-        allow_incomplete=args.allow_incomplete, overwrite=args.force, registry=args.registry,
-        validation_session=args.validation, operator=args.operator), args.out)
+    from station.inputs.progress import StageProgress
+
+    with StageProgress("certify", "identifying the parameters from the session"):
+        certified = certify_session(args.session, CertifyRequest(
+            identify=identify, calibration_path=args.cal, accept_rmse_mm=args.accept_rmse,
+            allow_incomplete=args.allow_incomplete, overwrite=args.force,
+            registry=args.registry, validation_session=args.validation,
+            operator=args.operator), args.out)
     issued = certified.issued
     from station.certificate.verdict import verdict_report
 

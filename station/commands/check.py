@@ -58,6 +58,9 @@ def run(args: argparse.Namespace) -> int:
     from station.run.check import CheckRequest, check_outputs, run_check
 
     require_kinds(("check --cal", args.cal))
+    from station.inputs.bounds import CHECK_POSES
+
+    CHECK_POSES.check("--n", args.n)
     if args.drift is not None and not args.sim:
         raise StationError("--drift needs --sim")
     check_outputs(args.out, args.out.with_suffix(".h5"), args.force)  # before the cell starts

@@ -355,11 +355,14 @@ def _collect_flying(args: argparse.Namespace, sim: Any) -> int:
                                f"the virtual cell flies in real time)")
     check_output_file(args.out, "flying collection")
     refuse_existing([args.out], "flying collection", force=False, record=True)
-    collect_flying_cell(FlyingCollectRequest(load_config(args.config), args.flying,
-                                             sim_seed=sim.seed if sim else None,
-                                             sim=sim is not None,
-                                             max_cable_speed_mm_s=args.max_cable_speed),
-                        args.out)
+    from station.inputs.progress import StageProgress
+
+    with StageProgress("collect --flying", "planning the flying path") as beat:
+        collect_flying_cell(FlyingCollectRequest(load_config(args.config), args.flying,
+                                                 sim_seed=sim.seed if sim else None,
+                                                 sim=sim is not None,
+                                                 max_cable_speed_mm_s=args.max_cable_speed),
+                            args.out, report=beat.until(print))
     print(f"identify it with: station identify {args.out} --out CAL.json")
     return 0
 

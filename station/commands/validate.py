@@ -55,8 +55,9 @@ def run_validate(args: argparse.Namespace) -> int:
     require_kinds(("validate CALIBRATION", args.calibration))
     if not args.sim and args.config is None:
         raise StationError("validate needs --sim or --config CELL.toml")
-    if args.n < 3:
-        raise StationError(f"--n {args.n}: a validation needs at least 3 poses")
+    from station.inputs.bounds import VALIDATION_POSES
+
+    VALIDATION_POSES.check("--n", args.n)
     from station.run.validate import check_outputs
 
     sim = sim_request(args)

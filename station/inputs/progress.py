@@ -11,19 +11,21 @@ from __future__ import annotations
 import sys
 import threading
 import time
+from collections.abc import Callable
 from typing import TextIO
 
-QUIET_S = 2.0
+QUIET_S = 5.0
 REPEAT_S = 5.0
 
 
 class StageProgress:
     """Use as a context manager around the step; call it with (stage, text)."""
 
-    def __init__(self, what: str, stream: TextIO | None = None) -> None:
+    def __init__(self, what: str, first: str = "starting", stream: TextIO | None = None
+                 ) -> None:
         self.what, self.stream = what, stream or sys.stderr
         self._started = time.monotonic()
-        self._text, self._said = "starting", False
+        self._text, self._said = first, False
         self._done = threading.Event()
         self._lock = threading.Lock()
         self._thread = threading.Thread(target=self._beat, daemon=True)
@@ -31,7 +33,7 @@ class StageProgress:
     def __call__(self, stage: str, text: str) -> None:
         with self._lock:
             self._text = text
-            if self._said:
+            if self._said and not self._done.is_set():
                 self._say()
 
     def _say(self) -> None:
@@ -44,10 +46,23 @@ class StageProgress:
             return
         while True:
             with self._lock:
+                if self._done.is_set():
+                    return
                 self._said = True
                 self._say()
             if self._done.wait(REPEAT_S):
                 return
+
+    def stop(self) -> None:
+        """No more lines (the step now tells its own progress)."""
+        self._done.set()
+
+    def until(self, report: Callable[[str], None]) -> Callable[[str], None]:
+        """`report` that first stops these lines: the step's own first line ends them."""
+        def said(line: str) -> None:
+            self.stop()
+            report(line)
+        return said
 
     def __enter__(self) -> StageProgress:
         self._thread.start()

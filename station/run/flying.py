@@ -102,7 +102,10 @@ def run_flying(request: FlyingRequest, out: Path, *, report: Callable[[str], Non
     if request.speed_fraction is not None:
         plan_settings = dataclasses.replace(plan_settings, workspace=dataclasses.replace(
             plan_settings.workspace, joint_speed_fraction=request.speed_fraction))
-    plan = make_flying_plan(plan_settings, request.seconds, max_speed)
+    from station.inputs.progress import StageProgress
+
+    with StageProgress("planning") as progress:
+        plan = make_flying_plan(plan_settings, request.seconds, max_speed, progress=progress)
     write_path(plan.path, out / "plan-flying.csv")
     report(f"plan: flying path through {plan.n_waypoints} D-optimal poses, "
            f"{plan.path.duration_s:.1f} s (approach {plan.approach_s:.1f} s), cable up to "

@@ -95,8 +95,12 @@ def run_pipeline(request: PipelineRequest, out: Path, *, report: Callable[[str],
         raise StationError(f"{out}: cannot create the output directory ({exc})") from None
     started = time.monotonic()
 
-    planned = cell_plan(config, PlanRequest(n_poses=request.n_poses, seed=seed,
-                                            reference_every=request.reference_every))
+    from station.inputs.progress import StageProgress
+
+    with StageProgress("planning") as progress:
+        planned = cell_plan(config, PlanRequest(n_poses=request.n_poses, seed=seed,
+                                                reference_every=request.reference_every),
+                            progress=progress)
     plan, plan_joints = planned.plan, planned.joints_deg
     write_plan(plan_joints, result.out / "plan.csv")
     report(f"plan: {len(plan_joints)} poses, condition number {plan.condition_number:.1f} "

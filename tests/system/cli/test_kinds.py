@@ -11,7 +11,6 @@ import pytest
 
 from station.cli import build_parser, main
 from station.inputs.kinds import USES, Kind, detect
-from tests.kinds import build_kinds
 
 # Path arguments that are not a record read by the command (outputs, cell files, plans).
 NOT_RECORDS = {
@@ -22,12 +21,6 @@ NOT_RECORDS = {
     "export --out", "tui --config", "tui --sessions-dir", "validate --config",
     "validate --out", "validate --session",
 }
-
-
-@pytest.fixture(scope="session")
-def kinds(tmp_path_factory) -> dict[Kind, Path]:
-    folder = tmp_path_factory.mktemp("kinds")
-    return build_kinds(folder, folder / "registry.sqlite")
 
 
 def argv(use: str, path: Path, kinds: dict[Kind, Path], out: Path) -> list[str]:
