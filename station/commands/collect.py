@@ -385,7 +385,8 @@ def check_run_args(args: argparse.Namespace) -> None:
 
     bounds.POSES.check("--n", args.n)
     bounds.TRUTH_POSES.check("--truth-poses", args.truth_poses)
-    bounds.CV_FOLDS.check("--cv", args.cv)
+    if args.cv:  # 0: no cross-validation
+        bounds.CV_FOLDS.check("--cv", args.cv)
     bounds.VALIDATION_POSES.check("--validate", args.validate)
     bounds.FLYING_S.check("--flying", args.flying)
     bounds.MAX_CABLE_SPEED_MM_S.check("--max-cable-speed", args.max_cable_speed)

@@ -54,8 +54,8 @@ def claim_run_folder(out: Path, *, force: bool = False, resume: bool = False
         raise StationError("--force archives an earlier run, --resume continues it: give one "
                            "of them")
     if resume and not (out / "flying.h5").is_file():
-        raise StationError(f"{out / 'flying.h5'}: no flight to resume (--resume restarts a "
-                           f"killed flight in DIR)")
+        raise StationError(f"{out / 'flying.h5'}: no flying collection to resume (--resume "
+                           f"restarts a killed flight in DIR)")
     created = not out.exists()
     try:
         out.mkdir(exist_ok=True)

@@ -93,6 +93,20 @@ def rule_lines(acceptance: dict[str, Any]) -> list[str]:
     return lines
 
 
+def find_validation(state: Any) -> None:
+    """A validation of this calibration written before (by the TUI before a restart, or
+    `station validate --out <session>.validation.json`) becomes the state's, as the
+    validation screen finds it: the same calibration digest, or nothing."""
+    if state.validation is not None or state.session_path is None \
+            or state.calibration_path is None:
+        return
+    from station.tui.screens.validate import earlier_validation
+
+    found = earlier_validation(state.calibration_path, state.session_path)
+    if found is not None:
+        state.validation, state.validation_path = found
+
+
 class CertificateScreen(StepScreen):
     """See the module docstring."""
 
@@ -126,6 +140,7 @@ class CertificateScreen(StepScreen):
         state = self.app.state
         if self.out_dir is None and state.session_path is not None:
             self.out_dir = certificate_dir(state.session_path)
+        find_validation(state)
         self.query_one("#cert-what", Static).update(labelled(self.what_lines()))
         if state.certificate is not None:
             self.show(state.certificate)

@@ -189,7 +189,7 @@ class CollectScreen(Screen):
         self.app.call_from_thread(self._run_done, summary)
 
     def _failed(self, message: str) -> None:
-        self.finish_view()
+        self.finish_view("stopped")
         self.log_view.say(f"collection stopped: {message}", "red")
         self.notify(f"collection stopped: {message}", severity="error", timeout=15)
         try:
@@ -201,10 +201,12 @@ class CollectScreen(Screen):
         self.update_controls()
 
     def _run_done(self, summary: Any) -> None:
-        self.finish_view()
-        self.waiting = None
         run = self.run
         missing = run.missing
+        self.finish_view("aborted" if summary.stopped and summary.stop_reason == "stop requested"
+                         else "stopped" if summary.stopped
+                         else f"{len(missing)} not stored" if missing else "done")
+        self.waiting = None
         if summary.stopped and summary.stop_reason == "stop requested":
             run.close(complete=False)
             self.closed = True
@@ -224,9 +226,11 @@ class CollectScreen(Screen):
                            "resumable")
         self.update_controls()
 
-    def finish_view(self) -> None:
+    def finish_view(self, ended: str = "done") -> None:
+        """The run is over: `ended` says how (done, stopped, aborted, N not stored)."""
         self.finished = True
         self.phase = "done"
+        self.progress.ended = ended
         self.progress.finished = True
 
     # -- events from the procedure: one handler per payload type -----------------------------

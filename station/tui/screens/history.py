@@ -143,7 +143,8 @@ class HistoryScreen(Screen):
         where = shown_path(history.registry_shown)
         self.query_one("#hist-what", Static).update(
             f"Robot [b]{escape(history.robot_serial or '(no serial)')}[/b]: "
-            f"{len(history.entries)} entries in {escape(where)}, newest first; ● = its "
+            f"{len(history.entries)} {'entry' if len(history.entries) == 1 else 'entries'} in "
+            f"{escape(where)}, newest first; ● = its "
             "current calibration"
             + ("" if current is None else f" ({escape(str(current['certificate_id']))})"))
         self.show_trend()

@@ -242,7 +242,9 @@ class ValidationScreen(StepScreen):
         match event.payload:
             case Progress(done=done):
                 self.query_one("#val-bar", ProgressBar).update(progress=done)
-                self.set_status(f"pose {done} of {self.total}: the robot moves unattended")
+                self.set_status(f"measurement {done} of {self.total} (each fresh pose twice, "
+                                f"compensated and as commanded, and repeat visits): the robot "
+                                f"moves unattended")
             case Rejected() | Skipped() | DeviceFailed():
                 self.notify(f"{event.kind}: {event.message}", severity="warning", timeout=5)
 

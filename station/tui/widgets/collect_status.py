@@ -97,10 +97,11 @@ class PoseCounts(Static):
 class TimeLeft(Static):
     eta_s: reactive[float | None] = reactive(None)
     finished = reactive(False)
+    ended = reactive("done")  # how the run ended: done, stopped, aborted, N not stored
 
     def render(self) -> str:
         if self.finished:
-            return "done"
+            return self.ended
         if self.eta_s is None:
             return "time left: estimating"
         return f"{format_duration(self.eta_s)} left"
@@ -117,6 +118,7 @@ class ProgressPanel(Vertical):
     rejected = reactive(0)
     eta_s: reactive[float | None] = reactive(None)
     finished = reactive(False)
+    ended = reactive("done")  # how the run ended (TimeLeft shows it once finished)
 
     def compose(self) -> ComposeResult:
         yield PoseCounts(id="progress-line")
@@ -162,6 +164,7 @@ class ProgressPanel(Vertical):
         self.query_one(TimeLeft).eta_s = value
 
     def watch_finished(self, value: bool) -> None:
+        self.query_one(TimeLeft).ended = self.ended
         self.query_one(TimeLeft).finished = value
 
 

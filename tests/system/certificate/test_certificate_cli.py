@@ -357,7 +357,7 @@ def test_malformed_certificate_is_one_line_exit_2(rich_cert, rich, tmp_path, cap
     bad.write_text(json.dumps(doc))
     assert_one_line_error(cli(capsys, "verify", bad, rich), "not a valid certificate", "metrics")
     bad.write_text(json.dumps({"format": "station-calibration"}))
-    assert_one_line_error(cli(capsys, "verify", bad, rich), "not a station certificate")
+    assert_one_line_error(cli(capsys, "verify", bad, rich), "this is a calibration (CAL.json)")
     assert_one_line_error(cli(capsys, "verify", tmp_path / "none.json", rich), "no such file")
 
 
