@@ -153,15 +153,20 @@ def request_from_args(args: argparse.Namespace) -> Any:
 
 
 def run(args: argparse.Namespace) -> int:
+    import sys
+
     from station.inputs.files import check_output_file
-    from station.inputs.kinds import require_kinds
+    from station.inputs.kinds import USES, Kind
     from station.inputs.outputs import refuse_existing
     from station.model.report import print_calibration
     from station.run.identify import identify_session
 
-    require_kinds(("identify DATA", args.data))
+    kind = USES["identify DATA"].require(args.data)
     check_output_file(args.out, "calibration JSON")
     refuse_existing([args.out], "calibration JSON", force=args.force, record=False)
+    if kind is Kind.FLIGHT and args.method == "ukf-slm":
+        print("note: a flight is identified with slm (its readings are a stream, not poses "
+              "for the UKF's one update per pose)", file=sys.stderr)
     identified = identify_session(args.data, request_from_args(args), out=args.out)
     print(f"geometry: {identified.geometry.describe()}")
     if identified.note:

@@ -169,6 +169,18 @@ FLIGHT_NOT_CERTIFIED = ("a flight has no certificate: the certificate's rules (t
                         "stop-and-go session")
 
 
+FLYING_CALIBRATION_NOT_CURRENT = (
+    "a flight's calibration has no certificate (station run --flying and collect --flying "
+    "write none), so it cannot be a robot's current calibration: check the current one "
+    "(leave out --cal), or certify a stop-and-go session and check that")
+
+
+def is_flying_calibration(calibration: object) -> bool:
+    """Whether a calibration was identified from a flight (it carries the flight's
+    `timing`: clock offset and sensor lag)."""
+    return bool((getattr(calibration, "extra", None) or {}).get("timing"))
+
+
 class Use:
     """What one command's argument accepts; `advice` overrides ADVICE for some kinds."""
 

@@ -122,6 +122,11 @@ def certify_session(session_path: Path, request: CertifyRequest, out: Path) -> C
         from station.model.calibration import read_calibration
 
         calibration = read_calibration(request.calibration_path)  # exit 2 when edited
+        from station.inputs.kinds import FLIGHT_NOT_CERTIFIED, is_flying_calibration
+
+        if is_flying_calibration(calibration):
+            raise StationError(f"{request.calibration_path}: identified from a flight; "
+                               f"{FLIGHT_NOT_CERTIFIED}")
         warning = calibration.digest_warning
         # method, model, robot and hook are the calibration's; folds and seed as given
         settings = settings_for(calibration, request.identify.cv_folds, request.identify.seed)

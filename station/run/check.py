@@ -59,12 +59,18 @@ def _calibration(request: CheckRequest, registry: Any
     if request.calibration_path is not None:
         calibration = read_calibration(request.calibration_path)  # exit 2 when edited
         if entry is not None:
+            from station.inputs.kinds import (
+                FLYING_CALIBRATION_NOT_CURRENT,
+                is_flying_calibration,
+            )
+
             require_same_calibration(
                 calibration.digests, entry["calibration_digest"],
                 used_what=f"--cal {request.calibration_path} is calibration",
                 certified_what=f"the current calibration of robot {serial or '(no serial)'} "
                 f"(registry entry {entry['id']}, {entry['certificate_id']}) is",
-                advice="check the current one (leave out --cal), or choose this one's "
+                advice=FLYING_CALIBRATION_NOT_CURRENT if is_flying_calibration(calibration)
+                else "check the current one (leave out --cal), or choose this one's "
                 "certificate with station history --make-current ID")
         return calibration, Path(request.calibration_path), entry
     if entry is None:
