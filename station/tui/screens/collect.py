@@ -69,6 +69,21 @@ UNATTENDED_NEXT = ("the station moves the robot through the plan: keep clear of 
                    "and do not touch the cable (p pauses, x aborts)")
 
 
+STILL_PHASES = ("settling", "sampling", "review")  # the robot stands: a spread means something
+
+
+def still_spread_mm(lengths: list, since: object, last: int) -> float | None:
+    """The sample std of the newest `last` readings taken after the reading `since` (the
+    last one before the robot stopped; None: all are), mm; None with fewer than two."""
+    after = lengths
+    for i in range(len(lengths) - 1, -1, -1):
+        if lengths[i] is since:
+            after = lengths[i + 1:]
+            break
+    window = [r.length_mm for r in after[-last:]]
+    return round(float(np.std(window, ddof=1)), 4) if len(window) > 1 else None
+
+
 class CollectScreen(Screen):
     """See the module docstring."""
 
@@ -148,6 +163,11 @@ class CollectScreen(Screen):
 
     @phase.setter
     def phase(self, value: str) -> None:
+        if value in STILL_PHASES and self.cable.phase not in STILL_PHASES:
+            # the spread is of the readings since the robot stopped, not of the move's
+            run = self.run
+            lengths = run.live.lengths if run is not None else ()
+            self._still_since = lengths[-1] if lengths else None
         self.cable.phase = value
 
     def on_mount(self) -> None:
@@ -426,9 +446,9 @@ class CollectScreen(Screen):
         lengths = list(run.live.lengths)
         if lengths:
             self.cable.length_mm = round(float(lengths[-1].length_mm), 4)
-            window = [r.length_mm for r in lengths[-run.settings.settle_min_readings:]]
-            self.cable.std_mm = (round(float(np.std(window, ddof=1)), 4) if len(window) > 1
-                                 else None)
+            self.cable.std_mm = still_spread_mm(lengths, getattr(self, "_still_since", None),
+                                                run.settings.settle_min_readings) \
+                if self.phase in STILL_PHASES else None
         egm = getattr(self.app.bench, "egm", None)
         sample = egm.latest() if egm is not None else None  # memory only: no device I/O
         if sample is not None:
