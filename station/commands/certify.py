@@ -107,7 +107,8 @@ def run_certify(args: argparse.Namespace) -> int:
                                seed=args.seed, prior=args.prior, robot=args.robot, hook_mm=hook)
     from station.inputs.progress import StageProgress
 
-    with StageProgress("certify", "identifying the parameters from the session"):
+    with StageProgress("certify", "identifying the parameters from the session",
+                       stream=sys.stdout):  # with the verdict: stderr keeps to errors
         certified = certify_session(args.session, CertifyRequest(
             identify=identify, calibration_path=args.cal, accept_rmse_mm=args.accept_rmse,
             allow_incomplete=args.allow_incomplete, overwrite=args.force,

@@ -3,7 +3,8 @@
 `StageProgress` is a progress(stage, text) callback: quiet for a step that ends within
 `QUIET_S` (bad input stays one line), then the stage in progress, each later stage as it
 starts, and the same stage again every `REPEAT_S` while it lasts, so no step is silent
-for longer than that.
+for longer than that. A command whose report goes to stdout (`run`, `certify`) tells it
+there, so that stderr keeps to its one line of error.
 """
 
 from __future__ import annotations

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -104,7 +105,7 @@ def run_flying(request: FlyingRequest, out: Path, *, report: Callable[[str], Non
             plan_settings.workspace, joint_speed_fraction=request.speed_fraction))
     from station.inputs.progress import StageProgress
 
-    with StageProgress("planning") as progress:
+    with StageProgress("planning", stream=sys.stdout) as progress:  # with the report
         plan = make_flying_plan(plan_settings, request.seconds, max_speed, progress=progress)
     write_path(plan.path, out / "plan-flying.csv")
     report(f"plan: flying path through {plan.n_waypoints} D-optimal poses, "
