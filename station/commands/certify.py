@@ -108,7 +108,7 @@ def run_certify(args: argparse.Namespace) -> int:
     from station.inputs.progress import StageProgress
 
     with StageProgress("certify", "identifying the parameters from the session",
-                       stream=sys.stdout):  # with the verdict: stderr keeps to errors
+                       say=_say_now):  # with the verdict: stderr keeps to errors
         certified = certify_session(args.session, CertifyRequest(
             identify=identify, calibration_path=args.cal, accept_rmse_mm=args.accept_rmse,
             allow_incomplete=args.allow_incomplete, overwrite=args.force,
@@ -134,6 +134,10 @@ def run_certify(args: argparse.Namespace) -> int:
     print(f"wrote {issued.calibration_path}")
     print(f"recorded in the history: {issued.registry_shown}")
     return issued.exit_code
+
+
+def _say_now(line: str) -> None:
+    print(line, flush=True)
 
 
 def run_verify(args: argparse.Namespace) -> int:

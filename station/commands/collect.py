@@ -378,6 +378,11 @@ def flying_exit_code(summary: dict) -> int:
     return 0 if validation["compensated"] < validation["uncompensated"] else 1
 
 
+def say_now(line: str) -> None:
+    """A report line on stdout, flushed (a pipe sees it as it happens)."""
+    print(line, flush=True)
+
+
 def check_run_args(args: argparse.Namespace) -> None:
     """`station run`'s sizes within their bounds (station.inputs.bounds) and no option that
     means nothing with the others, before anything is written or started."""
@@ -440,7 +445,8 @@ def run_run(args: argparse.Namespace) -> int:
             reference_every=args.reference_every, validate_poses=args.validate or 0,
             validate_model=args.model, registry=registry, operator=args.operator,
             terms=terms)
-        result = run_pipeline(request, args.out, subscribers=[ProgressPrinter()])
+        result = run_pipeline(request, args.out, report=say_now,
+                              subscribers=[ProgressPrinter()])
     if not result.complete:
         print(f"collection was stopped; continue with: station collect --out "
               f"{result.session_path} --resume --sim")
@@ -474,7 +480,7 @@ def _run_flying(args: argparse.Namespace, cell: Any, sim: Any, terms: Any) -> in
         cell, args.flying, seed=sim.seed, cv_folds=args.cv, truth_poses=args.truth_poses,
         terms=terms, identify_offset=args.clock_offset != "none", time_scale=sim.time_scale,
         resume=args.resume, validate_poses=args.validate or 0,
-        max_cable_speed_mm_s=args.max_cable_speed), args.out)
+        max_cable_speed_mm_s=args.max_cable_speed), args.out, report=say_now)
     code = flying_exit_code(summary)
     if code:
         validation = summary.get("validation")

@@ -3,8 +3,9 @@
 `StageProgress` is a progress(stage, text) callback: quiet for a step that ends within
 `QUIET_S` (bad input stays one line), then the stage in progress, each later stage as it
 starts, and the same stage again every `REPEAT_S` while it lasts, so no step is silent
-for longer than that. A command whose report goes to stdout (`run`, `certify`) tells it
-there, so that stderr keeps to its one line of error.
+for longer than that. A step that reports through a function (`run`, `certify`: stdout,
+with their report) tells it there, so that stderr keeps to its one line of error and a
+silent report (the benchmarks') stays silent.
 """
 
 from __future__ import annotations
@@ -13,18 +14,23 @@ import sys
 import threading
 import time
 from collections.abc import Callable
-from typing import TextIO
 
 QUIET_S = 5.0
 REPEAT_S = 5.0
 
 
+def _to_stderr(line: str) -> None:
+    sys.stderr.write(line + "\n")
+    sys.stderr.flush()
+
+
 class StageProgress:
     """Use as a context manager around the step; call it with (stage, text)."""
 
-    def __init__(self, what: str, first: str = "starting", stream: TextIO | None = None
-                 ) -> None:
-        self.what, self.stream = what, stream or sys.stderr
+    def __init__(self, what: str, first: str = "starting",
+                 say: Callable[[str], None] | None = None) -> None:
+        """say(line): where the lines go (default: stderr, flushed)."""
+        self.what, self.say = what, say or _to_stderr
         self._started = time.monotonic()
         self._text, self._said = first, False
         self._done = threading.Event()
@@ -39,8 +45,7 @@ class StageProgress:
 
     def _say(self) -> None:
         elapsed = time.monotonic() - self._started
-        self.stream.write(f"{self.what} ({elapsed:.0f} s): {self._text}\n")
-        self.stream.flush()
+        self.say(f"{self.what} ({elapsed:.0f} s): {self._text}")
 
     def _beat(self) -> None:
         if self._done.wait(QUIET_S):

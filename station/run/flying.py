@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -105,7 +104,7 @@ def run_flying(request: FlyingRequest, out: Path, *, report: Callable[[str], Non
             plan_settings.workspace, joint_speed_fraction=request.speed_fraction))
     from station.inputs.progress import StageProgress
 
-    with StageProgress("planning", stream=sys.stdout) as progress:  # with the report
+    with StageProgress("planning", say=report) as progress:
         plan = make_flying_plan(plan_settings, request.seconds, max_speed, progress=progress)
     write_path(plan.path, out / "plan-flying.csv")
     report(f"plan: flying path through {plan.n_waypoints} D-optimal poses, "

@@ -13,7 +13,6 @@ and on the virtual cell checks both against the cell's hidden truth on fresh pos
 from __future__ import annotations
 
 import json
-import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -98,7 +97,7 @@ def run_pipeline(request: PipelineRequest, out: Path, *, report: Callable[[str],
 
     from station.inputs.progress import StageProgress
 
-    with StageProgress("planning", stream=sys.stdout) as progress:  # with the report
+    with StageProgress("planning", say=report) as progress:
         planned = cell_plan(config, PlanRequest(n_poses=request.n_poses, seed=seed,
                                                 reference_every=request.reference_every),
                             progress=progress)
