@@ -4,7 +4,7 @@
 
 - DIR holding an earlier run (its session, flight, plans, calibrations, certificate or
   summary) is exit 2, unless `--force`, which moves everything in it into
-  `DIR/archived/<UTC time>/` first (station.inputs.outputs.archive) and says where, or
+  `DIR/archived/<UTC time>/` first (station.inputs.records.archive) and says where, or
   `--resume`, which needs the flight it continues (DIR/flying.h5);
 - a second process on the same DIR is exit 2 while the first holds it (an exclusive
   flock on the folder itself, so no lock file is left behind);
@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from station.errors import StationError
-from station.inputs.outputs import ARCHIVE_FOLDER, archive
+from station.inputs.records import ARCHIVE_FOLDER, archive
 
 RUN_FILES = ("session.h5", "flying.h5", "plan.csv", "plan-flying.csv", "run-summary.json",
              "calibration-joints.json", "calibration-cartesian.json", "certificate.json",
