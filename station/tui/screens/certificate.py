@@ -107,6 +107,28 @@ def find_validation(state: Any) -> None:
         state.validation, state.validation_path = found
 
 
+def find_certificate(state: Any, out_dir: Path | None) -> None:
+    """A certificate of this calibration already in the session's certificate folder (the
+    TUI's before a restart, or `station certify S.h5 --out <session>.certificate`) becomes
+    the state's: the same calibration digest, or nothing (a wrong or edited file is left
+    for `w` to refuse or archive)."""
+    if state.certificate is not None or state.calibration is None or out_dir is None:
+        return
+    json_path = Path(out_dir) / "certificate.json"
+    if not json_path.is_file():
+        return
+    from station.certificate.certify import Issued
+    from station.certificate.document import read_certificate
+    from station.errors import StationError
+
+    try:
+        cert = read_certificate(json_path)
+    except StationError:
+        return
+    if (cert.get("calibration") or {}).get("digest") in set(state.calibration.digests):
+        state.certificate = Issued(json_path, json_path.with_name("certificate.pdf"), cert)
+
+
 class CertificateScreen(StepScreen):
     """See the module docstring."""
 
@@ -141,6 +163,7 @@ class CertificateScreen(StepScreen):
         if self.out_dir is None and state.session_path is not None:
             self.out_dir = certificate_dir(state.session_path)
         find_validation(state)
+        find_certificate(state, self.out_dir)
         self.query_one("#cert-what", Static).update(labelled(self.what_lines()))
         if state.certificate is not None:
             self.show(state.certificate)
