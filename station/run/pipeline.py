@@ -123,11 +123,13 @@ def run_pipeline(request: PipelineRequest, out: Path, *, report: Callable[[str],
     validation = None
     if request.validate_poses:
         validation = _validate(request, result, sim, report, subscribers)
-    result.certificate = certify_reported(
-        session_path, result.calibrations["cartesian"], settings_used["cartesian"], result.out,
-        report=report, validation_session=result.out / "validation.h5"
-        if validation and request.validate_model == "cartesian" else None,
-        registry=registry)
+    with StageProgress("certify", "writing the certificate", say=report) as beat:
+        result.certificate = certify_reported(
+            session_path, result.calibrations["cartesian"], settings_used["cartesian"],
+            result.out, report=beat.until(report),
+            validation_session=result.out / "validation.h5"
+            if validation and request.validate_model == "cartesian" else None,
+            registry=registry, progress=lambda text: beat("certify", text))
     truth = result.truth
     for line in truth_lines(truth):
         report(line)
@@ -172,6 +174,7 @@ def _identify_and_check(request: PipelineRequest, result: PipelineResult, plan_s
     """Identify the session with both models (DIR/calibration-MODEL.json) and check each
     against the virtual cell's truth on fresh poses of its reachable workspace
     (`result.calibrations`, `result.truth`); returns the settings each was made with."""
+    from station.inputs.progress import StageProgress
     from station.model.report import terms_line
     from station.sim.truth_check import truth_check, truth_joints
 
@@ -184,9 +187,11 @@ def _identify_and_check(request: PipelineRequest, result: PipelineResult, plan_s
     settings_used = {}
     for model in MODELS:
         path = result.out / f"calibration-{model}.json"
-        identified = identify_session(result.session_path, IdentifyRequest(
-            method=request.method, model=model, cv_folds=request.cv_folds, seed=result.seed,
-            terms=request.terms), out=path)
+        with StageProgress(f"identify {model}", "fitting", say=report) as beat:
+            identified = identify_session(result.session_path, IdentifyRequest(
+                method=request.method, model=model, cv_folds=request.cv_folds,
+                seed=result.seed, terms=request.terms), out=path,
+                progress=lambda text, fraction=None: beat("identify", text))
         if not settings_used:
             report(f"geometry: {identified.geometry.describe()}")
         cal = identified.calibration
