@@ -37,3 +37,21 @@ def test_a_certificate_of_another_calibration_is_left_alone(kinds, tmp_path):
     assert state.certificate is None
     find_certificate(state, tmp_path / "none")  # no folder: nothing found, no error
     assert state.certificate is None
+
+
+def test_a_validation_written_by_the_cli_is_found_after_a_restart(kinds, tmp_path):
+    """`station validate --out <session>.validation.json` of the session's calibration: the
+    certificate screen takes it (it said "Validation none yet")."""
+    from station.tui.screens.certificate import find_validation
+
+    session = tmp_path / "S.h5"
+    shutil.copyfile(kinds[Kind.CALIBRATION_SESSION], session)
+    cal = tmp_path / "S.calibration.json"
+    shutil.copyfile(kinds[Kind.CALIBRATION], cal)
+    shutil.copyfile(kinds[Kind.VALIDATION_FIGURES], tmp_path / "S.validation.json")
+    shutil.copyfile(kinds[Kind.VALIDATION_SESSION], tmp_path / "S.validation.h5")
+    state = SimpleNamespace(validation=None, validation_path=None, session_path=session,
+                            calibration_path=cal)
+    find_validation(state)
+    assert state.validation_path == tmp_path / "S.validation.json"
+    assert state.validation["format"] == "station-validation"
