@@ -65,6 +65,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--out", type=Path, required=True, metavar="DIR",
                         help="directory for certificate.pdf and certificate.json")
     add_registry_option(parser)
+    parser.add_argument("--operator", default="", metavar="NAME",
+                        help="who collected the session, for a session that records no "
+                        "operator (the certificate says it was added at certification)")
     parser.add_argument("--validation", type=Path, metavar="V.h5",
                         help="a validation session of this calibration (station validate): "
                         "its before/after figures go into the certificate and its verdict")
@@ -87,19 +90,30 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run_certify(args: argparse.Namespace) -> int:
     from station.commands.identify import parse_triple
     from station.inputs.files import check_output_dir
+    from station.inputs.kinds import require_kinds
     from station.run.certify import CertifyRequest, certify_session
     from station.run.identify import IdentifyRequest
 
+    require_kinds(("certify SESSION", args.session), ("certify --validation", args.validation),
+                  ("certify --cal", args.cal))
+    from station.inputs.bounds import CV_FOLDS
+
     if args.cv < 2:
         raise StationError("--cv must be at least 2: the verdict is on the cross-validated RMSE")
+    CV_FOLDS.check("--cv", args.cv)
     check_output_dir(args.out, "certificate")
     hook = None if args.hook is None else parse_triple(args.hook, "--hook")
     identify = IdentifyRequest(method=args.method, model=args.model, cv_folds=args.cv,
                                seed=args.seed, prior=args.prior, robot=args.robot, hook_mm=hook)
-    certified = certify_session(args.session, CertifyRequest(
-        identify=identify, calibration_path=args.cal, accept_rmse_mm=args.accept_rmse,
-        allow_incomplete=args.allow_incomplete, overwrite=args.force, registry=args.registry,
-        validation_session=args.validation), args.out)
+    from station.inputs.progress import StageProgress
+
+    with StageProgress("certify", "identifying the parameters from the session",
+                       say=_say_now):  # with the verdict: stderr keeps to errors
+        certified = certify_session(args.session, CertifyRequest(
+            identify=identify, calibration_path=args.cal, accept_rmse_mm=args.accept_rmse,
+            allow_incomplete=args.allow_incomplete, overwrite=args.force,
+            registry=args.registry, validation_session=args.validation,
+            operator=args.operator), args.out)
     issued = certified.issued
     from station.certificate.verdict import verdict_report
 
@@ -122,9 +136,16 @@ def run_certify(args: argparse.Namespace) -> int:
     return issued.exit_code
 
 
+def _say_now(line: str) -> None:
+    print(line, flush=True)
+
+
 def run_verify(args: argparse.Namespace) -> int:
     from station.certificate import verify_certificate
+    from station.inputs.kinds import require_kinds
 
+    require_kinds(("verify CERTIFICATE", args.certificate), ("verify SESSION", args.session),
+                  ("verify --validation", args.validation))
     result = verify_certificate(args.certificate, args.session, validation_session=args.validation)
     for note in result.notes:
         print(f"note: {note}", file=sys.stderr)

@@ -57,8 +57,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run_compensate(args: argparse.Namespace) -> int:
     from station.compensate.plausibility import ImplausibleCalibration
+    from station.inputs.kinds import require_kinds
     from station.run.compensate import compensate_targets, problem_lines
 
+    require_kinds(("compensate CALIBRATION", args.calibration))
     try:
         outcome = compensate_targets(args.calibration, args.targets, args.tool, args.out,
                                      robot=args.robot, robot_serial=args.robot_serial,

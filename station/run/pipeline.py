@@ -24,7 +24,7 @@ import numpy as np
 from station.config.cell import CellConfig
 from station.errors import StationError
 from station.model.measurement import DEFAULT_MODEL
-from station.run.certify import certify_reported, registry_location
+from station.run.certify import certify_reported, checked_registry
 from station.run.collection import CollectOutcome, CollectRequest, SimRequest, collect_session
 from station.run.identify import IdentifyRequest, identify_session
 from station.run.plan import PlanRequest, cell_plan
@@ -45,7 +45,7 @@ class PipelineRequest:
     reference_every: int | None = None  # visit the first pose again after every N poses
     validate_poses: int = 0  # > 0: a validation run of this many fresh poses (run.validate)
     validate_model: str = DEFAULT_MODEL  # the calibration the validation applies
-    registry: str | None = None  # --registry (None: STATION_REGISTRY, the cell's [registry])
+    registry: Any = None  # --registry or its location (None: STATION_REGISTRY, the cell's)
     operator: str = ""  # who ran it (overrides the cell's [identity] operator)
     terms: str | tuple[str, ...] = "auto"  # --terms (station.model.terms)
 
@@ -88,14 +88,19 @@ def run_pipeline(request: PipelineRequest, out: Path, *, report: Callable[[str],
     session_path = result.session_path
     if session_path.exists():
         raise StationError(f"{session_path}: already exists; choose another --out")
+    registry = checked_registry(request.registry, request.cell)  # before the cell starts
     try:
         result.out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise StationError(f"{out}: cannot create the output directory ({exc})") from None
     started = time.monotonic()
 
-    planned = cell_plan(config, PlanRequest(n_poses=request.n_poses, seed=seed,
-                                            reference_every=request.reference_every))
+    from station.inputs.progress import StageProgress
+
+    with StageProgress("planning", say=report) as progress:
+        planned = cell_plan(config, PlanRequest(n_poses=request.n_poses, seed=seed,
+                                                reference_every=request.reference_every),
+                            progress=progress)
     plan, plan_joints = planned.plan, planned.joints_deg
     write_plan(plan_joints, result.out / "plan.csv")
     report(f"plan: {len(plan_joints)} poses, condition number {plan.condition_number:.1f} "
@@ -118,11 +123,13 @@ def run_pipeline(request: PipelineRequest, out: Path, *, report: Callable[[str],
     validation = None
     if request.validate_poses:
         validation = _validate(request, result, sim, report, subscribers)
-    result.certificate = certify_reported(
-        session_path, result.calibrations["cartesian"], settings_used["cartesian"], result.out,
-        report=report, validation_session=result.out / "validation.h5"
-        if validation and request.validate_model == "cartesian" else None,
-        registry=registry_location(request.registry, request.cell))
+    with StageProgress("certify", "writing the certificate", say=report) as beat:
+        result.certificate = certify_reported(
+            session_path, result.calibrations["cartesian"], settings_used["cartesian"],
+            result.out, report=beat.until(report),
+            validation_session=result.out / "validation.h5"
+            if validation and request.validate_model == "cartesian" else None,
+            registry=registry, progress=lambda text: beat("certify", text))
     truth = result.truth
     for line in truth_lines(truth):
         report(line)
@@ -167,6 +174,7 @@ def _identify_and_check(request: PipelineRequest, result: PipelineResult, plan_s
     """Identify the session with both models (DIR/calibration-MODEL.json) and check each
     against the virtual cell's truth on fresh poses of its reachable workspace
     (`result.calibrations`, `result.truth`); returns the settings each was made with."""
+    from station.inputs.progress import StageProgress
     from station.model.report import terms_line
     from station.sim.truth_check import truth_check, truth_joints
 
@@ -179,9 +187,11 @@ def _identify_and_check(request: PipelineRequest, result: PipelineResult, plan_s
     settings_used = {}
     for model in MODELS:
         path = result.out / f"calibration-{model}.json"
-        identified = identify_session(result.session_path, IdentifyRequest(
-            method=request.method, model=model, cv_folds=request.cv_folds, seed=result.seed,
-            terms=request.terms), out=path)
+        with StageProgress(f"identify {model}", "fitting", say=report) as beat:
+            identified = identify_session(result.session_path, IdentifyRequest(
+                method=request.method, model=model, cv_folds=request.cv_folds,
+                seed=result.seed, terms=request.terms), out=path,
+                progress=lambda text, fraction=None: beat("identify", text))
         if not settings_used:
             report(f"geometry: {identified.geometry.describe()}")
         cal = identified.calibration

@@ -76,7 +76,7 @@ def labelled(lines: list[str]) -> Any:
 
 def rule_lines(acceptance: dict[str, Any]) -> list[str]:
     """The verdict's rules as markup lines: outcome, the rule's figure, and what to do."""
-    from station.certificate.verdict import outcome_text
+    from station.certificate.verdict import outcome_text, shown_detail
 
     lines = []
     for rule in acceptance.get("rules") or []:
@@ -84,13 +84,49 @@ def rule_lines(acceptance: dict[str, Any]) -> list[str]:
         colour = "green" if rule["held"] is True else "red" if rule["held"] is False \
             and rule["id"] != "identity" else "yellow"
         lines.append(f"[{colour}]{'✔' if rule['held'] is True else '✖'} {outcome:<8}[/{colour}]"
-                     f" [b]{escape(rule['id'])}[/b]: {escape(rule['detail'])}")
+                     f" [b]{escape(rule['id'])}[/b]: {escape(shown_detail(rule))}")
         if rule["held"] is not True:
             todo = NO_VALIDATION if rule["id"] == "validation" and rule["held"] is None \
                 else ADVICE.get(rule["id"], "")
             if todo:
                 lines.append(f"    [yellow]→[/yellow] {escape(todo)}")
     return lines
+
+
+def find_validation(state: Any) -> None:
+    """A validation of this calibration written before (by the TUI before a restart, or
+    `station validate --out <session>.validation.json`) becomes the state's, as the
+    validation screen finds it: the same calibration digest, or nothing."""
+    if state.validation is not None or state.session_path is None \
+            or state.calibration_path is None:
+        return
+    from station.tui.screens.validate import earlier_validation
+
+    found = earlier_validation(state.calibration_path, state.session_path)
+    if found is not None:
+        state.validation, state.validation_path = found
+
+
+def find_certificate(state: Any, out_dir: Path | None) -> None:
+    """A certificate of this calibration already in the session's certificate folder (the
+    TUI's before a restart, or `station certify S.h5 --out <session>.certificate`) becomes
+    the state's: the same calibration digest, or nothing (a wrong or edited file is left
+    for `w` to refuse or archive)."""
+    if state.certificate is not None or state.calibration is None or out_dir is None:
+        return
+    json_path = Path(out_dir) / "certificate.json"
+    if not json_path.is_file():
+        return
+    from station.certificate.certify import Issued
+    from station.certificate.document import read_certificate
+    from station.errors import StationError
+
+    try:
+        cert = read_certificate(json_path)
+    except StationError:
+        return
+    if (cert.get("calibration") or {}).get("digest") in set(state.calibration.digests):
+        state.certificate = Issued(json_path, json_path.with_name("certificate.pdf"), cert)
 
 
 class CertificateScreen(StepScreen):
@@ -126,6 +162,8 @@ class CertificateScreen(StepScreen):
         state = self.app.state
         if self.out_dir is None and state.session_path is not None:
             self.out_dir = certificate_dir(state.session_path)
+        find_validation(state)
+        find_certificate(state, self.out_dir)
         self.query_one("#cert-what", Static).update(labelled(self.what_lines()))
         if state.certificate is not None:
             self.show(state.certificate)

@@ -69,6 +69,21 @@ UNATTENDED_NEXT = ("the station moves the robot through the plan: keep clear of 
                    "and do not touch the cable (p pauses, x aborts)")
 
 
+STILL_PHASES = ("settling", "sampling", "review")  # the robot stands: a spread means something
+
+
+def still_spread_mm(lengths: list, since: object, last: int) -> float | None:
+    """The sample std of the newest `last` readings taken after the reading `since` (the
+    last one before the robot stopped; None: all are), mm; None with fewer than two."""
+    after = lengths
+    for i in range(len(lengths) - 1, -1, -1):
+        if lengths[i] is since:
+            after = lengths[i + 1:]
+            break
+    window = [r.length_mm for r in after[-last:]]
+    return round(float(np.std(window, ddof=1)), 4) if len(window) > 1 else None
+
+
 class CollectScreen(Screen):
     """See the module docstring."""
 
@@ -148,6 +163,11 @@ class CollectScreen(Screen):
 
     @phase.setter
     def phase(self, value: str) -> None:
+        if value in STILL_PHASES and self.cable.phase not in STILL_PHASES:
+            # the spread is of the readings since the robot stopped, not of the move's
+            run = self.run
+            lengths = run.live.lengths if run is not None else ()
+            self._still_since = lengths[-1] if lengths else None
         self.cable.phase = value
 
     def on_mount(self) -> None:
@@ -189,7 +209,7 @@ class CollectScreen(Screen):
         self.app.call_from_thread(self._run_done, summary)
 
     def _failed(self, message: str) -> None:
-        self.finish_view()
+        self.finish_view("stopped")
         self.log_view.say(f"collection stopped: {message}", "red")
         self.notify(f"collection stopped: {message}", severity="error", timeout=15)
         try:
@@ -201,10 +221,12 @@ class CollectScreen(Screen):
         self.update_controls()
 
     def _run_done(self, summary: Any) -> None:
-        self.finish_view()
-        self.waiting = None
         run = self.run
         missing = run.missing
+        self.finish_view("aborted" if summary.stopped and summary.stop_reason == "stop requested"
+                         else "stopped" if summary.stopped
+                         else f"{len(missing)} not stored" if missing else "done")
+        self.waiting = None
         if summary.stopped and summary.stop_reason == "stop requested":
             run.close(complete=False)
             self.closed = True
@@ -224,9 +246,11 @@ class CollectScreen(Screen):
                            "resumable")
         self.update_controls()
 
-    def finish_view(self) -> None:
+    def finish_view(self, ended: str = "done") -> None:
+        """The run is over: `ended` says how (done, stopped, aborted, N not stored)."""
         self.finished = True
         self.phase = "done"
+        self.progress.ended = ended
         self.progress.finished = True
 
     # -- events from the procedure: one handler per payload type -----------------------------
@@ -422,9 +446,9 @@ class CollectScreen(Screen):
         lengths = list(run.live.lengths)
         if lengths:
             self.cable.length_mm = round(float(lengths[-1].length_mm), 4)
-            window = [r.length_mm for r in lengths[-run.settings.settle_min_readings:]]
-            self.cable.std_mm = (round(float(np.std(window, ddof=1)), 4) if len(window) > 1
-                                 else None)
+            self.cable.std_mm = still_spread_mm(lengths, getattr(self, "_still_since", None),
+                                                run.settings.settle_min_readings) \
+                if self.phase in STILL_PHASES else None
         egm = getattr(self.app.bench, "egm", None)
         sample = egm.latest() if egm is not None else None  # memory only: no device I/O
         if sample is not None:
