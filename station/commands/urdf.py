@@ -41,9 +41,11 @@ def run_urdf(args: argparse.Namespace) -> int:
     from station.compensate.calibration_file import load_calibration
     from station.errors import StationError
     from station.export.urdf import build_urdf
+    from station.inputs.kinds import require_kinds
     from station.inputs.outputs import refuse_existing
     from station.robots import load_robot
 
+    require_kinds(("urdf CALIBRATION", args.calibration))
     refuse_existing([args.out], "URDF", force=args.force, record=False)
     if args.calibration is None and args.robot is None:
         raise StationError("urdf: name the robot (--robot KEY) or give a calibration")

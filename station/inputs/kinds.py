@@ -229,6 +229,7 @@ USES: dict[str, Use] = {
     "validate CALIBRATION": Use("station validate takes a calibration", _CAL),
     "check --cal": Use("check --cal takes a calibration", _CAL),
     "compensate CALIBRATION": Use("station compensate takes a calibration", _CAL),
+    "urdf CALIBRATION": Use("station urdf takes a calibration (or none: --robot KEY)", _CAL),
 }
 
 

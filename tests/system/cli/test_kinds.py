@@ -19,7 +19,7 @@ NOT_RECORDS = {
     "compensate --out", "evaluate --out", "history --config", "history --export",
     "identify --out", "plan --config", "plan --from", "plan --out", "import --out",
     "export --out", "tui --config", "tui --sessions-dir", "validate --config",
-    "validate --out", "validate --session",
+    "validate --out", "validate --session", "urdf --out",
 }
 
 
@@ -43,6 +43,7 @@ def argv(use: str, path: Path, kinds: dict[Kind, Path], out: Path) -> list[str]:
         "validate CALIBRATION": ["validate", "--sim", path, "--out", out / "v.json"],
         "check --cal": ["check", "--sim", "--cal", path, "--out", out / "k.json"],
         "compensate CALIBRATION": ["compensate", path, csv, "--out", out / "comp"],
+        "urdf CALIBRATION": ["urdf", path, "--out", out / "robot.urdf"],
     }
     return [str(a) for a in lines[use]]
 
