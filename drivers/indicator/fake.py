@@ -118,7 +118,9 @@ class FakeIndicator:
         line_time_fn: Callable[[], float] | None = None,
     ) -> None:
         self.length_fn = length_fn
-        self.line_time_fn = line_time_fn  # each reply's time on an RS485 line, s (None: 0)
+        # each read's time on an RS485 line from its request's arrival to its reply, s
+        # (None: 0)
+        self.line_time_fn = line_time_fn
         self.last_request_s: float | None = None  # monotonic time the last request arrived
         self.register_map = register_map
         self.decimals = decimals
@@ -432,6 +434,8 @@ class FakeIndicator:
             mask = (garble_at >> 8) % 255 + 1  # 1..255: the byte always changes
             frame = frame[:index] + bytes([frame[index] ^ mask]) + frame[index + 1 :]
         line_s = 0.0 if self.line_time_fn is None else float(self.line_time_fn())
+        if line_s > 0 and self.last_request_s is not None:  # the line's time from the request
+            line_s = max(self.last_request_s + line_s - time.monotonic(), 0.0)
         if delay:
             self.stats.delayed += 1
         if delay or line_s > 0:

@@ -1,14 +1,17 @@
 """Start the virtual cell for a cell configuration and open the station's devices on it.
 
-`--sim` uses this (`open_sim`; `serve_cell` for `station sim serve`, whose fakes other
-processes use): the cell's fakes run in this process and the station talks to them
-over the real transports (the indicator's pty, HTTP to the fake controller, UDP for EGM),
-exactly as it talks to a real cell.
+`--sim` uses this (`open_sim`, `start_cell`; `serve_cell` for `station sim serve`): the
+cell's fakes run in a process of their own (`station.sim.process.SimProcess`, which dies
+with this one) and the station talks to them over the real transports (the indicator's
+pty, HTTP to the fake controller, UDP for EGM), exactly as it talks to a real cell. Tests
+of the fakes themselves may keep them in this process (`in_process=True`, and whenever
+they record the reads or the wire): `VirtualCell`, whose fakes share this interpreter.
 """
 
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 from station.config.cell import CellConfig
 from station.model.terms.statics import Loads
@@ -57,7 +60,7 @@ def sim_settings(config: CellConfig, *, seed: int | None = None, faults: str | N
     )
 
 
-def config_on_cell(config: CellConfig, cell: VirtualCell, egm_port: int = 0) -> CellConfig:
+def config_on_cell(config: CellConfig, cell: Any, egm_port: int = 0) -> CellConfig:
     """The configuration with its device addresses replaced by the running cell's fakes:
     the indicator's pty, the fake controller's URL (and CA file), the EGM port."""
     return dataclasses.replace(
@@ -70,34 +73,45 @@ def config_on_cell(config: CellConfig, cell: VirtualCell, egm_port: int = 0) -> 
 
 
 def start_cell(config: CellConfig, settings: SimSettings, *, record_reads: bool = False,
-               record_wire: int = 0) -> tuple[VirtualCell, CellConfig, object]:
+               record_wire: int = 0, in_process: bool = False
+               ) -> tuple[Any, CellConfig, object]:
     """Start a virtual cell (and, when the joints come from EGM, the listener its EGM
-    streams to); returns the cell, the configuration pointing at its fakes and the
-    listener (None for RWS joints). The caller stops both."""
+    streams to); returns the cell (a `SimProcess`; a `VirtualCell` in this process with
+    `in_process`, `record_reads` or `record_wire`), the configuration pointing at its
+    fakes and the listener (None for RWS joints). The caller stops both."""
     egm_listener = None
     if config.joint_source == "egm":
         from station.run.devices import listen_egm
 
         egm_listener = listen_egm(0, "127.0.0.1")
-    cell = VirtualCell(settings, config.register_map())
+    egm_port = egm_listener.port if egm_listener else None
+    cell: Any
     try:
-        cell.start(egm_listener.port if egm_listener else None, record_reads=record_reads,
-                   record_wire=record_wire)
+        if in_process or record_reads or record_wire:
+            cell = VirtualCell(settings, config.register_map())
+            try:
+                cell.start(egm_port, record_reads=record_reads, record_wire=record_wire)
+            except BaseException:
+                cell.stop()
+                raise
+        else:
+            from station.sim.process import SimProcess
+
+            cell = SimProcess(settings, config.register_map(), egm_port=egm_port).start()
     except BaseException:
         if egm_listener is not None:
             egm_listener.stop()
-        cell.stop()
         raise
-    port = egm_listener.port if egm_listener else 0
-    return cell, config_on_cell(config, cell, port), egm_listener
+    return cell, config_on_cell(config, cell, egm_port or 0), egm_listener
 
 
 def open_sim(config: CellConfig, settings: SimSettings, *, attended: bool = False,
-             record_reads: bool = False, record_wire: int = 0) -> tuple[VirtualCell, Devices]:
-    """Start a virtual cell and connect the station's devices to its fakes (the same
-    `open_devices` as a real cell); closing the devices stops the EGM listener."""
+             record_reads: bool = False, record_wire: int = 0, in_process: bool = False
+             ) -> tuple[Any, Devices]:
+    """Start a virtual cell (`start_cell`) and connect the station's devices to its fakes
+    (the same `open_devices` as a real cell); closing the devices stops the EGM listener."""
     cell, on_cell, egm_listener = start_cell(config, settings, record_reads=record_reads,
-                                             record_wire=record_wire)
+                                             record_wire=record_wire, in_process=in_process)
     try:
         devices = open_devices(on_cell, attended=attended, egm_listener=egm_listener)
     except BaseException:

@@ -46,7 +46,7 @@ from station.model.parameters import HOOK
 from station.model.terms.statics import Loads
 from station.robots import load_robot
 from station.sim.errors import draw_errors, scatter_mm
-from station.sim.flight_timing import FlightTiming, line_time_s
+from station.sim.flight_timing import FlightTiming, line_time_s, read_frame_bytes
 from station.sim.link_drift import LinkDrift
 from station.sim.motion import Motion, MotionSettings
 from station.sim.reading_faults import ReadingFaults
@@ -339,20 +339,26 @@ class VirtualCell:
         return y
 
     def controller_clock_s(self) -> float:
-        """The controller's clock (EGM's feedBack.time): the host's epoch clock, with a
-        flight's offset and stamping jitter."""
-        now_mono, now = time.monotonic(), time.time()
+        """The controller's clock (EGM's feedBack.time), s: without a flight the host's
+        epoch clock; in a flight its own, `offset_ms` ahead of the host's monotonic clock
+        (CLOCK_MONOTONIC, shared by every process of the machine), with stamping jitter."""
+        now_mono = time.monotonic()
         self._egm_instant.t = now_mono
         flight = self.settings.flight
         if flight is None:
-            return now
-        return now + (flight.offset_ms + float(self._clock_rng.normal(
+            return time.time()
+        return now_mono + (flight.offset_ms + float(self._clock_rng.normal(
             0.0, flight.egm_jitter_ms))) * 1e-3
 
     def line_time_s(self) -> float:
-        """One indicator read's time on the line (a flight's bus; 0 without one)."""
+        """One indicator read's time on the line from the request's arrival, s: both frames
+        of a read of the register map's registers at the flight's baud rate plus a
+        turnaround (0 without a flight)."""
         flight = self.settings.flight
-        return 0.0 if flight is None else line_time_s(flight, self._line_rng)
+        if flight is None:
+            return 0.0
+        return line_time_s(flight, self._line_rng,
+                           read_frame_bytes(self.register_map.register_count))
 
     def controller_state(self) -> RobotState:
         """The robot as the controller reports it now: joints and flange position (rounded

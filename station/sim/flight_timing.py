@@ -2,9 +2,9 @@
 
 `FlightTiming` is the truth a flying collection identifies (the offset between the
 controller's and the host's clock, the drum's first-order lag, each reading's sampling
-jitter) and the bus the readings come over (one Modbus RTU float32 read: a request and an
-answer of `FRAME_BYTES` each at `baud`, 10 bits per byte, plus a turnaround drawn
-uniformly in `turnaround_ms`: 3-7 ms a reading at 115200 baud). `draw_timing` draws the
+jitter) and the bus the readings come over (one Modbus RTU read of a float32: a request of
+8 bytes and an answer of 9, `FRAME_BYTES` in all, at `baud` with 10 bits per byte, plus a
+turnaround drawn uniformly in `turnaround_ms`). `draw_timing` draws the
 truth per seed. Both the in-process flight (`station.sim.flying`) and the fakes of a
 virtual cell in motion (`station.sim.cell`, `SimSettings.flight`) use it.
 """
@@ -15,7 +15,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-FRAME_BYTES = 17
+REQUEST_BYTES = 8  # unit, function, address (2), count (2), CRC (2)
+
+
+def read_frame_bytes(registers: int = 2) -> int:
+    """Both frames of one Modbus RTU read of `registers` registers: the request and the
+    answer (unit, function, byte count, the registers, CRC), bytes."""
+    return REQUEST_BYTES + 5 + 2 * int(registers)
+
+
+FRAME_BYTES = read_frame_bytes(2)  # a float32 read, both frames
 
 
 @dataclass(frozen=True)
@@ -41,12 +50,13 @@ def draw_timing(seed: int, egm_rate_hz: float = 250.0) -> FlightTiming:
                         egm_rate_hz=egm_rate_hz)
 
 
-def wire_time_s(timing: FlightTiming) -> float:
-    """Both frames of one read on the wire at the baud rate (10 bits per byte)."""
-    return 2 * FRAME_BYTES * 10 / timing.baud
+def wire_time_s(timing: FlightTiming, frame_bytes: int = FRAME_BYTES) -> float:
+    """Both frames of one read on the wire at the baud rate (10 bits per byte), s."""
+    return frame_bytes * 10 / timing.baud
 
 
-def line_time_s(timing: FlightTiming, rng: np.random.Generator) -> float:
-    """One read's time on the RS485 line: both frames plus a turnaround."""
+def line_time_s(timing: FlightTiming, rng: np.random.Generator,
+                frame_bytes: int = FRAME_BYTES) -> float:
+    """One read's time on the RS485 line, s: both frames plus a turnaround."""
     low, high = timing.turnaround_ms
-    return wire_time_s(timing) + float(rng.uniform(low, high)) * 1e-3
+    return wire_time_s(timing, frame_bytes) + float(rng.uniform(low, high)) * 1e-3

@@ -8,9 +8,9 @@ hidden truth (`VirtualCell.truth`, with its [errors] on sim-real.toml) and timin
   sample taken `egm_jitter_ms` (Gaussian) off its stamp, the joints rounded as the cell's
   readout rounds them and the flange position from the controller's nominal model;
 - indicator readings at bus timing on the host's clock t_h = t_c - offset: one Modbus RTU
-  float32 read is a request and an answer of `FRAME_BYTES` each at `baud` (10 bits per
-  byte) plus a turnaround drawn uniformly in `turnaround_ms`, 3-7 ms a reading at
-  115200 baud; each sampled `jitter_ms` (Gaussian) off its stamp;
+  float32 read is a request of 8 bytes and an answer of 9 (`FRAME_BYTES` in all) at
+  `baud` (10 bits per byte) plus a turnaround drawn uniformly in `turnaround_ms`; each
+  sampled `jitter_ms` (Gaussian) off its stamp;
 - the drawstring answers as a first-order lag of `lag_ms` (`station.model.timing.
   first_order_lag`), plus the cell's Gaussian noise.
 

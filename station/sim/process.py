@@ -1,0 +1,182 @@
+"""The virtual cell as separate devices: its fakes in a process of their own.
+
+    with SimProcess(settings, register_map, egm_port=listener.port) as cell:
+        cell.device_path, cell.rws_url      # the station talks to these, as at a real cell
+        cell.fresh_poses(q), cell.settled_truth, cell.flight   # the truth, on request
+
+`SimProcess` starts `station.sim.device_process` (a fresh interpreter: the fakes have
+their own interpreter lock, their own scheduling and the controller its own clock) and
+talks to it over a pipe: one pickled request, one pickled answer. The station's process
+then holds only the station. The child lives while the pipe is open: it ends when
+`stop()` closes it, when the station's process dies however it dies (the pipe's end,
+PR_SET_PDEATHSIG, its parent's id), never on the terminal's Ctrl-C (its own session).
+The truth is read only through the requests the truth checks need.
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+import subprocess
+import sys
+import threading
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from station.errors import StationError
+from station.sim.cell import SimSettings
+from station.sim.device_process import Hello
+
+START_TIMEOUT_S = 30.0  # the child's imports and its fakes' start on a busy machine
+STOP_TIMEOUT_S = 5.0
+
+
+class SimProcess:
+    """A virtual cell served by a child process (module docstring); its methods mirror
+    `VirtualCell`'s for the truth checks and the attended jog."""
+
+    def __init__(self, settings: SimSettings, register_map: Any = None, *,
+                 egm_port: int | None = None, rws_port: int = 0) -> None:
+        self.settings = settings
+        self.register_map = register_map
+        self.egm_port = egm_port
+        self.rws_port = rws_port
+        self._proc: subprocess.Popen[bytes] | None = None
+        self._lock = threading.Lock()
+        self._addresses: dict[str, Any] = {}
+
+    # -- the process -----------------------------------------------------------------------
+    def start(self) -> SimProcess:
+        """Start the child and wait for its fakes' addresses; StationError if it fails."""
+        env = dict(os.environ)
+        root = str(Path(__file__).resolve().parents[2])
+        env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
+        self._proc = subprocess.Popen(
+            [sys.executable, "-m", "station.sim.device_process"], stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE, env=env, start_new_session=True, close_fds=True)
+        hello = Hello(self.settings, self.register_map, self.egm_port, self.rws_port,
+                      os.getpid(), threading.current_thread() is threading.main_thread())
+        timer = threading.Timer(START_TIMEOUT_S, self._kill)
+        timer.start()
+        try:
+            self._write(hello)
+            ok, value = self._read()
+        except (EOFError, OSError, pickle.UnpicklingError):
+            ok, value = False, "the virtual cell's process ended before its fakes started"
+        finally:
+            timer.cancel()
+        if not ok:
+            self.stop()
+            raise StationError(str(value))
+        self._addresses = value
+        return self
+
+    def _kill(self) -> None:
+        if self._proc is not None and self._proc.poll() is None:
+            self._proc.kill()
+
+    def _write(self, message: Any) -> None:
+        assert self._proc is not None and self._proc.stdin is not None
+        pickle.dump(message, self._proc.stdin, protocol=pickle.HIGHEST_PROTOCOL)
+        self._proc.stdin.flush()
+
+    def _read(self) -> Any:
+        assert self._proc is not None and self._proc.stdout is not None
+        return pickle.load(self._proc.stdout)
+
+    def ask(self, name: str, *args: Any) -> Any:
+        """The cell's answer to `name` (`device_process.ALLOWED`) with `args`."""
+        with self._lock:
+            if self._proc is None or self._proc.poll() is not None:
+                raise StationError("the virtual cell's process is not running")
+            try:
+                self._write((name, args))
+                ok, value = self._read()
+            except (EOFError, OSError, pickle.UnpicklingError):
+                raise StationError("the virtual cell's process ended") from None
+        if not ok:
+            raise StationError(f"the virtual cell: {value}")
+        return value
+
+    @property
+    def pid(self) -> int | None:
+        return None if self._proc is None else self._proc.pid
+
+    @property
+    def running(self) -> bool:
+        return self._proc is not None and self._proc.poll() is None
+
+    def stop(self) -> None:
+        """Close the pipe (the child stops its fakes and exits); kill it if it does not."""
+        proc, self._proc = self._proc, None
+        if proc is None:
+            return
+        for stream in (proc.stdin, proc.stdout):
+            try:
+                if stream is not None:
+                    stream.close()
+            except OSError:
+                pass
+        try:
+            proc.wait(STOP_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+    def __enter__(self) -> SimProcess:
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    # -- the devices' addresses ------------------------------------------------------------
+    @property
+    def device_path(self) -> str:
+        if not self._addresses:
+            raise StationError("virtual cell not started")
+        return str(self._addresses["device_path"])
+
+    @property
+    def rws_url(self) -> str:
+        if not self._addresses:
+            raise StationError("virtual cell not started")
+        return str(self._addresses["rws_url"])
+
+    @property
+    def ca_file(self) -> str | None:
+        return self._addresses.get("ca_file")
+
+    # -- the truth and the pendant (VirtualCell's names) -----------------------------------
+    @property
+    def truth(self) -> Any:
+        return self.ask("truth")
+
+    @property
+    def settled_truth(self) -> Any:
+        return self.ask("settled_truth")
+
+    @property
+    def flight(self) -> Any:
+        """The flight's timing truth (`FlightTiming`) or None."""
+        return self.settings.flight
+
+    def fresh_poses(self, joints_deg: np.ndarray) -> Any:
+        return self.ask("fresh_poses", np.asarray(joints_deg, float))
+
+    def true_length_at(self, t_wall_s: float) -> float:
+        return float(self.ask("true_length_at", float(t_wall_s)))
+
+    def reading_fault_mm_at(self, t_wall_s: float) -> float:
+        return float(self.ask("reading_fault_mm_at", float(t_wall_s)))
+
+    def jog_to(self, target_deg: Sequence[float]) -> None:
+        self.ask("jog_to", [float(v) for v in target_deg])
+
+    def moves(self) -> list[Any]:
+        return self.ask("moves")
+
+    def indicator_stats(self) -> dict[str, int] | None:
+        return self.ask("indicator_stats")
