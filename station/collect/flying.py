@@ -1,16 +1,24 @@
 """A flying collection through the cell's devices: the robot flies a path, both streams kept raw.
 
-The robot first goes to the path's start (not recorded). Then, while a thread runs the
-path's moves back to back (`RobotMover.move_to`: the StationMove handshake, MoveAbsJ to
-fine points, each target written as soon as the last one is reached), the indicator is
-read back to back as fast as its bus answers (`IndicatorClient.read_samples`), each
-reading stamped with the host's monotonic clock as its request leaves: the indicator
-answers with what it measured as the request arrived, and the reply's wire and
-turnaround time (3-7 ms, varying) would only add their variation to the stamp as
-sampling jitter; their constant part goes into the clock offset. The EGM listener's
-feedback is kept whole: each sample's controller clock
-(feedBack.time), joints and flange position. Every `BLOCK_S` of host time both are
-appended to the streams file and flushed (`station.session.streams`).
+The robot first goes to the path's start (or, restarting a stopped flight, to the start
+of the move it stopped in), unrecorded. Then, while a thread runs the path's moves back
+to back (`RobotMover.move_to`: the StationMove handshake, MoveAbsJ to fine points, each
+target written as soon as the last one is reached), the indicator is read back to back
+as fast as its bus answers (`IndicatorClient.read_samples`), the line's silent interval
+(`inter_frame_s`) waited here before each request. Each reading is stamped with the
+host's monotonic clock at the instant its request leaves, and its reply's instant is
+taken when it is back: the indicator answers with what it measured as the request
+arrived, and the reply's wire and turnaround time (varying) would only add their
+variation to the stamp as sampling jitter. A reading whose reply came late is left out
+(`_Reads`, counted). The EGM
+listener's feedback is kept whole: each sample's controller clock (feedBack.time),
+joints and flange position. Every `BLOCK_S` of host time both are appended to the
+streams file and flushed (`station.session.streams`); each start of the path is a
+piece (`StreamWriter.start_piece`: the path's time and the controller's at the start).
+
+A set `stop` event (Ctrl-C) ends the flight after the move in progress is read: what was
+read is stored, and the file stays incomplete, to be restarted (`restart_move`) or
+identified as it stands.
 
 The station's first guess of the clocks' offset, the median over the EGM samples of the
 controller time minus the host's receive time, is stored with the streams
@@ -36,14 +44,20 @@ from station.plan.flying import FlyingPath
 from station.session.streams import BLOCK_S, StreamWriter
 
 MAX_FAILED_READS = 20  # indicator reads in a row that may fail before the flight stops
+WAYPOINT_TOLERANCE_DEG = 0.02  # joints this near two moves' segments: at their waypoint
+LATE_REPLY_S = 0.0025  # a reply this much later than the median: its reading left out
+MEDIAN_POOL = 20_000  # replies the median is taken over (the flight's first)
 LAST_FEEDBACK_S = 0.05  # waited after the last move for the feedback still on its way
 
 
 @dataclass(frozen=True)
 class FlyingCollected:
     """What a flight stored: readings, EGM samples, the robot time of the path (s), the
-    indicator reads that failed (left out), the clock-offset guess (s) and where the
-    joints' times came from ("controller": feedBack.time; "host": the receive time)."""
+    indicator reads that failed (left out), the clock-offset guess (s), where the joints'
+    times came from ("controller": feedBack.time; "host": the receive time), the median
+    time from a read's request to its reply (ms), whether a stop ended it early, the
+    move (index of its first waypoint) it started at, and the readings left out for a
+    late reply (`_Reads`)."""
 
     readings: int
     egm_samples: int
@@ -51,6 +65,10 @@ class FlyingCollected:
     failed_reads: int
     clock_offset_estimate_s: float
     egm_clock: str
+    read_ms: float = 0.0
+    stopped: bool = False
+    start_move: int = 0
+    late_replies: int = 0
 
 
 class _EgmRecorder:
@@ -91,11 +109,81 @@ class _EgmRecorder:
         return JointStream(stamps, joints, flange)
 
 
+class _Reads:
+    """The readings since the last take: (request instant, length, request to reply, s).
+    A take leaves out the readings whose reply came more than `LATE_REPLY_S` after the
+    median reply: something (the host, the adapter, the device) held that one up, and its
+    request instant is then no longer the device's sampling instant to within the bus's
+    jitter. The median is over all the flight's replies so far."""
+
+    def __init__(self) -> None:
+        self.times: list[float] = []
+        self.lengths: list[float] = []
+        self.replies: list[float] = []
+        self.all_replies: list[float] = []
+        self.late = 0
+
+    def add(self, t: float, length: float, reply_s: float) -> None:
+        if self.times and t <= self.times[-1]:
+            return
+        self.times.append(t)
+        self.lengths.append(length)
+        self.replies.append(reply_s)
+
+    @property
+    def held(self) -> int:
+        return len(self.times)
+
+    @property
+    def median_reply_s(self) -> float:
+        pool = self.all_replies + self.replies
+        return float(np.median(pool)) if pool else 0.0
+
+    def take(self) -> Readings:
+        reply = np.array(self.replies)
+        self.all_replies.extend(self.replies[: max(MEDIAN_POOL - len(self.all_replies), 0)])
+        keep = reply <= self.median_reply_s + LATE_REPLY_S
+        self.late += int((~keep).sum())
+        out = Readings(np.array(self.times)[keep], np.array(self.lengths)[keep])
+        self.times, self.lengths, self.replies = [], [], []
+        return out
+
+
+def restart_move(path: FlyingPath, last_joints_deg: np.ndarray | None) -> int:
+    """The move (index of its first waypoint) a stopped flight restarts at: the one whose
+    straight joint segment the last stored joints lie on (the later one at a waypoint);
+    0 when nothing is stored."""
+    if last_joints_deg is None:
+        return 0
+    q = np.asarray(last_joints_deg, float)
+    a, b = path.waypoints_deg[:-1], path.waypoints_deg[1:]
+    d = b - a
+    u = np.clip(np.einsum("ij,ij->i", q - a, d) / np.maximum(np.einsum("ij,ij->i", d, d),
+                                                             1e-12), 0.0, 1.0)
+    dist = np.linalg.norm(a + u[:, None] * d - q, axis=1)
+    return int(np.flatnonzero(dist <= dist.min() + WAYPOINT_TOLERANCE_DEG)[-1])
+
+
+def _controller_now(listener: Any, wait_s: float = 1.0) -> float | None:
+    """The controller's time of the newest EGM sample (the robot at rest), s."""
+    deadline = time.monotonic() + wait_s
+    while True:
+        new = listener.samples_since(time.monotonic() - 0.1)
+        if new:
+            last = new[-1]
+            return last.time_s if last.robot_time_s is None else last.robot_time_s
+        if time.monotonic() > deadline:
+            return None
+        time.sleep(0.005)
+
+
 def collect_flying(path: FlyingPath, devices: Any, writer: StreamWriter, *,
-                   move_timeout_s: float = 60.0, report: Callable[[str], None] = print
+                   move_timeout_s: float = 60.0, report: Callable[[str], None] = print,
+                   start_move: int = 0, stop: threading.Event | None = None
                    ) -> FlyingCollected:
-    """Fly `path` on the cell's devices (`station.run.devices.Devices`) into `writer`
-    (module docstring). StationError (one line) when the devices cannot fly it."""
+    """Fly `path` from its move `start_move` on the cell's devices
+    (`station.run.devices.Devices`) into `writer` (module docstring); `stop` set ends it
+    after the move in progress. StationError (one line) when the devices cannot fly it."""
     mover, listener, client = devices.station_mover, devices.egm, devices.indicator
     if mover is None:
         raise StationError("a flying collection needs the station to move the robot "
@@ -103,13 +191,22 @@ def collect_flying(path: FlyingPath, devices: Any, writer: StreamWriter, *,
     if listener is None:
         raise StationError("a flying collection needs EGM feedback ([joints] source = "
                            "\"egm\")")
-    mover.move_to(list(path.waypoints_deg[0]), timeout_s=move_timeout_s)  # to the start
+    stop = stop or threading.Event()
+    waypoints = path.waypoints_deg[start_move:]
+    mover.move_to(list(waypoints[0]), timeout_s=move_timeout_s)  # to the start: unrecorded
+    controller_start_s = _controller_now(listener)
+    if controller_start_s is None:
+        raise StationError("no EGM feedback from the controller: a flying collection needs "
+                           "it streaming")
+    writer.start_piece(float(path.knot_times_s[start_move]), controller_start_s)
     done = threading.Event()
     failure: list[BaseException] = []
 
     def fly() -> None:
         try:
-            for target in path.waypoints_deg[1:]:
+            for target in waypoints[1:]:
+                if stop.is_set():
+                    break
                 mover.move_to(list(target), timeout_s=move_timeout_s)
         except BaseException as exc:  # told to the reading loop, which stops the flight
             failure.append(exc)
@@ -118,8 +215,7 @@ def collect_flying(path: FlyingPath, devices: Any, writer: StreamWriter, *,
 
     started = time.monotonic()
     recorder = _EgmRecorder(listener, started)
-    times: list[float] = []
-    lengths: list[float] = []
+    reads = _Reads()
     stored = failed = in_a_row = 0
     next_block = started + BLOCK_S
     next_progress = started + 10.0
@@ -129,33 +225,39 @@ def collect_flying(path: FlyingPath, devices: Any, writer: StreamWriter, *,
         stream = recorder.take(final)
         if stream is None:
             return
-        writer.append(stream, Readings(np.array(times), np.array(lengths)))
-        stored += len(times)
-        times.clear()
-        lengths.clear()
+        readings = reads.take()
+        writer.append(stream, readings)
+        stored += readings.time_s.size
 
     mover_thread = threading.Thread(target=fly, name="flying mover", daemon=True)
     mover_thread.start()
+    gap_s = float(getattr(client, "inter_frame_s", 0.0))
+    last_io = 0.0
     while not done.is_set():
-        t = time.monotonic()  # the request leaves (module docstring)
+        pause = last_io + gap_s - time.monotonic()
+        if pause > 0:  # the line's silent interval, waited here: the request leaves at t
+            time.sleep(pause)
+        t = time.monotonic()
         try:
             (_, length), = client.read_samples(1)
         except DeviceError as exc:
+            last_io = time.monotonic()
             failed += 1
             in_a_row += 1
             if in_a_row > MAX_FAILED_READS:
+                stop.set()
+                mover_thread.join()
                 raise StationError(f"the indicator stopped answering during the flight "
                                    f"({exc})") from None
             continue
+        last_io = time.monotonic()
         in_a_row = 0
-        if not times or t > times[-1]:
-            times.append(t)
-            lengths.append(length)
+        reads.add(t, length, last_io - t)
         if t >= next_block:
             flush()
             next_block += BLOCK_S
         if t >= next_progress:
-            report(f"flying: {t - started:.0f} s, {stored + len(times)} readings")
+            report(f"flying: {t - started:.0f} s, {stored + reads.held} readings")
             next_progress += 10.0
     robot_time_s = time.monotonic() - started
     mover_thread.join()
@@ -166,4 +268,5 @@ def collect_flying(path: FlyingPath, devices: Any, writer: StreamWriter, *,
     estimate = float(np.median(recorder.offsets_s)) if recorder.offsets_s else 0.0
     writer.note_clock_offset(estimate, recorder.clock)
     return FlyingCollected(stored, recorder.count, robot_time_s, failed, estimate,
-                           recorder.clock)
+                           recorder.clock, reads.median_reply_s * 1e3, stop.is_set(),
+                           start_move, reads.late)

@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -54,7 +55,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--config", type=Path, metavar="CELL.toml",
                    help="cell configuration (default: fixtures/cells/sim.toml)")
     p.add_argument("--sim", action="store_true",
-                   help="start the virtual cell's fakes in this process and collect from them")
+                   help="start the virtual cell's fakes in a process of their own and collect "
+                        "from them")
     add_sim_options(p)
     p.add_argument("--unattended", action="store_true",
                    help="move the robot through RWS (StationMove) instead of by the operator")
@@ -67,7 +69,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--max-cable-speed", type=float, metavar="MM_S",
                    help="--flying: the sensor's rated cable speed (default 1000 mm/s)")
     p.add_argument("--resume", action="store_true",
-                   help="continue a stopped or killed session (--out) where it ended")
+                   help="continue a stopped or killed session (--out) where it ended; with "
+                        "--flying: restart the flight at the move it stopped in")
     p.add_argument("--operator", default="", help="operator name for the session")
     from station.inputs.outputs import add_force_option
 
@@ -235,8 +238,9 @@ class _Interrupts:
     128 + the first signal's number (130 for Ctrl-C, as every command exits when
     interrupted), None when there was none."""
 
-    def __init__(self, collector) -> None:
+    def __init__(self, collector, what: str = "pose") -> None:
         self.collector = collector
+        self.what = what
         self.count = 0
         self.exit_code: int | None = None
         self._previous: dict[int, Any] = {}
@@ -245,7 +249,8 @@ class _Interrupts:
         self.count += 1
         if self.count == 1:
             self.exit_code = 128 + int(signum)
-            sys.stderr.write("\nstopping after the current pose (Ctrl-C again to abort)\n")
+            sys.stderr.write(f"\nstopping after the current {self.what} (Ctrl-C again to "
+                             f"abort)\n")
             sys.stderr.flush()
             self.collector.stop()
         else:
@@ -327,23 +332,47 @@ def run_collect(args: argparse.Namespace) -> int:
     return 0
 
 
+class _FlightStop:
+    """What `_Interrupts` stops in a flight: the moves after the one in progress."""
+
+    def __init__(self) -> None:
+        self.event = threading.Event()
+
+    def stop(self) -> None:
+        self.event.set()
+
+
 def _collect_flying(args: argparse.Namespace, sim: Any) -> int:
     from station.config.cell import load_config
     from station.run.flying_collection import FlyingCollectRequest, collect_flying_cell
 
-    for given, flag in ((args.plan, "--plan"), (args.resume, "--resume"),
-                        (args.force, "--force"), (sim and sim.faults, "--faults"),
+    for given, flag in ((args.plan, "--plan"), (args.force, "--force"),
+                        (sim and sim.faults, "--faults"),
                         (sim and sim.time_scale is not None, "--time-scale")):
         if given:
             raise StationError(f"--flying takes no {flag} (its path is planned for the cell; "
                                f"the virtual cell flies in real time)")
     check_output_file(args.out, "flying collection")
-    refuse_existing([args.out], "flying collection", force=False, record=True)
-    collect_flying_cell(FlyingCollectRequest(load_config(args.config), args.flying,
-                                             sim_seed=sim.seed if sim else None,
-                                             sim=sim is not None,
-                                             max_cable_speed_mm_s=args.max_cable_speed),
-                        args.out)
+    if not args.resume:
+        refuse_existing([args.out], "flying collection", force=False, record=True)
+    stopper = _FlightStop()
+    with _Interrupts(stopper, "move") as interrupts:
+        result = collect_flying_cell(
+            FlyingCollectRequest(load_config(args.config), args.flying,
+                                 sim_seed=sim.seed if sim else None, sim=sim is not None,
+                                 max_cable_speed_mm_s=args.max_cable_speed,
+                                 resume=args.resume),
+            args.out, stop=stopper.event)
+    if not result["complete"]:
+        again = " ".join(["station collect --flying", f"{args.flying:g}", "--out",
+                          str(args.out), *(["--config", str(args.config)] if args.config
+                                           else []),
+                          *(["--sim"] if sim else []),
+                          *(["--seed", str(sim.seed)] if sim and sim.seed is not None else []),
+                          "--resume"])
+        print(f"the flight was stopped before the end of its path: continue it with: {again}; "
+              f"or identify it as it stands: station identify {args.out} --out CAL.json")
+        return interrupts.exit_code or 1
     print(f"identify it with: station identify {args.out} --out CAL.json")
     return 0
 

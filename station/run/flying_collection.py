@@ -1,17 +1,22 @@
 """`station collect --flying SECONDS --out F.h5`: a flying collection through the devices.
 
 Plan the flying path for the cell (`station.plan.flying`), open the cell's devices (a
-real cell's, or with --sim a virtual cell whose fakes move and stream in real time with
-a flight's timing: `SimSettings.flight`), fly it (`station.collect.flying`) and store both
-raw streams with their clocks in F.h5 (`station.session.streams`); `station identify
-F.h5` then identifies it. The virtual cell runs at time scale 1 here: its EGM streams at
-250 Hz of wall time, so a faster cell would see the robot move between samples.
+real cell's, or with --sim a virtual cell in its own process whose fakes move and stream
+in real time with a flight's timing: `SimSettings.flight`), fly it
+(`station.collect.flying`) and store both raw streams with their clocks in F.h5
+(`station.session.streams`); `station identify F.h5` then identifies it. The virtual cell
+runs at time scale 1 here: its EGM streams at 250 Hz of wall time.
+
+A flight stopped early (Ctrl-C: `stop`) leaves F.h5 incomplete; `resume` restarts it at
+the start of the move the stored joints end in (`station.collect.flying.restart_move`),
+the robot going back there unrecorded: a second piece of the streams, identified piece by
+piece. The stored readings are never touched.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import time
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,7 +25,10 @@ from typing import Any
 from station.config.cell import CellConfig
 from station.errors import StationError
 
-SIM_MOVE_POLL_S = 0.02
+# StationMove's arrival polled at most this often in flight: at a fine point the robot
+# waits at most this long, and RWS is not asked 200 times a second (which takes the
+# processor from the reading loop here and from the controller)
+FLIGHT_POLL_S = 0.02
 
 
 @dataclass(frozen=True)
@@ -30,52 +38,80 @@ class FlyingCollectRequest:
     sim_seed: int | None = None  # --sim: the virtual cell's seed (None: [sim] seed)
     sim: bool = False
     max_cable_speed_mm_s: float | None = None  # None: the plan's default
+    resume: bool = False  # restart the stopped flight in `out`
+
+
+def _writer(out: Path, config: CellConfig, plan: Any, max_speed: float, resume: bool
+            ) -> tuple[Any, int]:
+    """The streams writer and the move to start at (0 for a new flight)."""
+    from station.collect.flying import restart_move
+    from station.run.flight import plan_json
+    from station.session.streams import StreamWriter, read_streams
+
+    if not resume:
+        return StreamWriter.create(out, config.to_json(), plan_json(plan.path, max_speed)), 0
+    if not out.exists():
+        raise StationError(f"{out}: no flying collection to resume")
+    stored = read_streams(out)
+    if stored.plan.get("waypoints_deg") != plan.path.waypoints_deg.tolist():
+        raise StationError(f"{out}: its path is not the one asked for (--flying and --seed "
+                           f"as when it started, and the same cell)")
+    if stored.complete:
+        raise StationError(f"{out}: the flight is complete; identify it with: station "
+                           f"identify {out} --out CAL.json")
+    last = stored.stream.joints_deg[-1] if stored.stream.time_s.size else None
+    return StreamWriter.resume(out), restart_move(plan.path, last)
 
 
 def collect_flying_cell(request: FlyingCollectRequest, out: Path, *,
-                        report: Callable[[str], None] = print) -> dict[str, Any]:
+                        report: Callable[[str], None] = print,
+                        stop: threading.Event | None = None) -> dict[str, Any]:
     """Plan, open, fly, store (module docstring); returns what was stored and, on the
     virtual cell, its timing truth (not in the file)."""
     from station.collect.flying import collect_flying
     from station.plan.flying import DEFAULT_MAX_CABLE_SPEED_MM_S, make_flying_plan
-    from station.run.flight import plan_json
-    from station.session.streams import StreamWriter
 
     config = request.cell
+    config = dataclasses.replace(config, rws=dataclasses.replace(
+        config.rws, poll_s=max(config.rws.poll_s, FLIGHT_POLL_S)))
     seed = config.sim.seed if request.sim_seed is None else int(request.sim_seed)
     max_speed = request.max_cable_speed_mm_s or DEFAULT_MAX_CABLE_SPEED_MM_S
     plan = make_flying_plan(config.plan_settings(n=120, seed=seed), request.seconds, max_speed)
     report(f"plan: flying path through {plan.n_waypoints} D-optimal poses, "
            f"{plan.path.duration_s:.1f} s (approach {plan.approach_s:.1f} s), cable up to "
            f"{plan.check.max_cable_speed_mm_s:.0f} mm/s (limit {max_speed:g})")
+    writer, start_move = _writer(out, config, plan, max_speed, request.resume)
     truth: dict[str, Any] | None = None
-    with _open(config, request.sim, seed) as (devices, cell):
-        writer = StreamWriter.create(out, config.to_json(), plan_json(plan.path, max_speed))
-        complete = False
-        try:
+    complete = False
+    try:
+        with _open(config, request.sim, seed) as (devices, cell):
+            if start_move:
+                at_s = plan.path.knot_times_s[start_move]
+                report(f"flying: restarting the path at move {start_move + 1} of "
+                       f"{len(plan.path.waypoints_deg) - 1} ({at_s:.1f} s of "
+                       f"{plan.path.duration_s:.1f} s), where the stored joints end")
             collected = collect_flying(plan.path, devices, writer,
                                        move_timeout_s=config.collect.move_timeout_s,
-                                       report=report)
-            complete = True
-        finally:
-            writer.close(complete=complete)
-        if cell is not None:
-            flight = cell.settings.flight
-            # the controller's clock is the epoch clock plus the flight's offset; the host
-            # stamps readings with its monotonic clock, midway through each bus transaction
-            epoch_minus_monotonic_ms = (time.time() - time.monotonic()) * 1e3
-            truth = {"offset_ms": flight.offset_ms, "lag_ms": flight.lag_ms,
-                     "epoch_minus_monotonic_ms": epoch_minus_monotonic_ms}
+                                       report=report, start_move=start_move, stop=stop)
+            complete = not collected.stopped
+            if cell is not None:
+                flight = cell.flight
+                truth = {"offset_ms": flight.offset_ms, "lag_ms": flight.lag_ms}
+    finally:
+        writer.close(complete=complete)
+    rate = collected.readings / max(collected.robot_time_s, 1e-9)
     report(f"collect: flying {collected.robot_time_s:.1f} s, {collected.readings} readings "
-           f"({collected.readings / max(collected.robot_time_s, 1e-9):.0f}/s, "
-           f"{collected.failed_reads} failed), {collected.egm_samples} EGM samples "
+           f"({rate:.0f}/s, a read {collected.read_ms:.2f} ms from request to reply; "
+           f"{collected.failed_reads} failed, {collected.late_replies} left out for a late "
+           f"reply), {collected.egm_samples} EGM samples "
            f"(clock: {collected.egm_clock}) -> {out}")
     if truth is not None:
-        report(f"virtual cell: the controller's clock runs {truth['offset_ms']:.3f} ms off the "
-               f"epoch clock, the drawstring lags {truth['lag_ms']:.3f} ms (its truth: not in "
-               f"{out.name})")
+        report(f"virtual cell: the controller's clock runs {truth['offset_ms']:.3f} ms ahead "
+               f"of the host's monotonic clock (the offset identify finds), the drawstring "
+               f"lags {truth['lag_ms']:.3f} ms (its truth: not in {out.name})")
     return {"collected": dataclasses.asdict(collected), "truth": truth,
-            "n_waypoints": plan.n_waypoints, "path_s": plan.path.duration_s}
+            "n_waypoints": plan.n_waypoints, "path_s": plan.path.duration_s,
+            "complete": complete}
 
 
 class _open:
@@ -97,17 +133,13 @@ class _open:
                 settings = dataclasses.replace(
                     sim_settings(self.config, seed=self.seed, time_scale=1.0),
                     flight=draw_timing(self.seed, self.config.sim.egm_rate_hz))
-                # the fakes share this process: StationMove polled every 5 ms would take
-                # the interpreter from the indicator's replies (a real controller is
-                # another machine); a move then ends up to SIM_MOVE_POLL_S later
-                config = dataclasses.replace(self.config, rws=dataclasses.replace(
-                    self.config.rws, poll_s=max(self.config.rws.poll_s, SIM_MOVE_POLL_S)))
-                self.cell, self.devices = open_sim(config, settings)
+                self.cell, self.devices = open_sim(self.config, settings)
             else:
                 from station.run.devices import open_devices
 
                 self.devices = open_devices(self.config)
         except DeviceError as exc:
+            self.__exit__()
             raise StationError(f"the cell's devices: {exc}") from None
         return self.devices, self.cell
 

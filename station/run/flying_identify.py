@@ -86,9 +86,9 @@ def identify_flying(streams_path: Path, config: CellConfig, fit: FlyingFit, *,
     from station.session.streams import read_streams
 
     stored = read_streams(streams_path) if stored is None else stored
-    if not stored.complete:
-        raise StationError(f"{streams_path}: the flying collection is not complete (continue "
-                           f"it with --resume)")
+    if not stored.complete:  # stopped early: identified as it stands
+        report(f"{streams_path}: the flight was stopped before the end of its path; "
+               f"identifying the {stored.readings.time_s.size} readings it stored")
     # the controller's times on the host's clock by the station's guess: the fit finds the
     # rest of the offset (an epoch clock against a monotonic one differ by decades)
     shift_s = stored.clock_offset_estimate_s

@@ -34,7 +34,8 @@ PARENT_CHECK_S = 0.5  # how often the parent's id is checked
 
 # what the parent may ask: the cell's attributes (values) and methods (called with args)
 ALLOWED = frozenset({"truth", "settled_truth", "fresh_poses", "jog_to", "true_length_at",
-                     "reading_fault_mm_at", "moves", "indicator_stats", "flight", "egm_sent"})
+                     "reading_fault_mm_at", "moves", "indicator_stats", "flight", "egm_sent",
+                     "reads"})
 
 
 @dataclass(frozen=True)
@@ -47,6 +48,7 @@ class Hello:
     rws_port: int
     parent_pid: int
     death_signal: bool  # PR_SET_PDEATHSIG: only when the parent's main thread started it
+    record_reads: bool = False  # keep (sampling instant, served length) of every read
 
 
 def _die_with_parent(hello: Hello) -> None:
@@ -78,6 +80,8 @@ def _answer(cell: VirtualCell, name: str, args: tuple[Any, ...]) -> Any:
         return cell.settings.flight
     if name == "egm_sent":
         return None if cell.egm is None else cell.egm.sent
+    if name == "reads":
+        return list(cell.reads)
     value = getattr(cell, name)
     return value(*args) if callable(value) else value
 
@@ -93,7 +97,7 @@ def serve(inp: IO[bytes], out: IO[bytes]) -> int:
     _die_with_parent(hello)
     cell = VirtualCell(hello.settings, hello.register_map)
     try:
-        cell.start(hello.egm_port, rws_port=hello.rws_port)
+        cell.start(hello.egm_port, rws_port=hello.rws_port, record_reads=hello.record_reads)
     except Exception as exc:
         cell.stop()
         _send(out, (False, f"the virtual cell did not start: {exc}"))

@@ -39,8 +39,10 @@ class SimProcess:
     `VirtualCell`'s for the truth checks and the attended jog."""
 
     def __init__(self, settings: SimSettings, register_map: Any = None, *,
-                 egm_port: int | None = None, rws_port: int = 0) -> None:
+                 egm_port: int | None = None, rws_port: int = 0,
+                 record_reads: bool = False) -> None:
         self.settings = settings
+        self.record_reads = record_reads
         self.register_map = register_map
         self.egm_port = egm_port
         self.rws_port = rws_port
@@ -58,7 +60,8 @@ class SimProcess:
             [sys.executable, "-m", "station.sim.device_process"], stdin=subprocess.PIPE,
             stdout=subprocess.PIPE, env=env, start_new_session=True, close_fds=True)
         hello = Hello(self.settings, self.register_map, self.egm_port, self.rws_port,
-                      os.getpid(), threading.current_thread() is threading.main_thread())
+                      os.getpid(), threading.current_thread() is threading.main_thread(),
+                      self.record_reads)
         timer = threading.Timer(START_TIMEOUT_S, self._kill)
         timer.start()
         try:
@@ -180,3 +183,8 @@ class SimProcess:
 
     def indicator_stats(self) -> dict[str, int] | None:
         return self.ask("indicator_stats")
+
+    def reads(self) -> list[tuple[float, float]]:
+        """(monotonic sampling instant, served length) of every indicator read, when the
+        process was started with `record_reads`."""
+        return self.ask("reads")
