@@ -199,6 +199,8 @@ def collect_flying(path: FlyingPath, devices: Any, writer: StreamWriter, *,
         raise StationError("no EGM feedback from the controller: a flying collection needs "
                            "it streaming")
     writer.start_piece(float(path.knot_times_s[start_move]), controller_start_s)
+    report(f"flying: at the start of move {start_move + 1}; flying "
+           f"{path.duration_s - path.knot_times_s[start_move]:.1f} s of path")
     done = threading.Event()
     failure: list[BaseException] = []
 

@@ -3,16 +3,15 @@ robot flies the path in real time (StationMove over RWS), EGM streams it at 250 
 controller's clock off the host's, the fake indicator answers over a pty with an RS485
 line's timing and a lagging drum; `station identify FILE` then finds the clocks' offset.
 
-The flight is short (a 6 s path, 4 waypoints, about 8 s of wall time) and shares the
-machine with the rest of the suite, so the bounds are loose: the identified offset within
-`OFFSET_BOUND_MS` of the cell's truth shows that the controller's epoch clock and the
-host's monotonic one are bridged (a mistake there is decades off), not the accuracy a
-60 s flight reaches (docs/methods.md)."""
+The virtual cell runs in a process of its own. The flight is short (a 6 s path, 4
+waypoints, about 8 s of wall time) and shares the machine with the rest of the suite, so
+the bounds are loose: the identified offset within `OFFSET_BOUND_MS` of the cell's truth
+shows that the controller's clock and the host's monotonic one are on one scale (a
+mistake there is seconds or decades off), not the accuracy a 60 s flight reaches."""
 
 from __future__ import annotations
 
 import json
-import time
 
 import h5py
 import numpy as np
@@ -42,22 +41,23 @@ def test_a_flight_through_the_fakes_is_stored_raw_and_identified(tmp_path, capsy
         estimate_s = float(f.attrs["clock_offset_estimate_s"])
     assert egm_t.size > 500 and readings_t.size > 50
     assert np.all(np.diff(egm_t) > 0) and np.all(np.diff(readings_t) > 0)
-    # the controller's clock is the epoch's, the readings' the host's monotonic one
-    epoch_minus_monotonic_s = time.time() - time.monotonic()
-    assert abs(estimate_s - epoch_minus_monotonic_s) < 1.0
+    # the controller's clock runs its offset ahead of the host's monotonic one
+    assert abs(estimate_s * 1e3 - draw_timing(SEED).offset_ms) < OFFSET_BOUND_MS
+    assert f"runs {draw_timing(SEED).offset_ms:.3f} ms ahead" in printed.out
     assert b"truth" not in out.read_bytes()
 
     cal = tmp_path / "cal.json"
     code = main(["identify", str(out), "--terms", "none", "--cv", "0", "--out", str(cal)])
     assert code == 0, capsys.readouterr().err[-2000:]
     timing = json.loads(cal.read_text())["timing"]
-    expected_ms = epoch_minus_monotonic_s * 1e3 + draw_timing(SEED).offset_ms
+    expected_ms = draw_timing(SEED).offset_ms
     assert abs(timing["offset_ms"] - expected_ms) < OFFSET_BOUND_MS, (timing, expected_ms)
     assert timing["readings_used"] > 50 and timing["egm_clock"] == "controller"
 
 
 @pytest.mark.parametrize("extra, message", [
     (["--plan", "p.csv"], "--flying takes no --plan"),
+    (["--resume"], "no flying collection to resume"),
     (["--time-scale", "0.1"], "--flying takes no --time-scale"),
     (["--faults", "crc=0.1"], "--flying takes no --faults"),
 ])
