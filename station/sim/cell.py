@@ -70,6 +70,19 @@ CELL_FAULT_KEYS = ("rws503", "egm_loss", "rws503_after", "gross", "creep", "drif
                    "hook_after")
 
 
+def poses_at_rest(settings: SimSettings, truth: CellTruth, settled: CellTruth,
+                  joints_deg: np.ndarray) -> PoseData:
+    """Poses at rest at `joints_deg` (N, 6) as the station would read them from a cell of
+    `settings` (its readouts rounded, the flange from the controller's nominal model of
+    `truth`), with their true (noise-free) cable lengths of the `settled` truth."""
+    joints_deg = np.atleast_2d(np.asarray(joints_deg, float))
+    read_q = quantize(joints_deg, settings.joint_resolution_deg)
+    flange = quantize(truth.controller_flange_mm(joints_deg), settings.flange_resolution_mm)
+    true_mm = settled.length_mm(joints_deg)
+    return PoseData(read_q, true_mm, flange, source="virtual cell truth",
+                    approach=np.ones_like(read_q))  # as the truth: every joint from below
+
+
 @dataclass(frozen=True)
 class CellFaults:
     """Faults the cell injects: indicator line faults, RWS 503 answers, EGM packet loss,
@@ -404,13 +417,7 @@ class VirtualCell:
     def fresh_poses(self, joints_deg: np.ndarray) -> PoseData:
         """Poses at rest at `joints_deg` (N, 6) as the station would read them, with their
         TRUE (noise-free) cable lengths: the truth check of a calibration."""
-        joints_deg = np.atleast_2d(np.asarray(joints_deg, float))
-        s = self.settings
-        read_q = quantize(joints_deg, s.joint_resolution_deg)
-        flange = quantize(self.truth.controller_flange_mm(joints_deg), s.flange_resolution_mm)
-        true_mm = self.settled_truth.length_mm(joints_deg)
-        return PoseData(read_q, true_mm, flange, source="virtual cell truth",
-                        approach=np.ones_like(read_q))  # as the truth: every joint from below
+        return poses_at_rest(self.settings, self.truth, self.settled_truth, joints_deg)
 
     # -- the fakes -------------------------------------------------------------------------
     def _move(self, target: Sequence[float]) -> None:

@@ -10,7 +10,8 @@ talks to it over a pipe: one pickled request, one pickled answer. The station's 
 then holds only the station. The child lives while the pipe is open: it ends when
 `stop()` closes it, when the station's process dies however it dies (the pipe's end,
 PR_SET_PDEATHSIG, its parent's id), never on the terminal's Ctrl-C (its own session).
-The truth is read only through the requests the truth checks need.
+The truth is read only through the requests the truth checks need; `stop` keeps the
+truth as it stood, for the truth check that follows a collection.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from station.errors import StationError
-from station.sim.cell import SimSettings
+from station.sim.cell import SimSettings, poses_at_rest
 from station.sim.device_process import Hello
 
 START_TIMEOUT_S = 30.0  # the child's imports and its fakes' start on a busy machine
@@ -49,6 +50,7 @@ class SimProcess:
         self._proc: subprocess.Popen[bytes] | None = None
         self._lock = threading.Lock()
         self._addresses: dict[str, Any] = {}
+        self._last: dict[str, Any] = {}  # the truth as the process ended (`stop`)
 
     # -- the process -----------------------------------------------------------------------
     def start(self) -> SimProcess:
@@ -113,7 +115,15 @@ class SimProcess:
         return self._proc is not None and self._proc.poll() is None
 
     def stop(self) -> None:
-        """Close the pipe (the child stops its fakes and exits); kill it if it does not."""
+        """Keep the truth as it stands (the truth checks that follow a collection read
+        it), close the pipe (the child stops its fakes and exits); kill it if it does
+        not."""
+        if self.running and self._addresses and not self._last:
+            try:
+                self._last = {name: self.ask(name) for name in ("truth", "settled_truth",
+                                                                "moves")}
+            except StationError:
+                self._last = {}
         proc, self._proc = self._proc, None
         if proc is None:
             return
@@ -153,13 +163,16 @@ class SimProcess:
         return self._addresses.get("ca_file")
 
     # -- the truth and the pendant (VirtualCell's names) -----------------------------------
+    def _value(self, name: str) -> Any:
+        return self._last[name] if name in self._last and not self.running else self.ask(name)
+
     @property
     def truth(self) -> Any:
-        return self.ask("truth")
+        return self._value("truth")
 
     @property
     def settled_truth(self) -> Any:
-        return self.ask("settled_truth")
+        return self._value("settled_truth")
 
     @property
     def flight(self) -> Any:
@@ -167,6 +180,11 @@ class SimProcess:
         return self.settings.flight
 
     def fresh_poses(self, joints_deg: np.ndarray) -> Any:
+        """`VirtualCell.fresh_poses`, asked of the process or, once it stopped, from the
+        truth it left."""
+        if not self.running and self._last:
+            return poses_at_rest(self.settings, self._last["truth"],
+                                 self._last["settled_truth"], joints_deg)
         return self.ask("fresh_poses", np.asarray(joints_deg, float))
 
     def true_length_at(self, t_wall_s: float) -> float:
@@ -179,7 +197,7 @@ class SimProcess:
         self.ask("jog_to", [float(v) for v in target_deg])
 
     def moves(self) -> list[Any]:
-        return self.ask("moves")
+        return self._value("moves")
 
     def indicator_stats(self) -> dict[str, int] | None:
         return self.ask("indicator_stats")

@@ -83,3 +83,15 @@ def test_the_cell_dies_with_the_station(how):
     finally:
         if parent.poll() is None:
             parent.kill()
+
+
+def test_the_truth_stays_readable_after_the_process_stopped():
+    cell = SimProcess(SimSettings(seed=2)).start()
+    home = np.array([[10.0, 5.0, 0.0, 0.0, 30.0, 0.0]])
+    asked = cell.fresh_poses(home)
+    cell.stop()
+    assert not cell.running
+    kept = cell.fresh_poses(home)
+    np.testing.assert_allclose(kept.length_mm, asked.length_mm)
+    np.testing.assert_allclose(kept.cartesian_mm, asked.cartesian_mm)
+    np.testing.assert_allclose(cell.settled_truth.values, cell.truth.values)
