@@ -54,11 +54,12 @@ from station.sim.truth import CellTruth, make_truth
 
 log = logging.getLogger("station.sim")
 
-# The fakes are threads of the station's process, where a real cell's devices are machines
-# of their own. Python hands the interpreter lock to a thread woken by its socket or pty
-# only every switch interval (5 ms by default), so with the EGM streamer busy a Modbus
-# reply took several of them, and retries; 0.5 ms keeps the fakes' replies near a real
-# device's (docs/tui.md, "Collection speed on the virtual cell": the figures).
+# The fakes are threads of one process (the sim process, `station.sim.process`; or a
+# test's own), where a real cell's devices are machines of their own. Python hands the
+# interpreter lock to a thread woken by its socket or pty only every switch interval (5 ms
+# by default), so with the EGM streamer busy a Modbus reply took several of them, and
+# retries; 0.5 ms keeps the fakes' replies near a real device's. The station's process
+# is never patched: its fakes run elsewhere.
 FAKES_SWITCH_INTERVAL_S = 0.0005
 DRUM_STEP_S = 0.005  # the drawstring's lag integrated over the true length at most this apart
 DRUM_MEMORY = 6.0  # time constants of the past the drum still shows (exp(-6): 0.25 %)

@@ -35,7 +35,7 @@ PARENT_CHECK_S = 0.5  # how often the parent's id is checked
 # what the parent may ask: the cell's attributes (values) and methods (called with args)
 ALLOWED = frozenset({"truth", "settled_truth", "fresh_poses", "jog_to", "true_length_at",
                      "reading_fault_mm_at", "moves", "indicator_stats", "flight", "egm_sent",
-                     "reads"})
+                     "reads", "unplug_indicator", "replug_indicator"})
 
 
 @dataclass(frozen=True)
@@ -82,12 +82,20 @@ def _answer(cell: VirtualCell, name: str, args: tuple[Any, ...]) -> Any:
         return None if cell.egm is None else cell.egm.sent
     if name == "reads":
         return list(cell.reads)
+    if name in ("unplug_indicator", "replug_indicator"):  # a pulled cable, plugged back
+        if cell.indicator is not None:
+            getattr(cell.indicator, name.split("_")[0])()
+        return None
     value = getattr(cell, name)
     return value(*args) if callable(value) else value
 
 
 def _send(out: IO[bytes], message: Any) -> None:
-    pickle.dump(message, out, protocol=pickle.HIGHEST_PROTOCOL)
+    try:
+        data = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
+    except Exception as exc:  # whole or nothing: a half-written answer would end the pipe
+        data = pickle.dumps((False, f"the answer cannot be sent: {exc}"))
+    out.write(data)
     out.flush()
 
 

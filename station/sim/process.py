@@ -202,6 +202,13 @@ class SimProcess:
     def indicator_stats(self) -> dict[str, int] | None:
         return self.ask("indicator_stats")
 
+    def unplug_indicator(self) -> None:
+        """The indicator's cable pulled: it answers nothing until `replug_indicator`."""
+        self.ask("unplug_indicator")
+
+    def replug_indicator(self) -> None:
+        self.ask("replug_indicator")
+
     def reads(self) -> list[tuple[float, float]]:
         """(monotonic sampling instant, served length) of every indicator read, when the
         process was started with `record_reads`."""

@@ -37,9 +37,9 @@ class PullingCable(io.StringIO):
 
     def write(self, text: str) -> int:
         if self.timer is None and f"pose {UNPLUG_AT} of {N_POSES}" in text:
-            indicator = self.cells[0].indicator
-            indicator.unplug()
-            self.timer = threading.Timer(OUTAGE_S, indicator.replug)
+            cell = self.cells[0]  # the virtual cell's process
+            cell.unplug_indicator()
+            self.timer = threading.Timer(OUTAGE_S, cell.replug_indicator)
             self.timer.start()
         return super().write(text)
 
@@ -68,7 +68,7 @@ def test_pulled_indicator_cable_is_waited_for_and_no_pose_is_lost(tmp_path, monk
         if stream.timer is not None:
             stream.timer.cancel()
     assert stream.timer is not None, "the cable was never pulled"
-    assert not cells[0].indicator.unplugged  # plugged back before the run ended
+    assert stream.timer.finished.is_set()  # plugged back before the run ended
 
     assert complete and not summary.stopped
     assert summary.skipped == {}
