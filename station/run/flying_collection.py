@@ -41,15 +41,14 @@ class FlyingCollectRequest:
     resume: bool = False  # restart the stopped flight in `out`
 
 
-def _writer(out: Path, config: CellConfig, plan: Any, max_speed: float, resume: bool
-            ) -> tuple[Any, int]:
-    """The streams writer and the move to start at (0 for a new flight)."""
+def _restart_at(out: Path, plan: Any, resume: bool) -> int:
+    """The move a flight starts at: 0 for a new one; for `resume`, the move the stored
+    joints end in (the file only read: StationError, one line, for what cannot resume)."""
     from station.collect.flying import restart_move
-    from station.run.flight import plan_json
-    from station.session.streams import StreamWriter, read_streams
+    from station.session.streams import read_streams
 
     if not resume:
-        return StreamWriter.create(out, config.to_json(), plan_json(plan.path, max_speed)), 0
+        return 0
     if not out.exists():
         raise StationError(f"{out}: no flying collection to resume")
     stored = read_streams(out)
@@ -60,7 +59,7 @@ def _writer(out: Path, config: CellConfig, plan: Any, max_speed: float, resume: 
         raise StationError(f"{out}: the flight is complete; identify it with: station "
                            f"identify {out} --out CAL.json")
     last = stored.stream.joints_deg[-1] if stored.stream.time_s.size else None
-    return StreamWriter.resume(out), restart_move(plan.path, last)
+    return restart_move(plan.path, last)
 
 
 def collect_flying_cell(request: FlyingCollectRequest, out: Path, *,
@@ -70,6 +69,8 @@ def collect_flying_cell(request: FlyingCollectRequest, out: Path, *,
     virtual cell, its timing truth (not in the file)."""
     from station.collect.flying import collect_flying
     from station.plan.flying import DEFAULT_MAX_CABLE_SPEED_MM_S, make_flying_plan
+    from station.run.flight import plan_json
+    from station.session.streams import StreamWriter
 
     config = request.cell
     config = dataclasses.replace(config, rws=dataclasses.replace(
@@ -80,11 +81,13 @@ def collect_flying_cell(request: FlyingCollectRequest, out: Path, *,
     report(f"plan: flying path through {plan.n_waypoints} D-optimal poses, "
            f"{plan.path.duration_s:.1f} s (approach {plan.approach_s:.1f} s), cable up to "
            f"{plan.check.max_cable_speed_mm_s:.0f} mm/s (limit {max_speed:g})")
-    writer, start_move = _writer(out, config, plan, max_speed, request.resume)
+    start_move = _restart_at(out, plan, request.resume)
     truth: dict[str, Any] | None = None
-    complete = False
-    try:
-        with _open(config, request.sim, seed) as (devices, cell):
+    with _open(config, request.sim, seed) as (devices, cell):
+        writer = (StreamWriter.resume(out) if request.resume else
+                  StreamWriter.create(out, config.to_json(), plan_json(plan.path, max_speed)))
+        complete = False
+        try:
             if start_move:
                 at_s = plan.path.knot_times_s[start_move]
                 report(f"flying: restarting the path at move {start_move + 1} of "
@@ -94,11 +97,11 @@ def collect_flying_cell(request: FlyingCollectRequest, out: Path, *,
                                        move_timeout_s=config.collect.move_timeout_s,
                                        report=report, start_move=start_move, stop=stop)
             complete = not collected.stopped
-            if cell is not None:
-                flight = cell.flight
-                truth = {"offset_ms": flight.offset_ms, "lag_ms": flight.lag_ms}
-    finally:
-        writer.close(complete=complete)
+        finally:
+            writer.close(complete=complete)
+        if cell is not None:
+            flight = cell.flight
+            truth = {"offset_ms": flight.offset_ms, "lag_ms": flight.lag_ms}
     rate = collected.readings / max(collected.robot_time_s, 1e-9)
     report(f"collect: flying {collected.robot_time_s:.1f} s, {collected.readings} readings "
            f"({rate:.0f}/s, a read {collected.read_ms:.2f} ms from request to reply; "

@@ -77,3 +77,19 @@ def test_ctrl_c_stops_a_flight_that_is_identified_as_it_stands_and_resumed(tmp_p
                  str(out), "--resume"])
     err = capsys.readouterr().err
     assert code == 2 and "the flight is complete" in err and len(err.strip().splitlines()) == 1
+
+
+def test_a_stopped_flight_restarts_at_the_move_its_last_joints_lie_on():
+    import numpy as np
+
+    from station.collect.flying import restart_move
+    from station.plan.flying import FlyingPath
+
+    waypoints = np.array([[0.0] * 6, [10.0, 0, 0, 0, 0, 0], [10.0, 10, 0, 0, 0, 0],
+                          [0.0, 10, 0, 0, 0, 0]])
+    path = FlyingPath(waypoints, profile=None)
+    assert restart_move(path, None) == 0
+    assert restart_move(path, np.array([4.0, 0, 0, 0, 0, 0])) == 0
+    assert restart_move(path, np.array([10.0, 3.0, 0, 0, 0, 0.004])) == 1
+    assert restart_move(path, np.array([10.0, 10.0, 0, 0, 0, 0])) == 2  # at a waypoint: on
+    assert restart_move(path, np.array([2.0, 10.0, 0, 0, 0, 0])) == 2
