@@ -31,6 +31,7 @@ log = logging.getLogger("station.sim")
 
 PR_SET_PDEATHSIG = 1
 PARENT_CHECK_S = 0.5  # how often the parent's id is checked
+FAILURE_CHECK_S = 0.05  # how often the fakes' failures are looked for
 
 # what the parent may ask: the cell's attributes (values) and methods (called with args)
 ALLOWED = frozenset({"truth", "settled_truth", "fresh_poses", "jog_to", "true_length_at",
@@ -49,6 +50,7 @@ class Hello:
     parent_pid: int
     death_signal: bool  # PR_SET_PDEATHSIG: only when the parent's main thread started it
     record_reads: bool = False  # keep (sampling instant, served length) of every read
+    events_fd: int | None = None  # a pipe to the parent: a fake's failure, as it happens
 
 
 def _die_with_parent(hello: Hello) -> None:
@@ -67,6 +69,32 @@ def _die_with_parent(hello: Hello) -> None:
     threading.Thread(target=watch, name="sim parent watch", daemon=True).start()
     if os.getppid() != hello.parent_pid:  # the parent went before the signal was set
         raise SystemExit(0)
+
+
+def _tell_failures(cell: VirtualCell, events_fd: int) -> None:
+    """Tell the parent the first failure of a fake (`drivers.loopback`: recorded in this
+    process, under its address) as one line "address\tline", so that its client, which
+    asks its own process's record, names it instead of blaming the wiring."""
+    from drivers import loopback
+
+    addresses = [cell.device_path, cell.rws_url]
+    out = os.fdopen(events_fd, "w", encoding="utf-8")
+
+    def watch() -> None:
+        told: set[str] = set()
+        while len(told) < len(addresses):
+            for address in addresses:
+                line = loopback.failure(address)
+                if line is not None and address not in told:
+                    told.add(address)
+                    try:
+                        out.write(f"{address}\t{line}\n")
+                        out.flush()
+                    except OSError:
+                        return
+            threading.Event().wait(FAILURE_CHECK_S)
+
+    threading.Thread(target=watch, name="sim failure watch", daemon=True).start()
 
 
 def _answer(cell: VirtualCell, name: str, args: tuple[Any, ...]) -> Any:
@@ -110,6 +138,8 @@ def serve(inp: IO[bytes], out: IO[bytes]) -> int:
         cell.stop()
         _send(out, (False, f"the virtual cell did not start: {exc}"))
         return 1
+    if hello.events_fd is not None:
+        _tell_failures(cell, hello.events_fd)
     try:
         _send(out, (True, {"device_path": cell.device_path, "rws_url": cell.rws_url,
                            "ca_file": None if cell.ca_file is None else str(cell.ca_file),

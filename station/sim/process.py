@@ -7,7 +7,9 @@
 `SimProcess` starts `station.sim.device_process` (a fresh interpreter: the fakes have
 their own interpreter lock, their own scheduling and the controller its own clock) and
 talks to it over a pipe: one pickled request, one pickled answer. The station's process
-then holds only the station. The child lives while the pipe is open: it ends when
+then holds only the station. A fake that fails inside (`drivers.loopback`) is told to
+this process as it happens and recorded here under its address, so that the station's
+client names the failure. The child lives while the pipe is open: it ends when
 `stop()` closes it, when the station's process dies however it dies (the pipe's end,
 PR_SET_PDEATHSIG, its parent's id), never on the terminal's Ctrl-C (its own session).
 The truth is read only through the requests the truth checks need; `stop` keeps the
@@ -35,6 +37,20 @@ START_TIMEOUT_S = 30.0  # the child's imports and its fakes' start on a busy mac
 STOP_TIMEOUT_S = 5.0
 
 
+def _record_failures(events_fd: int) -> None:
+    """Record here each fake's failure the process tells (`device_process._tell_failures`),
+    under the address the station's clients open (`drivers.loopback`)."""
+    from drivers import loopback
+
+    with os.fdopen(events_fd, "r", encoding="utf-8") as events:
+        for line in events:
+            address, _, text = line.rstrip("\n").partition("\t")
+            fake, _, described = text.partition(" failed inside: ")
+            name, _, message = described.partition(": ")
+            exc = type(name or "Exception", (Exception,), {})(message)
+            loopback.record_failure(address, fake, exc)
+
+
 class SimProcess:
     """A virtual cell served by a child process (module docstring); its methods mirror
     `VirtualCell`'s for the truth checks and the attended jog."""
@@ -58,12 +74,19 @@ class SimProcess:
         env = dict(os.environ)
         root = str(Path(__file__).resolve().parents[2])
         env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
-        self._proc = subprocess.Popen(
-            [sys.executable, "-m", "station.sim.device_process"], stdin=subprocess.PIPE,
-            stdout=subprocess.PIPE, env=env, start_new_session=True, close_fds=True)
+        events_r, events_w = os.pipe()
+        try:
+            self._proc = subprocess.Popen(
+                [sys.executable, "-m", "station.sim.device_process"], stdin=subprocess.PIPE,
+                stdout=subprocess.PIPE, env=env, start_new_session=True, close_fds=True,
+                pass_fds=(events_w,))
+        finally:
+            os.close(events_w)
+        threading.Thread(target=_record_failures, args=(events_r,), daemon=True,
+                         name="sim failures").start()
         hello = Hello(self.settings, self.register_map, self.egm_port, self.rws_port,
                       os.getpid(), threading.current_thread() is threading.main_thread(),
-                      self.record_reads)
+                      self.record_reads, events_w)
         timer = threading.Timer(START_TIMEOUT_S, self._kill)
         timer.start()
         try:
@@ -127,6 +150,11 @@ class SimProcess:
         proc, self._proc = self._proc, None
         if proc is None:
             return
+        from drivers import loopback
+
+        for address in (self._addresses.get("device_path"), self._addresses.get("rws_url")):
+            if address:
+                loopback.clear(address)  # the pty's name may be reused
         for stream in (proc.stdin, proc.stdout):
             try:
                 if stream is not None:

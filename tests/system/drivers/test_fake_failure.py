@@ -3,12 +3,15 @@
 Planted: the fake indicator raises on every request, as it did when pymodbus 3.16 renamed
 the method its framer called. The client, `station run --sim`, `station collect --sim`
 and the TUI on the virtual cell each stop within seconds with one line naming it (exit 2
-for the commands), instead of retrying and blaming the RS485 wiring.
+for the commands), instead of retrying and blaming the RS485 wiring. The virtual cell's
+fakes run in a process of their own: the plant reaches it as a `sitecustomize` on its
+PYTHONPATH, and its failure comes back to the station's process.
 """
 
 from __future__ import annotations
 
 import asyncio
+import os
 import subprocess
 import sys
 import time
@@ -36,6 +39,25 @@ fake.FakeIndicator._on_request = broken
 from station.cli import main
 sys.exit(main(sys.argv[1:]))
 """
+
+
+SITECUSTOMIZE = f"""
+from drivers.indicator import fake
+
+def broken(self, frame):
+    raise AttributeError({PLANTED!r})
+
+fake.FakeIndicator._on_request = broken
+"""
+
+
+def planted_path(tmp_path) -> str:
+    """A PYTHONPATH whose sitecustomize plants the failure in every interpreter started
+    with it (the virtual cell's process among them)."""
+    folder = tmp_path / "plant"
+    folder.mkdir()
+    (folder / "sitecustomize.py").write_text(SITECUSTOMIZE)
+    return os.pathsep.join(p for p in (str(folder), os.environ.get("PYTHONPATH")) if p)
 
 
 @pytest.fixture
@@ -82,7 +104,8 @@ def test_the_sim_commands_stop_with_one_line_and_exit_2(tmp_path, command):
         command = [*command, "--out", str(tmp_path / "run")]
     started = time.monotonic()
     proc = subprocess.run([sys.executable, "-c", PLANT_AND_RUN, *command], cwd=ROOT,
-                          capture_output=True, text=True, timeout=120)
+                          capture_output=True, text=True, timeout=120,
+                          env={**os.environ, "PYTHONPATH": planted_path(tmp_path)})
     took = time.monotonic() - started
     lines = [line for line in proc.stderr.splitlines() if line.strip()]
     assert proc.returncode == 2, proc.stderr[-2000:]
@@ -92,7 +115,8 @@ def test_the_sim_commands_stop_with_one_line_and_exit_2(tmp_path, command):
     assert took < 30, took
 
 
-def test_the_tui_on_the_virtual_cell_leaves_with_the_fakes_error(tmp_path, broken_fake):
+def test_the_tui_on_the_virtual_cell_leaves_with_the_fakes_error(tmp_path, monkeypatch):
+    monkeypatch.setenv("PYTHONPATH", planted_path(tmp_path))  # the cell's process
     asyncio.run(_tui_leaves(tmp_path))
 
 

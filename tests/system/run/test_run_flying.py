@@ -104,7 +104,9 @@ def test_a_killed_flight_restarts_its_move_keeps_its_readings_and_validates(tmp_
         assert f.attrs["complete"] == 0
         before = np.asarray(f["indicator/time_s"]), np.asarray(f["indicator/length_mm"])
     assert before[0].size > 1000
-    assert main(["identify", str(out / "flying.h5"), "--out", str(tmp_path / "c.json")]) == 2
+    # a stopped flight is identified as it stands (and says so)
+    assert main(["identify", str(out / "flying.h5"), "--terms", "none", "--cv", "0",
+                 "--out", str(tmp_path / "c.json")]) == 0
     resumed = subprocess.run([sys.executable, "-m", "station.cli", "run", *common,
                               "--time-scale", "0.01", "--resume", "--validate", "10"],
                              cwd=ROOT, capture_output=True, text=True, timeout=240)
