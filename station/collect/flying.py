@@ -45,8 +45,9 @@ from station.session.streams import BLOCK_S, StreamWriter
 
 MAX_FAILED_READS = 20  # indicator reads in a row that may fail before the flight stops
 WAYPOINT_TOLERANCE_DEG = 0.02  # joints this near two moves' segments: at their waypoint
-LATE_REPLY_S = 0.0025  # a reply this much later than the median: its reading left out
-MEDIAN_POOL = 20_000  # replies the median is taken over (the flight's first)
+LATE_REPLY_S = 0.004  # a reply this much later than the quick ones: its reading left out
+QUICK_QUANTILE = 0.05  # the quick replies: this quantile of the flight's
+REPLY_POOL = 20_000  # replies the quantile is taken over (the flight's first)
 LAST_FEEDBACK_S = 0.05  # waited after the last move for the feedback still on its way
 
 
@@ -112,9 +113,10 @@ class _EgmRecorder:
 class _Reads:
     """The readings since the last take: (request instant, length, request to reply, s).
     A take leaves out the readings whose reply came more than `LATE_REPLY_S` after the
-    median reply: something (the host, the adapter, the device) held that one up, and its
-    request instant is then no longer the device's sampling instant to within the bus's
-    jitter. The median is over all the flight's replies so far."""
+    quickest replies (their `QUICK_QUANTILE`, over the flight's replies so far): the bus
+    answers within its turnaround's spread of those, so something (the host, the adapter,
+    the device) held a later one up, and its request instant is then no longer the
+    device's sampling instant to within the bus's jitter."""
 
     def __init__(self) -> None:
         self.times: list[float] = []
@@ -139,10 +141,15 @@ class _Reads:
         pool = self.all_replies + self.replies
         return float(np.median(pool)) if pool else 0.0
 
+    @property
+    def quick_reply_s(self) -> float:
+        pool = self.all_replies + self.replies
+        return float(np.quantile(pool, QUICK_QUANTILE)) if pool else 0.0
+
     def take(self) -> Readings:
         reply = np.array(self.replies)
-        self.all_replies.extend(self.replies[: max(MEDIAN_POOL - len(self.all_replies), 0)])
-        keep = reply <= self.median_reply_s + LATE_REPLY_S
+        self.all_replies.extend(self.replies[: max(REPLY_POOL - len(self.all_replies), 0)])
+        keep = reply <= self.quick_reply_s + LATE_REPLY_S
         self.late += int((~keep).sum())
         out = Readings(np.array(self.times)[keep], np.array(self.lengths)[keep])
         self.times, self.lengths, self.replies = [], [], []
