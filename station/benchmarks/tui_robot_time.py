@@ -74,12 +74,14 @@ def _plan_csv(session: Path, out: Path) -> Path:
 
 
 def compare(poses: int = 120, seed: int = 0, time_scale: float = 0.25,
-            timeout_s: float = 900.0) -> dict[str, Any]:
-    """Robot time of the TUI's collection and the CLI's of the same plan (module docstring)."""
+            timeout_s: float = 900.0, keep: Path | None = None) -> dict[str, Any]:
+    """Robot time of the TUI's collection and the CLI's of the same plan (module docstring);
+    `keep`: a folder to leave both sessions in."""
     from station.cli import main
 
     with tempfile.TemporaryDirectory(prefix="bench-tui-") as name:
-        tmp = Path(name)
+        tmp = Path(name) if keep is None else Path(keep)
+        tmp.mkdir(parents=True, exist_ok=True)
         tui_session = asyncio.run(_tui(tmp, poses, seed, time_scale, timeout_s))
         tui_s = session_robot_time_s(tui_session, time_scale)
         plan = _plan_csv(tui_session, tmp / "plan.csv")
