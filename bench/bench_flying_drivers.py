@@ -1,6 +1,6 @@
 """A flight through the drivers (the virtual cell in its own process) against the in-process
 flight: `station.benchmarks.flying_drivers` for seeds BENCH_FLYING_SEEDS (default 0,1,2,3),
-BENCH_FLYING_SECONDS (default 30) of path each. Real time: about 1.5 min a seed.
+BENCH_FLYING_SECONDS (default 30) of path each.
 """
 
 from __future__ import annotations

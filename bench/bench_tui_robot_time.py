@@ -1,6 +1,6 @@
 """The TUI's robot time against the CLI's for the same 120-pose plan on the virtual cell
 (`station.benchmarks.tui_robot_time`); BENCH_TUI_TIME_SCALE (default 0.25), BENCH_TUI_SEED
-(default 0). About 2 x 75 s of wall time at 0.25.
+(default 0).
 """
 
 from __future__ import annotations

@@ -2,6 +2,8 @@
 
     station collect --plan PLAN.csv --out S.h5 [--config CELL.toml] [--unattended]
                     [--sim [--seed S] [--faults SPEC] [--time-scale X]] [--resume]
+    station collect --flying SECONDS --out F.h5 [--config CELL.toml | --sim [--seed S]]
+                    [--resume]
     station run --sim [--seed S] --out DIR [--operator NAME] [--validate N] [--n 120]
                 [--faults SPEC] [--time-scale X]
 
@@ -14,6 +16,8 @@ when it is back; Ctrl-C during the wait stops after that pose. Attended (without
 operator moves the robot and reviews each pose at the prompt (with --sim the prompt's
 confirmation jogs the virtual robot, standing in for the teach pendant). Exit 0 complete,
 1 stopped early (`q`, end of input), 130 stopped by Ctrl-C (143 by SIGTERM), 2 bad input.
+A flight (--flying) stops on Ctrl-C after the move in progress; --resume restarts it at
+that move, and `station identify` takes it as it stands.
 """
 
 from __future__ import annotations
