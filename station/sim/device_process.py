@@ -33,10 +33,17 @@ PR_SET_PDEATHSIG = 1
 PARENT_CHECK_S = 0.5  # how often the parent's id is checked
 FAILURE_CHECK_S = 0.05  # how often the fakes' failures are looked for
 
+# the fakes' own controls a test may use, as an operator at the pendant or the cable would
+DEVICE_MEMBERS = {
+    "controller": frozenset({"set_operation_mode", "set_rapid_running", "modules", "files",
+                             "inject_status"}),
+    "indicator": frozenset({"unplug", "replug", "unplugged", "stats", "failure"}),
+}
+
 # what the parent may ask: the cell's attributes (values) and methods (called with args)
 ALLOWED = frozenset({"truth", "settled_truth", "fresh_poses", "jog_to", "true_length_at",
                      "reading_fault_mm_at", "moves", "indicator_stats", "flight", "egm_sent",
-                     "reads", "unplug_indicator", "replug_indicator"})
+                     "reads", "unplug_indicator", "replug_indicator", "device"})
 
 
 @dataclass(frozen=True)
@@ -110,6 +117,12 @@ def _answer(cell: VirtualCell, name: str, args: tuple[Any, ...]) -> Any:
         return None if cell.egm is None else cell.egm.sent
     if name == "reads":
         return list(cell.reads)
+    if name == "device":  # (device, member, args): a fake's own control
+        device, member, call_args = args
+        if member not in DEVICE_MEMBERS.get(device, ()):
+            raise ValueError(f"the virtual cell's {device} does not answer {member!r}")
+        value = getattr(getattr(cell, device), member)
+        return value(*call_args) if callable(value) else value
     if name in ("unplug_indicator", "replug_indicator"):  # a pulled cable, plugged back
         if cell.indicator is not None:
             getattr(cell.indicator, name.split("_")[0])()

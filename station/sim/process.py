@@ -37,6 +37,21 @@ START_TIMEOUT_S = 30.0  # the child's imports and its fakes' start on a busy mac
 STOP_TIMEOUT_S = 5.0
 
 
+class DeviceProxy:
+    """One fake of the process (`device_process.DEVICE_MEMBERS`: the controller's pendant
+    controls, the indicator's cable), its methods and values asked of the process."""
+
+    def __init__(self, cell: SimProcess, device: str, members: frozenset[str]) -> None:
+        self._cell, self._device, self._members = cell, device, members
+
+    def __getattr__(self, member: str) -> Any:
+        if member.startswith("_") or member not in self._members:
+            raise AttributeError(f"the virtual cell's {self._device} has no {member!r} here")
+        if member in {"files", "unplugged", "stats", "failure"}:
+            return self._cell.ask("device", self._device, member, ())
+        return lambda *args: self._cell.ask("device", self._device, member, args)
+
+
 def _record_failures(events_fd: int) -> None:
     """Record here each fake's failure the process tells (`device_process._tell_failures`),
     under the address the station's clients open (`drivers.loopback`)."""
@@ -229,6 +244,20 @@ class SimProcess:
 
     def indicator_stats(self) -> dict[str, int] | None:
         return self.ask("indicator_stats")
+
+    @property
+    def controller(self) -> DeviceProxy:
+        """The fake controller's pendant controls (operation mode, RAPID, its program)."""
+        from station.sim.device_process import DEVICE_MEMBERS
+
+        return DeviceProxy(self, "controller", DEVICE_MEMBERS["controller"])
+
+    @property
+    def indicator(self) -> DeviceProxy:
+        """The fake indicator's cable (unplug, replug) and its counts."""
+        from station.sim.device_process import DEVICE_MEMBERS
+
+        return DeviceProxy(self, "indicator", DEVICE_MEMBERS["indicator"])
 
     def unplug_indicator(self) -> None:
         """The indicator's cable pulled: it answers nothing until `replug_indicator`."""

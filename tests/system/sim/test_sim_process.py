@@ -95,3 +95,19 @@ def test_the_truth_stays_readable_after_the_process_stopped():
     np.testing.assert_allclose(kept.length_mm, asked.length_mm)
     np.testing.assert_allclose(kept.cartesian_mm, asked.cartesian_mm)
     np.testing.assert_allclose(cell.settled_truth.values, cell.truth.values)
+
+
+def test_the_fakes_controls_are_reached_in_the_process():
+    from drivers.abb import rws
+
+    with SimProcess(SimSettings(seed=1)) as cell:
+        cell.controller.set_operation_mode("MANR")
+        with rws.connect(cell.rws_url) as client:
+            assert client.operation_mode().upper().startswith("MAN")
+        cell.controller.set_operation_mode("AUTO")
+        cell.indicator.unplug()
+        assert cell.indicator.unplugged
+        cell.indicator.replug()
+        assert not cell.indicator.unplugged
+        with pytest.raises(AttributeError):
+            cell.controller.stop  # noqa: B018 (not a control a test may use)
