@@ -46,6 +46,32 @@ def compensate() -> None:
     print(ik.format_family(ik.run_family(None, poses, seed=0)), flush=True)
 
 
+def flying_drivers() -> None:
+    """A flight through the drivers (the virtual cell in its own process) against the
+    in-process flight. BENCH_FLYING_SEEDS (0,1,2,3), BENCH_FLYING_SECONDS (30)."""
+    import json
+
+    from station.benchmarks.flying_drivers import format_markdown, run_drivers_bench
+
+    seeds = env_list("BENCH_FLYING_SEEDS", "0,1,2,3", int)
+    seconds = env_number("BENCH_FLYING_SECONDS", "30", float)
+    rows = run_drivers_bench(seeds, seconds, log=lambda text: print(f"  {text}", flush=True))
+    print(format_markdown(rows), flush=True)
+    print(json.dumps(rows), flush=True)
+
+
+def tui_robot_time() -> None:
+    """The TUI's robot time against the CLI's for the same 120-pose plan on the virtual
+    cell. BENCH_TUI_TIME_SCALE (0.25), BENCH_TUI_SEED (0)."""
+    from station.benchmarks.tui_robot_time import compare
+
+    result = compare(seed=env_number("BENCH_TUI_SEED", "0", int),
+                     time_scale=env_number("BENCH_TUI_TIME_SCALE", "0.25", float))
+    print(f"TUI {result['tui_robot_time_s']:.1f} s, CLI {result['cli_robot_time_s']:.1f} s of "
+          f"robot time for {result['poses']} poses (TUI / CLI {result['ratio']:.3f})",
+          flush=True)
+
+
 def unmodelled() -> None:
     """The virtual cell with an error the model lacks (fixtures/cells/sim-unmodelled.toml):
     the compensated true 3D error inside and outside the envelope. BENCH_SEEDS (0,1,2,3)."""
@@ -115,11 +141,13 @@ SUITE: dict[str, Callable[[], None]] = {
     "egm": _module_main("egm_rate"),
     "extrapolation": extrapolation,
     "flying": flying,
+    "flying_drivers": flying_drivers,
     "identify": identify,
     "indicator": _module_main("indicator_rate"),
     "realistic": realistic,
     "robust": _module_main("robust_report"),
     "session": _module_main("session_write"),
+    "tui_robot_time": tui_robot_time,
     "unmodelled": unmodelled,
     "validate": _module_main("validation_runs"),
 }

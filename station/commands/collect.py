@@ -2,6 +2,8 @@
 
     station collect --plan PLAN.csv --out S.h5 [--config CELL.toml] [--unattended]
                     [--sim [--seed S] [--faults SPEC] [--time-scale X]] [--resume]
+    station collect --flying SECONDS --out F.h5 [--config CELL.toml | --sim [--seed S]]
+                    [--resume]
     station run --sim [--seed S] --out DIR [--operator NAME] [--validate N] [--n 120]
                 [--faults SPEC] [--time-scale X]
 
@@ -14,6 +16,8 @@ when it is back; Ctrl-C during the wait stops after that pose. Attended (without
 operator moves the robot and reviews each pose at the prompt (with --sim the prompt's
 confirmation jogs the virtual robot, standing in for the teach pendant). Exit 0 complete,
 1 stopped early (`q`, end of input), 130 stopped by Ctrl-C (143 by SIGTERM), 2 bad input.
+A flight (--flying) stops on Ctrl-C after the move in progress; --resume restarts it at
+that move, and `station identify` takes it as it stands.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ import argparse
 import math
 import signal
 import sys
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -55,7 +60,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--config", type=Path, metavar="CELL.toml",
                    help="cell configuration (default: fixtures/cells/sim.toml)")
     p.add_argument("--sim", action="store_true",
-                   help="start the virtual cell's fakes in this process and collect from them")
+                   help="start the virtual cell's fakes in a process of their own and collect "
+                        "from them")
     add_sim_options(p)
     p.add_argument("--unattended", action="store_true",
                    help="move the robot through RWS (StationMove) instead of by the operator")
@@ -68,7 +74,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--max-cable-speed", type=float, metavar="MM_S",
                    help="--flying: the sensor's rated cable speed (default 1000 mm/s)")
     p.add_argument("--resume", action="store_true",
-                   help="continue a stopped or killed session (--out) where it ended")
+                   help="continue a stopped or killed session (--out) where it ended; with "
+                        "--flying: restart the flight at the move it stopped in")
     p.add_argument("--operator", default="", help="operator name for the session")
     from station.inputs.outputs import add_force_option
 
@@ -240,8 +247,9 @@ class _Interrupts:
     128 + the first signal's number (130 for Ctrl-C, as every command exits when
     interrupted), None when there was none."""
 
-    def __init__(self, collector) -> None:
+    def __init__(self, collector, what: str = "pose") -> None:
         self.collector = collector
+        self.what = what
         self.count = 0
         self.exit_code: int | None = None
         self._previous: dict[int, Any] = {}
@@ -250,7 +258,8 @@ class _Interrupts:
         self.count += 1
         if self.count == 1:
             self.exit_code = 128 + int(signum)
-            sys.stderr.write("\nstopping after the current pose (Ctrl-C again to abort)\n")
+            sys.stderr.write(f"\nstopping after the current {self.what} (Ctrl-C again to "
+                             f"abort)\n")
             sys.stderr.flush()
             self.collector.stop()
         else:
@@ -340,6 +349,16 @@ def run_collect(args: argparse.Namespace) -> int:
     return 0
 
 
+class _FlightStop:
+    """What `_Interrupts` stops in a flight: the moves after the one in progress."""
+
+    def __init__(self) -> None:
+        self.event = threading.Event()
+
+    def stop(self) -> None:
+        self.event.set()
+
+
 def _collect_flying(args: argparse.Namespace, sim: Any) -> int:
     from station.config.cell import load_config
     from station.inputs import bounds
@@ -347,22 +366,36 @@ def _collect_flying(args: argparse.Namespace, sim: Any) -> int:
 
     bounds.FLYING_S.check("--flying", args.flying)
     bounds.MAX_CABLE_SPEED_MM_S.check("--max-cable-speed", args.max_cable_speed)
-    for given, flag in ((args.plan, "--plan"), (args.resume, "--resume"),
-                        (args.force, "--force"), (sim and sim.faults, "--faults"),
+    for given, flag in ((args.plan, "--plan"), (args.force, "--force"),
+                        (sim and sim.faults, "--faults"),
                         (sim and sim.time_scale is not None, "--time-scale")):
         if given:
             raise StationError(f"--flying takes no {flag} (its path is planned for the cell; "
                                f"the virtual cell flies in real time)")
     check_output_file(args.out, "flying collection")
-    refuse_existing([args.out], "flying collection", force=False, record=True)
+    if not args.resume:
+        refuse_existing([args.out], "flying collection", force=False, record=True)
     from station.inputs.progress import StageProgress
 
-    with StageProgress("collect --flying", "planning the flying path") as beat:
-        collect_flying_cell(FlyingCollectRequest(load_config(args.config), args.flying,
-                                                 sim_seed=sim.seed if sim else None,
-                                                 sim=sim is not None,
-                                                 max_cable_speed_mm_s=args.max_cable_speed),
-                            args.out, report=beat.until(print))
+    stopper = _FlightStop()
+    with _Interrupts(stopper, "move") as interrupts, \
+            StageProgress("collect --flying", "planning the flying path") as beat:
+        result = collect_flying_cell(
+            FlyingCollectRequest(load_config(args.config), args.flying,
+                                 sim_seed=sim.seed if sim else None, sim=sim is not None,
+                                 max_cable_speed_mm_s=args.max_cable_speed,
+                                 resume=args.resume),
+            args.out, stop=stopper.event, report=beat.until(print))
+    if not result["complete"]:
+        again = " ".join(["station collect --flying", f"{args.flying:g}", "--out",
+                          str(args.out), *(["--config", str(args.config)] if args.config
+                                           else []),
+                          *(["--sim"] if sim else []),
+                          *(["--seed", str(sim.seed)] if sim and sim.seed is not None else []),
+                          "--resume"])
+        print(f"the flight was stopped before the end of its path: continue it with: {again}; "
+              f"or identify it as it stands: station identify {args.out} --out CAL.json")
+        return interrupts.exit_code or 1
     print(f"identify it with: station identify {args.out} --out CAL.json")
     return 0
 

@@ -46,7 +46,7 @@ from station.model.parameters import HOOK
 from station.model.terms.statics import Loads
 from station.robots import load_robot
 from station.sim.errors import draw_errors, scatter_mm
-from station.sim.flight_timing import FlightTiming, line_time_s
+from station.sim.flight_timing import FlightTiming, line_time_s, read_frame_bytes
 from station.sim.link_drift import LinkDrift
 from station.sim.motion import Motion, MotionSettings
 from station.sim.reading_faults import ReadingFaults
@@ -54,11 +54,12 @@ from station.sim.truth import CellTruth, make_truth
 
 log = logging.getLogger("station.sim")
 
-# The fakes are threads of the station's process, where a real cell's devices are machines
-# of their own. Python hands the interpreter lock to a thread woken by its socket or pty
-# only every switch interval (5 ms by default), so with the EGM streamer busy a Modbus
-# reply took several of them, and retries; 0.5 ms keeps the fakes' replies near a real
-# device's (docs/tui.md, "Collection speed on the virtual cell": the figures).
+# The fakes are threads of one process (the sim process, `station.sim.process`; or a
+# test's own), where a real cell's devices are machines of their own. Python hands the
+# interpreter lock to a thread woken by its socket or pty only every switch interval (5 ms
+# by default), so with the EGM streamer busy a Modbus reply took several of them, and
+# retries; 0.5 ms keeps the fakes' replies near a real device's. The station's process
+# is never patched: its fakes run elsewhere.
 FAKES_SWITCH_INTERVAL_S = 0.0005
 DRUM_STEP_S = 0.005  # the drawstring's lag integrated over the true length at most this apart
 DRUM_MEMORY = 6.0  # time constants of the past the drum still shows (exp(-6): 0.25 %)
@@ -68,6 +69,19 @@ HOME_DEG = (0.0, 0.0, 0.0, 0.0, 30.0, 0.0)  # StationMove's initial sm_target
 # Keys of a --faults spec that the cell handles; the rest go to the indicator's FaultSpec.
 CELL_FAULT_KEYS = ("rws503", "egm_loss", "rws503_after", "gross", "creep", "drift", "hook",
                    "hook_after")
+
+
+def poses_at_rest(settings: SimSettings, truth: CellTruth, settled: CellTruth,
+                  joints_deg: np.ndarray) -> PoseData:
+    """Poses at rest at `joints_deg` (N, 6) as the station would read them from a cell of
+    `settings` (its readouts rounded, the flange from the controller's nominal model of
+    `truth`), with their true (noise-free) cable lengths of the `settled` truth."""
+    joints_deg = np.atleast_2d(np.asarray(joints_deg, float))
+    read_q = quantize(joints_deg, settings.joint_resolution_deg)
+    flange = quantize(truth.controller_flange_mm(joints_deg), settings.flange_resolution_mm)
+    true_mm = settled.length_mm(joints_deg)
+    return PoseData(read_q, true_mm, flange, source="virtual cell truth",
+                    approach=np.ones_like(read_q))  # as the truth: every joint from below
 
 
 @dataclass(frozen=True)
@@ -339,20 +353,26 @@ class VirtualCell:
         return y
 
     def controller_clock_s(self) -> float:
-        """The controller's clock (EGM's feedBack.time): the host's epoch clock, with a
-        flight's offset and stamping jitter."""
-        now_mono, now = time.monotonic(), time.time()
+        """The controller's clock (EGM's feedBack.time), s: without a flight the host's
+        epoch clock; in a flight its own, `offset_ms` ahead of the host's monotonic clock
+        (CLOCK_MONOTONIC, shared by every process of the machine), with stamping jitter."""
+        now_mono = time.monotonic()
         self._egm_instant.t = now_mono
         flight = self.settings.flight
         if flight is None:
-            return now
-        return now + (flight.offset_ms + float(self._clock_rng.normal(
+            return time.time()
+        return now_mono + (flight.offset_ms + float(self._clock_rng.normal(
             0.0, flight.egm_jitter_ms))) * 1e-3
 
     def line_time_s(self) -> float:
-        """One indicator read's time on the line (a flight's bus; 0 without one)."""
+        """One indicator read's time on the line from the request's arrival, s: both frames
+        of a read of the register map's registers at the flight's baud rate plus a
+        turnaround (0 without a flight)."""
         flight = self.settings.flight
-        return 0.0 if flight is None else line_time_s(flight, self._line_rng)
+        if flight is None:
+            return 0.0
+        return line_time_s(flight, self._line_rng,
+                           read_frame_bytes(self.register_map.register_count))
 
     def controller_state(self) -> RobotState:
         """The robot as the controller reports it now: joints and flange position (rounded
@@ -398,13 +418,7 @@ class VirtualCell:
     def fresh_poses(self, joints_deg: np.ndarray) -> PoseData:
         """Poses at rest at `joints_deg` (N, 6) as the station would read them, with their
         TRUE (noise-free) cable lengths: the truth check of a calibration."""
-        joints_deg = np.atleast_2d(np.asarray(joints_deg, float))
-        s = self.settings
-        read_q = quantize(joints_deg, s.joint_resolution_deg)
-        flange = quantize(self.truth.controller_flange_mm(joints_deg), s.flange_resolution_mm)
-        true_mm = self.settled_truth.length_mm(joints_deg)
-        return PoseData(read_q, true_mm, flange, source="virtual cell truth",
-                        approach=np.ones_like(read_q))  # as the truth: every joint from below
+        return poses_at_rest(self.settings, self.truth, self.settled_truth, joints_deg)
 
     # -- the fakes -------------------------------------------------------------------------
     def _move(self, target: Sequence[float]) -> None:
