@@ -3,12 +3,14 @@
 fixtures/cells/sim-unmodelled.toml is sim-real.toml plus the strain-wave gears'
 transmission error (`station.sim.errors`), which no term family models. Per seed: the
 whole job (`run.pipeline.run_pipeline`: plan, collection, identification with the
-defaults), then 300 fresh poses over the reachable workspace within the cable range
-(`sim.truth_check.truth_joints`) compensated with the cartesian calibration (the hook as
-the tool) and sent to the true robot. The true hook's distance from where the nominal
-model puts it, compensated and not, after removing a rotation about axis 1 and a shift
-along it (what one cable cannot see; fitted on the compensated poses, as
-`validate.evaluation.truth_errors` does), inside and outside the calibration's envelope.
+defaults), then 300 fresh poses over the robot's whole workspace (uniform in its joint
+limits less the cell's margin, the wrist off its singularity, the flange above the
+floor; the cable plays no part in where a user sends the robot) compensated with the
+cartesian calibration (the hook as the tool) and sent to the true robot. The true hook's
+distance from where the nominal model puts it, compensated and not, after removing a
+rotation about axis 1 and a shift along it (what one cable cannot see; fitted on the
+compensated poses, as `validate.evaluation.truth_errors` does), inside and outside the
+calibration's envelope.
 Figures, not pass/fail.
 """
 
@@ -29,9 +31,10 @@ from station.config.cell import FIXTURES_DIR, load_config
 from station.identify.metrics import length_metrics
 from station.model.kinematics import Geometry
 from station.model.parameters import HOOK
+from station.plan.design import PlanSettings, joint_ranges
+from station.robots import load_robot
 from station.run.collection import SimRequest
 from station.run.pipeline import PipelineRequest, run_pipeline
-from station.sim.truth_check import truth_joints
 
 CONFIG = str(FIXTURES_DIR / "cells" / "sim-unmodelled.toml")
 N_CHECK = 300
@@ -49,6 +52,24 @@ def _axis1_aligned(true_mm: np.ndarray, intended_mm: np.ndarray, fit_on: np.ndar
     c, s = np.cos(phi), np.sin(phi)
     rotation = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     return true_mm @ rotation.T + np.array([0.0, 0.0, float(np.mean(b[:, 2] - a[:, 2]))])
+
+
+FLOOR_MM = 50.0  # the flange stays this far above the base plane
+
+
+def whole_workspace(settings: PlanSettings, n: int, rng: np.random.Generator) -> np.ndarray:
+    """`n` poses (deg) uniform in the joint limits less the cell's margin, |q5| off the
+    wrist singularity as the cell asks, the flange above FLOOR_MM."""
+    robot = load_robot(settings.robot)
+    low, high = joint_ranges(robot, settings.workspace)
+    nominal = Geometry.nominal(robot)
+    found: list[np.ndarray] = []
+    while sum(len(f) for f in found) < n:
+        q = rng.uniform(low, high, (4 * n, 6))
+        z = forward_pose(np.radians(q), nominal).position_mm[:, 2]
+        ok = (np.abs(q[:, 4]) >= settings.workspace.min_abs_q5_deg) & (z > FLOOR_MM)
+        found.append(q[ok])
+    return np.concatenate(found)[:n]
 
 
 def compensated_truth(calibration: Any, truth: Any, joints_deg: np.ndarray) -> dict[str, Any]:
@@ -93,7 +114,7 @@ def run_one(seed: int, out: Path, *, time_scale: float = 0.01,
     cell = result.collect.cell  # type: ignore[union-attr]
     cal = result.calibrations["cartesian"]
     settings = config.plan_settings(n=request.n_poses, seed=seed)
-    joints = truth_joints(settings, N_CHECK, np.random.default_rng(seed + 7919))
+    joints = whole_workspace(settings, N_CHECK, np.random.default_rng(seed + 7919))
     return {"seed": seed,
             "cv_rmse_mm": (cal.metrics.get("cv") or {}).get("rmse_mm"),
             "truth_3d_rmse_mm": result.truth["cartesian"]["position_3d_mm"],
