@@ -99,6 +99,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     _register_flying(which)
 
 
+def _seeds_and_configs(parser: argparse.ArgumentParser) -> None:
+    """--seeds and --configs of the virtual-cell benchmarks (realistic, flying)."""
+    parser.add_argument("--seeds", default="0,1,2,3", metavar="LIST",
+                        help="virtual cell seeds (default 0,1,2,3)")
+    parser.add_argument("--configs", default=None, metavar="LIST",
+                        help="cell configurations (default: sim.toml,sim-real.toml)")
+
+
 def _register_flying(which: argparse._SubParsersAction) -> None:
     fly = which.add_parser(
         "flying",
@@ -110,10 +118,7 @@ def _register_flying(which: argparse._SubParsersAction) -> None:
         "fractions (the error against cable speed). Prints the table, the robot time to "
         "the 120-pose accuracy, and writes bench-flying.md/.json.",
     )
-    fly.add_argument("--seeds", default="0,1,2,3", metavar="LIST",
-                     help="virtual cell seeds (default 0,1,2,3)")
-    fly.add_argument("--configs", default=None, metavar="LIST",
-                     help="cell configurations (default: sim.toml,sim-real.toml)")
+    _seeds_and_configs(fly)
     fly.add_argument("--poses", default="30,60,120", metavar="LIST",
                      help="stop-and-go plan sizes (default 30,60,120)")
     fly.add_argument("--flights", default="15,30,45,60,120", metavar="LIST",
@@ -137,10 +142,7 @@ def _register_realistic(which: argparse._SubParsersAction) -> None:
         "again with --terms none; truth checks, adequacy, prior scale, validation per seed. "
         "Prints the table and writes bench-realistic.md/.json.",
     )
-    realistic.add_argument("--seeds", default="0,1,2,3", metavar="LIST",
-                           help="virtual cell seeds (default 0,1,2,3)")
-    realistic.add_argument("--configs", default=None, metavar="LIST",
-                           help="cell configurations (default: sim.toml,sim-real.toml)")
+    _seeds_and_configs(realistic)
     realistic.add_argument("--time-scale", type=float, default=0.01, metavar="X",
                            help="virtual cell time scale (default 0.01)")
     realistic.add_argument("--validate", type=int, default=30, metavar="N",

@@ -23,7 +23,7 @@ import time
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 
-from station.identify.methods.kalman import PASSES, close, initialise, pass_rmse_mm
+from station.identify.methods.kalman import PASSES, close, initialise, run_passes
 from station.identify.problem import Problem
 from station.identify.result import Result
 from station.model.data import PoseData
@@ -100,18 +100,11 @@ def estimate(
     ekf = ExtendedKalmanFilter(dim_x=n, dim_z=1)
     initialise(ekf, problem, x0, measurement_sigma_mm)
     linear = _Linearisation(pose_problems(problem))
-    history: list[float] = []
-    for _ in range(passes):
-        for pose in range(problem.n_poses):
-            ekf.predict()
-            ekf.update(
-                np.array([problem.measured_mm[pose]]),
-                HJacobian=linear.jacobian,
-                Hx=linear.measurement,
-                args=(pose,),
-                hx_args=(pose,),
-            )
-            ekf.P = 0.5 * (ekf.P + ekf.P.T)
-        history.append(pass_rmse_mm(problem, ekf.x))
+
+    def update(pose: int) -> None:
+        ekf.update(np.array([problem.measured_mm[pose]]), HJacobian=linear.jacobian,
+                   Hx=linear.measurement, args=(pose,), hx_args=(pose,))
+
+    history = run_passes(ekf, problem, passes, update)
     x = np.array(ekf.x, float).reshape(n)
     return close(problem, x, problem.sigma(x), problem.residuals(x), history, passes, start)

@@ -9,6 +9,7 @@ R is the cable length's variance: the MAP problem's sigma_L, else MEASUREMENT_SI
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 import numpy as np
 
@@ -33,6 +34,20 @@ def initialise(kalman: object, problem: Problem, x0: np.ndarray,
 def pass_rmse_mm(problem: Problem, x: np.ndarray) -> float:
     """The RMSE after a pass over the poses (the filters' history)."""
     return float(np.sqrt(np.mean(problem.residuals(x) ** 2)))
+
+
+def run_passes(kalman: object, problem: Problem, passes: int,
+               update: Callable[[int], None]) -> list[float]:
+    """`passes` passes over the poses, one predict and one `update(pose)` each, P kept
+    symmetric; the RMSE after each pass."""
+    history: list[float] = []
+    for _ in range(passes):
+        for pose in range(problem.n_poses):
+            kalman.predict()  # type: ignore[attr-defined]
+            update(pose)
+            kalman.P = 0.5 * (kalman.P + kalman.P.T)  # type: ignore[attr-defined]
+        history.append(pass_rmse_mm(problem, kalman.x))  # type: ignore[attr-defined]
+    return history
 
 
 def close(problem: Problem, x: np.ndarray, sigma: np.ndarray, residuals_mm: np.ndarray,

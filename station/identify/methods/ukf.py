@@ -35,7 +35,7 @@ import time
 
 import numpy as np
 
-from station.identify.methods.kalman import PASSES, close, initialise, pass_rmse_mm
+from station.identify.methods.kalman import PASSES, close, initialise, run_passes
 from station.identify.problem import Problem
 from station.identify.result import Result
 
@@ -100,14 +100,12 @@ def estimate(
     points = _SigmaPoints(n, alpha=ALPHA, beta=BETA, kappa=KAPPA)
     ukf = _ParameterUKF(points)
     initialise(ukf, problem, x0, measurement_sigma_mm)
-    history: list[float] = []
-    for _ in range(passes):
-        for pose in range(problem.n_poses):
-            ukf.predict()
-            predictions = problem.pose_prediction_batch(ukf.sigmas_f, pose)
-            ukf.update_scalar(float(problem.measured_mm[pose]), predictions)
-            ukf.P = 0.5 * (ukf.P + ukf.P.T)
-        history.append(pass_rmse_mm(problem, ukf.x))
+
+    def update(pose: int) -> None:
+        predictions = problem.pose_prediction_batch(ukf.sigmas_f, pose)
+        ukf.update_scalar(float(problem.measured_mm[pose]), predictions)
+
+    history = run_passes(ukf, problem, passes, update)
     residuals = problem.residuals(ukf.x)
     return close(problem, ukf.x.copy(), np.sqrt(np.clip(np.diag(ukf.P), 0, None)), residuals,
                  history, passes, start)
