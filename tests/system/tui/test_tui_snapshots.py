@@ -116,6 +116,7 @@ def robotcali_calibration():
     estimators does not change these snapshots): 120 poses, two parameters held, an
     outlier and a block of four, a drift found from reference visits."""
     from station.model.calibration import Calibration
+    from station.model.calibration_report import CalibrationReport
     from station.model.parameters import ANCHOR, CABLE_ZERO, N_PARAMETERS
 
     rng = np.random.default_rng(7)
@@ -142,14 +143,14 @@ def robotcali_calibration():
         metrics={"before": metrics(before), "after": metrics(after), "cv": metrics(cv)},
         residuals_before_mm=before, residuals_after_mm=after, cv_residuals_mm=cv,
         outliers=[17, 60, 61, 62, 63], condition_number=214.0, elapsed_s=2.0,
-        extra={"robust": {"loss": "tukey"}, "outlier_share": 5 / 120,
-               "outlier_blocks": [[60, 63]],
-               "warnings": ["1 block(s) of consecutive outliers (rows 60-63): the set-up "
-                            "probably changed during the collection"],
-               "drift": {"status": "found", "n_visits": 13, "message": (
-                   "13 reference-pose visits: cable-zero drift of 0.297 mm over the "
-                   "collection (first-order warm-up in time, time constant 385 s, noise "
-                   "0.0043 mm, p = 7.1e-12), removed")}})
+        report=CalibrationReport.from_json({"robust": {"loss": "tukey"}, "outlier_share": 5 / 120,
+            "outlier_blocks": [[60, 63]],
+            "warnings": ["1 block(s) of consecutive outliers (rows 60-63): the set-up "
+                         "probably changed during the collection"],
+            "drift": {"status": "found", "n_visits": 13, "message": (
+                "13 reference-pose visits: cable-zero drift of 0.297 mm over the "
+                "collection (first-order warm-up in time, time constant 385 s, noise "
+                "0.0043 mm, p = 7.1e-12), removed")}}))
 
 
 def identify_app(tmp_path: Path, monkeypatch, calibration) -> StationApp:
