@@ -204,7 +204,7 @@ def run_paper(args: argparse.Namespace) -> int:
     from station.benchmarks.paper import format_markdown, run_paper
     from station.datafiles.poses import load_poses
     from station.errors import StationError
-    from station.model.measurement import MODELS
+    from station.model.choices import MODELS
 
     models = parse_list(args.models, "--models", str)
     unknown = [m for m in models if m not in MODELS]

@@ -19,7 +19,7 @@ from station.errors import StationError
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     from station.identify import METHODS
-    from station.model.measurement import MODEL_HELP, MODELS
+    from station.model.choices import MODEL_HELP, MODELS
 
     parser = subparsers.add_parser(
         "certify",

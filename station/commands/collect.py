@@ -105,7 +105,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     r.add_argument("--validate", type=int, metavar="N", default=0,
                    help="after identification, a validation run on N fresh poses "
                         "(DIR/validation.json, DIR/validation.h5; station validate)")
-    from station.model.measurement import DEFAULT_MODEL, MODELS
+    from station.model.choices import DEFAULT_MODEL, MODELS
 
     r.add_argument("--model", choices=MODELS, default=DEFAULT_MODEL,
                    help=f"the calibration --validate applies (default {DEFAULT_MODEL}, as "

@@ -9,7 +9,7 @@ from typing import Any
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     from station.identify import DEFAULT_METHOD, METHODS
-    from station.model.measurement import MODEL_HELP, MODELS
+    from station.model.choices import MODEL_HELP, MODELS
 
     parser = subparsers.add_parser(
         "identify",

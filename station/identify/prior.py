@@ -31,12 +31,10 @@ checks that these are exactly the null space of the Jacobian on wide poses.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any
-
 import numpy as np
 
 from station.errors import StationError
+from station.identify.settings import GeometrySigma
 from station.model.held import Held, HoldCause
 from station.model.parameters import ANCHOR, CABLE_ZERO, HOOK, N_PARAMETERS, ParameterLayout
 
@@ -59,32 +57,11 @@ def gauge_held(name: str) -> Held:
     """Why the gauge-fixed parameter `name` is held (the MAP fit)."""
     return Held(HoldCause.CONVENTION, GAUGE_PARTNERS[name], GAUGE_REASON[name])
 PRIORS = ("tolerance", "none")
-UNKNOWN_GEOMETRY_SIGMA_MM = 50.0  # anchor, hook or cable zero nobody measured
 
 # A parameter is determined by the "data" when its posterior sigma is below
 # DATA_RATIO x its prior sigma, by the "prior" when above PRIOR_RATIO x, else "partly".
 DATA_RATIO = 0.5
 PRIOR_RATIO = 0.9
-
-
-@dataclass(frozen=True)
-class GeometrySigma:
-    """1-sigma uncertainty of the cell's configured geometry, mm (cell config [geometry]:
-    anchor_sigma_mm, hook_sigma_mm, cable_zero_sigma_mm). The defaults say "not known":
-    poses without a cell configuration (a CSV) come with no measured anchor or hook."""
-
-    anchor_mm: float = UNKNOWN_GEOMETRY_SIGMA_MM
-    hook_mm: float = UNKNOWN_GEOMETRY_SIGMA_MM
-    cable_zero_mm: float = UNKNOWN_GEOMETRY_SIGMA_MM
-
-    @classmethod
-    def from_geometry(cls, geometry: Any) -> GeometrySigma:
-        """From a cell config's [geometry] (`station.config.cell.GeometryConfig`)."""
-        return cls(
-            anchor_mm=float(geometry.anchor_sigma_mm),
-            hook_mm=float(geometry.hook_sigma_mm),
-            cable_zero_mm=float(geometry.cable_zero_sigma_mm),
-        )
 
 
 def tolerance_sigma(layout: ParameterLayout, geometry: GeometrySigma) -> np.ndarray:

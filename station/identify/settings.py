@@ -14,15 +14,14 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass, field
-from typing import TypeVar
+from typing import TYPE_CHECKING, TypeVar
 
 from station.errors import StationError
-from station.identify.prior import GeometrySigma
 from station.model.calibration_report import JsonDoc
-from station.model.choices import Approach, Loss, Prior
-from station.model.measurement import ModelKind
-from station.model.terms import families as term_families
-from station.model.terms.statics import Loads
+from station.model.choices import FAMILY_ORDER, Approach, Loss, ModelKind, Prior
+
+if TYPE_CHECKING:
+    from station.model.terms.statics import Loads
 
 
 class Method(enum.StrEnum):
@@ -72,6 +71,29 @@ class PriorScale(enum.StrEnum):
 
 
 Choice = TypeVar("Choice", bound=enum.StrEnum)
+UNKNOWN_GEOMETRY_SIGMA_MM = 50.0  # anchor, hook or cable zero nobody measured
+
+
+@dataclass(frozen=True)
+class GeometrySigma:
+    """1-sigma uncertainty of the cell's configured geometry, mm (cell config [geometry]:
+    anchor_sigma_mm, hook_sigma_mm, cable_zero_sigma_mm). The defaults say "not known":
+    poses without a cell configuration (a CSV) come with no measured anchor or hook."""
+
+    anchor_mm: float = UNKNOWN_GEOMETRY_SIGMA_MM
+    hook_mm: float = UNKNOWN_GEOMETRY_SIGMA_MM
+    cable_zero_mm: float = UNKNOWN_GEOMETRY_SIGMA_MM
+
+    @classmethod
+    def from_geometry(cls, geometry: object) -> GeometrySigma:
+        """From a cell config's [geometry] (`station.config.cell.GeometryConfig`)."""
+        return cls(
+            anchor_mm=float(geometry.anchor_sigma_mm),  # type: ignore[attr-defined]
+            hook_mm=float(geometry.hook_sigma_mm),  # type: ignore[attr-defined]
+            cable_zero_mm=float(geometry.cable_zero_sigma_mm),  # type: ignore[attr-defined]
+        )
+
+
 DEFAULT_METHOD = Method.UKF_SLM
 METHODS = tuple(m.value for m in Method)
 
@@ -100,7 +122,7 @@ class TermChoice:
         names = [name.strip() for name in (text or "").lower().split(",")]
         if not any(names):
             raise StationError(f"{flag}: give auto, none, or a list of "
-                               f"{', '.join(term_families.FAMILY_ORDER)}")
+                               f"{', '.join(FAMILY_ORDER)}")
         if not all(names):
             raise StationError(f"{flag} {text!r}: an empty name in the list")
         if names == ["auto"]:
@@ -120,11 +142,11 @@ class TermChoice:
         if isinstance(value, str):
             return cls.parse(value, flag)
         names = [str(name) for name in value or ()]  # type: ignore[attr-defined]
-        unknown = [name for name in names if name not in term_families.FAMILIES]
+        unknown = [name for name in names if name not in FAMILY_ORDER]
         if unknown:
             raise StationError(f"{flag}: unknown term family {unknown[0]!r} (choose auto, "
-                               f"none, or a list of {', '.join(term_families.FAMILY_ORDER)})")
-        return cls(False, tuple(f for f in term_families.FAMILY_ORDER if f in names))
+                               f"none, or a list of {', '.join(FAMILY_ORDER)})")
+        return cls(False, tuple(f for f in FAMILY_ORDER if f in names))
 
     def to_json(self) -> str | list[str]:
         return "auto" if self.auto else list(self.families)
@@ -180,6 +202,8 @@ class Settings:
     def loads(self, robot: object) -> Loads:
         """The loads on the joints: the robot's link masses and the cell's payload and
         cable pull."""
+        from station.model.terms.statics import Loads  # numpy: not at the parser's start
+
         return Loads(getattr(robot, "masses", None), self.payload_kg, self.payload_com_mm,
                      self.cable_force_n, self.cable_range_mm)
 

@@ -1,12 +1,26 @@
 """The words a calibration records for its prior, its loss and the poses' approach, as
-enums (`enum.StrEnum`: the value is the word in CAL.json). They sit in the model, below
-the identification, so the calibration's reader, its report and the term families parse
-them too; `station.identify.settings` offers them with the other settings' enums.
+enums (`enum.StrEnum`: the value is the word in CAL.json), and the names of the cable
+models and the term families. They sit in the model, below the identification and free of
+numpy, so the calibration's reader, its report, the term families and the command line's
+parser (`station --help`) take them from here; `station.identify.settings` offers them
+with the other settings' enums.
 """
 
 from __future__ import annotations
 
 import enum
+from typing import Literal
+
+ModelKind = Literal["joints", "cartesian"]
+MODELS: tuple[ModelKind, ...] = ("joints", "cartesian")
+# The one default of every command and the TUI: the controller's positions are not rounded
+# as the joint readout is, so the cartesian model reaches below the readout's floor. Data
+# without controller positions (a CSV without x,y,z) can only be fitted by the joints model.
+DEFAULT_MODEL: ModelKind = "cartesian"
+MODEL_HELP = ("cable-length model (default cartesian: from the controller's flange "
+              "positions; data without them, a CSV without x,y,z, gets joints and the "
+              "output says so)")
+FAMILY_ORDER = ("compliance", "backlash", "scale", "exit")  # the term families, in order
 
 
 class Prior(enum.StrEnum):

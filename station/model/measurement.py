@@ -17,24 +17,13 @@ Both models predict
 
 from __future__ import annotations
 
-from typing import Literal
-
 import numpy as np
 
 from station.errors import StationError
+from station.model.choices import DEFAULT_MODEL, MODELS, ModelKind
 from station.model.data import PoseData
 from station.model.kinematics import Geometry, JointChain, directional_jacobian
 from station.model.parameters import ANCHOR, CABLE_ZERO, HOOK, N_PARAMETERS, ParameterLayout
-
-ModelKind = Literal["joints", "cartesian"]
-MODELS: tuple[ModelKind, ...] = ("joints", "cartesian")
-# The one default of every command and the TUI: the controller's positions are not rounded
-# as the joint readout is, so the cartesian model reaches below the readout's floor. Data
-# without controller positions (a CSV without x,y,z) can only be fitted by the joints model.
-DEFAULT_MODEL: ModelKind = "cartesian"
-MODEL_HELP = ("cable-length model (default cartesian: from the controller's flange "
-              "positions; data without them, a CSV without x,y,z, gets joints and the "
-              "output says so)")
 
 
 def default_model(data: PoseData) -> tuple[ModelKind, str]:

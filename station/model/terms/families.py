@@ -39,12 +39,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from station.errors import StationError
-from station.model.choices import Approach
+from station.model.choices import FAMILY_ORDER, Approach
 from station.model.kinematics import Geometry
 from station.model.terms.statics import Loads, joint_torques_nm, load_accelerations_m_s2
 from station.robots import Robot
 
-FAMILY_ORDER = ("compliance", "backlash", "scale", "exit")
 COMPLIANCE_JOINTS = (1, 2, 4)  # 0-based: joints 2, 3 and 5
 LOST_MOTION_SIGMA_DEG = 0.02  # ~1 arcmin: the lost motion of small arms' gears
 SCALE_SIGMA_PPM = 100.0  # 0.01 %: a drawstring's scale after its own calibration
