@@ -39,8 +39,6 @@ from typing import Any
 
 import numpy as np
 
-from station.session import read_session
-
 ADEQUATE_CHI2 = 2.0
 RP_PER_SIGMA = 3.617  # E|e| + 3 sd|e| of a 3D normal scatter e of sigma 1 per axis
 MIN_VISITS = 6
@@ -76,6 +74,8 @@ def resolution_of(values: np.ndarray) -> float:
 def session_sensor_noise(path: str | Path) -> SensorNoise:
     """The sensor's noise on a pose's length from a session's repeated readings: the
     median over the poses of (spread of the readings) / sqrt(number of readings)."""
+    from station.session import read_session  # h5py: a CSV identification needs none
+
     session = read_session(path)
     spread = np.asarray(session.poses.length_spread_mm, float)
     count = np.asarray(session.poses.n_samples, float)
