@@ -28,6 +28,8 @@ from station.certificate.model import (
     content_digest,
     stamp_identity,
 )
+from station.certificate.validation import validation_section
+from station.certificate.verify import compare
 from station.errors import StationError
 from station.identify.calibrate import Settings, calibrate, prior_settings_from_json
 from station.identify.drift import apply_recorded
@@ -211,8 +213,6 @@ def write_certificate(
     names = calibration.digests if given else ()  # before stamping: the digests of its file
     stamp_identity(calibration, session, file.sha256)
     if validation_session is not None:
-        from station.certificate.validation import validation_section
-
         tell("reading the validation session")
         validation = validation_section(validation_session, calibration, aliases=names)
     cert = build_certificate(session, file, calibration, settings, accept_rmse_mm, issued,
@@ -327,8 +327,6 @@ def _check_reproducible(
     validation: dict[str, Any] | None,
 ) -> None:
     """Only for a given calibration: rerun it as `station verify` will and compare."""
-    from station.certificate.verify import compare
-
     again = calibrate(data, settings)
     stamp_identity(again, session, file.sha256)
     rerun = build_certificate(session, file, again, settings, accept_rmse_mm, issued,

@@ -32,8 +32,12 @@ from station.certificate.model import (
     settings_from_json,
     stamp_identity,
 )
+from station.certificate.validation import validation_section
 from station.errors import StationError
+from station.identify.calibrate import calibrate
 from station.model.digest import sha256_file
+from station.session import read_session
+from station.session.reader import open_h5
 
 NOT_COMPARED = {
     ("pdf_sha256",),
@@ -144,8 +148,6 @@ def count_figures(doc: Any) -> int:
 def _is_station_session(path: Path) -> bool:
     """Whether `path` is at least an HDF5 file marked as a station session (read_session
     having refused it: then it is a session that fails its own checks, not a foreign file)."""
-    from station.session.reader import open_h5
-
     try:
         with open_h5(path) as opened:
             f = getattr(opened, "file", opened)  # open_h5 yields an Opened holding the file
@@ -215,9 +217,6 @@ def verify_certificate(
     missing, unreadable or not a station session at all; a session that is a station
     session but fails its own checksums is a difference (it was changed after issue).
     """
-    from station.identify.calibrate import calibrate
-    from station.session import read_session
-
     cert_path, session_path = Path(cert_path), Path(session_path)
     cert = read_certificate(cert_path)
     result = Verification(cert["certificate_id"])
@@ -236,8 +235,6 @@ def verify_certificate(
         stamp_identity(calibration, session, sha)
         validation = cert.get("validation")
         if validation_session is not None:
-            from station.certificate.validation import validation_section
-
             validation = validation_section(validation_session, calibration)
         rebuilt = build_certificate(
             session,

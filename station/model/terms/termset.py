@@ -19,6 +19,7 @@ import numpy as np
 from station.errors import StationError
 from station.model.choices import Approach
 from station.model.data import PoseData
+from station.model.parameters import N_PARAMETERS
 from station.model.terms import families as fam
 from station.model.terms.statics import Loads
 from station.robots import LinkMasses, Robot
@@ -104,8 +105,6 @@ class TermSet:
     def sensor_terms(self, values: np.ndarray) -> dict[str, Any]:
         """The length families' values in a full parameter vector: {"scale": s, "exit":
         [5] or None} (what a validation's expected length needs)."""
-        from station.model.parameters import N_PARAMETERS
-
         values = np.asarray(values, float)
         scale = 0.0
         if "scale" in self.families:
