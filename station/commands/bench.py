@@ -105,6 +105,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     _register_flying(which)
 
 
+def _seeds_and_configs(parser: argparse.ArgumentParser) -> None:
+    """--seeds and --configs of the virtual-cell benchmarks (realistic, flying)."""
+    parser.add_argument("--seeds", default="0,1,2,3", metavar="LIST",
+                        help="virtual cell seeds (default 0,1,2,3)")
+    parser.add_argument("--configs", default=None, metavar="LIST",
+                        help="cell configurations (default: sim.toml,sim-real.toml)")
+
+
 def _register_flying(which: argparse._SubParsersAction) -> None:
     fly = which.add_parser(
         "flying",
@@ -116,10 +124,7 @@ def _register_flying(which: argparse._SubParsersAction) -> None:
         "fractions (the error against cable speed). Prints the table, the robot time to "
         "the 120-pose accuracy, and writes bench-flying.md/.json.",
     )
-    fly.add_argument("--seeds", default="0,1,2,3", metavar="LIST",
-                     help="virtual cell seeds (default 0,1,2,3)")
-    fly.add_argument("--configs", default=None, metavar="LIST",
-                     help="cell configurations (default: sim.toml,sim-real.toml)")
+    _seeds_and_configs(fly)
     fly.add_argument("--poses", default="30,60,120", metavar="LIST",
                      help="stop-and-go plan sizes (default 30,60,120)")
     fly.add_argument("--flights", default="15,30,45,60,120", metavar="LIST",
@@ -143,10 +148,7 @@ def _register_realistic(which: argparse._SubParsersAction) -> None:
         "again with --terms none; truth checks, adequacy, prior scale, validation per seed. "
         "Prints the table and writes bench-realistic.md/.json.",
     )
-    realistic.add_argument("--seeds", default="0,1,2,3", metavar="LIST",
-                           help="virtual cell seeds (default 0,1,2,3)")
-    realistic.add_argument("--configs", default=None, metavar="LIST",
-                           help="cell configurations (default: sim.toml,sim-real.toml)")
+    _seeds_and_configs(realistic)
     realistic.add_argument("--time-scale", type=float, default=0.01, metavar="X",
                            help="virtual cell time scale (default 0.01)")
     realistic.add_argument("--validate", type=int, default=30, metavar="N",
@@ -208,7 +210,7 @@ def run_paper(args: argparse.Namespace) -> int:
     from station.benchmarks.paper import format_markdown, run_paper
     from station.datafiles.poses import load_poses
     from station.errors import StationError
-    from station.model.measurement import MODELS
+    from station.model.choices import MODELS
 
     models = parse_list(args.models, "--models", str)
     unknown = [m for m in models if m not in MODELS]
