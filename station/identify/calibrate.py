@@ -120,7 +120,10 @@ def calibrate(data: PoseData, settings: Settings = DEFAULT_SETTINGS, *,
     fit, final = final_stage(fit, used, settings)
     elapsed = time.perf_counter() - start
     residuals_before = model.predict(fit.base_values) - data.length_mm  # the anchor fit in use
-    residuals_after = fit.with_discrepancy_mm(data, fit.residuals_mm(model, data))
+    # the calibration's own predictions, as evaluate gives them: with the discrepancy
+    residuals_after = fit.residuals_mm(model, data)
+    if fit.discrepancy is not None:
+        residuals_after = residuals_after + fit.discrepancy.predict_mm(data.joints_deg)
     cv_residuals = None if final is None else final.cv_residuals_mm
     if settings.cv_folds and cv_residuals is None:
         cv_residuals = cross_validate(used, settings, layout, fit.problem.free, fit, progress)

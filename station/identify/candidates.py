@@ -81,6 +81,7 @@ class Candidate:
     implausible: list[str]
     region: list[RegionScore] = field(default_factory=list)
     predict: gp.Hyper | None = None  # the discrepancy its predictions add (None: none)
+    physical_rmse_mm: float | None = None  # in-sample RMSE of the physical model alone
 
     @property
     def mean_ratio(self) -> float:
@@ -98,6 +99,7 @@ class Candidate:
                 "discrepancy_length_scale_deg": 0.0 if found is None
                 else found.length_scale_deg,
                 "discrepancy_noise_mm": None if found is None else found.length_sigma_mm,
+                "physical_rmse_mm": self.physical_rmse_mm,
                 "implausible": list(self.implausible),
                 "region_out": [s.to_json() for s in self.region],
                 "region_out_mean_ratio": self.mean_ratio,
@@ -160,7 +162,9 @@ def _candidate(label: str, problem: Problem, x: np.ndarray, groups: list[str | N
     hyper = hyper_at(x, hyper.factors, hyper.length_sigma_mm)
     sigma = _prior_sigma(problem, groups, hyper.factors)
     x = gp.refit(problem, x, hyper, joints_deg, sigma)
-    return Candidate(label, hyper, x, sigma, _implausible(problem, x, groups, names))
+    r = problem.residuals(x)
+    return Candidate(label, hyper, x, sigma, _implausible(problem, x, groups, names),
+                     physical_rmse_mm=float(np.sqrt(np.mean(r**2))))
 
 
 def _with_discrepancy(candidate: Candidate, problem: Problem, joints_deg: np.ndarray,
@@ -171,7 +175,8 @@ def _with_discrepancy(candidate: Candidate, problem: Problem, joints_deg: np.nda
     if not found.has_discrepancy:
         return None
     return Candidate(candidate.label + WITH, candidate.hyper, candidate.x,
-                     candidate.prior_sigma, candidate.implausible, predict=found)
+                     candidate.prior_sigma, candidate.implausible, predict=found,
+                     physical_rmse_mm=candidate.physical_rmse_mm)
 
 
 def _score(candidate: Candidate, problem: Problem, joints_deg: np.ndarray,

@@ -91,13 +91,6 @@ class Fit:
             predicted = predicted + self.result.correction.predict_mm(data.joints_deg)
         return predicted
 
-    def with_discrepancy_mm(self, data: PoseData, residuals_mm: np.ndarray) -> np.ndarray:
-        """`residuals_mm` of `data`'s poses with the model discrepancy's mean added (the
-        lengths the physical model misses there; unchanged without one)."""
-        if self.discrepancy is None:
-            return residuals_mm
-        return residuals_mm + self.discrepancy.predict_mm(data.joints_deg)
-
     def residuals_mm(self, model: CableModel, data: PoseData) -> np.ndarray:
         """Predicted minus measured cable lengths of `data` on `model`, with the method's
         correction (`rbf`) when it has one (the physical model: no discrepancy)."""

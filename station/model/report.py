@@ -146,6 +146,7 @@ def final_lines(final: JsonDoc) -> list[str]:
     discrepancy chosen, and why, in a few lines."""
     chosen = final["candidates"][final["chosen"]]
     factors = ", ".join(f"{g} x{v:.3g}" for g, v in chosen["factors"].items())
+    physical = chosen.get("physical_rmse_mm")
     lines = [f"prior scale: {final['chosen']} ({factors}), chosen by the region-out "
              f"cross-validation (held-out tails of joints 1-3 against nominal: mean ratio "
              f"{chosen['region_out_mean_ratio']:.3f}, max {chosen['region_out_max_ratio']:.3f})"]
@@ -158,6 +159,9 @@ def final_lines(final: JsonDoc) -> list[str]:
     if amplitude:
         lines.append(f"model discrepancy: {amplitude:.3f} mm (length scale "
                      f"{chosen['discrepancy_length_scale_deg']:.1f} deg) the physical model "
-                     f"cannot explain, beside {chosen['length_sigma_mm']:.4f} mm of noise; "
-                     "kept apart from the parameters, not compensated")
+                     f"cannot explain, beside {chosen['discrepancy_noise_mm']:.4f} mm of noise; "
+                     "kept apart from the parameters: added to predictions inside the "
+                     "envelope, not compensated"
+                     + ("" if physical is None else
+                        f"; the physical model alone: in-sample RMSE {physical:.4f} mm"))
     return lines

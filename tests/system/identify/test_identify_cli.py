@@ -56,7 +56,10 @@ def test_map_fit_is_plausible_and_cross_validates(calibrations, model):
     assert doc["metrics"]["cv"]["rmse_mm"] <= MAP_CV_MM[model] < PAPER_RMSE_MM["ukf-slm"]
     assert doc["metrics"]["after"]["rmse_mm"] < doc["metrics"]["before"]["rmse_mm"]
     scale = doc["prior"]["scale"]
-    assert set(scale["factors"]) >= {"lengths", "angles"} and scale["curve"]
+    assert set(scale["factors"]) >= {"lengths", "angles"}
+    chosen = doc["final"]["candidates"][doc["final"]["chosen"]]  # the final stage's choice
+    assert chosen["implausible"] == [] and chosen["factors"] == scale["factors"]
+    assert chosen["region_out_max_ratio"] <= 1.2 and chosen["region_out_mean_ratio"] <= 0.8
     for p in doc["parameters"]:
         assert p["determined"] in ("data", "partly", "prior"), p
         assert abs(p["deviation"]) <= 5 * p["chosen_prior_sigma"], p
@@ -228,8 +231,11 @@ def test_terms_prior_scale_and_a_sensor_figure_on_the_command_line(tmp_path, rob
     assert result.returncode == 0, result.stderr
     doc = json.loads(out.read_text())
     assert doc["terms"]["families"] == [] and len(doc["parameters"]) == 31
-    assert doc["prior"]["scale"]["method"] == "fixed"
-    assert doc["metrics"]["after"]["rmse_mm"] == pytest.approx(0.2381, abs=5e-4)
+    assert doc["prior"]["scale"]["chosen"].startswith("fixed")
+    assert set(doc["final"]["candidates"]) <= {"fixed", "fixed + discrepancy"}
+    chosen = doc["final"]["candidates"][doc["final"]["chosen"]]
+    assert chosen["physical_rmse_mm"] == pytest.approx(0.2389, abs=5e-4)  # the physical fit
+    assert doc["metrics"]["after"]["rmse_mm"] <= chosen["physical_rmse_mm"]  # + discrepancy
     adequacy = doc["adequacy"]
     assert adequacy["adequate"] is False and adequacy["chi2_per_dof"] > 20  # 0.24 mm residual
     assert "adequacy: the model does not explain the data" in result.stdout

@@ -18,14 +18,14 @@ pytestmark = pytest.mark.system
 
 # (prior, fit, model) -> (in-sample RMSE, CV RMSE) documented in recordings/README.md, mm;
 # "geometric": --terms none --prior-scale fixed (the tolerance prior as it is), "default":
-# --terms auto with the prior's scale chosen by the evidence.
+# --terms auto with the prior's scale chosen by the final stage (identify.candidates).
 ROBOTCALI = {
-    ("tolerance", "geometric", "joints"): (0.3504, 0.3784),
-    ("tolerance", "geometric", "cartesian"): (0.2381, 0.2570),
+    ("tolerance", "geometric", "joints"): (0.2408, 0.3153),
+    ("tolerance", "geometric", "cartesian"): (0.0441, 0.0974),
     ("none", "geometric", "joints"): (0.2244, 0.2837),
     ("none", "geometric", "cartesian"): (0.0758, 0.1156),
-    ("tolerance", "default", "joints"): (0.2630, 0.3007),
-    ("tolerance", "default", "cartesian"): (0.0741, 0.0888),
+    ("tolerance", "default", "joints"): (0.2914, 0.3189),
+    ("tolerance", "default", "cartesian"): (0.0309, 0.1418),
 }
 FITS = {"geometric": {"terms": (), "prior_scale": "fixed"}, "default": {}}
 SIM = {"joints": (0.0179, 0.0233), "cartesian": (0.0054, 0.0069)}
