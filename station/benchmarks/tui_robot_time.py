@@ -77,7 +77,8 @@ def compare(poses: int = 120, seed: int = 0, time_scale: float = 0.25,
             timeout_s: float = 900.0, keep: Path | None = None) -> dict[str, Any]:
     """Robot time of the TUI's collection and the CLI's of the same plan (module docstring);
     `keep`: a folder to leave both sessions in."""
-    from station.cli import main
+    import subprocess
+    import sys
 
     with tempfile.TemporaryDirectory(prefix="bench-tui-") as name:
         tmp = Path(name) if keep is None else Path(keep)
@@ -86,9 +87,11 @@ def compare(poses: int = 120, seed: int = 0, time_scale: float = 0.25,
         tui_s = session_robot_time_s(tui_session, time_scale)
         plan = _plan_csv(tui_session, tmp / "plan.csv")
         cli_session = tmp / "cli.h5"
-        code = main(["collect", "--plan", str(plan), "--sim", "--seed", str(seed),
-                     "--unattended", "--time-scale", f"{time_scale:g}", "--out",
-                     str(cli_session)])
+        # the command line as a user runs it (a benchmark sits below the front ends)
+        code = subprocess.run([sys.executable, "-m", "station.cli", "collect", "--plan",
+                               str(plan), "--sim", "--seed", str(seed), "--unattended",
+                               "--time-scale", f"{time_scale:g}", "--out", str(cli_session)],
+                              capture_output=True, text=True).returncode
         if code != 0:
             raise RuntimeError(f"station collect exited {code}")
         cli_s = session_robot_time_s(cli_session, time_scale)

@@ -31,6 +31,7 @@ from station.config.cell import FIXTURES_DIR, load_config
 from station.identify.metrics import length_metrics
 from station.model.kinematics import Geometry
 from station.model.parameters import HOOK
+from station.model.plausibility import judged
 from station.plan.design import PlanSettings, joint_ranges
 from station.robots import load_robot
 from station.run.collection import SimRequest
@@ -115,7 +116,11 @@ def run_one(seed: int, out: Path, *, time_scale: float = 0.01,
     cal = result.calibrations["cartesian"]
     settings = config.plan_settings(n=request.n_poses, seed=seed)
     joints = whole_workspace(settings, N_CHECK, np.random.default_rng(seed + 7919))
+    final = cal.report.final or {}
     return {"seed": seed,
+            "chosen": final.get("chosen"),
+            "beyond_tolerance": [p["name"] for p in cal.to_json()["parameters"]
+                                 if judged(p)["plausible"] is False],
             "cv_rmse_mm": (cal.metrics.get("cv") or {}).get("rmse_mm"),
             "truth_3d_rmse_mm": result.truth["cartesian"]["position_3d_mm"],
             "compensated_truth": compensated_truth(cal, cell.settled_truth, joints)}
@@ -141,11 +146,13 @@ def format_markdown(doc: dict[str, Any]) -> str:
     """The table of `run_unmodelled`'s rows."""
     lines = [f"{doc['config']}: {doc['n_check']} fresh poses over the workspace, true 3D RMSE "
              "(mm) of the hook at its targets, compensated / uncompensated",
-             "", "| seed | cv mm | aligned 3D mm | inside n | inside comp | inside uncomp | "
-             "outside n | outside comp | outside uncomp |", "|---|---|---|---|---|---|---|---|---|"]
+             "", "| seed | chosen | beyond 5 tolerances | cv mm | aligned 3D mm | inside n | "
+             "inside comp | inside uncomp | outside n | outside comp | outside uncomp |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for row in doc["rows"]:
         t = row["compensated_truth"]
-        cells = [str(row["seed"]), _f(row["cv_rmse_mm"]),
+        cells = [str(row["seed"]), str(row["chosen"]),
+                 ", ".join(row["beyond_tolerance"]) or "none", _f(row["cv_rmse_mm"]),
                  _f(row["truth_3d_rmse_mm"]["calibrated"]["rmse_mm"])]
         for part in ("inside", "outside"):
             p = t[part]
