@@ -10,16 +10,10 @@ station's overhead per pose), divided by the time scale: the robot's seconds.
 
 from __future__ import annotations
 
-import asyncio
 import csv
 import tempfile
-import time
 from pathlib import Path
 from typing import Any
-
-from station.config.cell import load_config
-
-POLL_S = 0.05
 
 
 def session_robot_time_s(path: Path, time_scale: float) -> float:
@@ -34,22 +28,32 @@ def session_robot_time_s(path: Path, time_scale: float) -> float:
     return (finished[-1] - started[0]) / time_scale
 
 
-async def _tui(tmp: Path, poses: int, seed: int, time_scale: float, timeout_s: float
-               ) -> Path:
-    from station.tui.app import StationApp
-    from station.tui.state import TuiOptions
+# The TUI's half runs in a process of its own, as a user starts it: a benchmark sits below
+# the front ends and imports none of them (tests/unit/test_layering.py).
+TUI_COLLECT = """
+import asyncio, sys, time
+from pathlib import Path
+from station.config.cell import load_config
+from station.tui.app import StationApp
+from station.tui.state import TuiOptions
 
+tmp, poses, seed, time_scale, timeout_s = (Path(sys.argv[1]), int(sys.argv[2]),
+                                           int(sys.argv[3]), float(sys.argv[4]),
+                                           float(sys.argv[5]))
+
+
+async def collect():
     app = StationApp(load_config(None), TuiOptions(
         sim=True, seed=seed, sessions_dir=tmp / "sessions", time_scale=time_scale,
         plan_poses=poses, state_dir=tmp / "state"))
     app.state.operator = "bench"
     async with app.run_test(size=(100, 30)) as pilot:
-        async def until(predicate, what: str) -> None:
+        async def until(predicate, what):
             deadline = time.monotonic() + timeout_s
             while not predicate():
                 if time.monotonic() > deadline:
                     raise RuntimeError(f"TUI: timed out waiting for {what}")
-                await pilot.pause(POLL_S)
+                await pilot.pause(0.05)
 
         await until(lambda: app.bench is not None and app.bench.ready()
                     and not app.screen.busy, "the devices")
@@ -58,7 +62,24 @@ async def _tui(tmp: Path, poses: int, seed: int, time_scale: float, timeout_s: f
                     "the collection")
         path = app.state.session_path
         await app.action_quit()
-    return Path(path)
+    print(path)
+
+
+asyncio.run(collect())
+"""
+
+
+def _tui(tmp: Path, poses: int, seed: int, time_scale: float, timeout_s: float) -> Path:
+    """The TUI's collection of `poses` poses (TUI_COLLECT in its own process): its session."""
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-c", TUI_COLLECT, str(tmp), str(poses), str(seed),
+                           f"{time_scale:g}", f"{timeout_s:g}"], capture_output=True,
+                          text=True, timeout=timeout_s + 60)
+    if done.returncode != 0:
+        raise RuntimeError(f"the TUI's collection failed: {done.stderr.strip()[-300:]}")
+    return Path(done.stdout.strip().splitlines()[-1])
 
 
 def _plan_csv(session: Path, out: Path) -> Path:
@@ -83,7 +104,7 @@ def compare(poses: int = 120, seed: int = 0, time_scale: float = 0.25,
     with tempfile.TemporaryDirectory(prefix="bench-tui-") as name:
         tmp = Path(name) if keep is None else Path(keep)
         tmp.mkdir(parents=True, exist_ok=True)
-        tui_session = asyncio.run(_tui(tmp, poses, seed, time_scale, timeout_s))
+        tui_session = _tui(tmp, poses, seed, time_scale, timeout_s)
         tui_s = session_robot_time_s(tui_session, time_scale)
         plan = _plan_csv(tui_session, tmp / "plan.csv")
         cli_session = tmp / "cli.h5"
