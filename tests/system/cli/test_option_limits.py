@@ -1,4 +1,4 @@
-"""Every size option at its largest allowed value (station.inputs.bounds) under a 3 GB
+"""Every size option at its largest allowed value (station.inputs.bounds) under a 2 GB
 address-space limit: the command says something within 10 s (the first line is read, then
 the command is killed) and has not run out of memory by then; a value past the bound is
 exit 2 at once."""
@@ -20,7 +20,7 @@ from station.inputs.kinds import Kind
 from tests.cli import ROOT, station
 from tests.kinds import RECORDING
 
-LIMIT_BYTES = 3 << 30
+LIMIT_BYTES = 2 << 30
 FIRST_LINE_S = 10.0
 
 
