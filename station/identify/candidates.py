@@ -153,9 +153,8 @@ def _candidate(label: str, problem: Problem, x: np.ndarray, groups: list[str | N
     fixed = label == FIXED
 
     def hyper_at(at: np.ndarray, factors: dict[str, float], sigma: float) -> gp.Hyper:
-        return gp.choose_hyper(problem, at, groups, joints_deg, factors, tau, sigma,
-                               fixed_factors=fixed, allow_discrepancy=False,
-                               fixed_sigma=fixed_sigma)
+        return gp.choose_hyper(problem, at, groups, factors, tau, sigma,
+                               fixed_factors=fixed, fixed_sigma=fixed_sigma)
 
     hyper = hyper_at(x, start, sigma_mm)
     x = gp.refit(problem, x, hyper, joints_deg, _prior_sigma(problem, groups, hyper.factors))

@@ -1,17 +1,19 @@
 r"""Fitting the model discrepancy (`station.model.discrepancy`) with the physical model.
 
-With the discrepancy the cable lengths' covariance is C = sigma_L^2 I + s^2 K (K the
-kernel over the poses' joints, length scale l). Linearised at the MAP estimate x_hat,
-r(m + d) ~ r_m + J d with d ~ N(0, P^2) (P the prior sigmas, each group g scaled by
-alpha_g), the lengths' marginal is r_m ~ N(0, S), S = C + J P^2 J^T, and
+With a discrepancy the cable lengths' covariance is C = sigma_L^2 I + s^2 K (K the
+kernel over the poses' joints, length scale l), without one sigma_L^2 I. Linearised at the
+MAP estimate x_hat, r(m + d) ~ r_m + J d with d ~ N(0, P^2) (P the prior sigmas, each
+group g scaled by alpha_g), the lengths' marginal is r_m ~ N(0, S), S = C + J P^2 J^T, and
 
     ln E = -1/2 r_m^T S^-1 r_m - 1/2 ln |S| - N/2 ln 2 pi
 
 (Rasmussen & Williams 2006, eq. 5.8, with the physical parameters integrated out as a
-linear model's; O'Hagan 1978). The hyperparameters (sigma_L, every alpha_g, s, l) maximise
-ln E + sum_g ln N(ln alpha_g; 0, tau^2), the groups' log-normal hyperprior
-(`prior_scale`), by L-BFGS-B on their logarithms with the analytic gradient
-d ln E / d theta = 1/2 tr((a a^T - S^-1) dS/d theta), a = S^-1 r_m (ibid. eq. 5.9).
+linear model's; O'Hagan 1978). Hyperparameters maximise ln E + sum_g ln N(ln alpha_g; 0,
+tau^2), the groups' log-normal hyperprior (`prior_scale`), by L-BFGS-B on their
+logarithms with the analytic gradient d ln E / d theta = 1/2 tr((a a^T - S^-1)
+dS/d theta), a = S^-1 r_m (ibid. eq. 5.9), in two steps (`station.identify.candidates`
+says why): the physical fit's sigma_L and alpha_g without a discrepancy (`choose_hyper`),
+then s, l and sigma_L on that fit's residuals with no parameter left (`discrepancy_hyper`).
 The discrepancy is kept only when it raises that optimum by more than GAIN_THRESHOLD
 over the best without it (the threshold the term families use).
 
@@ -132,50 +134,50 @@ class _Evidence:
         return -(log_e + hyper), -grad
 
 
+def _best(evidence: _Evidence, starts: list[np.ndarray], bounds: list[tuple[float, float]]
+          ) -> tuple[float, np.ndarray, float]:
+    """The lowest -(ln E + ln hyperprior) of L-BFGS-B from each start: (its value, theta,
+    ln E there)."""
+    import scipy.optimize  # the fit's own optimiser; identify has imported scipy by now
+
+    best: tuple[float, np.ndarray, float] | None = None
+    for theta0 in starts:
+        found = scipy.optimize.minimize(evidence.parts, theta0, jac=True, method="L-BFGS-B",
+                                        bounds=bounds)
+        if best is None or found.fun < best[0]:
+            evidence.parts(found.x)
+            best = (float(found.fun), found.x, evidence.last_log_evidence)
+    assert best is not None
+    return best
+
+
+def _sigma_bounds(sigma_start_mm: float, fixed_sigma: bool) -> tuple[float, float]:
+    """ln sigma_L's bounds: held at the start when configured (--length-sigma)."""
+    return ((np.log(sigma_start_mm),) * 2 if fixed_sigma
+            else tuple(np.log(SIGMA_BOUNDS_MM)))  # type: ignore[return-value]
+
+
 def choose_hyper(problem: Problem, x: np.ndarray, groups: list[str | None],
-                 joints_deg: np.ndarray, start: dict[str, float], tau: float | None,
-                 sigma_start_mm: float, *, fixed_factors: bool = False,
-                 allow_discrepancy: bool = True, fixed_sigma: bool = False) -> Hyper:
-    """The evidence's hyperparameters on the linearisation of the MAP `problem` at x (module
-    docstring), the discrepancy's amplitude 0 when it does not earn GAIN_THRESHOLD;
+                 start: dict[str, float], tau: float | None, sigma_start_mm: float, *,
+                 fixed_factors: bool = False, fixed_sigma: bool = False) -> Hyper:
+    """The physical fit's hyperparameters (sigma_L and every alpha_g, no discrepancy) by the
+    evidence on the linearisation of the MAP `problem` at x (module docstring);
     `fixed_factors`: the groups' factors held at 1 (the tolerances as they stand);
-    `allow_discrepancy` False: none, whatever the evidence says; `fixed_sigma`: sigma_L
-    held at `sigma_start_mm` (a configured --length-sigma)."""
+    `fixed_sigma`: sigma_L held at `sigma_start_mm` (a configured --length-sigma)."""
     names = sorted({g for g in groups if g is not None})
     if fixed_factors:
         groups, start = [None] * len(groups), {}
-    import scipy.optimize  # the fit's own optimiser; identify has imported scipy by now
-
     r, jac = problem.residuals_and_jacobian(x)
     r_m = r - jac @ (x - problem.prior_mean)
-    d2 = _squared_distances(joints_deg)
-    best: dict[bool, tuple[float, np.ndarray, float]] = {}
-    for with_gp in (False, True) if allow_discrepancy else (False,):
-        evidence = _Evidence(r_m, jac, problem.unscaled_prior_sigma, groups, d2, tau, with_gp)
-        u0 = [np.log(np.clip(start.get(g, 1.0), *FACTOR_BOUNDS)) for g in evidence.names]
-        sigma_bounds = ((np.log(sigma_start_mm),) * 2 if fixed_sigma
-                        else tuple(np.log(SIGMA_BOUNDS_MM)))
-        bounds = [sigma_bounds] + [tuple(np.log(FACTOR_BOUNDS))] * len(u0)
-        starts = [np.r_[np.log(sigma_start_mm), u0]]
-        if with_gp:
-            bounds += [tuple(np.log(AMPLITUDE_BOUNDS_MM)), tuple(np.log(LENGTH_SCALE_BOUNDS_DEG))]
-            amplitude = max(float(np.std(r)), 2 * AMPLITUDE_BOUNDS_MM[0])
-            starts = [np.r_[np.log(sigma_start_mm), u0, np.log(amplitude), np.log(ell)]
-                      for ell in LENGTH_SCALE_STARTS_DEG]
-        for theta0 in starts:
-            found = scipy.optimize.minimize(evidence.parts, theta0, jac=True,
-                                            method="L-BFGS-B", bounds=bounds)
-            if with_gp not in best or found.fun < best[with_gp][0]:
-                evidence.parts(found.x)
-                best[with_gp] = (float(found.fun), found.x, evidence.last_log_evidence)
-    gain = best[False][0] - best[True][0] if allow_discrepancy else 0.0
-    use_gp = gain > GAIN_THRESHOLD
-    _, theta, log_e = best[use_gp]
+    evidence = _Evidence(r_m, jac, problem.unscaled_prior_sigma, groups, np.zeros((0, 0)),
+                         tau, with_gp=False)
+    u0 = [np.log(np.clip(start.get(g, 1.0), *FACTOR_BOUNDS)) for g in evidence.names]
+    bounds = ([_sigma_bounds(sigma_start_mm, fixed_sigma)]
+              + [tuple(np.log(FACTOR_BOUNDS))] * len(u0))
+    _, theta, log_e = _best(evidence, [np.r_[np.log(sigma_start_mm), u0]], bounds)
     factors = ({g: 1.0 for g in names} if fixed_factors else
                {g: float(np.exp(theta[1 + i])) for i, g in enumerate(names)})
-    return Hyper(factors, float(np.exp(theta[0])),
-                 float(np.exp(theta[-2])) if use_gp else 0.0,
-                 float(np.exp(theta[-1])) if use_gp else 0.0, log_e, float(gain))
+    return Hyper(factors, float(np.exp(theta[0])), 0.0, 0.0, log_e, 0.0)
 
 
 def covariance(hyper: Hyper, joints_deg: np.ndarray) -> np.ndarray:
@@ -245,35 +247,25 @@ def discrepancy_hyper(residual_mm: np.ndarray, joints_deg: np.ndarray, sigma_sta
                       fixed_sigma: bool = False) -> Hyper:
     """The discrepancy's hyperparameters (and sigma_L) for the residuals of a physical fit,
     by the same evidence with no parameters left to integrate (amplitude 0 when it does
-    not earn GAIN_THRESHOLD)."""
-    import scipy.optimize
-
+    not earn GAIN_THRESHOLD over none)."""
     r = np.asarray(residual_mm, float)
     d2 = _squared_distances(joints_deg)
     empty = np.zeros((r.size, 0))
-    sigma_bounds = ((np.log(sigma_start_mm),) * 2 if fixed_sigma
-                    else tuple(np.log(SIGMA_BOUNDS_MM)))
-    best: dict[bool, tuple[float, np.ndarray, float]] = {}
-    for with_gp in (False, True):
-        evidence = _Evidence(r, empty, np.zeros(0), [], d2, None, with_gp)
-        bounds = [sigma_bounds]
-        starts = [np.r_[np.log(sigma_start_mm)]]
-        if with_gp:
-            bounds += [tuple(np.log(AMPLITUDE_BOUNDS_MM)), tuple(np.log(LENGTH_SCALE_BOUNDS_DEG))]
-            amplitude = max(float(np.std(r)), 2 * AMPLITUDE_BOUNDS_MM[0])
-            starts = [np.r_[np.log(sigma_start_mm), np.log(amplitude), np.log(ell)]
-                      for ell in LENGTH_SCALE_STARTS_DEG]
-        for theta0 in starts:
-            found = scipy.optimize.minimize(evidence.parts, theta0, jac=True,
-                                            method="L-BFGS-B", bounds=bounds)
-            if with_gp not in best or found.fun < best[with_gp][0]:
-                evidence.parts(found.x)
-                best[with_gp] = (float(found.fun), found.x, evidence.last_log_evidence)
-    gain = best[False][0] - best[True][0]
-    use_gp = gain > GAIN_THRESHOLD
-    _, theta, log_e = best[use_gp]
-    return Hyper({}, float(np.exp(theta[0])), float(np.exp(theta[-2])) if use_gp else 0.0,
-                 float(np.exp(theta[-1])) if use_gp else 0.0, log_e, float(gain))
+    sigma_bounds = _sigma_bounds(sigma_start_mm, fixed_sigma)
+    none = _best(_Evidence(r, empty, np.zeros(0), [], d2, None, False),
+                 [np.r_[np.log(sigma_start_mm)]], [sigma_bounds])
+    amplitude = max(float(np.std(r)), 2 * AMPLITUDE_BOUNDS_MM[0])
+    found = _best(_Evidence(r, empty, np.zeros(0), [], d2, None, True),
+                  [np.r_[np.log(sigma_start_mm), np.log(amplitude), np.log(ell)]
+                   for ell in LENGTH_SCALE_STARTS_DEG],
+                  [sigma_bounds, tuple(np.log(AMPLITUDE_BOUNDS_MM)),
+                   tuple(np.log(LENGTH_SCALE_BOUNDS_DEG))])
+    gain = none[0] - found[0]
+    if gain <= GAIN_THRESHOLD:
+        return Hyper({}, float(np.exp(none[1][0])), 0.0, 0.0, none[2], float(gain))
+    theta = found[1]
+    return Hyper({}, float(np.exp(theta[0])), float(np.exp(theta[-2])),
+                 float(np.exp(theta[-1])), found[2], float(gain))
 
 
 def held_out(problem: Problem, x: np.ndarray, hyper: Hyper, joints_deg: np.ndarray,
