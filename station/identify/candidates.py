@@ -257,8 +257,7 @@ def pushed_scale(fit: Fit, layout: ParameterLayout) -> bool:
     (`prior_scale.ScaleFit.pushed`): an error source the model lacks."""
     if fit.scale is None:
         return False
-    tau = layout.robot.prior_scale.log_sigma
-    return any(abs(np.log(v)) > scale_fit.PUSH_SIGMAS * tau for v in fit.scale.factors.values())
+    return bool(scale_fit.pushed_factors(fit.scale.factors, layout.robot.prior_scale.log_sigma))
 
 
 def final_stage(fit: Fit, used: PoseData, settings: Settings) -> tuple[Fit, FinalChoice | None]:

@@ -72,10 +72,16 @@ class ScaleFit:
 
     def pushed(self) -> dict[str, float]:
         """The groups whose factor lies beyond PUSH_SIGMAS hyperprior sigmas, with it."""
-        if self.hyper_log_sigma is None:
-            return {}
-        limit = PUSH_SIGMAS * self.hyper_log_sigma
-        return {g: v for g, v in sorted(self.factors.items()) if abs(np.log(v)) > limit}
+        return pushed_factors(self.factors, self.hyper_log_sigma)
+
+
+def pushed_factors(factors: dict[str, float], tau: float | None) -> dict[str, float]:
+    """The factors beyond PUSH_SIGMAS sigmas of the hyperprior ln alpha ~ N(0, tau^2) (tau
+    None: no hyperprior, none), by group name: the data push them."""
+    if tau is None:
+        return {}
+    limit = PUSH_SIGMAS * tau
+    return {g: v for g, v in sorted(factors.items()) if abs(np.log(v)) > limit}
 
 
 def hyperprior_factor(z2: float, determined: float, tau: float | None) -> float:

@@ -109,10 +109,9 @@ def _pushed(final: FinalChoice | None) -> Finding | None:
     if final is None:
         return None
     evidence = next((c for c in final.candidates if c.label == EVIDENCE), None)
-    if evidence is None or final.hyper_log_sigma is None:
+    if evidence is None:
         return None
-    limit = scale_fit.PUSH_SIGMAS * final.hyper_log_sigma
-    pushed = {g: v for g, v in sorted(evidence.hyper.factors.items()) if abs(np.log(v)) > limit}
+    pushed = scale_fit.pushed_factors(evidence.hyper.factors, final.hyper_log_sigma)
     return Finding.pushed(pushed) if pushed else None
 
 
