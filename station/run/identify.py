@@ -111,18 +111,6 @@ class Identified:
     note: str = ""  # the model the data gave, when not the default ("" otherwise)
 
 
-HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"  # the format's superblock signature at offset 0
-
-
-def _is_hdf5(path: Path) -> bool:
-    """Whether `path` starts with the HDF5 signature (a CSV does not)."""
-    try:
-        with open(path, "rb") as f:
-            return f.read(len(HDF5_SIGNATURE)) == HDF5_SIGNATURE
-    except OSError:
-        return False
-
-
 def identify_session(path: Path, request: IdentifyRequest, *,
                      out: Path | None = None, progress: Progress | None = None) -> Identified:
     """The identify step on a pose file (CSV or session): the poses, the geometry the
@@ -132,12 +120,10 @@ def identify_session(path: Path, request: IdentifyRequest, *,
     from station.datafiles.identity import robot_identity
     from station.datafiles.poses import load_poses
     from station.identify.calibrate import calibrate
+    from station.inputs.kinds import Kind, detect
 
-    if _is_hdf5(path):  # a flight's streams (h5py and scipy.interpolate load only then)
-        from station.session.streams import is_flying_file
-
-        if is_flying_file(path):
-            return _identify_flying(path, request, out)
+    if detect(path) is Kind.FLIGHT:  # by its bytes: a CSV loads no HDF5 reader
+        return _identify_flying(path, request, out)
     data = load_poses(path)  # a file that is not pose data is refused first
     request, note = request.for_data(data)
     geometry = request.geometry(path)
