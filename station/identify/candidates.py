@@ -19,7 +19,7 @@ held-out RMSE to that of the nominal kinematics (anchor and cable zero fitted on
 same training poses): how the calibration extrapolates, which a 10-fold CV does not see
 (Roberts et al., "Cross-validation strategies for data with temporal, spatial,
 hierarchical, or phylogenetic structure", Ecography 40, 2017). A candidate whose
-parameters lie beyond PLAUSIBLE_SIGMAS tolerances of nominal (the certificate's
+parameters lie beyond PRIOR_SIGMAS tolerances of nominal (the certificate's
 parameters rule) is implausible; the chosen one is the plausible candidate with the
 smallest mean region ratio (`evidence` on a tie), or, when none is plausible, the one
 with the fewest implausible parameters. The 10-fold CV of the chosen one is then that
@@ -42,8 +42,8 @@ from station.identify.settings import PriorScale, Settings
 from station.model.data import PoseData
 from station.model.discrepancy import Discrepancy
 from station.model.parameters import ParameterLayout
+from station.model.plausibility import PRIOR_SIGMAS, within_prior
 
-PLAUSIBLE_SIGMAS = 5.0  # the certificate's parameters rule (certificate.verdict.PRIOR_SIGMAS)
 RATIO_TIE = 0.02  # region ratios this close count as a tie (evidence preferred)
 TIE_FOLDS = 10  # the k-fold CV that decides whether the chosen fit adds its discrepancy
 EVIDENCE, FIXED = "evidence", "fixed"
@@ -121,7 +121,7 @@ class FinalChoice:
     def to_json(self) -> dict[str, Any]:
         return {"method": "leave-region-out cross-validation (the tails of joints 1-3 "
                           "held out) among the candidate prior scales; implausible "
-                          f"parameters (beyond {PLAUSIBLE_SIGMAS:g} tolerances) excluded",
+                          f"parameters (beyond {PRIOR_SIGMAS:g} tolerances) excluded",
                 "chosen": self.chosen.label, "reason": self.reason,
                 "candidates": {c.label: c.to_json() for c in self.candidates}}
 
@@ -141,8 +141,10 @@ def _prior_sigma(problem: Problem, groups: list[str | None], factors: dict[str, 
 
 def _implausible(problem: Problem, x: np.ndarray, groups: list[str | None],
                  names: list[str]) -> list[str]:
-    z = np.abs(x - problem.prior_mean) / problem.unscaled_prior_sigma
-    return [names[k] for k, g in enumerate(groups) if g is not None and z[k] > PLAUSIBLE_SIGMAS]
+    """The scaled parameters beyond the certificate's parameters rule (`within_prior`)."""
+    deviation = x - problem.prior_mean
+    return [names[k] for k, g in enumerate(groups)
+            if g is not None and not within_prior(deviation[k], problem.unscaled_prior_sigma[k])]
 
 
 def _candidate(label: str, problem: Problem, x: np.ndarray, groups: list[str | None],
@@ -178,17 +180,20 @@ def _with_discrepancy(candidate: Candidate, problem: Problem, joints_deg: np.nda
                      physical_rmse_mm=candidate.physical_rmse_mm)
 
 
-def _score(candidate: Candidate, problem: Problem, joints_deg: np.ndarray,
+def _score(candidates: list[Candidate], problem: Problem, joints_deg: np.ndarray,
            nuisance: np.ndarray, nominal: dict[str, np.ndarray]) -> None:
-    """The candidate's leave-region-out scores (nominal's held-out residuals cached)."""
+    """Leave-region-out scores of candidates that share one physical fit (a candidate and
+    its discrepancy twin: each fold fitted once); nominal's held-out residuals cached."""
+    first = candidates[0]
     for name, test in gp.region_folds(joints_deg):
-        held = gp.held_out(problem, candidate.x, candidate.hyper, joints_deg,
-                           candidate.prior_sigma, [test], candidate.predict)[test]
+        held = gp.held_out(problem, first.x, first.hyper, joints_deg, first.prior_sigma,
+                           [test], tuple(c.predict for c in candidates))
         if name not in nominal:
             nominal[name] = gp.nominal_held_out(problem, joints_deg, nuisance, test)
-        candidate.region.append(RegionScore(name, int(test.size),
-                                            float(np.sqrt(np.mean(held**2))),
-                                            float(np.sqrt(np.mean(nominal[name] ** 2)))))
+        for candidate, residual in zip(candidates, held, strict=True):
+            candidate.region.append(RegionScore(name, int(test.size),
+                                                float(np.sqrt(np.mean(residual[test]**2))),
+                                                float(np.sqrt(np.mean(nominal[name] ** 2)))))
 
 
 def _pick(candidates: list[Candidate]) -> tuple[Candidate, str]:
@@ -196,7 +201,7 @@ def _pick(candidates: list[Candidate]) -> tuple[Candidate, str]:
     if not plausible:
         best = min(candidates, key=lambda c: (len(c.implausible), c.mean_ratio))
         return best, (f"no candidate is plausible; {best.label} has the fewest parameters "
-                      f"beyond {PLAUSIBLE_SIGMAS:g} tolerances ({', '.join(best.implausible)})")
+                      f"beyond {PRIOR_SIGMAS:g} tolerances ({', '.join(best.implausible)})")
     best = min(plausible, key=lambda c: c.mean_ratio)
     first = plausible[0]
     if best is not first and best.mean_ratio >= first.mean_ratio - RATIO_TIE:
@@ -223,18 +228,19 @@ def choose_final(problem: Problem, x: np.ndarray, groups: list[str | None], name
     for label in SCALES if scale_by_evidence else (FIXED,):
         physical = _candidate(label, problem, x, groups, names, joints, start, tau, sigma_mm,
                               fixed_sigma)
-        for candidate in (physical, _with_discrepancy(physical, problem, joints, fixed_sigma)):
-            if candidate is not None:
-                _score(candidate, problem, joints, nuisance, nominal)
-                candidates.append(candidate)
+        twin = _with_discrepancy(physical, problem, joints, fixed_sigma)
+        pair = [physical] if twin is None else [physical, twin]
+        _score(pair, problem, joints, nuisance, nominal)
+        candidates += pair
     chosen, reason = _pick(candidates)
     folds = list(np.array_split(np.random.default_rng(seed).permutation(problem.n_poses),
                                 max(cv_folds, TIE_FOLDS)))
     cv = None
     twins = [c for c in candidates if c.x is chosen.x]
     if len(twins) == 2:  # the discrepancy only adds where the region-out tails cannot tell
-        scores = {c.label: gp.held_out(problem, c.x, c.hyper, joints, c.prior_sigma, folds,
-                                       c.predict) for c in twins}
+        held = gp.held_out(problem, chosen.x, chosen.hyper, joints, chosen.prior_sigma, folds,
+                           tuple(c.predict for c in twins))
+        scores = {c.label: r for c, r in zip(twins, held, strict=True)}
         rmse = {label: float(np.sqrt(np.mean(r**2))) for label, r in scores.items()}
         best = min(twins, key=lambda c: rmse[c.label])
         if best is not chosen:
@@ -244,7 +250,7 @@ def choose_final(problem: Problem, x: np.ndarray, groups: list[str | None], name
         cv = scores[chosen.label] if cv_folds else None
     elif cv_folds:
         cv = gp.held_out(problem, chosen.x, chosen.hyper, joints, chosen.prior_sigma, folds,
-                         chosen.predict)
+                         (chosen.predict,))[0]
     found = (None if chosen.predict is None
              else gp.conditioned(problem, chosen.x, chosen.predict, joints))
     return FinalChoice(chosen, candidates, reason, found,

@@ -270,22 +270,28 @@ def discrepancy_hyper(residual_mm: np.ndarray, joints_deg: np.ndarray, sigma_sta
 
 def held_out(problem: Problem, x: np.ndarray, hyper: Hyper, joints_deg: np.ndarray,
              prior_sigma: np.ndarray, folds: list[np.ndarray],
-             predict: Hyper | None = None) -> np.ndarray:
-    """Held-out residual (predicted - measured) of every pose in `folds`: each fold's
-    physical fit on the other rows (`refit` from x with `hyper`), plus the discrepancy of
-    `predict` (default `hyper`) conditioned on them. Poses in no fold are NaN."""
-    out = np.full(problem.n_poses, np.nan)
+             predicts: tuple[Hyper | None, ...] = (None,)) -> list[np.ndarray]:
+    """Held-out residuals (predicted - measured) of every pose in `folds`, one array for
+    each of `predicts`: each fold's physical fit on the other rows (`refit` from x with
+    `hyper`, once for all of them), plus the discrepancy of that `predicts` entry (None:
+    none) conditioned on them. Poses in no fold are NaN."""
+    joints = np.asarray(joints_deg, float)
+    out = [np.full(problem.n_poses, np.nan) for _ in predicts]
     everything = np.arange(problem.n_poses)
     for test in folds:
         train = np.setdiff1d(everything, test)
-        x_fold = refit(problem, x, hyper, joints_deg, prior_sigma, train)
+        x_fold = refit(problem, x, hyper, joints, prior_sigma, train)
         r = problem.residuals(x_fold)
-        found = conditioned(problem, x_fold, predict or hyper, joints_deg, train)
-        out[test] = r[test]
-        if found is not None:  # inside the training poses' envelope only, as a calibration
-            joints = np.asarray(joints_deg, float)
-            inside = Envelope.from_joints(joints[train]).contains(joints[test])
-            out[test[inside]] += found.predict_mm(joints[test[inside]])
+        inside = None
+        for held, predict in zip(out, predicts, strict=True):
+            held[test] = r[test]
+            found = None if predict is None else conditioned(problem, x_fold, predict,
+                                                             joints, train)
+            if found is None:
+                continue
+            if inside is None:  # inside the training poses' envelope only, as a calibration
+                inside = Envelope.from_joints(joints[train]).contains(joints[test])
+            held[test[inside]] += found.predict_mm(joints[test[inside]])
     return out
 
 
