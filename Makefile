@@ -55,7 +55,7 @@ test-latest: $(UV) system-deps
 	@echo "newest releases allowed:"; $(UV) pip list --python $(LATEST_VENV)/bin/python \
 	  | grep -iE '^(numpy|scipy|filterpy|h5py|pymodbus|pyserial|httpx|protobuf|textual|matplotlib|cryptography|jsonschema|psycopg|pytest|ruff) '
 	@status=0; $(LATEST_VENV)/bin/ruff check station drivers tests bench && \
-	  $(LATEST_VENV)/bin/python -m pytest -q -n auto -p no:cacheprovider || status=$$?; \
+	  OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 $(LATEST_VENV)/bin/python -m pytest -q -n auto -p no:cacheprovider || status=$$?; \
 	  rm -rf $(LATEST_VENV); exit $$status
 
 # Debian tools the system tests use: pdftotext (certificate), tmux (TUI at fixed sizes), socat,
@@ -73,6 +73,9 @@ system-deps:
 demo: $(STAMP)
 	@$(VENV)/bin/station tui --sim
 
+# One BLAS thread for the suite's workers (and every process they start): the station's
+# matrices are small, two workers share two cores, and a thread pool each made the suite
+# slower; every process of one run computes alike (a certificate and its verification).
 test: $(STAMP) system-deps
 	$(VENV)/bin/ruff check station drivers tests bench
 	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 $(PY) -m pytest -q -n auto
