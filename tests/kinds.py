@@ -41,7 +41,7 @@ def with_purpose(src: Path, dst: Path, purpose: str) -> Path:
 def short_flight(path: Path) -> Path:
     """A complete two-second flight written by `StreamWriter` (the flying format)."""
     from station.config.cell import load_config
-    from station.model.timing import JointStream, Readings
+    from station.model.flight_timing import JointStream, Readings
     from station.session.streams import StreamWriter
 
     t = np.arange(0.0, 2.0, 0.004)

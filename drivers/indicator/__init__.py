@@ -14,9 +14,10 @@ a loop.
 
 from __future__ import annotations
 
-import importlib
 import logging
 from typing import TYPE_CHECKING
+
+from drivers.lazy_face import lazy_face
 
 # Faults are logged to "drivers.indicator"; the application decides where they go.
 logging.getLogger("drivers.indicator").addHandler(logging.NullHandler())
@@ -54,14 +55,4 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> object:
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'drivers.indicator' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"drivers.indicator.{module}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_EXPORTS))
+__getattr__, __dir__ = lazy_face(__name__, _EXPORTS)

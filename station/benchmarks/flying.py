@@ -51,7 +51,7 @@ def flying(config: CellConfig, seed: int, seconds: float, out: Path, *, cv_folds
     """One flying run: robot time, aligned 3D error, timing found and true, the cable's
     speed, the fit's residual RMS by cable-speed band (`run.flying.residual_by_speed`) and,
     with validate_poses, the validation run's RMSEs (cable length, mm)."""
-    from station.run.flying import FlyingRequest, run_flying
+    from station.run.flying.pipeline import FlyingRequest, run_flying
 
     summary = run_flying(FlyingRequest(config, seconds, seed=seed, cv_folds=cv_folds,
                                        truth_poses=truth_poses, identify_offset=identify_offset,

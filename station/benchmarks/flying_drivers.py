@@ -31,8 +31,8 @@ TRUTH_POSES = 300
 def drivers_flight(config: CellConfig, seed: int, seconds: float, out: Path,
                    log: Callable[[str], None] = lambda _: None) -> dict[str, Any]:
     """One flight through the drivers, identified and checked (module docstring)."""
-    from station.run.flying_collection import FlyingCollectRequest, collect_flying_cell
-    from station.run.flying_identify import FlyingFit, identify_flying
+    from station.run.flying.collection import FlyingCollectRequest, collect_flying_cell
+    from station.run.flying.identify import FlyingFit, identify_flying
     from station.run.sim_cell import sim_settings
     from station.sim.cell import VirtualCell
     from station.sim.truth_check import truth_check, truth_joints

@@ -169,7 +169,7 @@ def run_sim(seed: int = 0, log: Callable[[str], None] = print) -> dict[str, Any]
 
 def run_robotcali(log: Callable[[str], None] = print) -> dict[str, Any]:
     """RobotCali 120: robust default against the plain (linear-loss) fit, both models."""
-    from station.datafiles.poses import load_poses
+    from station.session.pose_files import load_poses
 
     data = load_poses(ROOT / "fixtures" / "robotcali" / "robotcali_120.csv")
     out: dict[str, Any] = {}

@@ -26,7 +26,6 @@ from typing import Any
 import numpy as np
 import scipy.optimize
 
-from station.datafiles.poses import load_poses
 from station.identify import get_estimator
 from station.identify.calibrate import (
     NUISANCE,
@@ -42,6 +41,7 @@ from station.model.data import PoseData
 from station.model.measurement import CableModel, ModelKind
 from station.model.parameters import N_PARAMETERS, ParameterLayout
 from station.robots import load_robot
+from station.session.pose_files import load_poses
 
 from .synthetic import synthetic_poses
 

@@ -16,7 +16,7 @@ from station.benchmarks import flying as flying_bench
 from station.benchmarks import ik, paper, speed
 from station.benchmarks import realistic as realistic_bench
 from station.benchmarks.inputs import DEFAULT_DATA, env_list, env_number
-from station.datafiles.poses import load_poses
+from station.session.pose_files import load_poses
 
 
 def _log(text: str) -> None:

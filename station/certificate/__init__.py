@@ -12,8 +12,9 @@ the PDF, `certify` issues, `verify` checks. docs/certificate.md describes the fi
 
 from __future__ import annotations
 
-import importlib
 from typing import TYPE_CHECKING
+
+from drivers.lazy_face import lazy_face
 
 if TYPE_CHECKING:
     from station.certificate.certify import (
@@ -53,14 +54,4 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> object:
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'station.certificate' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"station.certificate.{module}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_EXPORTS))
+__getattr__, __dir__ = lazy_face(__name__, _EXPORTS)

@@ -23,7 +23,7 @@ identified as it stands.
 The station's first guess of the clocks' offset, the median over the EGM samples of the
 controller time minus the host's receive time, is stored with the streams
 (`StreamWriter.note_clock_offset`): the identification starts from it and finds the
-offset itself (`station.run.flying_identify`), since the guess carries the network's
+offset itself (`station.run.flying.identify`), since the guess carries the network's
 latency and the readings their bus time.
 """
 
@@ -39,7 +39,7 @@ import numpy as np
 
 from drivers.errors import DeviceError
 from station.errors import StationError
-from station.model.timing import MIN_STREAM_SAMPLES, JointStream, Readings
+from station.model.flight_timing import MIN_STREAM_SAMPLES, JointStream, Readings
 from station.plan.flying import FlyingPath
 from station.session.streams import BLOCK_S, StreamWriter
 

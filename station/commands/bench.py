@@ -208,9 +208,9 @@ def _log(text: str) -> None:
 
 def run_paper(args: argparse.Namespace) -> int:
     from station.benchmarks.paper import format_markdown, run_paper
-    from station.datafiles.poses import load_poses
     from station.errors import StationError
     from station.model.choices import MODELS
+    from station.session.pose_files import load_poses
 
     models = parse_list(args.models, "--models", str)
     unknown = [m for m in models if m not in MODELS]

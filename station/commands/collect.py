@@ -362,7 +362,7 @@ class _FlightStop:
 def _collect_flying(args: argparse.Namespace, sim: Any) -> int:
     from station.config.cell import load_config
     from station.inputs import bounds
-    from station.run.flying_collection import FlyingCollectRequest, collect_flying_cell
+    from station.run.flying.collection import FlyingCollectRequest, collect_flying_cell
 
     bounds.FLYING_S.check("--flying", args.flying)
     bounds.MAX_CABLE_SPEED_MM_S.check("--max-cable-speed", args.max_cable_speed)
@@ -507,7 +507,7 @@ def _note_archived(moves: list, registry: Any) -> None:
 
 
 def _run_flying(args: argparse.Namespace, cell: Any, sim: Any, terms: Any) -> int:
-    from station.run.flying import FlyingRequest, run_flying
+    from station.run.flying.pipeline import FlyingRequest, run_flying
 
     summary = run_flying(FlyingRequest(
         cell, args.flying, seed=sim.seed, cv_folds=args.cv, truth_poses=args.truth_poses,

@@ -10,8 +10,9 @@ its modules.
 
 from __future__ import annotations
 
-import importlib
 from typing import TYPE_CHECKING
+
+from drivers.lazy_face import lazy_face
 
 if TYPE_CHECKING:
     from station.identify.methods import Estimator, get_estimator
@@ -33,14 +34,4 @@ __all__ = ["DEFAULT_METHOD", "METHODS", "Estimator", "Method", "Problem", "Resul
            "get_estimator"]
 
 
-def __getattr__(name: str) -> object:
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'station.identify' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"station.identify.{module}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_EXPORTS))
+__getattr__, __dir__ = lazy_face(__name__, _EXPORTS)

@@ -39,6 +39,8 @@ from typing import Any
 
 import numpy as np
 
+from station.model.choices import ModelKind
+
 ADEQUATE_CHI2 = 2.0
 RP_PER_SIGMA = 3.617  # E|e| + 3 sd|e| of a 3D normal scatter e of sigma 1 per axis
 MIN_VISITS = 6
@@ -102,7 +104,7 @@ def joint_reading_jacobian(predict: Callable[[np.ndarray], np.ndarray], joints_d
     return out
 
 
-def readout_variance(model_kind: str, joints_deg: np.ndarray, cartesian_mm: np.ndarray | None,
+def readout_variance(model_kind: ModelKind, joints_deg: np.ndarray, cartesian_mm: np.ndarray | None,
                      length_mm: np.ndarray, joint_jacobian: np.ndarray) -> tuple[np.ndarray,
                                                                                dict[str, float]]:
     """v_readout (N,) mm^2 and the resolutions found {joints_deg, flange_mm, length_mm};
@@ -112,7 +114,7 @@ def readout_variance(model_kind: str, joints_deg: np.ndarray, cartesian_mm: np.n
     h_x = resolution_of(cartesian_mm) if cartesian_mm is not None else 0.0
     variance = np.full(np.asarray(length_mm).shape, h_l**2 / 12.0)
     variance += np.sum(joint_jacobian**2, axis=1) * np.radians(h_q) ** 2 / 12.0
-    if model_kind == "cartesian":
+    if ModelKind(model_kind) is ModelKind.CARTESIAN:
         variance += h_x**2 / 12.0
     return variance, {"joints_deg": h_q, "flange_mm": h_x, "length_mm": h_l}
 

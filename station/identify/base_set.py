@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from station.identify.identifiability import base_parameters
+from station.model.choices import ModelKind
 from station.model.data import PoseData
 from station.model.held import Held
 from station.model.parameters import CABLE_ZERO, N_PARAMETERS, ParameterLayout
@@ -29,7 +30,7 @@ def base_set(
     controller's rounded positions are slightly inconsistent with FK, which would make
     exact dependencies look merely ill-conditioned (condition numbers ~1e5, not ~1e1).
     """
-    model = cable_model(layout, data, "joints", terms)
+    model = cable_model(layout, data, ModelKind.JOINTS, terms)
     jac = model.predict_and_jacobian(values)[1]
     names = [*layout.names, *([] if terms is None else terms.names)]
     forced = NUISANCE if keep is None else np.union1d(NUISANCE, keep)

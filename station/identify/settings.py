@@ -162,7 +162,7 @@ class Settings:
     converted here."""
 
     method: Method = DEFAULT_METHOD
-    model: ModelKind = "joints"
+    model: ModelKind = ModelKind.JOINTS
     cv_folds: int = 10
     seed: int = 0
     robot: str = "irb120"
@@ -184,7 +184,7 @@ class Settings:
 
     def __post_init__(self) -> None:
         for name, kind, what in (("method", Method, "method"), ("prior", Prior, "prior"),
-                                 ("loss", Loss, "loss"),
+                                 ("loss", Loss, "loss"), ("model", ModelKind, "model"),
                                  ("prior_scale", PriorScale, "prior scale"),
                                  ("approach", Approach, "approach")):
             object.__setattr__(self, name, choose(kind, getattr(self, name), what))

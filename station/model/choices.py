@@ -9,14 +9,21 @@ with the other settings' enums.
 from __future__ import annotations
 
 import enum
-from typing import Literal
 
-ModelKind = Literal["joints", "cartesian"]
-MODELS: tuple[ModelKind, ...] = ("joints", "cartesian")
+
+class ModelKind(enum.StrEnum):
+    """The cable-length model (`station.model.measurement`): `joints`, the paper's, from
+    the joint readout alone; `cartesian`, from the controller's flange positions."""
+
+    JOINTS = "joints"
+    CARTESIAN = "cartesian"
+
+
+MODELS: tuple[ModelKind, ...] = tuple(ModelKind)
 # The one default of every command and the TUI: the controller's positions are not rounded
 # as the joint readout is, so the cartesian model reaches below the readout's floor. Data
 # without controller positions (a CSV without x,y,z) can only be fitted by the joints model.
-DEFAULT_MODEL: ModelKind = "cartesian"
+DEFAULT_MODEL = ModelKind.CARTESIAN
 MODEL_HELP = ("cable-length model (default cartesian: from the controller's flange "
               "positions; data without them, a CSV without x,y,z, gets joints and the "
               "output says so)")

@@ -4,7 +4,7 @@ A pose is six joint angles (deg), optionally the controller-reported flange posi
 the base frame (mm), and the drawstring cable length (mm). The CSV layout is RobotCali's:
 header `x,y,z,q1,q2,q3,q4,q5,q6,L`; `x,y,z` may be left out (then only the `joints` model
 applies). Every problem with a file is a `StationError` naming the file, row and column.
-Loading a file by its type (CSV or session) is `station.datafiles.poses.load_poses`.
+Loading a file by its type (CSV or session) is `station.session.pose_files.load_poses`.
 """
 
 from __future__ import annotations
@@ -41,7 +41,7 @@ class PoseData:
     approach: (N, 6) +-1, the direction each joint last moved in towards the pose (the
         backlash term, `station.model.terms`), or None: not decided yet.
     weight: (N,) each pose's relative weight, sigma_ref^2 / sigma_i^2 (a flying reading
-        taken at speed scatters more: `station.model.timing.reading_weights`), or None:
+        taken at speed scatters more: `station.model.flight_timing.reading_weights`), or None:
         all alike.
     speed_deg_s, accel_deg_s2: (N, 6) each joint's speed and acceleration as the pose was
         read, or None: read at rest (a flying reading in motion: its joints' inertia bends

@@ -31,7 +31,7 @@ def default_model(data: PoseData) -> tuple[ModelKind, str]:
     DEFAULT_MODEL ("" when it is)."""
     if data.cartesian_mm is not None:
         return DEFAULT_MODEL, ""
-    return "joints", (f"model: joints ({data.source or 'the data'} has no controller "
+    return ModelKind.JOINTS, (f"model: joints ({data.source or 'the data'} has no controller "
                       "positions x,y,z, which the default cartesian model needs)")
 
 
@@ -41,14 +41,15 @@ class CableModel:
     def __init__(self, layout: ParameterLayout, data: PoseData, kind: ModelKind):
         if kind not in MODELS:
             raise StationError(f"unknown model {kind!r} (choose {', '.join(MODELS)})")
-        if kind == "cartesian" and data.cartesian_mm is None:
+        kind = ModelKind(kind)
+        if kind is ModelKind.CARTESIAN and data.cartesian_mm is None:
             raise StationError(f"{data.source}: the cartesian model needs x,y,z columns")
         self.layout = layout
         self.kind = kind
         self.q_rad = np.radians(data.joints_deg)
         self._chain = JointChain(self.q_rad)
         self._link_rows = layout.link_jacobian_rows()
-        if kind == "cartesian":
+        if kind is ModelKind.CARTESIAN:
             nominal = self._chain.positions_mm(Geometry.nominal(layout.robot))
             self._base_mm = data.cartesian_mm - nominal
         else:

@@ -541,7 +541,7 @@ def read_plan(path: str | Path, robot: str | Robot = "irb120") -> np.ndarray:
     path = Path(path)
     if not path.is_file():
         raise StationError(f"{path}: no such plan file")
-    from station.datafiles.poses import is_session_path
+    from station.session.pose_files import is_session_path
 
     if is_session_path(path):
         from station.session import read_session

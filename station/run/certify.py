@@ -132,7 +132,7 @@ def certify_session(session_path: Path, request: CertifyRequest, out: Path) -> C
         settings = settings_for(calibration, request.identify.cv_folds, request.identify.seed)
         geometry = None
     else:
-        from station.datafiles.poses import load_poses
+        from station.session.pose_files import load_poses
 
         identify, note = request.identify.for_data(load_poses(session_path))
         settings = identify.settings(geometry)

@@ -107,8 +107,8 @@ def geometry_for(path: str | Path, *, hook_mm: tuple[float, float, float] | None
     """`identification_geometry` for the data file at `path` (a session is read for its
     configuration; a CSV has none)."""
     from station.config.session import read_session_config
-    from station.datafiles.poses import is_session_path
     from station.identify.adequacy import session_sensor_noise
+    from station.session.pose_files import is_session_path
 
     session = is_session_path(path)
     config = read_session_config(path) if session else None

@@ -117,10 +117,9 @@ def identify_session(path: Path, request: IdentifyRequest, *,
     request means for them, the fit, the robot identity stamped on the calibration,
     written to `out` when given. progress(text, fraction): the fit's stages as they start
     (`station.identify.calibrate.calibrate`). StationError for bad data or settings."""
-    from station.datafiles.identity import robot_identity
-    from station.datafiles.poses import load_poses
     from station.identify.calibrate import calibrate
     from station.inputs.kinds import Kind, detect
+    from station.session.pose_files import load_poses, robot_identity
 
     if detect(path) is Kind.FLIGHT:  # by its bytes: a CSV loads no HDF5 reader
         return _identify_flying(path, request, out)
@@ -137,12 +136,12 @@ def identify_session(path: Path, request: IdentifyRequest, *,
 
 
 def _identify_flying(path: Path, request: IdentifyRequest, out: Path | None) -> Identified:
-    """A flying collection (DIR/flying.h5, `station.run.flying_identify`) on the cell its
+    """A flying collection (DIR/flying.h5, `station.run.flying.identify`) on the cell its
     file stores; identified with its method and model, and the request's terms, folds,
     seed and sensor sigma."""
     from station.config.cell import config_from_json
     from station.errors import StationError
-    from station.run.flying_identify import METHOD, MODEL, FlyingFit, identify_flying
+    from station.run.flying.identify import METHOD, MODEL, FlyingFit, identify_flying
     from station.session.streams import read_streams
 
     if request.model not in (None, MODEL) or request.method not in (DEFAULT_FIT.method, METHOD):

@@ -12,10 +12,18 @@ and survives being killed at any moment (at most the pose in progress is lost);
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from drivers.lazy_face import lazy_face
 
 if TYPE_CHECKING:
+    from station.session.pose_files import (
+        RobotIdentity,
+        is_session_path,
+        load_poses,
+        robot_identity,
+        session_robot_identity,
+    )
     from station.session.reader import (
         Event,
         PoseTable,
@@ -39,6 +47,11 @@ _EXPORTS = {
     "Session": "reader",
     "read_poses": "reader",
     "read_session": "reader",
+    "RobotIdentity": "pose_files",
+    "is_session_path": "pose_files",
+    "load_poses": "pose_files",
+    "robot_identity": "pose_files",
+    "session_robot_identity": "pose_files",
     "PoseRecord": "record",
     "FORMAT": "schema",
     "VERSION": "schema",
@@ -57,19 +70,14 @@ __all__ = [
     "RawSamples",
     "Session",
     "SessionWriter",
+    "RobotIdentity",
+    "is_session_path",
+    "load_poses",
     "read_poses",
+    "robot_identity",
+    "session_robot_identity",
     "read_session",
 ]
 
 
-def __getattr__(name: str) -> Any:
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'station.session' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"station.session.{module}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_EXPORTS))
+__getattr__, __dir__ = lazy_face(__name__, _EXPORTS)

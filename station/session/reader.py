@@ -188,7 +188,7 @@ def read_session(path: str | Path) -> Session:
 
 
 def read_poses(path: str | Path) -> PoseData:
-    """The committed poses of a session as PoseData (`station.datafiles.poses.load_poses`).
+    """The committed poses of a session as PoseData (`station.session.pose_files.load_poses`).
 
     cartesian_mm is None unless every pose has a controller-reported position.
     """

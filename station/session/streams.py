@@ -31,7 +31,7 @@ import h5py
 import numpy as np
 
 from station.errors import StationError
-from station.model.timing import JointStream, Readings
+from station.model.flight_timing import JointStream, Readings
 
 FORMAT = "station-flying"
 VERSION = 1

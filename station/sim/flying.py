@@ -11,7 +11,7 @@ hidden truth (`VirtualCell.truth`, with its [errors] on sim-real.toml) and timin
   float32 read is a request of 8 bytes and an answer of 9 (`FRAME_BYTES` in all) at
   `baud` (10 bits per byte) plus a turnaround drawn uniformly in `turnaround_ms`; each
   sampled `jitter_ms` (Gaussian) off its stamp;
-- the drawstring answers as a first-order lag of `lag_ms` (`station.model.timing.
+- the drawstring answers as a first-order lag of `lag_ms` (`station.model.flight_timing.
   first_order_lag`), plus the cell's Gaussian noise.
 
 The truth of the timing (offset, lag) is drawn per seed (`draw_timing`). The lost motion
@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from station.model.timing import JointStream, Readings, first_order_lag
+from station.model.flight_timing import JointStream, Readings, first_order_lag
 from station.plan.flying import FlyingPath
 from station.sim.cell import VirtualCell, quantize
 from station.sim.flight_timing import FRAME_BYTES, FlightTiming, draw_timing, wire_time_s

@@ -14,8 +14,8 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from station.datafiles.poses import is_session_path
 from station.errors import StationError
+from station.session.pose_files import is_session_path
 
 MAX_RECENT = 20
 

@@ -26,6 +26,7 @@ from filterpy.kalman import ExtendedKalmanFilter
 from station.identify.methods.kalman import PASSES, close, initialise, run_passes
 from station.identify.problem import Problem
 from station.identify.result import Result
+from station.model.choices import ModelKind
 from station.model.data import PoseData
 from station.model.kinematics import Geometry, forward_position_mm
 
@@ -39,7 +40,7 @@ def pose_problems(problem: Problem) -> list[Problem]:
     model = problem.model
     joints_deg = np.degrees(model.q_rad)
     cartesian = None
-    if model.kind == "cartesian":
+    if model.kind is ModelKind.CARTESIAN:
         values = problem.values(problem.x0)
         base_mm = model.hook_positions_mm(values) - forward_position_mm(
             model.q_rad, model.layout.geometry(values)

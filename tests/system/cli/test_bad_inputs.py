@@ -49,8 +49,8 @@ def _csv_head(source: Path, n: int, path: Path) -> Path:
 
 @pytest.fixture(scope="module")
 def calibration(tmp_path_factory: pytest.TempPathFactory, robotcali_csv: Path) -> dict:
-    from station.datafiles.poses import load_poses
     from station.identify.calibrate import Settings, calibrate
+    from station.session.pose_files import load_poses
 
     out = tmp_path_factory.mktemp("cal") / "cal.json"
     calibrate(load_poses(robotcali_csv), Settings(method="lm", cv_folds=0)).write(out)

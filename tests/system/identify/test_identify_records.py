@@ -10,8 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from station.datafiles.poses import load_poses
 from station.model.data import write_csv
+from station.session.pose_files import load_poses
 from tests.cli import ROOT, assert_clean_error, station
 
 pytestmark = pytest.mark.system

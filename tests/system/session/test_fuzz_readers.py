@@ -276,8 +276,8 @@ def test_plan_csv(tmp_path_factory: pytest.TempPathFactory, content: str | bytes
 
 @pytest.fixture(scope="module")
 def calibration_doc(robotcali_csv: Path) -> dict[str, Any]:
-    from station.datafiles.poses import load_poses
     from station.identify.calibrate import Settings, calibrate
+    from station.session.pose_files import load_poses
 
     data = load_poses(robotcali_csv)
     calibration = calibrate(data.subset(np.arange(40)), Settings(method="lm", cv_folds=0))

@@ -9,11 +9,11 @@ import h5py
 import numpy as np
 import pytest
 
-from station.datafiles.poses import load_poses
 from station.errors import StationError
 from station.model.data import read_csv
 from station.session import PoseFlag, SessionWriter, read_poses, read_session
 from station.session.convert import export_csv, import_csv
+from station.session.pose_files import load_poses
 from station.session.schema import IDENTITY_FIELDS
 from station.session.superblock import read_superblock
 from tests.system.session.session_kill_writer import CONFIG, IDENTITY, make_plan, make_record

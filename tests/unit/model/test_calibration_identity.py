@@ -8,11 +8,11 @@ import json
 
 import pytest
 
-from station.datafiles.poses import load_poses
 from station.errors import StationError
 from station.identify.calibrate import Settings, calibrate
 from station.model.calibration import read_calibration
 from station.model.digest import calibration_digest, sha256_file
+from station.session.pose_files import load_poses
 
 FAST = Settings(method="lm", model="cartesian", cv_folds=2)
 

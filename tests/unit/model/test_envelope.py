@@ -69,10 +69,10 @@ def test_json_round_trip_and_malformed_records():
 
 
 def test_a_calibration_records_its_envelope_in_cal_json(tmp_path, robotcali_csv):
-    from station.datafiles.poses import load_poses
     from station.identify.calibrate import Settings, calibrate
     from station.model.calibration import read_calibration
     from station.model.digest import with_digest
+    from station.session.pose_files import load_poses
 
     data = load_poses(robotcali_csv)
     cal = calibrate(data, Settings(method="lm", cv_folds=0))

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from station.model.timing import JointStream, Readings
+from station.model.flight_timing import JointStream, Readings
 from station.plan.design import PlanSettings, motion_profile
 from station.plan.flying import FlyingPath
-from station.run.flight import delivery_blocks, restart_point
+from station.run.flying.flight import delivery_blocks, restart_point
 
 WAYPOINTS = np.array([[0.0, 0, 0, 0, 30, 0], [20, 10, 0, 0, 30, 0], [-10, 0, 5, 0, 40, 0],
                       [5, 5, 5, 5, 35, 5]])
@@ -41,7 +41,7 @@ def test_a_restart_goes_back_to_the_start_of_the_move_it_stopped_in() -> None:
 
 
 def test_a_complete_flight_is_not_flown_again_on_resume(tmp_path) -> None:
-    from station.run.flight import fly_into
+    from station.run.flying.flight import fly_into
     from station.session.streams import read_streams
     from station.sim.cell import SimSettings, VirtualCell
     from station.sim.flying import FlightTiming

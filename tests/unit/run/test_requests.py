@@ -51,8 +51,8 @@ def test_an_identify_request_means_the_settings_of_its_geometry(robotcali_csv):
 def test_one_default_model_decided_by_the_data(robotcali_csv):
     """Issue 24: cartesian for every front end, joints for data without controller
     positions, said in a note; a model asked for is kept."""
-    from station.datafiles.poses import load_poses
     from station.model.data import PoseData
+    from station.session.pose_files import load_poses
 
     data = load_poses(robotcali_csv)
     assert IdentifyRequest().for_data(data) == (IdentifyRequest(model="cartesian"), "")

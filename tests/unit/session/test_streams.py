@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from station.errors import StationError
-from station.model.timing import JointStream, Readings
+from station.model.flight_timing import JointStream, Readings
 from station.session.streams import StreamWriter, read_streams
 
 

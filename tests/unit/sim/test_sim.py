@@ -118,7 +118,7 @@ def test_in_flight_the_drum_lags_the_true_length_as_a_first_order_response():
     is the exact first-order lag of the true length, not the length itself."""
     import time
 
-    from station.model.timing import first_order_lag
+    from station.model.flight_timing import first_order_lag
     from station.sim.flight_timing import FlightTiming
 
     cell = VirtualCell(SimSettings(flight=FlightTiming(lag_ms=12.0), length_noise_mm=0.0))

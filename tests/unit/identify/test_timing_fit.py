@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from station.identify.calibrate import Settings, identification_problem
-from station.identify.timing import fit_timing
+from station.identify.timing_fit import fit_timing
 from station.model.data import PoseData
 from station.plan.design import PlanSettings, motion_profile
 from station.plan.flying import FlyingPath
@@ -79,7 +79,7 @@ def test_readings_are_weighted_by_their_speed_and_the_problem_scales_their_rows(
 def test_a_stream_with_a_gap_is_fitted_piece_by_piece() -> None:
     """A second of feedback and readings missing (a restarted path, lost EGM): nothing is
     interpolated or lagged across the gap, and the timing is still found."""
-    from station.model.timing import JointStream, Readings, stream_at, stream_pieces
+    from station.model.flight_timing import JointStream, Readings, stream_at, stream_pieces
 
     truth = FlightTiming(offset_ms=8.2, lag_ms=11.0)
     stream, readings, problem_of = _flight(truth)

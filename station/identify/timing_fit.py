@@ -1,7 +1,7 @@
 r"""Identify the clock offset and the sensor's lag with the kinematics (a flying collection).
 
 The kinematic problem (`station.identify.problem`) gets two more parameters, the clock
-offset o and the drawstring's lag tau (`station.model.timing`), in a forward model of
+offset o and the drawstring's lag tau (`station.model.flight_timing`), in a forward model of
 each reading: the model's cable length at every EGM sample, L_j(x) = L_model(q_j; x),
 placed on the host's clock at t_c,j - o, is lagged as the drum lags it and read at the
 reading's stamp,
@@ -9,7 +9,7 @@ reading's stamp,
     yhat_k(x, o, tau) = [ F_tau * L(x) ](t_k),       r_k = yhat_k - y_k,
 
 F_tau the first-order lag (exact for a piecewise-linear input on a 1 ms grid,
-`station.model.timing.first_order_lag`; the samples joined by a cubic spline). F is
+`station.model.flight_timing.first_order_lag`; the samples joined by a cubic spline). F is
 linear, so J_x = F_tau * J_L; the offset's and the lag's columns are central differences
 (`OFFSET_STEP_MS`, `LAG_STEP_MS`). The cable-length sigma of the MAP problem is the
 scatter of the readings about the answer (a first solve, then a second from there). No
@@ -22,7 +22,7 @@ posterior's (J_f^T J_f)^-1 as for any MAP problem here (the offset's and the lag
 include their correlation). o and tau have a weak prior (sigma `TIMING_PRIOR_MS`).
 The readings used are fixed before the fit (inside the stream, below the sensor's rated
 speed), so every evaluation sees the same rows. A stream with gaps (a restarted path, lost
-feedback) is fitted piece by piece (`station.model.timing.stream_pieces`): the filter
+feedback) is fitted piece by piece (`station.model.flight_timing.stream_pieces`): the filter
 starts at rest at each piece's start, and readings `MARGIN_S` from a piece's ends are
 left out, which its settling cannot reach.
 """
@@ -37,7 +37,7 @@ import scipy.signal
 
 from station.identify.problem import Problem
 from station.model.data import PoseData
-from station.model.timing import (
+from station.model.flight_timing import (
     JointStream,
     Pairing,
     Readings,
@@ -50,7 +50,7 @@ from station.model.timing import (
     stream_pieces,
     stream_rates_at,
 )
-from station.model.timing import jitter_ms as estimate_jitter_ms
+from station.model.flight_timing import jitter_ms as estimate_jitter_ms
 
 TIMING_PRIOR_MS = 1000.0  # prior sigma of the offset and the lag: uninformative
 OFFSET_STEP_MS = 0.5  # central difference steps of the timing columns
@@ -248,7 +248,7 @@ def fit_timing(problem_of, stream: JointStream, readings: Readings, *,
     `identify_offset` the offset stays at start_ms[0] (the clocks taken as given). The
     pairing returned has each reading's joints at its time + o and its length with the
     lag removed (`TimingProblem.corrected_lengths`) and, with `weigh`, each reading's
-    weight for its speed (`station.model.timing.reading_weights`)."""
+    weight for its speed (`station.model.flight_timing.reading_weights`)."""
     from station.identify.methods.lm import estimate
 
     speed = cable_speed_mm_s(readings)

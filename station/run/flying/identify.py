@@ -2,7 +2,7 @@
 
 `station run --sim --flying` calls it after its flight, and `station identify FLYING.h5`
 on any stored one (a replay). From the stored streams: the clock offset and the sensor's
-lag with the kinematics (`station.identify.timing`), then the calibration from the
+lag with the kinematics (`station.identify.timing_fit`), then the calibration from the
 readings paired at that timing (`station.identify.calibrate`: method `slm`, as the UKF's
 one-reading updates are too slow for 10^4 readings; the cartesian model, as EGM gives the
 controller's flange position). When that calibration keeps term families, the timing is
@@ -27,10 +27,10 @@ from station.config.cell import CellConfig
 from station.errors import StationError
 from station.identify.settings import Settings
 from station.model.envelope import Envelope
-from station.model.timing import JointStream
+from station.model.flight_timing import JointStream
 
 if TYPE_CHECKING:
-    from station.identify.timing import TimingFit
+    from station.identify.timing_fit import TimingFit
     from station.model.calibration import Calibration
     from station.model.terms.termset import TermSet
     from station.run.geometry import IdentificationGeometry
@@ -109,7 +109,7 @@ def identify_flying(streams_path: Path, config: CellConfig, fit: FlyingFit, *,
     """The calibration of the flying collection in `streams_path` (module docstring);
     `stored`: its streams, already read (`read_streams`)."""
     from station.identify.calibrate import calibrate, identification_problem
-    from station.identify.timing import START_LAG_MS, fit_timing
+    from station.identify.timing_fit import START_LAG_MS, fit_timing
     from station.plan.flying import DEFAULT_MAX_CABLE_SPEED_MM_S
     from station.session.streams import read_streams
 

@@ -69,7 +69,7 @@ def collect_flying_cell(request: FlyingCollectRequest, out: Path, *,
     virtual cell, its timing truth (not in the file)."""
     from station.collect.flying import collect_flying
     from station.plan.flying import DEFAULT_MAX_CABLE_SPEED_MM_S, make_flying_plan
-    from station.run.flight import plan_json
+    from station.run.flying.flight import plan_json
     from station.session.streams import StreamWriter
 
     config = request.cell

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from station.model.timing import (
+from station.model.flight_timing import (
     JointStream,
     Readings,
     cable_speed_mm_s,
@@ -124,7 +124,7 @@ def test_motion_signs_flip_midway_between_the_rounded_steps_of_a_reversal() -> N
 
 
 def test_a_gap_in_the_stream_parts_it_into_pieces() -> None:
-    from station.model.timing import piece_of, stream_pieces
+    from station.model.flight_timing import piece_of, stream_pieces
 
     t = np.r_[np.arange(0.0, 1.0, 0.004), np.arange(3.0, 4.0, 0.004), [9.0, 9.004]]
     stream = JointStream(t, np.zeros((t.size, 6)))
@@ -137,7 +137,7 @@ def test_a_gap_in_the_stream_parts_it_into_pieces() -> None:
 
 
 def test_stream_rates_are_the_joints_speed_and_acceleration() -> None:
-    from station.model.timing import stream_rates_at
+    from station.model.flight_timing import stream_rates_at
 
     stream = _stream()  # 10 sin(t + k) deg
     t = np.array([100.7, 101.9, 102.6])

@@ -2,9 +2,9 @@
 
 Plan a flying path (`station.plan.flying`); fly the virtual cell along it into
 DIR/flying.h5, block by block at the cell's time scale, or restart a killed flight there
-(`station.run.flight`; the streams come from the cell's truth with EGM's and the bus's
+(`station.run.flying.flight`; the streams come from the cell's truth with EGM's and the bus's
 timing, `station.sim.flying`, not through the drivers' fakes). Then identify the stored
-collection (`station.run.flying_identify`: the clock offset, the sensor's lag and the
+collection (`station.run.flying.identify`: the clock offset, the sensor's lag and the
 calibration) into DIR/calibration-cartesian.json, check it against the cell's truth
 (DIR/run-summary.json) and, asked for, validate it with a stop-and-go validation run
 (`station.run.validate`). No certificate: a certificate's rules are written for
@@ -40,7 +40,7 @@ class FlyingRequest:
     speed_fraction: float | None = None  # the path's joint speed fraction (None: the cell's)
     weigh: bool = True  # each reading weighted by its variance at its cable speed
     time_scale: float | None = None  # the flight's pace (None: the cell's [sim] time_scale)
-    resume: bool = False  # restart a killed flight in DIR/flying.h5 (station.run.flight)
+    resume: bool = False  # restart a killed flight in DIR/flying.h5 (station.run.flying.flight)
     validate_poses: int = 0  # > 0: a validation run of the calibration on this many poses
 
 
@@ -73,8 +73,8 @@ def run_flying(request: FlyingRequest, out: Path, *, report: Callable[[str], Non
                ) -> dict[str, Any]:
     """Plan, fly, store, identify, check (module docstring); returns run-summary.json."""
     from station.plan.flying import DEFAULT_MAX_CABLE_SPEED_MM_S, make_flying_plan, write_path
-    from station.run.flight import fly_into
-    from station.run.flying_identify import MODEL, FlyingFit, identify_flying
+    from station.run.flying.flight import fly_into
+    from station.run.flying.identify import MODEL, FlyingFit, identify_flying
     from station.run.sim_cell import sim_settings
     from station.session.streams import read_streams
     from station.sim.cell import VirtualCell

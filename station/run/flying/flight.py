@@ -10,7 +10,7 @@ start of the move it was in: the robot goes back to that move's first waypoint (
 read by nobody, like the approach to the path's start), waits there `RESTART_REST_S`, then
 flies the rest. The controller's clock ran on while the station was down, so the new piece
 of the streams starts later than the stored one ends, and the identification fits each
-piece alone (`station.model.timing.stream_pieces`). The stored readings are never
+piece alone (`station.model.flight_timing.stream_pieces`). The stored readings are never
 touched: the restart only appends. A flight that was complete when its run was killed
 (identifying, checking) is not flown again.
 """
@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from station.errors import StationError
-from station.model.timing import JointStream, Readings
+from station.model.flight_timing import JointStream, Readings
 from station.plan.flying import FlyingPath
 from station.session.streams import BLOCK_S, StreamWriter
 from station.sim.flying import CONTROLLER_EPOCH_S, FlightTiming, fly

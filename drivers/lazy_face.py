@@ -1,0 +1,39 @@
+"""A package face that resolves its names on first use (PEP 562), for station/ and drivers/.
+
+A face built this way imports none of its package's modules: `import pkg` costs nothing,
+a name's module (and what that module needs: numpy, h5py, pymodbus) loads when the name is
+first read, and a module of the package may import a sibling through the face without a
+loop. The names are listed once, each with its module:
+
+    _EXPORTS = {"read_poses": "reader", "SessionWriter": "writer"}
+    __getattr__, __dir__ = lazy_face(__name__, _EXPORTS)
+
+with the same names imported under `if TYPE_CHECKING:` for type checkers. It lives in
+drivers/, the lower of the two roots, so that both use the one copy (textual's
+`widgets/__init__.py` is the pattern).
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+from collections.abc import Callable, Mapping
+
+
+def lazy_face(package: str, exports: Mapping[str, str]
+              ) -> tuple[Callable[[str], object], Callable[[], list[str]]]:
+    """`__getattr__` and `__dir__` for `package` whose names `exports` maps to modules
+    (relative to the package); a name, once resolved, is cached in the package."""
+
+    def __getattr__(name: str) -> object:
+        module = exports.get(name)
+        if module is None:
+            raise AttributeError(f"module {package!r} has no attribute {name!r}")
+        value = getattr(importlib.import_module(f"{package}.{module}"), name)
+        setattr(sys.modules[package], name, value)
+        return value
+
+    def __dir__() -> list[str]:
+        return sorted(set(vars(sys.modules[package])) | set(exports))
+
+    return __getattr__, __dir__
