@@ -17,15 +17,20 @@ from __future__ import annotations
 
 import importlib
 import sys
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 
 
-def lazy_face(package: str, exports: Mapping[str, str]
+def lazy_face(package: str, exports: Mapping[str, str], modules: Iterable[str] = ()
               ) -> tuple[Callable[[str], object], Callable[[], list[str]]]:
     """`__getattr__` and `__dir__` for `package` whose names `exports` maps to modules
-    (relative to the package); a name, once resolved, is cached in the package."""
+    (relative to the package), and whose `modules` are its submodules reached as
+    attributes (`steps.validate.check_outputs`); a name, once resolved, is cached in the
+    package."""
+    submodules = frozenset(modules)
 
     def __getattr__(name: str) -> object:
+        if name in submodules:
+            return importlib.import_module(f"{package}.{name}")
         module = exports.get(name)
         if module is None:
             raise AttributeError(f"module {package!r} has no attribute {name!r}")
@@ -34,6 +39,6 @@ def lazy_face(package: str, exports: Mapping[str, str]
         return value
 
     def __dir__() -> list[str]:
-        return sorted(set(vars(sys.modules[package])) | set(exports))
+        return sorted(set(vars(sys.modules[package])) | set(exports) | submodules)
 
     return __getattr__, __dir__
