@@ -8,7 +8,9 @@ loop. The names are listed once, each with its module:
     _EXPORTS = {"read_poses": "reader", "SessionWriter": "writer"}
     __getattr__, __dir__ = lazy_face(__name__, _EXPORTS)
 
-with the same names imported under `if TYPE_CHECKING:` for type checkers. It lives in
+with the same names imported under `if TYPE_CHECKING:` for type checkers. A face may
+offer its modules instead (`lazy_face(__name__)`): `from station import model` at a
+module's top, `model.report.metrics_table(...)` where it is used. It lives in
 drivers/, the lower of the two roots, so that both use the one copy (textual's
 `widgets/__init__.py` is the pattern).
 """
@@ -16,16 +18,21 @@ drivers/, the lower of the two roots, so that both use the one copy (textual's
 from __future__ import annotations
 
 import importlib
+import pkgutil
 import sys
 from collections.abc import Callable, Iterable, Mapping
 
 
-def lazy_face(package: str, exports: Mapping[str, str], modules: Iterable[str] = ()
+def lazy_face(package: str, exports: Mapping[str, str] | None = None,
+              modules: Iterable[str] | None = None
               ) -> tuple[Callable[[str], object], Callable[[], list[str]]]:
     """`__getattr__` and `__dir__` for `package` whose names `exports` maps to modules
-    (relative to the package), and whose `modules` are its submodules reached as
-    attributes (`steps.validate.check_outputs`); a name, once resolved, is cached in the
-    package."""
+    (relative to the package), and whose submodules are reached as attributes
+    (`steps.validate.check_outputs`): `modules`, or when None every module the package's
+    folder holds. A name, once resolved, is cached in the package."""
+    exports = exports or {}
+    if modules is None:
+        modules = (m.name for m in pkgutil.iter_modules(sys.modules[package].__path__))
     submodules = frozenset(modules)
 
     def __getattr__(name: str) -> object:

@@ -5,3 +5,7 @@
 finite-difference Jacobians on the same problem. `synthetic`: poses from known true
 parameters for the speed runs. Figures, never pass/fail: the tests check behaviour.
 """
+
+from drivers.lazy_face import lazy_face
+
+__getattr__, __dir__ = lazy_face(__name__)  # its modules, loaded on first use

@@ -7,3 +7,7 @@
              `RobotMover`) and their driver-backed implementations
   outage     riding out a device outage (`HoldingSource`)
 """
+
+from drivers.lazy_face import lazy_face
+
+__getattr__, __dir__ = lazy_face(__name__)  # its modules, loaded on first use

@@ -12,3 +12,7 @@
   output.py           compensated.csv, Compensated.mod, compensation.json: all or none
   calibration_file.py the calibration with its digest and robot identity
 """
+
+from drivers.lazy_face import lazy_face
+
+__getattr__, __dir__ = lazy_face(__name__)  # its modules, loaded on first use

@@ -5,3 +5,7 @@
   session  what a session file records about its cell and run (`SessionConfig`), read
            from every layout written so far
 """
+
+from drivers.lazy_face import lazy_face
+
+__getattr__, __dir__ = lazy_face(__name__)  # its modules, loaded on first use

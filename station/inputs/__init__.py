@@ -15,3 +15,7 @@ value and what would be right:
 
 Readers call these; they do not re-implement them.
 """
+
+from drivers.lazy_face import lazy_face
+
+__getattr__, __dir__ = lazy_face(__name__)  # its modules, loaded on first use

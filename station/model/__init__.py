@@ -1,4 +1,5 @@
-"""The robot and cable model, and a calibration as data: pure functions, no I/O but JSON.
+"""The robot and cable model, and a calibration as data: no devices, and no files but its
+own (CAL.json, a pose CSV, the digests of files).
 
   kinematics   forward kinematics of the DH chain and its Jacobian (`Geometry`)
   parameters   the calibration parameter vector: names, units, layout
@@ -11,3 +12,7 @@
   digest       content digests (SHA-256) of calibrations and files; same-robot checks
   report       plain-text summaries of calibrations for the terminal
 """
+
+from drivers.lazy_face import lazy_face
+
+__getattr__, __dir__ = lazy_face(__name__)  # its modules, loaded on first use

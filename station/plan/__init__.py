@@ -8,3 +8,7 @@
   reference    visits of a reference pose for the drift of the cable zero
   uncertainty  the predicted aligned 3D error of a plan
 """
+
+from drivers.lazy_face import lazy_face
+
+__getattr__, __dir__ = lazy_face(__name__)  # its modules, loaded on first use

@@ -4,3 +4,7 @@
               and report
 The validation's run (collect the poses, evaluate, write V.json) is `station.run.validate`.
 """
+
+from drivers.lazy_face import lazy_face
+
+__getattr__, __dir__ = lazy_face(__name__)  # its modules, loaded on first use
