@@ -49,12 +49,14 @@ is kept; without timestamps (an imported session) the pose order is the clock.
 from __future__ import annotations
 
 import dataclasses
+import enum
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
 
 from station.identify.robust import irls, weighted_lstsq
+from station.model.choices import Loss
 from station.model.data import PoseData
 
 MAX_DEGREE = 3
@@ -63,16 +65,47 @@ MIN_VISITS = 4  # fewer cannot tell a drift from the noise
 ALPHA = 0.01
 
 
+class DriftStatus(enum.StrEnum):
+    """What the reference visits showed (the word in CAL.json `drift.status`)."""
+
+    FOUND = "found"
+    BELOW_NOISE = "below_noise"
+    NO_REFERENCE = "no_reference"
+
+
+class DriftClock(enum.StrEnum):
+    """The clock a drift is fitted against: session timestamps, or the row order."""
+
+    TIME = "time"
+    ROW = "row"
+
+    @property
+    def text(self) -> str:
+        return "time" if self is DriftClock.TIME else "pose order"
+
+    @property
+    def unit(self) -> str:
+        """The clock's unit in CAL.json (`t_unit`)."""
+        return "s" if self is DriftClock.TIME else "row"
+
+
+class DriftShape(enum.StrEnum):
+    """The drift's shape (module docstring)."""
+
+    POLYNOMIAL = "polynomial"
+    WARM_UP = "warm-up"
+
+
 @dataclass
 class DriftFit:
     """The drift found from the reference visits (see the module docstring)."""
 
-    status: str  # "found" | "below_noise" | "no_reference"
+    status: DriftStatus
     message: str
     n_visits: int = 0
     rows: np.ndarray = field(default_factory=lambda: np.empty(0, int))  # reference rows
-    clock: str = "time"  # "time" (session timestamps) or "row" (row order)
-    shape: str = "polynomial"  # "polynomial" or "warm-up" (module docstring)
+    clock: DriftClock = DriftClock.TIME
+    shape: DriftShape = DriftShape.POLYNOMIAL
     degree: int = 0  # of the polynomial; a warm-up has one coefficient, A
     coefficients: np.ndarray = field(default_factory=lambda: np.zeros(1))  # [c, shape's]
     time_constant: float | None = None  # the warm-up's T, in tau
@@ -87,7 +120,7 @@ class DriftFit:
 
     @property
     def found(self) -> bool:
-        return self.status == "found"
+        return self.status is DriftStatus.FOUND
 
     def drift_mm(self, clock: np.ndarray) -> np.ndarray:
         """d(t) - d(t_first) at clock values (s or rows): what to subtract (0 unless found).
@@ -124,7 +157,7 @@ class DriftFit:
                 "coefficients_in": COEFFICIENTS_IN[self.shape],
                 "t_first": self.t_first,
                 "t_span": self.t_span,
-                "t_unit": "s" if self.clock == "time" else "row",
+                "t_unit": self.clock.unit,
                 "noise_mm": self.noise_mm,
                 "p_value": self.p_value,
                 "alpha": ALPHA,
@@ -140,8 +173,8 @@ class DriftFit:
 
 
 COEFFICIENTS_IN = {
-    "polynomial": "tau = (t - t_first) / t_span, rising powers",
-    "warm-up": "[c, A]: c + A (1 - exp(-tau / T)) / (1 - exp(-1 / T)), "
+    DriftShape.POLYNOMIAL: "tau = (t - t_first) / t_span, rising powers",
+    DriftShape.WARM_UP: "[c, A]: c + A (1 - exp(-tau / T)) / (1 - exp(-1 / T)), "
                "tau = (t - t_first) / t_span, T = time_constant_tau",
 }
 
@@ -161,21 +194,22 @@ def fit_drift(clock: np.ndarray | None, length_mm: np.ndarray, reference: np.nda
     length_mm = np.asarray(length_mm, float)
     rows = np.empty(0, int) if reference is None else np.flatnonzero(np.asarray(reference, bool))
     if rows.size == 0:
-        return DriftFit("no_reference", "no reference-pose visits: the drift during the "
+        return DriftFit(DriftStatus.NO_REFERENCE, "no reference-pose visits: the drift during the "
                         "collection could not be estimated (plan with --reference-every N)")
     if rows.size < MIN_VISITS:
-        return DriftFit("no_reference", f"only {rows.size} reference-pose visits: the drift "
-                        f"could not be estimated (need {MIN_VISITS})", rows.size, rows)
+        return DriftFit(DriftStatus.NO_REFERENCE, f"only {rows.size} reference-pose visits: "
+                        f"the drift could not be estimated (need {MIN_VISITS})", rows.size, rows)
     times = None if clock is None else np.asarray(clock, float)
-    candidates = [_fit_on_clock(rows.astype(float), length_mm[rows], rows, "row")]
+    candidates = [_fit_on_clock(rows.astype(float), length_mm[rows], rows, DriftClock.ROW)]
     if times is not None and np.all(np.isfinite(times[rows])):
-        candidates.insert(0, _fit_on_clock(times[rows], length_mm[rows], rows, "time"))
+        timed = _fit_on_clock(times[rows], length_mm[rows], rows, DriftClock.TIME)
+        candidates.insert(0, timed)
     best, _ = min(candidates, key=lambda fit_and_bic: fit_and_bic[1])
     return best
 
 
-def _fit_on_clock(t: np.ndarray, y: np.ndarray, rows: np.ndarray, clock_kind: str
-                  ) -> tuple[DriftFit, float]:
+def _fit_on_clock(t: np.ndarray, y: np.ndarray, rows: np.ndarray,
+                  clock_kind: DriftClock) -> tuple[DriftFit, float]:
     """The drift against one clock, and the BIC of its chosen shape."""
     t_first, t_span = float(t[0]), float(t[-1] - t[0]) or 1.0
     tau = (t - t_first) / t_span
@@ -185,7 +219,7 @@ def _fit_on_clock(t: np.ndarray, y: np.ndarray, rows: np.ndarray, clock_kind: st
     # robust fit of the richest polynomial, to find visits that are gross errors
     design = _design(tau, top)
     start = y - design @ weighted_lstsq(design, y, np.ones(n))
-    robust = irls(lambda w, _: y - design @ weighted_lstsq(design, y, w), start, "tukey",
+    robust = irls(lambda w, _: y - design @ weighted_lstsq(design, y, w), start, Loss.TUKEY,
                   n_parameters=top + 1)
     keep = np.ones(n, bool)
     keep[robust.outliers] = False
@@ -214,12 +248,12 @@ def _fit_on_clock(t: np.ndarray, y: np.ndarray, rows: np.ndarray, clock_kind: st
                   excluded_visits=rows[~keep])
     if not found:
         noise_text = "n/a" if noise is None else f"{noise:.4f} mm"
-        return DriftFit("below_noise", f"{n} reference-pose visits: no drift above the noise "
-                        f"({noise_text})", degree=0, coefficients=constant.coefficients,
+        return DriftFit(DriftStatus.BELOW_NOISE, f"{n} reference-pose visits: no drift above "
+                        f"the noise ({noise_text})", degree=0, coefficients=constant.coefficients,
                         **common), constant.bic
 
     def found_fit(candidate: Candidate) -> DriftFit:
-        fit = DriftFit("found", "", shape=candidate.shape, degree=candidate.degree,
+        fit = DriftFit(DriftStatus.FOUND, "", shape=candidate.shape, degree=candidate.degree,
                        coefficients=candidate.coefficients,
                        time_constant=candidate.time_constant, **common)
         fit.message = _found_message(fit)
@@ -245,8 +279,8 @@ class Candidate(NamedTuple):
     rss: float
 
     @property
-    def shape(self) -> str:
-        return "polynomial" if self.time_constant is None else "warm-up"
+    def shape(self) -> DriftShape:
+        return DriftShape.POLYNOMIAL if self.time_constant is None else DriftShape.WARM_UP
 
 
 def _candidate(tau: np.ndarray, y: np.ndarray, degree: int, time_constant: float | None
@@ -277,19 +311,15 @@ def _warm_up(tau: np.ndarray, y: np.ndarray) -> Candidate:
 
 
 def _found_message(fit: DriftFit) -> str:
-    if fit.shape == "warm-up":
-        unit = "s" if fit.clock == "time" else "poses"
-        how = (f"first-order warm-up in {clock_kind_text(fit.clock)}, time constant "
+    if fit.shape is DriftShape.WARM_UP:
+        unit = "s" if fit.clock is DriftClock.TIME else "poses"
+        how = (f"first-order warm-up in {fit.clock.text}, time constant "
                f"{fit.time_constant * fit.t_span:.4g} {unit}")  # type: ignore[operator]
     else:
-        how = f"degree {fit.degree} in {clock_kind_text(fit.clock)}"
+        how = f"degree {fit.degree} in {fit.clock.text}"
     return (f"{fit.n_visits} reference-pose visits: cable-zero drift of {fit.range_mm:.3f} mm "
             f"over the collection ({how}, noise {fit.noise_mm:.4f} mm, p = {fit.p_value:.2g})"
             f", removed")
-
-
-def clock_kind_text(kind: str) -> str:
-    return "time" if kind == "time" else "pose order"
 
 
 def remove_drift(data: PoseData) -> tuple[PoseData, DriftFit]:
@@ -304,23 +334,25 @@ def remove_drift(data: PoseData) -> tuple[PoseData, DriftFit]:
 def apply_recorded(data: PoseData, doc: dict | None) -> PoseData:
     """The poses with a calibration's recorded drift (its CAL.json `drift`) removed, as
     `calibrate` removed it: to compare the calibration with the session it came from."""
-    if not doc or doc.get("status") != "found":
+    status = DriftStatus(doc.get("status", DriftStatus.NO_REFERENCE)) if doc else None
+    if status is not DriftStatus.FOUND:
         return data
     time_constant = doc.get("time_constant_tau")
-    fit = DriftFit("found", str(doc.get("message", "")), int(doc["n_visits"]),
-                   clock=str(doc["clock"]), shape=str(doc.get("shape", "polynomial")),
+    fit = DriftFit(DriftStatus.FOUND, str(doc.get("message", "")), int(doc["n_visits"]),
+                   clock=DriftClock(doc["clock"]),
+                   shape=DriftShape(doc.get("shape", DriftShape.POLYNOMIAL)),
                    degree=int(doc["degree"]),
                    coefficients=np.asarray(doc["coefficients_mm"], float),
                    time_constant=None if time_constant is None else float(time_constant),
                    t_first=float(doc["t_first"]), t_span=float(doc["t_span"]))
-    if fit.clock == "time" and data.time_s is None:
+    if fit.clock is DriftClock.TIME and data.time_s is None:
         return data
     return corrected(data, fit)
 
 
 def clock_of(data: PoseData, fit: DriftFit) -> np.ndarray:
     """The clock values of `data`'s poses on `fit`'s clock (s, or the row number)."""
-    if fit.clock == "time":
+    if fit.clock is DriftClock.TIME:
         return np.asarray(data.time_s, float)
     return np.arange(data.n_poses, dtype=float)
 
