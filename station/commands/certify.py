@@ -13,14 +13,19 @@ import argparse
 import sys
 from pathlib import Path
 
+from station import certificate, inputs
+from station import run as steps
 from station.commands.history import add_registry_option
+from station.commands.identify import parse_triple
 from station.errors import StationError
+from station.identify import METHODS
+from station.inputs.files import check_output_dir
+from station.inputs.outputs import archived_line
+from station.inputs.progress import StageProgress
+from station.model.choices import MODEL_HELP, MODELS
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    from station.identify import METHODS
-    from station.model.choices import MODEL_HELP, MODELS
-
     parser = subparsers.add_parser(
         "certify",
         help="identify from a session and write certificate.pdf and certificate.json",
@@ -88,46 +93,34 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run_certify(args: argparse.Namespace) -> int:
-    from station.commands.identify import parse_triple
-    from station.inputs.files import check_output_dir
-    from station.inputs.kinds import require_kinds
-    from station.run.certify import CertifyRequest, certify_session
-    from station.run.identify import IdentifyRequest
-
-    require_kinds(("certify SESSION", args.session), ("certify --validation", args.validation),
-                  ("certify --cal", args.cal))
-    from station.inputs.bounds import CV_FOLDS
-
+    inputs.kinds.require_kinds(("certify SESSION", args.session),
+                               ("certify --validation", args.validation),
+                               ("certify --cal", args.cal))
     if args.cv < 2:
         raise StationError("--cv must be at least 2: the verdict is on the cross-validated RMSE")
-    CV_FOLDS.check("--cv", args.cv)
+    inputs.bounds.CV_FOLDS.check("--cv", args.cv)
     check_output_dir(args.out, "certificate")
     hook = None if args.hook is None else parse_triple(args.hook, "--hook")
-    identify = IdentifyRequest(method=args.method, model=args.model, cv_folds=args.cv,
-                               seed=args.seed, prior=args.prior, robot=args.robot, hook_mm=hook)
-    from station.inputs.progress import StageProgress
-
+    identify = steps.IdentifyRequest(method=args.method, model=args.model, cv_folds=args.cv,
+                                     seed=args.seed, prior=args.prior, robot=args.robot,
+                                     hook_mm=hook)
     with StageProgress("certify", "identifying the parameters from the session",
                        say=_say_now):  # with the verdict: stderr keeps to errors
-        certified = certify_session(args.session, CertifyRequest(
+        certified = steps.certify_session(args.session, steps.CertifyRequest(
             identify=identify, calibration_path=args.cal, accept_rmse_mm=args.accept_rmse,
             allow_incomplete=args.allow_incomplete, overwrite=args.force,
             registry=args.registry, validation_session=args.validation,
             operator=args.operator), args.out)
     issued = certified.issued
-    from station.certificate.verdict import verdict_report
-
     if certified.warning:
         print(certified.warning, file=sys.stderr)
     if certified.geometry is not None:
         print(f"geometry: {certified.geometry.describe()}")
     if certified.note:
         print(certified.note)
-    for line in verdict_report(issued.certificate):
+    for line in certificate.verdict.verdict_report(issued.certificate):
         print(line)
     if issued.archived:
-        from station.inputs.outputs import archived_line
-
         print(archived_line(issued.archived, f"certificate {issued.archived_id}".strip()))
     print(f"wrote {issued.pdf_path}")
     print(f"wrote {issued.json_path}")
@@ -141,12 +134,11 @@ def _say_now(line: str) -> None:
 
 
 def run_verify(args: argparse.Namespace) -> int:
-    from station.certificate import verify_certificate
-    from station.inputs.kinds import require_kinds
-
-    require_kinds(("verify CERTIFICATE", args.certificate), ("verify SESSION", args.session),
-                  ("verify --validation", args.validation))
-    result = verify_certificate(args.certificate, args.session, validation_session=args.validation)
+    inputs.kinds.require_kinds(("verify CERTIFICATE", args.certificate),
+                               ("verify SESSION", args.session),
+                               ("verify --validation", args.validation))
+    result = certificate.verify_certificate(args.certificate, args.session,
+                                            validation_session=args.validation)
     for note in result.notes:
         print(f"note: {note}", file=sys.stderr)
     if result.ok:

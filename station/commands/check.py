@@ -8,11 +8,16 @@ recorded in the registry, so `station history --robot SERIAL` shows the trend.
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 from pathlib import Path
 
-from station.commands.collect import add_sim_options
-from station.commands.history import add_registry_option
-from station.inputs.outputs import add_force_option
+from station import check, config, inputs
+from station import run as steps
+from station.commands.collect import add_sim_options, sim_request
+from station.commands.history import add_registry_option, open_registry
+from station.errors import StationError
+from station.inputs.files import check_output_file
+from station.inputs.outputs import add_force_option, refuse_existing
 from station.model.digest import add_other_robot_flag
 
 
@@ -47,38 +52,27 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from dataclasses import replace
-
-    from station.commands.collect import sim_request
-    from station.config.cell import load_config
-    from station.errors import StationError
-    from station.inputs.files import check_output_file
-    from station.inputs.kinds import require_kinds
-    from station.inputs.outputs import refuse_existing
-    from station.run.check import CheckRequest, check_outputs, run_check
-
-    require_kinds(("check --cal", args.cal))
-    from station.inputs.bounds import CHECK_POSES
-
-    CHECK_POSES.check("--n", args.n)
+    inputs.kinds.require_kinds(("check --cal", args.cal))
+    inputs.bounds.CHECK_POSES.check("--n", args.n)
     if args.drift is not None and not args.sim:
         raise StationError("--drift needs --sim")
-    check_outputs(args.out, args.out.with_suffix(".h5"), args.force)  # before the cell starts
+    # before the cell starts
+    steps.check.check_outputs(args.out, args.out.with_suffix(".h5"), args.force)
     if args.plot is not None:
         check_output_file(args.plot, "trend plot")
         refuse_existing([args.plot], "trend plot", force=args.force, record=False)
     sim = sim_request(args)  # refuses --seed, --faults and --time-scale without --sim
-    cell = load_config(args.config)  # None: the virtual cell's fixtures/cells/sim.toml
+    cell = config.cell.load_config(args.config)  # None: the virtual cell's sim.toml
     if sim is not None:
         faults = sim.faults if sim.faults is not None else cell.sim.faults
         if args.drift is not None:
             faults = ",".join(p for p in (faults, f"drift={args.drift:g}") if p)
         sim = replace(sim, faults=faults)
     n = cell.check.n_poses if args.n is None else args.n
-    doc = run_check(CheckRequest(cell=cell, calibration_path=args.cal, sim=sim, n_poses=n,
-                                 registry=args.registry, other_robot=args.other_robot,
-                                 force=args.force),
-                    args.out)
+    doc = steps.run_check(steps.CheckRequest(cell=cell, calibration_path=args.cal, sim=sim,
+                                             n_poses=n, registry=args.registry,
+                                             other_robot=args.other_robot, force=args.force),
+                          args.out)
     t = doc["thresholds_mm"]
     print(f"check of robot {doc['robot_serial'] or '(no serial)'}, calibration "
           f"{doc['calibration_digest'][:12]}: {doc['verdict'].upper()}")
@@ -88,11 +82,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"wrote {args.out} and {doc['session_path']}")
     print(f"recorded in the history: {doc['registry']}, entry {doc['registry_entry']}")
     if args.plot is not None:
-        from station.check.plot import plot_trend
-        from station.commands.history import open_registry
-
         with open_registry(args.registry, args.config) as registry:
             checks = registry.entries(doc["robot_serial"], kind="check")
-        plot_trend(checks, args.plot)
+        check.plot.plot_trend(checks, args.plot)
         print(f"wrote {args.plot} ({len(checks)} checks)")
     return 1 if doc["verdict"] == "recalibrate" else 0

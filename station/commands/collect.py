@@ -27,12 +27,41 @@ import math
 import signal
 import sys
 import threading
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from types import FrameType
+from typing import TYPE_CHECKING, Protocol, TextIO
 
+from station import collect, config, inputs
+from station import run as steps
+from station.commands.history import add_registry_option, open_registry
 from station.errors import StationError
 from station.inputs.files import check_output_dir, check_output_file
-from station.inputs.outputs import archive, archived_line, refuse_existing
+from station.inputs.outputs import add_force_option, archive, archived_line, refuse_existing
+from station.inputs.progress import StageProgress
+from station.model.choices import DEFAULT_MODEL, MODELS
+from station.model.digest import sha256_file
+
+if TYPE_CHECKING:
+    from station.collect.events import CollectEvent
+    from station.collect.procedure import Collector
+    from station.config.cell import CellConfig
+    from station.registry import RegistryLocation
+    from station.run.collection import SimRequest
+
+SignalHandler = Callable[[int, FrameType | None], object] | int | None  # as signal.signal takes
+
+
+class Stoppable(Protocol):
+    """What Ctrl-C stops: a collector (after its pose) or a flight (after its move)."""
+
+    def stop(self) -> None: ...
+
+
+class Jogger(Protocol):
+    """The virtual cell as the teach pendant: it moves the robot where the operator would."""
+
+    def jog_to(self, target_deg: Sequence[float]) -> None: ...
 
 
 def add_sim_options(p: argparse.ArgumentParser) -> None:
@@ -77,8 +106,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="continue a stopped or killed session (--out) where it ended; with "
                         "--flying: restart the flight at the move it stopped in")
     p.add_argument("--operator", default="", help="operator name for the session")
-    from station.inputs.outputs import add_force_option
-
     add_force_option(p, "session (not with --resume)", record=True)
     p.set_defaults(run=run_collect)
 
@@ -98,8 +125,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     r.add_argument("--config", type=Path, metavar="CELL.toml",
                    help="cell configuration (default: fixtures/cells/sim.toml)")
     r.add_argument("--n", type=int, help="poses in the plan (default 120; not with --flying)")
-    from station.commands.history import add_registry_option
-
     add_registry_option(r)
     r.add_argument("--truth-poses", type=int, default=300,
                    help="fresh poses for the truth check (default 300)")
@@ -113,8 +138,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     r.add_argument("--validate", type=int, metavar="N",
                    help="after identification, a validation run on N fresh poses, 3 to 500 "
                         "(DIR/validation.json, DIR/validation.h5; station validate)")
-    from station.model.choices import DEFAULT_MODEL, MODELS
-
     r.add_argument("--model", choices=MODELS, default=DEFAULT_MODEL,
                    help=f"the calibration --validate applies (default {DEFAULT_MODEL}, as "
                    "every command's)")
@@ -158,7 +181,8 @@ class ProgressPrinter:
 
     LINES = ("rejected", "skipped", "device_error", "stopped", "paused")  # one line each
 
-    def __init__(self, stream=None, offset: int = 0, total: int | None = None) -> None:
+    def __init__(self, stream: TextIO | None = None, offset: int = 0,
+                 total: int | None = None) -> None:
         self.stream = stream or sys.stderr
         self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
         self.offset = offset  # poses stored before this run (resume)
@@ -173,11 +197,10 @@ class ProgressPrinter:
             self.stream.write(text + "\n")
         self.stream.flush()
 
-    def __call__(self, event) -> None:
-        from station.collect.events import DeviceLost, EventKind, Progress
-
+    def __call__(self, event: CollectEvent) -> None:
+        events = collect.events
         p = event.payload
-        if isinstance(p, Progress):
+        if isinstance(p, events.Progress):
             total = self.total if self.total is not None else p.total
             spread = "n/a" if p.last_spread_mm is None else f"{p.last_spread_mm:.4f} mm"
             self._line(
@@ -186,15 +209,15 @@ class ProgressPrinter:
                 f"({p.accepted} stored, {p.skipped} skipped, {p.rejected} retried)",
                 transient=True,
             )
-        elif isinstance(p, DeviceLost):
+        elif isinstance(p, events.DeviceLost):
             self._line(f"{p.device}: {p.error} — waiting for it to come back (Ctrl-C stops "
                        f"after this pose)")
-        elif event.kind == EventKind.DEVICE_BACK:
+        elif event.kind == events.EventKind.DEVICE_BACK:
             self._line(event.message)
         elif event.kind in self.LINES:  # "stopped after 16 of 40 poses", not "stopped: stopped"
             said = event.message.startswith(event.kind)
             self._line(event.message if said else f"{event.kind}: {event.message}")
-        elif event.kind == EventKind.RUN_FINISHED and self._open_line:
+        elif event.kind == events.EventKind.RUN_FINISHED and self._open_line:
             self.stream.write("\n")
             self.stream.flush()
 
@@ -202,7 +225,7 @@ class ProgressPrinter:
 class ConsoleOperator:
     """Subscriber for attended collection at the terminal: prompts and answers."""
 
-    def __init__(self, collector, cell=None) -> None:
+    def __init__(self, collector: Collector, cell: Jogger | None = None) -> None:
         self.collector = collector
         self.cell = cell
 
@@ -214,12 +237,10 @@ class ConsoleOperator:
             return "q"
         return line.strip().lower()
 
-    def __call__(self, event) -> None:
-        from station.collect.events import AwaitingMove, AwaitingReview
-
+    def __call__(self, event: CollectEvent) -> None:
         c = self.collector
         p = event.payload
-        if isinstance(p, AwaitingMove):
+        if isinstance(p, collect.events.AwaitingMove):
             target = " ".join(f"{v:.2f}" for v in p.target_deg)
             answer = self._ask(f"\nmove the robot to [{target}] deg; Enter when there, "
                                f"s = skip, q = stop: ")
@@ -231,7 +252,7 @@ class ConsoleOperator:
                 if self.cell is not None:
                     self.cell.jog_to(p.target_deg)
                 c.confirm_moved()
-        elif isinstance(p, AwaitingReview):
+        elif isinstance(p, collect.events.AwaitingReview):
             check = p.check
             problems = "; ".join(p.problems) or "ok"
             answer = self._ask(f"L = {check.length_mm:.4f} mm, spread {check.length_spread_mm:.4f}"
@@ -247,14 +268,14 @@ class _Interrupts:
     128 + the first signal's number (130 for Ctrl-C, as every command exits when
     interrupted), None when there was none."""
 
-    def __init__(self, collector, what: str = "pose") -> None:
+    def __init__(self, collector: Stoppable, what: str = "pose") -> None:
         self.collector = collector
         self.what = what
         self.count = 0
         self.exit_code: int | None = None
-        self._previous: dict[int, Any] = {}
+        self._previous: dict[int, SignalHandler] = {}
 
-    def _handler(self, signum, frame) -> None:
+    def _handler(self, signum: int, frame: FrameType | None) -> None:
         self.count += 1
         if self.count == 1:
             self.exit_code = 128 + int(signum)
@@ -275,10 +296,15 @@ class _Interrupts:
             signal.signal(sig, previous)
 
 
-def sim_request(args: argparse.Namespace):
-    """The SimRequest of `add_sim_options`' values with --sim, None without (refusing them)."""
-    from station.run.collection import SimRequest
+def parse_faults(spec: str) -> None:
+    """Refuse a bad --faults SPEC (StationError) before anything is written or shown."""
+    from station.sim.cell import CellFaults  # scipy: station.sim is an eager face
 
+    CellFaults.parse(spec)
+
+
+def sim_request(args: argparse.Namespace) -> SimRequest | None:
+    """The SimRequest of `add_sim_options`' values with --sim, None without (refusing them)."""
     if not getattr(args, "sim", False):
         for name in ("seed", "faults", "time_scale"):
             if getattr(args, name, None) is not None:
@@ -288,17 +314,12 @@ def sim_request(args: argparse.Namespace):
                                             and args.time_scale > 0):
         raise StationError(f"--time-scale {args.time_scale}: must be a number > 0")
     if args.faults:
-        from station.sim.cell import CellFaults
-
-        CellFaults.parse(args.faults)  # a bad spec is refused before anything is written
-    return SimRequest(seed=args.seed, faults=args.faults, time_scale=args.time_scale)
+        parse_faults(args.faults)  # a bad spec is refused before anything is written
+    return steps.SimRequest(seed=args.seed, faults=args.faults, time_scale=args.time_scale)
 
 
 def run_collect(args: argparse.Namespace) -> int:
-    from station.config.cell import load_config
-    from station.run.collection import CollectRequest, open_collection
-    from station.run.plan import plan_from_file
-
+    load_config = config.cell.load_config
     sim = sim_request(args)
     if sim is None and args.config is None and not args.resume:
         raise StationError("collect needs --config CELL.toml for a real cell (or --sim)")
@@ -319,15 +340,15 @@ def run_collect(args: argparse.Namespace) -> int:
     plan = None
     if args.plan is not None:
         # a given plan is measured in its order: its cable must clear (checked when new)
-        plan = plan_from_file(cell or load_config(None), args.plan,
-                              check_clearance=not args.resume).joints_deg
+        plan = steps.plan_from_file(cell or load_config(None), args.plan,
+                                    check_clearance=not args.resume).joints_deg
     if args.force and (moved := archive([args.out])):
         print(archived_line(moved, f"session {args.out.name}"))
-    request = CollectRequest(cell=cell, plan_joints_deg=plan,
-                             plan_file=str(args.plan) if args.plan else "", sim=sim,
-                             attended=not args.unattended, resume=args.resume,
-                             operator=args.operator)
-    with open_collection(request, args.out) as (run, virtual_cell):
+    request = steps.CollectRequest(cell=cell, plan_joints_deg=plan,
+                                   plan_file=str(args.plan) if args.plan else "", sim=sim,
+                                   attended=not args.unattended, resume=args.resume,
+                                   operator=args.operator)
+    with steps.open_collection(request, args.out) as (run, virtual_cell):
         run.subscribe(ProgressPrinter(offset=len(run.plan) - len(run.collector.todo),
                                       total=len(run.plan)))
         if run.attended:
@@ -359,11 +380,8 @@ class _FlightStop:
         self.event.set()
 
 
-def _collect_flying(args: argparse.Namespace, sim: Any) -> int:
-    from station.config.cell import load_config
-    from station.inputs import bounds
-    from station.run.flying.collection import FlyingCollectRequest, collect_flying_cell
-
+def _collect_flying(args: argparse.Namespace, sim: SimRequest | None) -> int:
+    bounds = inputs.bounds
     bounds.FLYING_S.check("--flying", args.flying)
     bounds.MAX_CABLE_SPEED_MM_S.check("--max-cable-speed", args.max_cable_speed)
     for given, flag in ((args.plan, "--plan"), (args.force, "--force"),
@@ -375,16 +393,14 @@ def _collect_flying(args: argparse.Namespace, sim: Any) -> int:
     check_output_file(args.out, "flying collection")
     if not args.resume:
         refuse_existing([args.out], "flying collection", force=False, record=True)
-    from station.inputs.progress import StageProgress
-
     stopper = _FlightStop()
     with _Interrupts(stopper, "move") as interrupts, \
             StageProgress("collect --flying", "planning the flying path") as beat:
-        result = collect_flying_cell(
-            FlyingCollectRequest(load_config(args.config), args.flying,
-                                 sim_seed=sim.seed if sim else None, sim=sim is not None,
-                                 max_cable_speed_mm_s=args.max_cable_speed,
-                                 resume=args.resume),
+        result = steps.collect_flying_cell(
+            steps.FlyingCollectRequest(config.cell.load_config(args.config), args.flying,
+                                       sim_seed=sim.seed if sim else None, sim=sim is not None,
+                                       max_cable_speed_mm_s=args.max_cable_speed,
+                                       resume=args.resume),
             args.out, stop=stopper.event, report=beat.until(print))
     if not result["complete"]:
         again = " ".join(["station collect --flying", f"{args.flying:g}", "--out",
@@ -419,8 +435,7 @@ def say_now(line: str) -> None:
 def check_run_args(args: argparse.Namespace) -> None:
     """`station run`'s sizes within their bounds (station.inputs.bounds) and no option that
     means nothing with the others, before anything is written or started."""
-    from station.inputs import bounds
-
+    bounds = inputs.bounds
     bounds.POSES.check("--n", args.n)
     bounds.TRUTH_POSES.check("--truth-poses", args.truth_poses)
     if args.cv:  # 0: no cross-validation
@@ -451,35 +466,30 @@ def check_run_args(args: argparse.Namespace) -> None:
 
 
 def run_run(args: argparse.Namespace) -> int:
-    from station.config.cell import load_config
-    from station.inputs.run_folder import claim_run_folder
-    from station.model.terms.families import parse_terms
+    from station.model.terms.families import parse_terms  # numpy: model/terms/ has no lazy face
 
     sim = sim_request(args)
     check_run_args(args)
     check_output_dir(args.out, "run's files")
     terms = parse_terms(args.terms)
-    cell = load_config(args.config)
+    cell = config.cell.load_config(args.config)
     registry = None
     if args.flying is None or args.force:
-        from station.run.certify import checked_registry
-
-        registry = checked_registry(args.registry, cell)  # before any device starts
-    with claim_run_folder(args.out, force=args.force, resume=args.resume) as claimed:
+        registry = steps.checked_registry(args.registry, cell)  # before any device starts
+    with inputs.run_folder.claim_run_folder(args.out, force=args.force,
+                                            resume=args.resume) as claimed:
         if claimed.archived:
             _note_archived(claimed.archived, registry)
         if args.flying is not None:
             return _run_flying(args, cell, sim, terms)
-        from station.run.pipeline import PipelineRequest, run_pipeline
-
-        request = PipelineRequest(
+        request = steps.PipelineRequest(
             cell=cell, sim=sim, n_poses=120 if args.n is None else args.n,
             truth_poses=args.truth_poses, method=args.method, cv_folds=args.cv,
             reference_every=args.reference_every, validate_poses=args.validate or 0,
             validate_model=args.model, registry=registry, operator=args.operator,
             terms=terms)
-        result = run_pipeline(request, args.out, report=say_now,
-                              subscribers=[ProgressPrinter()])
+        result = steps.run_pipeline(request, args.out, report=say_now,
+                                    subscribers=[ProgressPrinter()])
     if not result.complete:
         print(f"collection was stopped; continue with: station collect --out "
               f"{result.session_path} --resume --sim")
@@ -492,24 +502,19 @@ def run_run(args: argparse.Namespace) -> int:
     return result.exit_code
 
 
-def _note_archived(moves: list, registry: Any) -> None:
+def _note_archived(moves: list[tuple[Path, Path]], registry: RegistryLocation | None) -> None:
     """Say where --force moved the earlier run, and tell the history where its recorded
     files went (a certificate of it stays verifiable)."""
-    from station.inputs.outputs import archived_line
-    from station.model.digest import sha256_file
-    from station.registry import Registry
-
     print(archived_line(moves, "run"))
     files = [(old, new, sha256_file(new)) for old, new in moves if new.is_file()]
     if registry is not None and files:
-        with Registry.open(registry) as reg:
+        with open_registry(registry) as reg:
             reg.record_moves(files)
 
 
-def _run_flying(args: argparse.Namespace, cell: Any, sim: Any, terms: Any) -> int:
-    from station.run.flying.pipeline import FlyingRequest, run_flying
-
-    summary = run_flying(FlyingRequest(
+def _run_flying(args: argparse.Namespace, cell: CellConfig, sim: SimRequest,
+                terms: str | tuple[str, ...]) -> int:
+    summary = steps.run_flying(steps.FlyingRequest(
         cell, args.flying, seed=sim.seed, cv_folds=args.cv, truth_poses=args.truth_poses,
         terms=terms, identify_offset=args.clock_offset != "none", time_scale=sim.time_scale,
         resume=args.resume, validate_poses=args.validate or 0,

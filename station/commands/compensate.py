@@ -19,6 +19,10 @@ import argparse
 import sys
 from pathlib import Path
 
+from station import compensate, inputs
+from station import run as steps
+from station.model.digest import add_other_robot_flag
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
@@ -44,8 +48,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--robot-serial", metavar="SERIAL",
                    help="serial of the robot the program runs on, checked against the "
                         "calibration's")
-    from station.model.digest import add_other_robot_flag
-
     add_other_robot_flag(p)
     p.add_argument("--force", action="store_true",
                    help="replace existing compensated.csv, Compensated.mod and "
@@ -56,21 +58,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run_compensate(args: argparse.Namespace) -> int:
-    from station.compensate.plausibility import ImplausibleCalibration
-    from station.inputs.kinds import require_kinds
-    from station.run.compensate import compensate_targets, problem_lines
-
-    require_kinds(("compensate CALIBRATION", args.calibration))
+    inputs.kinds.require_kinds(("compensate CALIBRATION", args.calibration))
     try:
-        outcome = compensate_targets(args.calibration, args.targets, args.tool, args.out,
-                                     robot=args.robot, robot_serial=args.robot_serial,
-                                     other_robot=args.other_robot, force=args.force)
-    except ImplausibleCalibration as exc:
+        outcome = steps.compensate_targets(args.calibration, args.targets, args.tool, args.out,
+                                           robot=args.robot, robot_serial=args.robot_serial,
+                                           other_robot=args.other_robot, force=args.force)
+    except compensate.plausibility.ImplausibleCalibration as exc:
         print(f"station: {exc}", file=sys.stderr)
-        return ImplausibleCalibration.exit_code
+        return exc.exit_code
     if outcome.warning:
         print(outcome.warning, file=sys.stderr)
-    for name, row, status, message in problem_lines(outcome):
+    for name, row, status, message in steps.problem_lines(outcome):
         print(f"station: {name} (row {row + 2}): {status}: {message}", file=sys.stderr)
     print(outcome.summary_line(args.out))
     if outcome.compensation.in_envelope is None:

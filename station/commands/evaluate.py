@@ -16,7 +16,10 @@ import json
 import sys
 from pathlib import Path
 
-from station.inputs.outputs import add_force_option
+from station import inputs, model
+from station import run as steps
+from station.inputs.files import check_output_file
+from station.inputs.outputs import add_force_option, refuse_existing
 from station.model.digest import add_other_robot_flag
 
 
@@ -55,20 +58,15 @@ def envelope_warning(result: dict) -> str | None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from station.inputs.files import check_output_file
-    from station.inputs.kinds import require_kinds
-    from station.inputs.outputs import refuse_existing
-    from station.model.report import metrics_table
-    from station.run.evaluate import evaluate_poses
-
-    require_kinds(("evaluate CALIBRATION", args.calibration), ("evaluate DATA", args.data))
+    inputs.kinds.require_kinds(("evaluate CALIBRATION", args.calibration),
+                               ("evaluate DATA", args.data))
     check_output_file(args.out, "evaluation JSON")
     refuse_existing([args.out], "evaluation JSON", force=args.force, record=False)
-    result = evaluate_poses(args.calibration, args.data, other_robot=args.other_robot)
+    result = steps.evaluate_poses(args.calibration, args.data, other_robot=args.other_robot)
     args.out.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
     print(f"{args.data}: {result['n_poses']} poses, calibration {args.calibration}")
     print(
-        metrics_table(
+        model.report.metrics_table(
             {"nominal": result["metrics"]["nominal"], "calibrated": result["metrics"]["calibrated"]}
         )
     )

@@ -15,9 +15,16 @@ import argparse
 import csv
 import json
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
+from station import config
 from station.errors import StationError
+from station.inputs.files import check_output_file
+from station.inputs.outputs import add_force_option, refuse_existing
+
+if TYPE_CHECKING:
+    from station.model.calibration_report import JsonDoc
+    from station.registry import Registry, RegistryLocation
 
 CSV_COLUMNS = ("id", "kind", "recorded_utc", "measured_utc", "robot_serial", "controller",
                "method", "model", "verdict", "rmse_mm", "max_mm", "threshold_mm",
@@ -50,30 +57,30 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     action.add_argument("--make-current", type=int, metavar="ID",
                         help="make certificate ID the current calibration of its robot")
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
-    from station.inputs.outputs import add_force_option
-
     add_force_option(parser, "--export CSV")
     parser.set_defaults(run=run)
 
 
-def open_registry(given: str | None, config_path: Path | None = None):
-    """The Registry the options name (see the module docstring)."""
-    from station.registry import Registry, resolve
+def open_registry(given: str | RegistryLocation | None,
+                  config_path: Path | None = None) -> Registry:
+    """The Registry the options name (see the module docstring), or the location given
+    (`station run --force` records where it archived to the registry it checked)."""
+    from station.registry import Registry, RegistryLocation, resolve  # numpy at import: eager face
 
+    if isinstance(given, RegistryLocation):
+        return Registry.open(given)
     url, password_env = "", "STATION_REGISTRY_PASSWORD"
     if config_path is not None:
-        from station.config.cell import load_config
-
-        cell = load_config(config_path)
+        cell = config.cell.load_config(config_path)
         url, password_env = cell.registry.url, cell.registry.password_env
     return Registry.open(resolve(given, config_url=url, password_env=password_env))
 
 
-def _figure(value: Any) -> str:
+def _figure(value: float | None) -> str:
     return "-" if value is None else f"{value:.4f}"
 
 
-def table(rows: list[dict[str, Any]]) -> str:
+def table(rows: list[JsonDoc]) -> str:
     """The entries as aligned text lines, oldest first."""
     header = (f"{'id':>4}  {'recorded (UTC)':<20}  {'kind':<11}  {'robot':<14}  "
               f"{'method/model':<18}  {'rmse mm':>8}  {'max mm':>8}  {'verdict':<11}  files")
@@ -94,9 +101,6 @@ def table(rows: list[dict[str, Any]]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     if args.export is not None:
-        from station.inputs.files import check_output_file
-        from station.inputs.outputs import refuse_existing
-
         check_output_file(args.export, "history CSV")
         refuse_existing([args.export], "history CSV", force=args.force, record=False)
     with open_registry(args.registry, args.config) as registry:
@@ -123,7 +127,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _export(rows: list[dict[str, Any]], path: Path) -> None:
+def _export(rows: list[JsonDoc], path: Path) -> None:
     try:
         with path.open("w", newline="", encoding="utf-8") as handle:
             writer = csv.writer(handle)

@@ -3,14 +3,24 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
+
+from station import inputs, model
+from station import run as steps
+from station.errors import StationError
+from station.identify import DEFAULT_METHOD, METHODS
+from station.identify.settings import Prior, PriorScale, Settings, TermChoice
+from station.inputs.files import check_output_file
+from station.inputs.outputs import add_force_option, refuse_existing
+from station.model.choices import MODEL_HELP, MODELS
+
+if TYPE_CHECKING:
+    from station.run.identify import IdentifyRequest
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    from station.identify import DEFAULT_METHOD, METHODS
-    from station.model.choices import MODEL_HELP, MODELS
-
     parser = subparsers.add_parser(
         "identify",
         help="identify kinematic parameters from measured poses (CSV or HDF5 session)",
@@ -82,8 +92,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="report outliers but do not exclude or down-weight them (a plain fit)",
     )
     parser.add_argument("--out", type=Path, required=True, help="calibration JSON to write")
-    from station.inputs.outputs import add_force_option
-
     add_force_option(parser, "CAL.json")
     parser.set_defaults(run=run)
 
@@ -116,8 +124,6 @@ def _add_term_options(parser: argparse.ArgumentParser) -> None:
 
 
 def parse_triple(text: str, what: str) -> tuple[float, float, float]:
-    from station.errors import StationError
-
     try:
         values = tuple(float(v) for v in text.split(","))
     except ValueError:
@@ -127,18 +133,13 @@ def parse_triple(text: str, what: str) -> tuple[float, float, float]:
     return values  # type: ignore[return-value]
 
 
-def request_from_args(args: argparse.Namespace) -> Any:
+def request_from_args(args: argparse.Namespace) -> IdentifyRequest:
     """The `station.run.identify.IdentifyRequest` the options ask for."""
-    from station.errors import StationError
-    from station.run.identify import IdentifyRequest
-
     hook = None if args.hook is None else parse_triple(args.hook, "--hook")
     for flag, value in (("--anchor-sigma", args.anchor_sigma), ("--hook-sigma", args.hook_sigma),
                         ("--cable-zero-sigma", args.cable_zero_sigma)):
         if value is not None and not value > 0:
             raise StationError(f"{flag} must be > 0 mm, got {value:g}")
-    from station.identify.settings import Prior, PriorScale, Settings, TermChoice
-
     terms = TermChoice.parse(args.terms)
     prior = Prior(args.prior)
     if args.prior_scale is not None and prior is Prior.NONE:
@@ -150,31 +151,24 @@ def request_from_args(args: argparse.Namespace) -> Any:
                    loss=args.loss, exclude_outliers=not args.keep_outliers,
                    length_sigma_mm=args.length_sigma, terms=terms,
                    prior_scale=PriorScale(args.prior_scale or PriorScale.EVIDENCE))
-    return IdentifyRequest(fit, model=args.model, robot=args.robot, hook_mm=hook,
-                           anchor_sigma_mm=args.anchor_sigma, hook_sigma_mm=args.hook_sigma,
-                           cable_zero_sigma_mm=args.cable_zero_sigma,
-                           sensor_sigma_mm=args.sensor_sigma)
+    return steps.IdentifyRequest(fit, model=args.model, robot=args.robot, hook_mm=hook,
+                                 anchor_sigma_mm=args.anchor_sigma,
+                                 hook_sigma_mm=args.hook_sigma,
+                                 cable_zero_sigma_mm=args.cable_zero_sigma,
+                                 sensor_sigma_mm=args.sensor_sigma)
 
 
 def run(args: argparse.Namespace) -> int:
-    import sys
-
-    from station.inputs.files import check_output_file
-    from station.inputs.kinds import USES, Kind
-    from station.inputs.outputs import refuse_existing
-    from station.model.report import print_calibration
-    from station.run.identify import identify_session
-
-    kind = USES["identify DATA"].require(args.data)
+    kind = inputs.kinds.USES["identify DATA"].require(args.data)
     check_output_file(args.out, "calibration JSON")
     refuse_existing([args.out], "calibration JSON", force=args.force, record=False)
-    if kind is Kind.FLIGHT and args.method == "ukf-slm":
+    if kind is inputs.kinds.Kind.FLIGHT and args.method == "ukf-slm":
         print("note: a flight is identified with slm (its readings are a stream, not poses "
               "for the UKF's one update per pose)", file=sys.stderr)
-    identified = identify_session(args.data, request_from_args(args), out=args.out)
+    identified = steps.identify_session(args.data, request_from_args(args), out=args.out)
     print(f"geometry: {identified.geometry.describe()}")
     if identified.note:
         print(identified.note)
-    print_calibration(identified.calibration, source=str(args.data))
+    model.report.print_calibration(identified.calibration, source=str(args.data))
     print(f"wrote {args.out}")
     return 0

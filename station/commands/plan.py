@@ -19,10 +19,22 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
+from station import config, inputs
+from station import plan as planning
+from station import run as steps
 from station.errors import StationError
+from station.inputs.files import check_output_file
+from station.inputs.outputs import add_force_option, refuse_existing
 from station.inputs.progress import StageProgress
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from station.config.cell import CellConfig
+    from station.plan.design import PlanSettings
+    from station.run.plan import Planned, PlanRequest
 
 
 def _numbers(text: str, count: int, what: str) -> tuple[float, ...]:
@@ -70,23 +82,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "(t_s,q1..q6 waypoints; station.plan.flying) instead of poses")
     p.add_argument("--max-cable-speed", type=float, metavar="MM_S",
                    help="the sensor's rated cable speed for --flying (default 1000 mm/s)")
-    from station.inputs.outputs import add_force_option
-
     add_force_option(p, "plan CSV")
     p.set_defaults(run=run)
 
 
-def request_from_args(args: argparse.Namespace, *, predict: bool) -> Any:
+def request_from_args(args: argparse.Namespace, *, predict: bool) -> PlanRequest:
     """The `station.run.plan.PlanRequest` the options ask for."""
-    from station.run.plan import PlanRequest
-
     cable_range = None
     if args.cable_range:
         low, high = _numbers(args.cable_range, 2, "--cable-range")
         if not 0 <= low < high:
             raise StationError(f"--cable-range {args.cable_range}: need 0 <= MIN < MAX")
         cable_range = (low, high)
-    return PlanRequest(
+    return steps.PlanRequest(
         n_poses=args.n, seed=args.seed, pool_size=args.pool, robot=args.robot or None,
         anchor_mm=_numbers(args.anchor, 3, "--anchor") if args.anchor else None,
         hook_mm=_numbers(args.hook, 3, "--hook") if args.hook else None,
@@ -97,8 +105,7 @@ def request_from_args(args: argparse.Namespace, *, predict: bool) -> Any:
 def check_plan_args(args: argparse.Namespace) -> None:
     """The size options within their bounds (station.inputs.bounds) and no option that
     means nothing with the others, before anything is planned or written."""
-    from station.inputs import bounds
-
+    bounds = inputs.bounds
     bounds.POSES.check("--n", args.n)
     bounds.POOL.check("--pool", args.pool)
     bounds.FLYING_S.check("--flying", args.flying)
@@ -115,15 +122,15 @@ def check_plan_args(args: argparse.Namespace) -> None:
                                    f"its duration)")
 
 
-def _run_flying(args: argparse.Namespace, config: Any) -> int:
+def _run_flying(args: argparse.Namespace, cell: CellConfig) -> int:
     """`station plan --flying SECONDS`: the flying path, and what it keeps to."""
-    from station.plan.flying import DEFAULT_MAX_CABLE_SPEED_MM_S, make_flying_plan, write_path
-
-    speed = DEFAULT_MAX_CABLE_SPEED_MM_S if args.max_cable_speed is None else args.max_cable_speed
+    flying = planning.flying
+    speed = (flying.DEFAULT_MAX_CABLE_SPEED_MM_S if args.max_cable_speed is None
+             else args.max_cable_speed)
     with StageProgress("planning") as progress:
-        plan = make_flying_plan(config.plan_settings(n=args.n, seed=args.seed), args.flying,
-                                speed, progress=progress)
-    write_path(plan.path, args.out)
+        plan = flying.make_flying_plan(cell.plan_settings(n=args.n, seed=args.seed),
+                                       args.flying, speed, progress=progress)
+    flying.write_path(plan.path, args.out)
     c = plan.check
     print(f"flying path: {plan.n_waypoints} D-optimal waypoints, {plan.path.duration_s:.1f} s "
           f"of robot time (approach {plan.approach_s:.1f} s, readings along "
@@ -135,39 +142,34 @@ def _run_flying(args: argparse.Namespace, config: Any) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
-    from station.config.cell import load_config
-    from station.inputs.files import check_output_file
-    from station.inputs.outputs import refuse_existing
-    from station.plan.design import plan_condition_number, usable_cable_range_mm, write_plan
-    from station.run.plan import cell_plan, plan_from_file
-
     check_plan_args(args)
     check_output_file(args.out, "plan CSV")
     refuse_existing([args.out], "plan CSV", force=args.force, record=False)
-    config = load_config(args.config)
+    cell = config.cell.load_config(args.config)
     if args.flying is not None:
-        return _run_flying(args, config)
+        return _run_flying(args, cell)
+    design = planning.design
     request = request_from_args(args, predict=args.source is None)
     if args.source is not None:
-        planned = plan_from_file(config, args.source, request)
+        planned = steps.plan_from_file(cell, args.source, request)
         joints, settings = planned.joints_deg, planned.settings
-        write_plan(joints, args.out)
-        cond = plan_condition_number(joints, settings)
+        design.write_plan(joints, args.out)
+        cond = design.plan_condition_number(joints, settings)
         print(f"{args.out}: {len(joints)} poses from {args.source}, condition number {cond:.1f}"
               f"{_visits_note(joints)}")
-        _print_times(joints, settings, config)
+        _print_times(joints, settings, cell)
         return 0
     if args.pool < args.n:
         raise StationError(f"--pool {args.pool} must be at least --n {args.n}")
     with StageProgress("planning") as progress:
-        planned = cell_plan(config, request, progress=progress)
+        planned = steps.cell_plan(cell, request, progress=progress)
     plan, joints, settings = planned.plan, planned.joints_deg, planned.settings
-    write_plan(joints, args.out)
+    design.write_plan(joints, args.out)
     print(f"{args.out}: {len(joints)} poses, {len(plan.base_names)} identifiable parameters"
           f"{_visits_note(joints)}")
     print(f"condition number: {plan.condition_number:.1f} (D-optimal)  "
           f"{plan.random_condition_number:.1f} (random plan of the same size)")
-    low, high = usable_cable_range_mm(settings)
+    low, high = design.usable_cable_range_mm(settings)
     print(f"cable length: nominal {low:g}..{high:g} mm, the sensor's "
           f"{settings.cable_range_mm[0]:g}..{settings.cable_range_mm[1]:g} mm less "
           f"{settings.cable_range_margin_mm:g} mm for the geometry's tolerances (3 sigma)")
@@ -176,27 +178,23 @@ def run(args: argparse.Namespace) -> int:
     if plan.unordered_motion_time_s is not None:
         print(f"motion time: {plan.motion_time_s:.1f} s in visiting order "
               f"({plan.unordered_motion_time_s:.1f} s in the order D-optimal chose them)")
-    _print_times(plan.joints_deg, settings, config)
+    _print_times(plan.joints_deg, settings, cell)
     print(_prediction_line(planned))
     return 0
 
 
-def _prediction_line(planned: Any) -> str:
+def _prediction_line(planned: Planned) -> str:
     p = planned.prediction
     return (f"predicted aligned 3D error: {planned.predicted_mm:.4f} mm RMS over the "
             f"reachable workspace (cartesian model, sigma_L {p.length_sigma_mm:.4f} mm: "
             f"{p.source}; flange readout {p.readout_mm:.4f} mm)")
 
 
-def _print_times(joints, settings, config) -> None:
-    from station.plan.design import estimate_robot_time
-
-    estimate = estimate_robot_time(joints, settings, config.collect_settings())
+def _print_times(joints: np.ndarray, settings: PlanSettings, cell: CellConfig) -> None:
+    estimate = planning.design.estimate_robot_time(joints, settings, cell.collect_settings())
     print(f"estimated robot time: {estimate.describe()}")
 
 
-def _visits_note(joints) -> str:
-    from station.plan.reference import reference_rows
-
-    visits = int(reference_rows(joints).sum())
+def _visits_note(joints: np.ndarray) -> str:
+    visits = int(planning.reference.reference_rows(joints).sum())
     return f" ({visits} of them visits of the reference pose 0)" if visits else ""

@@ -13,9 +13,15 @@ import argparse
 import json
 import logging
 import sys
-from typing import Any
+from typing import TYPE_CHECKING
 
+from drivers import indicator
+from station import inputs
+from station import run as steps
 from station.errors import StationError
+
+if TYPE_CHECKING:
+    from drivers.indicator import RegisterMap
 
 # option dest -> RegisterMap field; None defaults mean "from --map, else the map default"
 _MAP_OPTIONS = {
@@ -65,20 +71,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run)
 
 
-def build_register_map(args: argparse.Namespace) -> Any:
+def build_register_map(args: argparse.Namespace) -> RegisterMap:
     """The RegisterMap from --map and the field options."""
-    from drivers.indicator import RegisterMap
-    from station.inputs.register_map import resolve_register_map
-
-    base = resolve_register_map(args.map, "--map") if args.map else RegisterMap(name="command-line")
+    base = (inputs.register_map.resolve_register_map(args.map, "--map") if args.map
+            else indicator.RegisterMap(name="command-line"))
     changes = {field: getattr(args, dest) for dest, field in _MAP_OPTIONS.items()
                if getattr(args, dest) is not None}
     return base.replace(**changes) if changes else base
 
 
 def run(args: argparse.Namespace) -> int:
-    from station.run.probe import read_indicator
-
     if args.verbose:
         logging.basicConfig(level=logging.INFO, stream=sys.stderr,
                             format="%(levelname)s %(name)s: %(message)s")
@@ -94,8 +96,9 @@ def run(args: argparse.Namespace) -> int:
     port = args.port or register_map.port
     if not port:
         raise StationError("no serial port: give --port or a map with [serial] port")
-    samples = read_indicator(port, register_map, samples=args.samples, interval_s=args.interval,
-                             timeout_s=args.timeout, retries=args.retries)
+    samples = steps.read_indicator(port, register_map, samples=args.samples,
+                                   interval_s=args.interval, timeout_s=args.timeout,
+                                   retries=args.retries)
     length_mm = sum(samples) / len(samples)
     if args.json:
         print(json.dumps({"length_mm": length_mm, "samples": samples}))

@@ -21,8 +21,13 @@ import logging
 import os
 import sys
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
+from station import run as steps
 from station.errors import StationError
+
+if TYPE_CHECKING:
+    from station.run.probe import JointsRead
 
 PASSWORD_ENV = "STATION_RWS_PASSWORD"
 
@@ -70,24 +75,20 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _read_rws(args: argparse.Namespace):
-    from station.run.probe import read_rws
-
+def _read_rws(args: argparse.Namespace) -> JointsRead:
     if args.insecure and args.ca_file:
         raise StationError("--insecure and --ca-file contradict each other; give one")
     verify: bool | str = args.ca_file or not args.insecure
     password = args.password if args.password is not None else os.environ.get(PASSWORD_ENV)
-    return read_rws(args.rws, rw=args.rw, user=args.user, password=password, verify_tls=verify,
-                    timeout_s=args.timeout)
+    return steps.read_rws(args.rws, rw=args.rw, user=args.user, password=password,
+                          verify_tls=verify, timeout_s=args.timeout)
 
 
-def _read_egm(args: argparse.Namespace):
-    from station.run.probe import read_egm
-
+def _read_egm(args: argparse.Namespace) -> JointsRead:
     if not 0 <= args.egm_port <= 65535:
         raise StationError(f"--egm-port {args.egm_port}: must be 0..65535")
-    return read_egm(args.egm_port, host=args.egm_host, timeout_s=args.timeout,
-                    window_s=args.egm_window)
+    return steps.read_egm(args.egm_port, host=args.egm_host, timeout_s=args.timeout,
+                          window_s=args.egm_window)
 
 
 def _line(result: dict[str, object]) -> str:

@@ -8,10 +8,12 @@ import json
 import sys
 from pathlib import Path
 
+from station import inputs, model, session
+from station.inputs.files import check_output_file
+from station.inputs.outputs import add_force_option, archive, archived_line, refuse_existing
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    from station.inputs.outputs import add_force_option
-
     imp = subparsers.add_parser(
         "import",
         help="import a RobotCali-layout CSV as a complete session file",
@@ -57,16 +59,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _run_import(args: argparse.Namespace) -> int:
-    from station.inputs.files import check_output_file
-    from station.inputs.kinds import require_kinds
-    from station.inputs.outputs import archive, archived_line, refuse_existing
-    from station.model.data import read_csv
-    from station.session.convert import import_csv
-
-    require_kinds(("import CSV", args.csv))
+    inputs.kinds.require_kinds(("import CSV", args.csv))
     check_output_file(args.out, "session")
     refuse_existing([args.out], "session", force=args.force, record=True)
-    read_csv(args.csv)  # a bad CSV is refused before an old session is archived
+    model.data.read_csv(args.csv)  # a bad CSV is refused before an old session is archived
     moved = archive([args.out]) if args.force else []
     identity = {
         "robot": {
@@ -79,7 +75,7 @@ def _run_import(args: argparse.Namespace) -> int:
         "indicator": {"model": args.indicator_model, "serial": args.indicator_serial},
         "operator": args.operator,
     }
-    n = import_csv(args.csv, args.out, identity)
+    n = session.convert.import_csv(args.csv, args.out, identity)
     if moved:
         print(archived_line(moved, f"session {args.out.name}"))
     print(f"{args.out}: {n} poses imported from {args.csv}")
@@ -87,16 +83,11 @@ def _run_import(args: argparse.Namespace) -> int:
 
 
 def _run_export(args: argparse.Namespace) -> int:
-    from station.inputs.files import check_output_file
-    from station.inputs.kinds import require_kinds
-    from station.inputs.outputs import refuse_existing
-    from station.session.convert import export_csv, is_complete
-
-    require_kinds(("export SESSION", args.session))
+    inputs.kinds.require_kinds(("export SESSION", args.session))
     check_output_file(args.out, "CSV")
     refuse_existing([args.out], "CSV", force=args.force, record=False)
-    complete, stored, planned = is_complete(args.session)
-    n = export_csv(args.session, args.out, overwrite=args.force)
+    complete, stored, planned = session.convert.is_complete(args.session)
+    n = session.convert.export_csv(args.session, args.out, overwrite=args.force)
     if not complete:
         print(
             f"station: note: {args.session} is incomplete ({stored} of {planned} planned poses)",
@@ -107,19 +98,15 @@ def _run_export(args: argparse.Namespace) -> int:
 
 
 def _run_info(args: argparse.Namespace) -> int:
-    from station.inputs.kinds import USES, Kind
-    from station.session.reader import read_session
-    from station.session.summary import render, summarize
-
-    if USES["info SESSION"].require(args.session) is Kind.FLIGHT:
-        from station.session.flight_info import render_flight, summarize_flight
-
-        flight = summarize_flight(args.session)
-        print(json.dumps(flight, indent=2) if args.json else render_flight(flight))
+    kinds = inputs.kinds
+    if kinds.USES["info SESSION"].require(args.session) is kinds.Kind.FLIGHT:
+        flight_info = session.flight_info
+        flight = flight_info.summarize_flight(args.session)
+        print(json.dumps(flight, indent=2) if args.json else flight_info.render_flight(flight))
         return 0
-    summary = summarize(read_session(args.session))
+    summary = session.summary.summarize(session.read_session(args.session))
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
-        print(render(summary))
+        print(session.summary.render(summary))
     return 0

@@ -15,7 +15,10 @@ import signal
 import sys
 import threading
 from pathlib import Path
+from types import FrameType
 
+from station import config
+from station import run as steps
 from station.errors import StationError
 
 
@@ -42,28 +45,25 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run_serve(args: argparse.Namespace) -> int:
-    from station.config.cell import load_config
-    from station.run.sim_cell import serve_cell, sim_settings
-
     if not 0 <= args.egm_port <= 65535 or not 0 <= args.rws_port <= 65535:
         raise StationError("--egm-port and --rws-port must be 0..65535")
     if args.time_scale is not None and not args.time_scale > 0:
         raise StationError(f"--time-scale {args.time_scale}: must be > 0")
     if args.poses < 1:
         raise StationError(f"--poses {args.poses}: must be at least 1")
-    config = load_config(args.config)
-    settings = sim_settings(config, seed=args.seed, faults=args.faults,
-                            time_scale=args.time_scale, n_poses=args.poses)
+    cell_config = config.cell.load_config(args.config)
+    settings = steps.sim_settings(cell_config, seed=args.seed, faults=args.faults,
+                                  time_scale=args.time_scale, n_poses=args.poses)
     stop = threading.Event()
 
-    def on_signal(signum, frame) -> None:
+    def on_signal(signum: int, frame: FrameType | None) -> None:
         stop.set()
 
     previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     cell = None
     try:
-        cell = serve_cell(config, settings, egm_port=args.egm_port or None,
-                          rws_port=args.rws_port)
+        cell = steps.serve_cell(cell_config, settings, egm_port=args.egm_port or None,
+                                rws_port=args.rws_port)
         print(f"indicator: {cell.device_path} ({cell.register_map.name})")
         print(f"rws: {cell.rws_url} ({settings.rws_dialect})")
         if cell.ca_file:

@@ -5,6 +5,11 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from station import config
+from station.commands.collect import parse_faults
+from station.errors import StationError
+from station.tui.state import TuiOptions
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
@@ -39,10 +44,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from station.config.cell import load_config
-    from station.errors import StationError
-    from station.tui.app import StationApp
-    from station.tui.state import TuiOptions
+    from station.tui.app import StationApp  # textual, only for `station tui`
 
     if args.config is None and not args.sim:
         raise StationError("give --config CELL.toml for a real cell, or --sim for the virtual one")
@@ -55,16 +57,14 @@ def run(args: argparse.Namespace) -> int:
     if args.sim_poses is not None and args.sim_poses < 1:
         raise StationError(f"--sim-poses {args.sim_poses}: choose 1 or more")
     if args.faults is not None:
-        from station.sim.cell import CellFaults
-
-        CellFaults.parse(args.faults)  # a bad spec is refused here, not on the screen
-    config = load_config(args.config)
-    seed = config.sim.seed if args.seed is None else args.seed
+        parse_faults(args.faults)  # a bad spec is refused here, not on the screen
+    cell = config.cell.load_config(args.config)
+    seed = cell.sim.seed if args.seed is None else args.seed
     options = TuiOptions(sim=args.sim, seed=seed, config_path=args.config,
                          sessions_dir=args.sessions_dir, time_scale=args.time_scale,
                          plan_poses=args.poses, attended=args.attended, faults=args.faults,
                          sim_poses=args.sim_poses)
-    app = StationApp(config, options)
+    app = StationApp(cell, options)
     app.state.operator = args.operator
     app.run()
     if app.fatal_error is not None:

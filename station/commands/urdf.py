@@ -13,7 +13,12 @@ ROBOT.urdf without --force, a bad robot file.
 from __future__ import annotations
 
 import argparse
+import os
 from pathlib import Path
+
+from station import compensate, export, inputs
+from station.errors import StationError
+from station.inputs.outputs import add_force_option, refuse_existing
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -31,32 +36,25 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="robot file key or path (default: the calibration's); a calibration "
                         "of another robot is refused")
     p.add_argument("--out", type=Path, required=True, metavar="ROBOT.urdf")
-    from station.inputs.outputs import add_force_option
-
     add_force_option(p, "ROBOT.urdf")
     p.set_defaults(run=run_urdf)
 
 
 def run_urdf(args: argparse.Namespace) -> int:
-    from station.compensate.calibration_file import load_calibration
-    from station.errors import StationError
-    from station.export.urdf import build_urdf
-    from station.inputs.kinds import require_kinds
-    from station.inputs.outputs import refuse_existing
-    from station.robots import load_robot
+    from station.robots import load_robot  # numpy: station.robots is an eager face
 
-    require_kinds(("urdf CALIBRATION", args.calibration))
+    inputs.kinds.require_kinds(("urdf CALIBRATION", args.calibration))
     refuse_existing([args.out], "URDF", force=args.force, record=False)
     if args.calibration is None and args.robot is None:
         raise StationError("urdf: name the robot (--robot KEY) or give a calibration")
     robot = None if args.robot is None else load_robot(args.robot)
     calibration = None
     if args.calibration is not None:
-        calibration, _ = load_calibration(args.calibration,
-                                          None if robot is None else robot.key)
+        calibration, _ = compensate.calibration_file.load_calibration(
+            args.calibration, None if robot is None else robot.key)
         robot = calibration.layout.robot
     assert robot is not None
-    doc = build_urdf(robot, calibration)
+    doc = export.urdf.build_urdf(robot, calibration)
     _write(args.out, doc.text)
     what = ("nominal" if calibration is None
             else f"calibrated (calibration {doc.digest})")
@@ -67,8 +65,6 @@ def run_urdf(args: argparse.Namespace) -> int:
 
 def _write(path: Path, text: str) -> None:
     """Write through a temporary file beside it: a reader never sees half a URDF."""
-    import os
-
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(text, encoding="utf-8")

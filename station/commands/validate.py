@@ -10,11 +10,15 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from station import config, inputs, validate
+from station import run as steps
+from station.commands.collect import ProgressPrinter, add_sim_options, sim_request
+from station.errors import StationError
+from station.inputs.outputs import add_force_option
+from station.model.digest import add_other_robot_flag
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    from station.commands.collect import add_sim_options
-    from station.model.digest import add_other_robot_flag
-
     p = subparsers.add_parser(
         "validate",
         help="validation run: fresh poses, compensated and uncompensated, measured",
@@ -38,36 +42,24 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--accept-rmse", type=float, metavar="MM",
                    help="exit 1 when the compensated RMSE is above this (mm)")
     add_other_robot_flag(p)
-    from station.inputs.outputs import add_force_option
-
     add_force_option(p, "V.json and its session", record=True)
     p.set_defaults(run=run_validate)
 
 
 def run_validate(args: argparse.Namespace) -> int:
-    from station.commands.collect import ProgressPrinter, sim_request
-    from station.config.cell import load_config
-    from station.errors import StationError
-    from station.inputs.kinds import require_kinds
-    from station.run.validate import ValidationRequest, run_validation
-    from station.validate.evaluation import format_report
-
-    require_kinds(("validate CALIBRATION", args.calibration))
+    inputs.kinds.require_kinds(("validate CALIBRATION", args.calibration))
     if not args.sim and args.config is None:
         raise StationError("validate needs --sim or --config CELL.toml")
-    from station.inputs.bounds import VALIDATION_POSES
-
-    VALIDATION_POSES.check("--n", args.n)
-    from station.run.validate import check_outputs
-
+    inputs.bounds.VALIDATION_POSES.check("--n", args.n)
     sim = sim_request(args)
     session = args.session or args.out.with_suffix(".h5")
-    check_outputs(args.out, session, args.force)  # before the cell starts
-    request = ValidationRequest(calibration=args.calibration, cell=load_config(args.config),
-                                sim=sim, n_poses=args.n, seed=args.pose_seed,
-                                other_robot=args.other_robot, force=args.force)
-    doc = run_validation(request, args.out, session, subscribers=[ProgressPrinter()])
-    for line in format_report(doc):
+    steps.validate.check_outputs(args.out, session, args.force)  # before the cell starts
+    request = steps.ValidationRequest(calibration=args.calibration,
+                                      cell=config.cell.load_config(args.config), sim=sim,
+                                      n_poses=args.n, seed=args.pose_seed,
+                                      other_robot=args.other_robot, force=args.force)
+    doc = steps.run_validation(request, args.out, session, subscribers=[ProgressPrinter()])
+    for line in validate.evaluation.format_report(doc):
         print(line)
     print(f"-> {args.out} (session {session}, SHA-256 {doc['session_sha256'][:12]})")
     compensated = doc["compensated"]["rmse_mm"]
