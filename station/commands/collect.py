@@ -32,8 +32,9 @@ from pathlib import Path
 from types import FrameType
 from typing import TYPE_CHECKING, Protocol, TextIO
 
-from station import collect, config, inputs
+from station import collect, config, inputs, model
 from station import run as steps
+from station import sim as virtual_cell
 from station.commands.history import add_registry_option, open_registry
 from station.errors import StationError
 from station.inputs.files import check_output_dir, check_output_file
@@ -298,9 +299,7 @@ class _Interrupts:
 
 def parse_faults(spec: str) -> None:
     """Refuse a bad --faults SPEC (StationError) before anything is written or shown."""
-    from station.sim.cell import CellFaults  # scipy: station.sim is an eager face
-
-    CellFaults.parse(spec)
+    virtual_cell.CellFaults.parse(spec)
 
 
 def sim_request(args: argparse.Namespace) -> SimRequest | None:
@@ -466,12 +465,10 @@ def check_run_args(args: argparse.Namespace) -> None:
 
 
 def run_run(args: argparse.Namespace) -> int:
-    from station.model.terms.families import parse_terms  # numpy: model/terms/ has no lazy face
-
     sim = sim_request(args)
     check_run_args(args)
     check_output_dir(args.out, "run's files")
-    terms = parse_terms(args.terms)
+    terms = model.terms.families.parse_terms(args.terms)
     cell = config.cell.load_config(args.config)
     registry = None
     if args.flying is None or args.force:

@@ -17,7 +17,7 @@ import json
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from station import config
+from station import config, registry
 from station.errors import StationError
 from station.inputs.files import check_output_file
 from station.inputs.outputs import add_force_option, refuse_existing
@@ -65,15 +65,14 @@ def open_registry(given: str | RegistryLocation | None,
                   config_path: Path | None = None) -> Registry:
     """The Registry the options name (see the module docstring), or the location given
     (`station run --force` records where it archived to the registry it checked)."""
-    from station.registry import Registry, RegistryLocation, resolve  # numpy at import: eager face
-
-    if isinstance(given, RegistryLocation):
-        return Registry.open(given)
+    if isinstance(given, registry.RegistryLocation):
+        return registry.Registry.open(given)
     url, password_env = "", "STATION_REGISTRY_PASSWORD"
     if config_path is not None:
         cell = config.cell.load_config(config_path)
         url, password_env = cell.registry.url, cell.registry.password_env
-    return Registry.open(resolve(given, config_url=url, password_env=password_env))
+    return registry.Registry.open(registry.resolve(given, config_url=url,
+                                                  password_env=password_env))
 
 
 def _figure(value: float | None) -> str:

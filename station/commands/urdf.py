@@ -16,7 +16,7 @@ import argparse
 import os
 from pathlib import Path
 
-from station import compensate, export, inputs
+from station import compensate, export, inputs, robots
 from station.errors import StationError
 from station.inputs.outputs import add_force_option, refuse_existing
 
@@ -41,13 +41,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run_urdf(args: argparse.Namespace) -> int:
-    from station.robots import load_robot  # numpy: station.robots is an eager face
-
     inputs.kinds.require_kinds(("urdf CALIBRATION", args.calibration))
     refuse_existing([args.out], "URDF", force=args.force, record=False)
     if args.calibration is None and args.robot is None:
         raise StationError("urdf: name the robot (--robot KEY) or give a calibration")
-    robot = None if args.robot is None else load_robot(args.robot)
+    robot = None if args.robot is None else robots.load_robot(args.robot)
     calibration = None
     if args.calibration is not None:
         calibration, _ = compensate.calibration_file.load_calibration(

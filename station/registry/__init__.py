@@ -6,7 +6,23 @@
         registry.entries(robot_serial="120-1")
 """
 
-from station.registry.location import RegistryLocation, parse, resolve
-from station.registry.store import Registry
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from drivers.lazy_face import lazy_face
+
+if TYPE_CHECKING:
+    from station.registry.location import RegistryLocation, parse, resolve
+    from station.registry.store import Registry
+
+_EXPORTS = {
+    "RegistryLocation": "location",
+    "parse": "location",
+    "resolve": "location",
+    "Registry": "store",
+}
 
 __all__ = ["Registry", "RegistryLocation", "parse", "resolve"]
+
+__getattr__, __dir__ = lazy_face(__name__, _EXPORTS)
