@@ -18,25 +18,23 @@ import statistics
 import tempfile
 from pathlib import Path
 
-from station.benchmarks.inputs import env_number
+from station.benchmarks.inputs import SIM_CONFIG, env_number
+from station.benchmarks.measure import percentile
 from station.config.cell import load_config
 from station.plan.design import make_plan
 from station.run.collection import CollectRequest, SimRequest, collect_session
 
-ROOT = Path(__file__).resolve().parents[2]
-
 
 def _ms(values: list[float]) -> str:
-    ordered = sorted(values)
-    p95 = ordered[min(len(ordered) - 1, int(0.95 * len(ordered)))]
     mean = 1e3 * statistics.fmean(values)
-    return f"mean {mean:7.2f}  p95 {1e3 * p95:7.2f}  max {1e3 * max(values):7.2f}"
+    p95 = 1e3 * percentile(sorted(values), 0.95)
+    return f"mean {mean:7.2f}  p95 {p95:7.2f}  max {1e3 * max(values):7.2f}"
 
 
 def main() -> None:
     n = env_number("BENCH_COLLECT_POSES", "40", int)
     time_scale = env_number("BENCH_COLLECT_TIME_SCALE", "0.1", float)
-    config = load_config(ROOT / "fixtures" / "cells" / "sim.toml")
+    config = load_config(SIM_CONFIG)
     collect = config.collect_settings().time_scaled(time_scale)
     plan = make_plan(config.plan_settings(n=max(n, 30), seed=1), compare_random=False)
     joints = plan.joints_deg[:n]

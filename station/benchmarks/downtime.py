@@ -26,8 +26,26 @@ from typing import Any
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[2]
-ROBOTCALI = ROOT / "fixtures" / "robotcali" / "robotcali_120.csv"
+from station.benchmarks.inputs import DEFAULT_DATA, ROOT
+from station.benchmarks.robust import collect_sim, fresh_poses, identify, truth_figures
+from station.config.cell import load_config
+from station.identify.prior import GeometrySigma
+from station.plan.clearance import check_moves
+from station.plan.design import (
+    FORBIDDEN_MOVE_S,
+    estimate_robot_time,
+    make_plan,
+    motion_profile,
+)
+from station.plan.order import order_tour, path_cost
+from station.plan.uncertainty import (
+    length_sigma_mm,
+    predicted_position_sigma_mm,
+    readout_sigma_mm,
+    workspace_poses,
+)
+from station.robots import load_robot
+
 SESSION = ROOT / "recordings" / "sim_irb120_seed0.h5"
 LONG_SEARCH_RESTARTS = 200
 
@@ -45,12 +63,6 @@ TODAY: dict[str, float] = {
 
 def motion_figures(seed: int = 0, n: int = 120) -> dict[str, Any]:
     """Visiting order against D-optimal's order and against a longer search."""
-    from station.config.cell import load_config
-    from station.plan.clearance import check_moves
-    from station.plan.design import FORBIDDEN_MOVE_S, make_plan, motion_profile
-    from station.plan.order import order_tour, path_cost
-    from station.robots import load_robot
-
     settings = load_config(None).plan_settings(n=n, seed=seed)
     started = time.perf_counter()
     plan = make_plan(settings, compare_random=False)
@@ -88,16 +100,6 @@ def prediction_figures(ns: tuple[int, ...] = (30, 60, 120), seed: int = 0) -> li
     The plan for n is the one `station plan --target-mm X` picks when X is its prediction
     (the same make_plan, seed and pool): measured over predicted is the issue's check of
     the prediction."""
-    from station.config.cell import load_config
-    from station.identify.prior import GeometrySigma
-    from station.plan.design import estimate_robot_time, make_plan
-    from station.plan.uncertainty import (
-        length_sigma_mm,
-        predicted_position_sigma_mm,
-        readout_sigma_mm,
-        workspace_poses,
-    )
-
     config = load_config(None)
     sigma = length_sigma_mm(config.sim.length_noise_mm, config.collect.n_samples,
                             config.sim.flange_resolution_mm)
@@ -123,8 +125,6 @@ def prediction_figures(ns: tuple[int, ...] = (30, 60, 120), seed: int = 0) -> li
 def measured_3d_mm(n: int, seed: int = 0) -> float:
     """The virtual cell's aligned 3D hook error (RMS over 300 fresh poses, mm) of the
     default calibration (cartesian, MAP, robust) from an n-pose plan collected on it."""
-    from station.benchmarks.robust import collect_sim, fresh_poses, identify, truth_figures
-
     with tempfile.TemporaryDirectory() as tmp:
         session = collect_sim(Path(tmp) / f"n{n}.h5", n=n, seed=seed)
     cal = identify(session.data, "cartesian")
@@ -195,7 +195,7 @@ def wall_figures(runs: int = 5) -> dict[str, float]:
         shutil.copy(SESSION, session)
         figures = {"numpy_s": _wall_s([sys.executable, "-c", "import numpy"], runs)}
         figures["identify_s"] = _wall_s(
-            [*station, "identify", str(ROBOTCALI), "--out", str(work / "cal.json")], runs)
+            [*station, "identify", str(DEFAULT_DATA), "--out", str(work / "cal.json")], runs)
         figures["certify_s"] = _wall_s(
             [*station, "certify", str(session), "--out", str(work / "cert"), "--force",
              "--registry", str(work / "registry.sqlite")], runs)

@@ -17,12 +17,10 @@ import statistics
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 from drivers.abb.egm import EgmListener
-from station.benchmarks.inputs import env_number
-
-ROOT = Path(__file__).resolve().parents[2]
+from station.benchmarks.inputs import ROOT, env_number
+from station.benchmarks.measure import percentile
 
 
 def _process_cpu_s() -> float:
@@ -66,9 +64,6 @@ def main() -> None:
         1e3 * (b.time_s - a.time_s) for a, b in zip(samples, samples[1:], strict=False)
     )
 
-    def pct(q: float) -> float:
-        return intervals_ms[min(len(intervals_ms) - 1, int(q * len(intervals_ms)))]
-
     overall_hz = (stats.received - 1) / span_s if span_s > 0 else 0.0
     print(f"streamed          {duration_s:g} s at {rate_hz:g} Hz (streamer in a subprocess)")
     print(f"sent / received   {sent} / {stats.received}  (missing {sent - stats.received})")
@@ -82,8 +77,9 @@ def main() -> None:
     print(f"rate_hz (overall) {overall_hz:.2f}")
     if intervals_ms:
         print(
-            f"inter-arrival ms  p50 {pct(0.5):.3f}  p99 {pct(0.99):.3f}  "
-            f"p99.9 {pct(0.999):.3f}  max {intervals_ms[-1]:.3f}"
+            f"inter-arrival ms  p50 {percentile(intervals_ms, 0.5):.3f}  "
+            f"p99 {percentile(intervals_ms, 0.99):.3f}  "
+            f"p99.9 {percentile(intervals_ms, 0.999):.3f}  max {intervals_ms[-1]:.3f}"
         )
     print(
         f"listener thread   {cpu_thread_s:.3f} s CPU in {wall_s:.1f} s = "

@@ -25,7 +25,7 @@ import numpy as np
 from station.config.cell import CellConfig, load_config
 from station.identify.calibrate import Settings, calibrate
 from station.identify.prior import GeometrySigma
-from station.model.data import PoseData
+from station.model.data import PoseData, write_csv
 from station.model.measurement import MODELS
 from station.sim.cell import SimSettings, VirtualCell
 from station.sim.truth_check import position_3d_mm, truth_check, truth_joints
@@ -127,6 +127,21 @@ def run_extrapolation(seeds: Sequence[int] = SEEDS, config: CellConfig | None = 
         "rows": rows,
         "summary": summarise(rows),
     }
+
+
+def write_kept(keep: dict[str, Any], out_dir: Path) -> tuple[Path, list[Path]]:
+    """The poses and calibrations `run_case` kept, written into `out_dir` for `station
+    evaluate`: (the wide poses' CSV with their true lengths, each calibration's JSON)."""
+    wide = out_dir / "extrapolation-wide-poses.csv"
+    write_csv(keep["wide"], wide)
+    written = []
+    for key, cal in keep.items():
+        if key != "wide":
+            model, prior = key
+            path = out_dir / f"extrapolation-{model}-{prior}.json"
+            cal.write(path)
+            written.append(path)
+    return wide, written
 
 
 def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:

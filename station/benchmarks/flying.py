@@ -18,8 +18,12 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from station.benchmarks.reports import number
 from station.config.cell import FIXTURES_DIR, CellConfig, load_config
 from station.errors import StationError
+from station.run.collection import SimRequest
+from station.run.flying.pipeline import FlyingRequest, run_flying
+from station.run.pipeline import PipelineRequest, run_pipeline
 
 CONFIGS = (str(FIXTURES_DIR / "cells" / "sim.toml"), str(FIXTURES_DIR / "cells" / "sim-real.toml"))
 STOP_AND_GO_POSES = (30, 60, 120)
@@ -33,9 +37,6 @@ SPEED_FRACTIONS = (0.12, 0.18)  # the cell's own is 0.24; 0.36 takes the cable p
 def stop_and_go(config: CellConfig, seed: int, n: int, out: Path, *, cv_folds: int = 0,
                 truth_poses: int = 300) -> dict[str, Any]:
     """One stop-and-go run of n poses: its robot time and aligned 3D error (cartesian)."""
-    from station.run.collection import SimRequest
-    from station.run.pipeline import PipelineRequest, run_pipeline
-
     request = PipelineRequest(cell=config, sim=SimRequest(seed=seed, time_scale=0.01),
                               n_poses=n, cv_folds=cv_folds, truth_poses=truth_poses)
     result = run_pipeline(request, out, report=lambda _: None)
@@ -51,8 +52,6 @@ def flying(config: CellConfig, seed: int, seconds: float, out: Path, *, cv_folds
     """One flying run: robot time, aligned 3D error, timing found and true, the cable's
     speed, the fit's residual RMS by cable-speed band (`run.flying.residual_by_speed`) and,
     with validate_poses, the validation run's RMSEs (cable length, mm)."""
-    from station.run.flying.pipeline import FlyingRequest, run_flying
-
     summary = run_flying(FlyingRequest(config, seconds, seed=seed, cv_folds=cv_folds,
                                        truth_poses=truth_poses, identify_offset=identify_offset,
                                        speed_fraction=speed_fraction, time_scale=0.01,
@@ -122,10 +121,6 @@ def run_flying_bench(seeds: tuple[int, ...], configs: tuple[str, ...] = CONFIGS,
     return doc
 
 
-def _f(value: Any, digits: int = 4) -> str:
-    return "-" if value is None else f"{value:.{digits}f}"
-
-
 def _label(row: dict[str, Any]) -> str:
     if row["mode"] == "stop-and-go":
         return f"stop-and-go {row['size']} poses"
@@ -153,14 +148,14 @@ def format_markdown(doc: dict[str, Any]) -> str:
             ratio = (r["aligned_3d_mm"] / reference[r["seed"]]) if r["seed"] in reference else None
             timing = cable = readings = lag = "-"
             if r["mode"] == "flying":
-                sigma = _f(r["offset_sigma_ms"], 3)
+                sigma = number(r["offset_sigma_ms"], 3)
                 timing = f"{r['offset_ms']:.3f} ({sigma}) / {r['true_offset_ms']:.3f}"
                 lag = f"{r['lag_ms']:.3f} / {r['true_lag_ms']:.3f}"
                 readings = f"{r['readings_used']} / {r['readings_dropped']}"
                 cable = f"{r['max_cable_speed_mm_s']:.0f}"
             lines.append(f"| {r['seed']} | {_label(r)} | {r['robot_time_s']:.1f} | "
-                         f"{r['aligned_3d_mm']:.4f} | {_f(ratio, 2)} | {timing} | {lag} | "
-                         f"{readings} | {cable} | {_f(r.get('validation_compensated_mm'))} |")
+                         f"{r['aligned_3d_mm']:.4f} | {number(ratio, 2)} | {timing} | {lag} | "
+                         f"{readings} | {cable} | {number(r.get('validation_compensated_mm'))} |")
         lines += ["", *time_to_accuracy_lines(rows)]
         banded = [r for r in rows if r.get("residual_by_speed")]
         if banded:
@@ -169,7 +164,7 @@ def format_markdown(doc: dict[str, Any]) -> str:
                       "| seed | collection | " + " | ".join(bands) + " |",
                       "|---|---|" + "---|" * len(bands)]
             for r in banded:
-                values = [_f(r["residual_by_speed"].get(b)) for b in bands]
+                values = [number(r["residual_by_speed"].get(b)) for b in bands]
                 lines.append(f"| {r['seed']} | {_label(r)} | " + " | ".join(values) + " |")
         lines += [""] + [f"Seed {r['seed']}, {_label(r)}: refused ({r['refused']})"
                          for r in refused]
@@ -208,5 +203,5 @@ def time_to_accuracy_lines(rows: list[dict[str, Any]]) -> list[str]:
         robot = "-" if f["robot_time_s"] is None else f"{f['robot_time_s']:.1f}"
         lines.append(f"| {seed} | {f['stop_and_go_robot_time_s']:.1f}, "
                      f"{f['stop_and_go_aligned_3d_mm']:.4f} | {flight} | {robot} | "
-                     f"{_f(f['aligned_3d_mm'])} |")
+                     f"{number(f['aligned_3d_mm'])} |")
     return lines

@@ -18,11 +18,12 @@ configuration at all (those targets are reported as not converged, not hidden).
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
+from station.benchmarks.measure import run_times
 from station.compensate import ik
 from station.compensate.calibrated_ik import solve_pose
 from station.compensate.frames import rotation_error
@@ -49,15 +50,6 @@ def clear_of_singularities(robot: Robot, q_deg: np.ndarray) -> np.ndarray:
     return (np.abs(elbow) > 10) & (np.abs(q_deg[:, 4]) > 5) & (np.abs(rho) > margin)
 
 
-def _median_time(function: Callable[[], Any], repeats: int) -> tuple[float, Any]:
-    times, result = [], None
-    for _ in range(repeats):
-        start = time.perf_counter()
-        result = function()
-        times.append(time.perf_counter() - start)
-    return float(np.median(times)), result
-
-
 def run_ik_bench(n: int = 1000, seed: int = 0, repeats: int = 5) -> dict[str, Any]:
     robot = load_robot("irb120")
     truth = make_truth(seed, [400.0, -300.0, 0.0], [25.0, 0.0, 45.0], -50.0)
@@ -68,7 +60,7 @@ def run_ik_bench(n: int = 1000, seed: int = 0, repeats: int = 5) -> dict[str, An
 
     q_closed = np.radians(rng.uniform(robot.joint_min_deg, robot.joint_max_deg, (10 * n, 6)))
     flange = forward_pose(q_closed, Geometry.nominal(robot))
-    closed_s, (solutions, valid) = _median_time(
+    closed_times, (solutions, valid) = run_times(
         lambda: ik.inverse_kinematics(robot, flange.rotation, flange.position_mm), repeats
     )
     back = forward_pose(solutions[valid], Geometry.nominal(robot))
@@ -77,7 +69,7 @@ def run_ik_bench(n: int = 1000, seed: int = 0, repeats: int = 5) -> dict[str, An
 
     q_deg = rng.uniform(robot.joint_min_deg, robot.joint_max_deg, (n, 6))
     intended = forward_pose(np.radians(q_deg), nominal)
-    calibrated_s, result = _median_time(
+    calibrated_times, result = run_times(
         lambda: solve_pose(calibrated, intended.position_mm, intended.rotation, np.radians(q_deg)),
         repeats,
     )
@@ -89,11 +81,13 @@ def run_ik_bench(n: int = 1000, seed: int = 0, repeats: int = 5) -> dict[str, An
     return {
         "calibration": f"virtual cell seed {seed} truth",
         "closed_form": {
-            "n_poses": int(q_closed.shape[0]), "configurations": 8, "time_s": closed_s,
+            "n_poses": int(q_closed.shape[0]), "configurations": 8,
+            "time_s": float(np.median(closed_times)),
             "max_fk_error_mm": closed_error,
         },
         "calibrated": {
-            "n_targets": n, "time_s": calibrated_s, "iterations": int(result.iterations),
+            "n_targets": n, "time_s": float(np.median(calibrated_times)),
+            "iterations": int(result.iterations),
             "converged": int(converged.sum()),
             "max_position_error_mm": float(position[converged].max()),
             "max_rotation_error_deg": float(angle[converged].max()),
@@ -205,7 +199,7 @@ def family_check(robot: Robot, n: int = 10_000, seed: int = 0) -> dict[str, Any]
     }
 
 
-def run_family(keys: list[str] | None = None, n: int = 10_000, seed: int = 0
+def run_family(keys: Sequence[str] | None = None, n: int = 10_000, seed: int = 0
                ) -> list[dict[str, Any]]:
     """`family_check` for each robot key (default: every robot file)."""
     return [family_check(load_robot(key), n, seed) for key in (keys or robot_keys())]

@@ -14,17 +14,11 @@ import statistics
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 from drivers.indicator import GENERIC_FLOAT32, IndicatorClient
 from drivers.indicator.client import inter_frame_gap_s
-from station.benchmarks.inputs import env_number
-
-ROOT = Path(__file__).resolve().parents[2]
-
-
-def _percentile(sorted_values: list[float], q: float) -> float:
-    return sorted_values[min(len(sorted_values) - 1, int(q * len(sorted_values)))]
+from station.benchmarks.inputs import ROOT, env_number
+from station.benchmarks.measure import percentile
 
 
 def _run_case(label: str, reads: int, faults: str = "", **client_kwargs: float) -> None:
@@ -52,7 +46,7 @@ def _run_case(label: str, reads: int, faults: str = "", **client_kwargs: float) 
         proc.wait(10)
     latencies.sort()
     print(f"{label:<34} median {statistics.median(latencies) * 1e3:6.2f} ms   "
-          f"p95 {_percentile(latencies, 0.95) * 1e3:6.2f} ms   "
+          f"p95 {percentile(latencies, 0.95) * 1e3:6.2f} ms   "
           f"max {latencies[-1] * 1e3:7.2f} ms   {reads / elapsed:7.0f} reads/s")
     if stats.faults:
         print(f"{'':<34} faults: {stats.crc_errors} bad CRC, {stats.timeouts} timeouts, "

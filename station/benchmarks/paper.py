@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from station.benchmarks.reports import number
 from station.errors import StationError
 from station.identify.calibrate import Settings, calibrate, fit_before
 from station.identify.metrics import length_metrics
@@ -165,10 +166,6 @@ def run_paper(
     }
 
 
-def _f(value: float | None, digits: int = 3) -> str:
-    return "" if value is None else f"{value:.{digits}f}"
-
-
 def format_table(rows: list[dict[str, Any]]) -> str:
     """One model's table as Markdown (ours beside the paper's)."""
     lines = [
@@ -178,14 +175,14 @@ def format_table(rows: list[dict[str, Any]]) -> str:
     ]
     for row in rows:
         m, cv, paper = row["metrics"], row["cv"], row["paper"]
-        lines.append(
-            f"| {'' if row['method'] is None else row['key']} | {row['label']} "
-            f"| {_f(m['rmse_mm'])} | {_f(m['mean_abs_mm'])} "
-            f"| {_f(m['max_mm'])} | {_f(None if cv is None else cv['rmse_mm'])} "
-            f"| {_f(row['time_s'], 2)} | {_f(paper['rmse_mm'], 2)} "
-            f"| {_f(paper['mean_abs_mm'], 2)} | {_f(paper['max_mm'], 2)} "
-            f"| {_f(paper['time_s'], 2)} |"
-        )
+        ours_mm = (m["rmse_mm"], m["mean_abs_mm"], m["max_mm"],
+                   None if cv is None else cv["rmse_mm"])
+        time_and_paper = (row["time_s"], paper["rmse_mm"], paper["mean_abs_mm"],
+                          paper["max_mm"], paper["time_s"])
+        cells = [*(number(v, 3, "") for v in ours_mm),
+                 *(number(v, 2, "") for v in time_and_paper)]
+        key = "" if row["method"] is None else row["key"]
+        lines.append(f"| {key} | {row['label']} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 

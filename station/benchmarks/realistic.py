@@ -13,6 +13,7 @@ and true 3D error. Figures, not pass/fail (the issue's acceptance is read off th
 
 from __future__ import annotations
 
+import json
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
@@ -20,10 +21,12 @@ from typing import Any
 
 import numpy as np
 
+from station.benchmarks.reports import number
 from station.config.cell import FIXTURES_DIR, CellConfig, load_config
 from station.run.collection import SimRequest
 from station.run.identify import IdentifyRequest
 from station.run.pipeline import PipelineRequest, identify_session, run_pipeline
+from station.sim.truth_check import truth_check, truth_joints
 
 CONFIGS = (str(FIXTURES_DIR / "cells" / "sim.toml"), str(FIXTURES_DIR / "cells" / "sim-real.toml"))
 MODELS = ("joints", "cartesian")
@@ -52,10 +55,6 @@ def run_one(config: CellConfig, seed: int, out: Path, *, time_scale: float, vali
             cv_folds: int = 10, truth_poses: int = 300, faults: str | None = None
             ) -> dict[str, Any]:
     """One seed of one cell: the pipeline with `auto`, then `none` on its session."""
-    import json
-
-    from station.sim.truth_check import truth_check, truth_joints
-
     request = PipelineRequest(cell=config, sim=SimRequest(seed=seed, time_scale=time_scale,
                                                           faults=faults),
                               cv_folds=cv_folds, truth_poses=truth_poses,
@@ -117,10 +116,6 @@ def run_realistic(seeds: tuple[int, ...], configs: tuple[str, ...] = CONFIGS, *,
     return doc
 
 
-def _f(value: Any, digits: int = 4) -> str:
-    return "-" if value is None else f"{value:.{digits}f}"
-
-
 def format_markdown(doc: dict[str, Any]) -> str:
     lines = [f"# The realistic virtual cell (time scale {doc['time_scale']:g}, validation "
              f"{doc['validate_poses']} poses)", ""]
@@ -134,9 +129,9 @@ def format_markdown(doc: dict[str, Any]) -> str:
                 scale = ", ".join(f"{g} {v:.2f}" for g, v in f["prior_scale"].items())
                 lines.append(
                     f"| {row['seed']} | {fit} | {', '.join(f['terms']) or 'none'} | {scale} | "
-                    f"{f['adequate']} ({_f(f['chi2_per_dof'], 2)}) | "
-                    f"{_f(f['in_sample_rmse_mm'])} / {_f(f['cv_rmse_mm'])} | "
-                    f"{_f(f['truth_length_rmse_mm'])} | {_f(f['truth_3d_rmse_mm'])} |")
+                    f"{f['adequate']} ({number(f['chi2_per_dof'], 2)}) | "
+                    f"{number(f['in_sample_rmse_mm'])} / {number(f['cv_rmse_mm'])} | "
+                    f"{number(f['truth_length_rmse_mm'])} | {number(f['truth_3d_rmse_mm'])} |")
         lines += ["", "| seed | validation distance RMSE uncompensated / compensated mm | "
                   "true 3D RMSE uncompensated / compensated mm | outlier blocks (cartesian) | "
                   "certificate |", "|---|---|---|---|---|"]
@@ -146,8 +141,9 @@ def format_markdown(doc: dict[str, Any]) -> str:
             verdict = (f"{cert['verdict']} ({', '.join(cert['failed']) or '-'})" if cert
                        else "not written")
             blocks = ", ".join(f"{a}-{b}" for a, b in row.get("outlier_blocks", [])) or "none"
-            lines.append(f"| {row['seed']} | {_f(v['uncompensated_mm'])} / "
-                         f"{_f(v['compensated_mm'])} | {_f(v['true_3d_uncompensated_mm'])} / "
-                         f"{_f(v['true_3d_compensated_mm'])} | {blocks} | {verdict} |")
+            lines.append(f"| {row['seed']} | {number(v['uncompensated_mm'])} / "
+                         f"{number(v['compensated_mm'])} | "
+                         f"{number(v['true_3d_uncompensated_mm'])} / "
+                         f"{number(v['true_3d_compensated_mm'])} | {blocks} | {verdict} |")
         lines.append("")
     return "\n".join(lines)

@@ -20,20 +20,27 @@ from __future__ import annotations
 
 import dataclasses
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from station.benchmarks.inputs import DEFAULT_DATA, SIM_CONFIG
+from station.config.cell import CellConfig, load_config
 from station.identify.calibrate import Settings, calibrate
 from station.identify.metrics import length_metrics
 from station.model.calibration import Calibration
 from station.model.data import PoseData
+from station.plan.design import candidate_pool, make_plan
+from station.plan.reference import reference_rows, with_reference_visits
+from station.run.collection import CollectRequest, SimRequest, collect_session
+from station.run.sim_cell import sim_settings
+from station.session import load_poses, read_poses, read_session
+from station.sim import VirtualCell
+from station.sim.reading_faults import ReadingFaults
 from station.sim.truth_check import aligned_distances_mm
 
-ROOT = Path(__file__).resolve().parents[2]
-SIM_CONFIG = ROOT / "fixtures" / "cells" / "sim.toml"
 POSE_S = 3.0  # the paired creep case's time per pose (its clock; the cell's creep is per pose)
 
 
@@ -43,7 +50,7 @@ class SimSession:
 
     path: Path
     data: PoseData
-    cell: Any  # station.sim.VirtualCell (stopped; truth and motion log kept)
+    cell: VirtualCell  # stopped; truth and motion log kept
     gross_rows: np.ndarray  # bool per stored pose: its reading was in a gross block
     gross_blocks: list[tuple[int, int]]  # stored rows (first, last) of each fault block
 
@@ -51,12 +58,6 @@ class SimSession:
 def collect_sim(out: Path, *, n: int = 120, seed: int = 0, faults: str = "",
                 reference_every: int | None = None, time_scale: float = 0.01) -> SimSession:
     """Plan `n` poses (with reference visits), collect them unattended on the virtual cell."""
-    from station.config.cell import load_config
-    from station.plan.design import make_plan
-    from station.plan.reference import with_reference_visits
-    from station.run.collection import CollectRequest, SimRequest, collect_session
-    from station.session import read_poses, read_session
-
     config = load_config(SIM_CONFIG)
     plan_settings = config.plan_settings(n=n, seed=seed)
     joints = make_plan(plan_settings, compare_random=False).joints_deg
@@ -83,17 +84,15 @@ def collect_sim(out: Path, *, n: int = 120, seed: int = 0, faults: str = "",
     return SimSession(out, read_poses(out), cell, gross, blocks)
 
 
-def fresh_poses(cell, n: int = 300, seed: int = 0) -> tuple[PoseData, np.ndarray]:
+def fresh_poses(cell: VirtualCell, n: int = 300, seed: int = 0) -> tuple[PoseData, np.ndarray]:
     """(fresh poses read as the station would, with TRUE lengths; their true joints)."""
-    from station.config.cell import load_config
-    from station.plan.design import candidate_pool
-
     settings = load_config(SIM_CONFIG).plan_settings(n=n, seed=seed)
     joints = candidate_pool(settings, n, np.random.default_rng(seed + 7919))
     return cell.fresh_poses(joints), joints
 
 
-def truth_figures(cal: Calibration, cell, fresh: PoseData, true_joints: np.ndarray) -> dict:
+def truth_figures(cal: Calibration, cell: VirtualCell, fresh: PoseData,
+                  true_joints: np.ndarray) -> dict:
     """The calibration against the cell's truth on fresh poses (module docstring)."""
     error = cal.predict_mm(fresh) - fresh.length_mm
     lengths = length_metrics(error)
@@ -122,8 +121,6 @@ def detection(cal: Calibration, session: SimSession) -> dict:
 
 def identify(data: PoseData, model: str, **changes) -> Calibration:
     """The default identification with the virtual cell's configured hook."""
-    from station.config.cell import load_config
-
     config = load_config(SIM_CONFIG)
     hook = tuple(float(v) for v in config.geometry.hook_mm)
     return calibrate(data, Settings(model=model, hook_mm=hook, robot=config.robot,  # type: ignore
@@ -169,9 +166,7 @@ def run_sim(seed: int = 0, log: Callable[[str], None] = print) -> dict[str, Any]
 
 def run_robotcali(log: Callable[[str], None] = print) -> dict[str, Any]:
     """RobotCali 120: robust default against the plain (linear-loss) fit, both models."""
-    from station.session.pose_files import load_poses
-
-    data = load_poses(ROOT / "fixtures" / "robotcali" / "robotcali_120.csv")
+    data = load_poses(DEFAULT_DATA)
     out: dict[str, Any] = {}
     for model in ("joints", "cartesian"):
         robust = calibrate(data, Settings(model=model))  # type: ignore[arg-type]
@@ -191,39 +186,56 @@ def run_robotcali(log: Callable[[str], None] = print) -> dict[str, Any]:
     return out
 
 
+@dataclasses.dataclass
+class PairedCell:
+    """The virtual cell of the paired cases, its fresh truth poses and its reading noise."""
+
+    config: CellConfig
+    cell: VirtualCell
+    fresh: tuple[PoseData, np.ndarray]  # fresh poses with true lengths, their true joints
+    noise_mm: float  # the length noise of one pose's sample mean
+
+    @classmethod
+    def for_seed(cls, seed: int) -> PairedCell:
+        config = load_config(SIM_CONFIG)
+        cell = VirtualCell(sim_settings(config, seed=seed))
+        noise_mm = config.sim.length_noise_mm / np.sqrt(config.collect_settings().n_samples)
+        return cls(config, cell, fresh_poses(cell, seed=seed), noise_mm)
+
+    def fits(self, exact: PoseData, offset_mm: np.ndarray, model: str, draws: int,
+             first_seed: int) -> Iterator[tuple[Calibration, dict, Calibration, dict]]:
+        """Per noise draw k (generator seed first_seed + k): the fit of `exact` plus the
+        noise and its truth figures, then the same with `offset_mm` added."""
+        n = exact.n_poses
+        for k in range(draws):
+            rng = np.random.default_rng(first_seed + k)
+            clean = dataclasses.replace(exact, length_mm=exact.length_mm
+                                        + rng.normal(0.0, self.noise_mm, n))
+            moved = dataclasses.replace(clean, length_mm=clean.length_mm + offset_mm)
+            clean_cal = identify(clean, model, cv_folds=0)
+            clean_figures = truth_figures(clean_cal, self.cell, *self.fresh)
+            cal = identify(moved, model, cv_folds=0)
+            yield clean_cal, clean_figures, cal, truth_figures(cal, self.cell, *self.fresh)
+
+
 def paired_gross(seed: int = 0, draws: int = 12, fraction: float = 0.2) -> dict[str, Any]:
     """The gross-error criterion without the run-to-run noise of the figures: the plan's
     poses as the cell reads them (true lengths plus the noise of a 20-sample mean), fitted
     clean and with `fraction` of them in the cell's gross blocks, `draws` noise draws;
     the ratio of each truth figure (gross / clean) and how often exactly the corrupted
     poses were flagged."""
-    from station.config.cell import load_config
-    from station.plan.design import make_plan
-    from station.run.sim_cell import sim_settings
-    from station.sim import VirtualCell
-    from station.sim.reading_faults import ReadingFaults
-
-    config = load_config(SIM_CONFIG)
-    cell = VirtualCell(sim_settings(config, seed=seed))
-    fresh = fresh_poses(cell, seed=seed)
-    plan = make_plan(config.plan_settings(n=120, seed=seed), compare_random=False).joints_deg
-    exact = cell.fresh_poses(plan)
+    paired = PairedCell.for_seed(seed)
+    plan = make_plan(paired.config.plan_settings(n=120, seed=seed),
+                     compare_random=False).joints_deg
+    exact = paired.cell.fresh_poses(plan)
     n = exact.n_poses
     faults = ReadingFaults(fraction, 0.0, n, seed)
     offset = np.array([faults.gross_mm(k) for k in range(n)])
     bad = np.flatnonzero(offset)
-    noise_mm = config.sim.length_noise_mm / np.sqrt(config.collect_settings().n_samples)
     out: dict[str, Any] = {"draws": draws, "corrupted": int(bad.size)}
     for model in ("joints", "cartesian"):
         truth, hook, exact_flags = [], [], 0
-        for k in range(draws):
-            rng = np.random.default_rng(1000 * seed + k)
-            clean = dataclasses.replace(exact, length_mm=exact.length_mm
-                                        + rng.normal(0.0, noise_mm, n))
-            gross = dataclasses.replace(clean, length_mm=clean.length_mm + offset)
-            a = truth_figures(identify(clean, model, cv_folds=0), cell, *fresh)
-            cal = identify(gross, model, cv_folds=0)
-            b = truth_figures(cal, cell, *fresh)
+        for _, a, cal, b in paired.fits(exact, offset, model, draws, 1000 * seed):
             truth.append(b["truth_rmse_mm"] / a["truth_rmse_mm"])
             hook.append(b["hook_3d_rms_mm"] / a["hook_3d_rms_mm"])
             exact_flags += sorted(cal.outliers) == bad.tolist()
@@ -242,39 +254,22 @@ def paired_creep(seed: int = 0, draws: int = 12, creep_mm: float = 0.3, every: i
     POSE_S seconds), fitted without creep and with the cell's `creep_mm` warm-up, `draws`
     noise draws; the ratio of each truth figure (creep / drift-free): mean, sd and worst
     over the draws, and how often a drift was found with and without the creep."""
-    from station.config.cell import load_config
-    from station.plan.design import make_plan
-    from station.plan.reference import reference_rows, with_reference_visits
-    from station.run.sim_cell import sim_settings
-    from station.sim import VirtualCell
-    from station.sim.reading_faults import ReadingFaults
-
-    config = load_config(SIM_CONFIG)
-    cell = VirtualCell(sim_settings(config, seed=seed))
-    fresh = fresh_poses(cell, seed=seed)
-    plan_settings = config.plan_settings(n=120, seed=seed)
+    paired = PairedCell.for_seed(seed)
+    plan_settings = paired.config.plan_settings(n=120, seed=seed)
     plan = make_plan(plan_settings, compare_random=False).joints_deg
     plan = with_reference_visits(plan, every, plan_settings)
     n = plan.shape[0]
-    exact = dataclasses.replace(cell.fresh_poses(plan), time_s=1.7e9 + POSE_S * np.arange(n),
+    exact = dataclasses.replace(paired.cell.fresh_poses(plan),
+                                time_s=1.7e9 + POSE_S * np.arange(n),
                                 reference=reference_rows(plan))
     faults = ReadingFaults(0.0, creep_mm, n, seed)
     creep = np.array([faults.creep_at_mm(k) for k in range(n)])
-    noise_mm = config.sim.length_noise_mm / np.sqrt(config.collect_settings().n_samples)
     out: dict[str, Any] = {"draws": draws, "n_visits": int(exact.reference.sum())}
     for model in ("joints", "cartesian"):
         ratios: dict[str, list[float]] = {"truth_rmse_mm": [], "truth_zero_aside_mm": [],
                                           "hook_3d_rms_mm": []}
         found = false_alarms = 0
-        for k in range(draws):
-            rng = np.random.default_rng(2000 * seed + k)
-            free = dataclasses.replace(exact, length_mm=exact.length_mm
-                                       + rng.normal(0.0, noise_mm, n))
-            crept = dataclasses.replace(free, length_mm=free.length_mm + creep)
-            drift_free = identify(free, model, cv_folds=0)
-            a = truth_figures(drift_free, cell, *fresh)
-            cal = identify(crept, model, cv_folds=0)
-            b = truth_figures(cal, cell, *fresh)
+        for drift_free, a, cal, b in paired.fits(exact, creep, model, draws, 2000 * seed):
             for key, values in ratios.items():
                 values.append(b[key] / a[key])
             found += cal.report.drift["status"] == "found"

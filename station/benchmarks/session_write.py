@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from station.benchmarks.inputs import env_number
+from station.benchmarks.measure import percentile
 from station.session import PoseRecord, SessionWriter, read_session
 
 RAW_SAMPLES = 50
@@ -65,7 +66,7 @@ def _case(label: str, n_poses: int, fsync: bool) -> None:
         read_session(path)
         read_s = time.perf_counter() - t0
     times_ms.sort()
-    p95 = times_ms[min(len(times_ms) - 1, int(0.95 * len(times_ms)))]
+    p95 = percentile(times_ms, 0.95)
     print(
         f"{label:<18} append median {statistics.median(times_ms):6.2f} ms  p95 {p95:6.2f} ms"
         f"  max {times_ms[-1]:6.2f} ms  |  {(size - size_empty) / n_poses / 1024:5.2f} KiB/pose"

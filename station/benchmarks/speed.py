@@ -18,7 +18,6 @@ the 120 RobotCali poses (both priors, and with the sigma_L rounds), `lm` on 1,00
 from __future__ import annotations
 
 import statistics
-import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -26,6 +25,8 @@ from typing import Any
 import numpy as np
 import scipy.optimize
 
+from station.benchmarks.measure import run_times
+from station.benchmarks.synthetic import synthetic_poses
 from station.identify import get_estimator
 from station.identify.calibrate import (
     NUISANCE,
@@ -42,8 +43,6 @@ from station.model.measurement import CableModel, ModelKind
 from station.model.parameters import N_PARAMETERS, ParameterLayout
 from station.robots import load_robot
 from station.session.pose_files import load_poses
-
-from .synthetic import synthetic_poses
 
 SYNTHETIC_SIZES = (1000, 10000)
 REPEATS = 5
@@ -63,17 +62,6 @@ def build_problem(data: PoseData, model: ModelKind = "joints", robot: str = "irb
     jac = cable.predict_and_jacobian(base_values)[1]
     found = base_parameters(jac, list(layout.names), np.arange(N_PARAMETERS), forced=NUISANCE)
     return Problem(cable, data.length_mm, found.base, base_values, prior_sigma(layout))
-
-
-def run_times(run: Callable[[], Any], repeats: int = REPEATS, budget_s: float = BUDGET_S):
-    """(wall times in s, last return value) of up to `repeats` runs within `budget_s`."""
-    times: list[float] = []
-    value = None
-    while len(times) < repeats and (not times or sum(times) < budget_s):
-        start = time.perf_counter()
-        value = run()
-        times.append(time.perf_counter() - start)
-    return times, value
 
 
 def finite_difference_lm(problem: Problem) -> scipy.optimize.OptimizeResult:
@@ -114,8 +102,8 @@ def time_case(name: str, method: str, problem: Problem, repeats: int = REPEATS,
 
     # Ours is cheap: three times the runs, so one busy moment of the machine moves the
     # median less.
-    ours_times, ours = run_times(ours_run, OURS_FACTOR * repeats)
-    ref_times, ref = run_times(lambda: finite_difference_lm(problem), repeats)
+    ours_times, ours = run_times(ours_run, OURS_FACTOR * repeats, BUDGET_S)
+    ref_times, ref = run_times(lambda: finite_difference_lm(problem), repeats, BUDGET_S)
     ours_s, ref_s = statistics.median(ours_times), statistics.median(ref_times)
     return {
         "case": name,

@@ -6,21 +6,31 @@ sizes (each entry says which).
 
 from __future__ import annotations
 
-import importlib
+import json
 import sys
 from collections.abc import Callable
 
+from station.benchmarks import (
+    collect_time,
+    egm_rate,
+    ik,
+    indicator_rate,
+    paper,
+    robust_report,
+    session_write,
+    speed,
+    validation_runs,
+)
 from station.benchmarks import downtime as downtime_bench
 from station.benchmarks import extrapolation as extrapolation_bench
 from station.benchmarks import flying as flying_bench
-from station.benchmarks import ik, paper, speed
+from station.benchmarks import flying_drivers as flying_drivers_bench
 from station.benchmarks import realistic as realistic_bench
+from station.benchmarks import tui_robot_time as tui_robot_time_bench
+from station.benchmarks import unmodelled as unmodelled_bench
 from station.benchmarks.inputs import DEFAULT_DATA, env_list, env_number
-from station.session.pose_files import load_poses
-
-
-def _log(text: str) -> None:
-    print(text, file=sys.stderr, flush=True)
+from station.benchmarks.reports import log, log_indented
+from station.session import load_poses
 
 
 def identify() -> None:
@@ -29,10 +39,10 @@ def identify() -> None:
     (default 10); BENCH_IDENTIFY_SIZES: the synthetic pose counts (default 1000,10000)."""
     cv = env_number("BENCH_IDENTIFY_CV", "10", int)
     sizes = env_list("BENCH_IDENTIFY_SIZES", "1000,10000", int)
-    table = paper.run_paper(load_poses(DEFAULT_DATA), ("joints", "cartesian"), cv, 0, log=_log)
+    table = paper.run_paper(load_poses(DEFAULT_DATA), ("joints", "cartesian"), cv, 0, log=log)
     print(paper.format_markdown(table), flush=True)
     print("# Identification speed\n", flush=True)
-    print(speed.format_speed(speed.run_speed(DEFAULT_DATA, sizes, seed=0, log=_log)), flush=True)
+    print(speed.format_speed(speed.run_speed(DEFAULT_DATA, sizes, seed=0, log=log)), flush=True)
 
 
 def compensate() -> None:
@@ -49,24 +59,19 @@ def compensate() -> None:
 def flying_drivers() -> None:
     """A flight through the drivers (the virtual cell in its own process) against the
     in-process flight. BENCH_FLYING_SEEDS (0,1,2,3), BENCH_FLYING_SECONDS (30)."""
-    import json
-
-    from station.benchmarks.flying_drivers import format_markdown, run_drivers_bench
-
     seeds = env_list("BENCH_FLYING_SEEDS", "0,1,2,3", int)
     seconds = env_number("BENCH_FLYING_SECONDS", "30", float)
-    rows = run_drivers_bench(seeds, seconds, log=lambda text: print(f"  {text}", flush=True))
-    print(format_markdown(rows), flush=True)
+    rows = flying_drivers_bench.run_drivers_bench(seeds, seconds, log=log_indented)
+    print(flying_drivers_bench.format_markdown(rows), flush=True)
     print(json.dumps(rows), flush=True)
 
 
 def tui_robot_time() -> None:
     """The TUI's robot time against the CLI's for the same 120-pose plan on the virtual
     cell. BENCH_TUI_TIME_SCALE (0.25), BENCH_TUI_SEED (0)."""
-    from station.benchmarks.tui_robot_time import compare
-
-    result = compare(seed=env_number("BENCH_TUI_SEED", "0", int),
-                     time_scale=env_number("BENCH_TUI_TIME_SCALE", "0.25", float))
+    result = tui_robot_time_bench.compare(
+        seed=env_number("BENCH_TUI_SEED", "0", int),
+        time_scale=env_number("BENCH_TUI_TIME_SCALE", "0.25", float))
     print(f"TUI {result['tui_robot_time_s']:.1f} s, CLI {result['cli_robot_time_s']:.1f} s of "
           f"robot time for {result['poses']} poses (TUI / CLI {result['ratio']:.3f})",
           flush=True)
@@ -75,10 +80,8 @@ def tui_robot_time() -> None:
 def unmodelled() -> None:
     """The virtual cell with an error the model lacks (fixtures/cells/sim-unmodelled.toml):
     the compensated true 3D error inside and outside the envelope. BENCH_SEEDS (0,1,2,3)."""
-    from station.benchmarks import unmodelled as unmodelled_bench
-
     seeds = tuple(env_list("BENCH_SEEDS", "0,1,2,3", int))
-    doc = unmodelled_bench.run_unmodelled(seeds, log=lambda text: print(f"  {text}", flush=True))
+    doc = unmodelled_bench.run_unmodelled(seeds, log=log_indented)
     print(unmodelled_bench.format_markdown(doc), flush=True)
 
 
@@ -99,7 +102,7 @@ def extrapolation() -> None:
     cell seeds (default 0,1,2,3)."""
 
     seeds = env_list("BENCH_EXTRAPOLATION_SEEDS", "0,1,2,3", int)
-    doc = extrapolation_bench.run_extrapolation(seeds, log=_log)
+    doc = extrapolation_bench.run_extrapolation(seeds, log=log)
     print(extrapolation_bench.format_markdown(doc), flush=True)
 
 
@@ -109,7 +112,7 @@ def flying() -> None:
     per run on 2 cores (some 70 runs for four seeds)."""
 
     seeds = env_list("BENCH_FLYING_SEEDS", "0,1,2,3", int)
-    doc = flying_bench.run_flying_bench(seeds, log=lambda text: print(f"  {text}", flush=True))
+    doc = flying_bench.run_flying_bench(seeds, log=log_indented)
     print(flying_bench.format_markdown(doc), flush=True)
 
 
@@ -121,33 +124,38 @@ def realistic() -> None:
 
     seeds = env_list("BENCH_REALISTIC_SEEDS", "0,1,2,3", int)
     scale = env_number("BENCH_REALISTIC_TIME_SCALE", "0.01", float)
-    doc = realistic_bench.run_realistic(seeds, time_scale=scale,
-                                        log=lambda text: print(f"  {text}", flush=True))
+    doc = realistic_bench.run_realistic(seeds, time_scale=scale, log=log_indented)
     print(realistic_bench.format_markdown(doc), flush=True)
 
 
-def _module_main(module: str) -> Callable[[], None]:
-    """The `main` of a benchmark module of this package, imported when it runs."""
-    def run() -> None:
-        importlib.import_module(f"station.benchmarks.{module}").main()
-
-    return run
-
-
 SUITE: dict[str, Callable[[], None]] = {
-    "collect": _module_main("collect_time"),
+    "collect": collect_time.main,
     "compensate": compensate,
     "downtime": downtime,
-    "egm": _module_main("egm_rate"),
+    "egm": egm_rate.main,
     "extrapolation": extrapolation,
     "flying": flying,
     "flying_drivers": flying_drivers,
     "identify": identify,
-    "indicator": _module_main("indicator_rate"),
+    "indicator": indicator_rate.main,
     "realistic": realistic,
-    "robust": _module_main("robust_report"),
-    "session": _module_main("session_write"),
+    "robust": robust_report.main,
+    "session": session_write.main,
     "tui_robot_time": tui_robot_time,
     "unmodelled": unmodelled,
-    "validate": _module_main("validation_runs"),
+    "validate": validation_runs.main,
 }
+
+
+def main(names: list[str]) -> int:
+    """Run the benchmarks `names` (`bench_` prefix allowed; none: every one) in turn, each
+    under its heading; 2 for a name the suite lacks."""
+    wanted = [name.removeprefix("bench_") for name in names] or sorted(SUITE)
+    for name in wanted:
+        if name not in SUITE:
+            print(f"bench: no benchmark {name!r}; have {', '.join(sorted(SUITE))}",
+                  file=sys.stderr)
+            return 2
+        print(f"\n## bench_{name}\n", flush=True)
+        SUITE[name]()
+    return 0

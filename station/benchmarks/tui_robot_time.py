@@ -11,15 +11,17 @@ station's overhead per pose), divided by the time scale: the robot's seconds.
 from __future__ import annotations
 
 import csv
+import subprocess
+import sys
 import tempfile
 from pathlib import Path
 from typing import Any
 
+from station.session import read_session
+
 
 def session_robot_time_s(path: Path, time_scale: float) -> float:
     """run_started to run_finished of the session at `path`, in the robot's seconds."""
-    from station.session.reader import read_session
-
     events = read_session(path).events
     started = [e.time_s for e in events if e.kind == "run_started"]
     finished = [e.time_s for e in events if e.kind == "run_finished"]
@@ -71,9 +73,6 @@ asyncio.run(collect())
 
 def _tui(tmp: Path, poses: int, seed: int, time_scale: float, timeout_s: float) -> Path:
     """The TUI's collection of `poses` poses (TUI_COLLECT in its own process): its session."""
-    import subprocess
-    import sys
-
     done = subprocess.run([sys.executable, "-c", TUI_COLLECT, str(tmp), str(poses), str(seed),
                            f"{time_scale:g}", f"{timeout_s:g}"], capture_output=True,
                           text=True, timeout=timeout_s + 60)
@@ -83,8 +82,6 @@ def _tui(tmp: Path, poses: int, seed: int, time_scale: float, timeout_s: float) 
 
 
 def _plan_csv(session: Path, out: Path) -> Path:
-    from station.session.reader import read_session
-
     joints = read_session(session).plan_joints_deg
     with out.open("w", newline="") as f:
         w = csv.writer(f)
@@ -98,9 +95,6 @@ def compare(poses: int = 120, seed: int = 0, time_scale: float = 0.25,
             timeout_s: float = 900.0, keep: Path | None = None) -> dict[str, Any]:
     """Robot time of the TUI's collection and the CLI's of the same plan (module docstring);
     `keep`: a folder to leave both sessions in."""
-    import subprocess
-    import sys
-
     with tempfile.TemporaryDirectory(prefix="bench-tui-") as name:
         tmp = Path(name) if keep is None else Path(keep)
         tmp.mkdir(parents=True, exist_ok=True)

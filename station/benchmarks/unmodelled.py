@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from station.benchmarks.reports import number
 from station.compensate.apply import compensate
 from station.compensate.frames import Tool
 from station.compensate.pose import forward_pose, with_tool
@@ -138,10 +139,6 @@ def run_unmodelled(seeds: tuple[int, ...] = SEEDS, *, time_scale: float = 0.01,
     return {"config": Path(CONFIG).name, "n_check": N_CHECK, "rows": rows}
 
 
-def _f(value: Any) -> str:
-    return "-" if value is None else f"{value:.4f}"
-
-
 def format_markdown(doc: dict[str, Any]) -> str:
     """The table of `run_unmodelled`'s rows."""
     lines = [f"{doc['config']}: {doc['n_check']} fresh poses over the workspace, true 3D RMSE "
@@ -152,12 +149,12 @@ def format_markdown(doc: dict[str, Any]) -> str:
     for row in doc["rows"]:
         t = row["compensated_truth"]
         cells = [str(row["seed"]), str(row["chosen"]),
-                 ", ".join(row["beyond_tolerance"]) or "none", _f(row["cv_rmse_mm"]),
-                 _f(row["truth_3d_rmse_mm"]["calibrated"]["rmse_mm"])]
+                 ", ".join(row["beyond_tolerance"]) or "none", number(row["cv_rmse_mm"]),
+                 number(row["truth_3d_rmse_mm"]["calibrated"]["rmse_mm"])]
         for part in ("inside", "outside"):
             p = t[part]
             cells += (["0", "-", "-"] if p is None else
-                      [str(p["n_poses"]), _f(p["compensated"]["rmse_mm"]),
-                       _f(p["uncompensated"]["rmse_mm"])])
+                      [str(p["n_poses"]), number(p["compensated"]["rmse_mm"]),
+                       number(p["uncompensated"]["rmse_mm"])])
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)

@@ -20,11 +20,14 @@ station.benchmarks.
 from __future__ import annotations
 
 import argparse
-import json
-import sys
 from pathlib import Path
+from typing import Any
 
-from station.benchmarks.inputs import DEFAULT_DATA, parse_list
+from station import benchmarks, config, session
+from station.benchmarks.inputs import data_path, parse_list
+from station.benchmarks.reports import log, output_dir, write_report
+from station.errors import StationError
+from station.model.choices import MODELS
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -49,9 +52,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="LIST",
         help="comma-separated cable models, one table each (default joints,cartesian)",
     )
-    paper.add_argument(
-        "--out-dir", type=Path, default=Path("."), help="where to write bench-paper.md/.json"
-    )
+    _out_dir_argument(paper, "where to write bench-paper.md/.json")
     paper.set_defaults(run=run_paper)
     speed = which.add_parser(
         "speed",
@@ -65,9 +66,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     speed.add_argument("--repeats", type=int, default=5, help="timed runs per case (median)")
     speed.add_argument("--seed", type=int, default=0, help="seed of the synthetic poses")
-    speed.add_argument(
-        "--out-dir", type=Path, default=None, help="also write bench-speed.md/.json here"
-    )
+    _out_dir_argument(speed, "also write bench-speed.md/.json here", default=None)
     speed.set_defaults(run=run_speed)
     ik = which.add_parser(
         "ik",
@@ -98,8 +97,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                                help="virtual cell seeds (default 0,1,2,3)")
     extrapolation.add_argument("--config", type=Path, default=None, metavar="CELL.toml",
                                help="cell configuration (default: fixtures/cells/sim.toml)")
-    extrapolation.add_argument("--out-dir", type=Path, default=Path("."),
-                               help="where to write the files (default: here)")
+    _out_dir_argument(extrapolation, "where to write the files (default: here)")
     extrapolation.set_defaults(run=run_extrapolation)
     _register_realistic(which)
     _register_flying(which)
@@ -134,8 +132,7 @@ def _register_flying(which: argparse._SubParsersAction) -> None:
                           "0.12,0.18; '' for none)")
     fly.add_argument("--truth-poses", type=int, default=300, metavar="N",
                      help="fresh poses of the truth check (default 300)")
-    fly.add_argument("--out-dir", type=Path, default=Path("."),
-                     help="where to write bench-flying.md/.json (default: here)")
+    _out_dir_argument(fly, "where to write bench-flying.md/.json (default: here)")
     fly.set_defaults(run=run_flying)
 
 
@@ -153,8 +150,7 @@ def _register_realistic(which: argparse._SubParsersAction) -> None:
                            help="virtual cell time scale (default 0.01)")
     realistic.add_argument("--validate", type=int, default=30, metavar="N",
                            help="validation poses per run (default 30)")
-    realistic.add_argument("--out-dir", type=Path, default=Path("."),
-                           help="where to write bench-realistic.md/.json (default: here)")
+    _out_dir_argument(realistic, "where to write bench-realistic.md/.json (default: here)")
     realistic.set_defaults(run=run_realistic)
 
 
@@ -168,148 +164,26 @@ def _data_argument(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _data_path(given: Path | None) -> Path:
-    from station.errors import StationError
-
-    if given is not None:
-        return given
-    if not DEFAULT_DATA.is_file():
-        raise StationError(f"default data {DEFAULT_DATA} is not here; pass --data CSV")
-    return DEFAULT_DATA
+def _out_dir_argument(parser: argparse.ArgumentParser, help_text: str,
+                      default: Path | None = Path(".")) -> None:
+    parser.add_argument("--out-dir", type=Path, default=default, help=help_text)
 
 
-def _out_dir(path: Path) -> Path:
-    from station.errors import StationError
-
-    if path.exists() and not path.is_dir():
-        raise StationError(f"--out-dir {path}: exists and is not a directory")
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise StationError(f"--out-dir {path}: cannot create ({exc.strerror})") from None
-    return path
-
-
-def _write(directory: Path, stem: str, markdown: str, doc: dict) -> list[Path]:
-    from station.errors import StationError
-
-    paths = [directory / f"{stem}.md", directory / f"{stem}.json"]
-    try:
-        paths[0].write_text(markdown, encoding="utf-8")
-        paths[1].write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
-    except OSError as exc:
-        raise StationError(f"{directory}: cannot write {stem} files ({exc.strerror})") from None
-    return paths
-
-
-def _log(text: str) -> None:
-    print(text, file=sys.stderr, flush=True)
-
-
-def run_paper(args: argparse.Namespace) -> int:
-    from station.benchmarks.paper import format_markdown, run_paper
-    from station.errors import StationError
-    from station.model.choices import MODELS
-    from station.session.pose_files import load_poses
-
-    models = parse_list(args.models, "--models", str)
-    unknown = [m for m in models if m not in MODELS]
-    if not models or unknown:
-        raise StationError(f"--models {args.models!r}: choose from {', '.join(MODELS)}")
-    out_dir = _out_dir(args.out_dir)
-    data = load_poses(_data_path(args.data))
-    doc = run_paper(data, models, args.cv, args.seed, log=_log)  # type: ignore[arg-type]
-    markdown = format_markdown(doc)
+def _show(out_dir: Path | None, stem: str, markdown: str, doc: dict[str, Any]) -> None:
+    """Print a benchmark's Markdown and, with `out_dir`, write it and its JSON there."""
     print(markdown, end="")
-    for path in _write(out_dir, "bench-paper", markdown, doc):
-        print(f"wrote {path}")
-    return 0
-
-
-def run_speed(args: argparse.Namespace) -> int:
-    from station.benchmarks.speed import format_speed, run_speed
-    from station.errors import StationError
-
-    sizes = _list_or_empty(args.sizes, "--sizes", int)
-    if not sizes or min(sizes) < 50:
-        raise StationError(f"--sizes {args.sizes!r}: comma-separated pose counts of 50 or more")
-    if args.repeats < 1:
-        raise StationError(f"--repeats must be at least 1, got {args.repeats}")
-    out_dir = None if args.out_dir is None else _out_dir(args.out_dir)
-    doc = run_speed(_data_path(args.data), sizes, args.seed, args.repeats, log=_log)
-    markdown = format_speed(doc)
-    print(markdown)
     if out_dir is not None:
-        for path in _write(out_dir, "bench-speed", markdown + "\n", doc):
+        for path in write_report(out_dir, stem, markdown, doc):
             print(f"wrote {path}")
-    return 0
-
-
-def run_extrapolation(args: argparse.Namespace) -> int:
-    from station.benchmarks.extrapolation import format_markdown, run_extrapolation
-    from station.config.cell import load_config
-    from station.model.data import write_csv
-
-    seeds = _seeds(args.seeds)
-    out_dir = _out_dir(args.out_dir)
-    keep: dict = {}
-    doc = run_extrapolation(seeds, load_config(args.config), log=_log, keep=keep)
-    markdown = format_markdown(doc)
-    print(markdown, end="")
-    for path in _write(out_dir, "bench-extrapolation", markdown, doc):
-        print(f"wrote {path}")
-    wide = out_dir / "extrapolation-wide-poses.csv"
-    write_csv(keep.pop("wide"), wide)
-    print(f"wrote {wide} (seed {seeds[0]}, true lengths)")
-    for (model, prior), cal in keep.items():
-        path = out_dir / f"extrapolation-{model}-{prior}.json"
-        cal.write(path)
-        print(f"wrote {path} (seed {seeds[0]}; try: station evaluate {path} {wide} --out E.json)")
-    return 0
-
-
-def run_realistic(args: argparse.Namespace) -> int:
-    from station.benchmarks.realistic import CONFIGS, format_markdown, run_realistic
-    from station.errors import StationError
-
-    seeds = _seeds(args.seeds)
-    if not args.time_scale > 0 or args.validate < 3:
-        raise StationError("--time-scale must be > 0 and --validate at least 3")
-    configs = _configs(args.configs, CONFIGS)
-    out_dir = _out_dir(args.out_dir)
-    doc = run_realistic(seeds, configs, time_scale=args.time_scale, validate=args.validate,
-                        log=_log)
-    markdown = format_markdown(doc)
-    print(markdown, end="")
-    for path in _write(out_dir, "bench-realistic", markdown, doc):
-        print(f"wrote {path}")
-    return 0
-
-
-def _list_or_empty(text: str, option: str, kind: type) -> tuple:
-    """A comma list; () when an item is not of `kind` (the caller's check names the rule)."""
-    from station.errors import StationError
-
-    try:
-        return parse_list(text, option, kind)
-    except StationError:
-        return ()
 
 
 def _seeds(text: str) -> tuple[int, ...]:
     """--seeds: one integer or more."""
-    from station.errors import StationError
-
-    seeds = _list_or_empty(text, "--seeds", int)
-    if not seeds:
-        raise StationError(f"--seeds {text!r}: comma-separated integers")
-    return seeds
+    return parse_list(text, "--seeds", int, "integers", required=True)
 
 
 def _configs(text: str | None, default: tuple[str, ...]) -> tuple[str, ...]:
     """--configs: cell configuration files that exist (None: `default`)."""
-    from station.errors import StationError
-
     configs = default if text is None else parse_list(text, "--configs", str)
     for path in configs:
         if not Path(path).is_file():
@@ -317,10 +191,71 @@ def _configs(text: str | None, default: tuple[str, ...]) -> tuple[str, ...]:
     return configs
 
 
-def run_flying(args: argparse.Namespace) -> int:
-    from station.benchmarks.flying import CONFIGS, format_markdown, run_flying_bench
-    from station.errors import StationError
+def run_paper(args: argparse.Namespace) -> int:
+    models = parse_list(args.models, "--models", str)
+    unknown = [m for m in models if m not in MODELS]
+    if not models or unknown:
+        raise StationError(f"--models {args.models!r}: choose from {', '.join(MODELS)}")
+    out_dir = output_dir(args.out_dir)
+    data = session.load_poses(data_path(args.data))
+    doc = benchmarks.paper.run_paper(data, models, args.cv, args.seed, log=log)  # type: ignore[arg-type]
+    _show(out_dir, "bench-paper", benchmarks.paper.format_markdown(doc), doc)
+    return 0
 
+
+def run_speed(args: argparse.Namespace) -> int:
+    sizes = parse_list(args.sizes, "--sizes", int, "pose counts of 50 or more", required=True,
+                       at_least=50)
+    if args.repeats < 1:
+        raise StationError(f"--repeats must be at least 1, got {args.repeats}")
+    out_dir = None if args.out_dir is None else output_dir(args.out_dir)
+    doc = benchmarks.speed.run_speed(data_path(args.data), sizes, args.seed, args.repeats,
+                                     log=log)
+    _show(out_dir, "bench-speed", benchmarks.speed.format_speed(doc) + "\n", doc)
+    return 0
+
+
+def run_ik(args: argparse.Namespace) -> int:
+    if args.n < 10 or args.repeats < 1 or args.poses < 10:
+        raise StationError("--n and --poses must be at least 10 and --repeats at least 1")
+    ik = benchmarks.ik
+    if args.robot is not None:
+        keys = None if args.robot == "all" else parse_list(args.robot, "--robot", str)
+        print(ik.format_family(ik.run_family(keys, args.poses, args.seed)))
+        return 0
+    print(ik.format_ik(ik.run_ik_bench(args.n, args.seed, args.repeats)))
+    return 0
+
+
+def run_extrapolation(args: argparse.Namespace) -> int:
+    seeds = _seeds(args.seeds)
+    out_dir = output_dir(args.out_dir)
+    extrapolation = benchmarks.extrapolation
+    keep: dict = {}
+    doc = extrapolation.run_extrapolation(seeds, config.cell.load_config(args.config), log=log,
+                                          keep=keep)
+    _show(out_dir, "bench-extrapolation", extrapolation.format_markdown(doc), doc)
+    wide, calibrations = extrapolation.write_kept(keep, out_dir)
+    print(f"wrote {wide} (seed {seeds[0]}, true lengths)")
+    for path in calibrations:
+        print(f"wrote {path} (seed {seeds[0]}; try: station evaluate {path} {wide} --out E.json)")
+    return 0
+
+
+def run_realistic(args: argparse.Namespace) -> int:
+    seeds = _seeds(args.seeds)
+    if not args.time_scale > 0 or args.validate < 3:
+        raise StationError("--time-scale must be > 0 and --validate at least 3")
+    realistic = benchmarks.realistic
+    configs = _configs(args.configs, realistic.CONFIGS)
+    out_dir = output_dir(args.out_dir)
+    doc = realistic.run_realistic(seeds, configs, time_scale=args.time_scale,
+                                  validate=args.validate, log=log)
+    _show(out_dir, "bench-realistic", realistic.format_markdown(doc), doc)
+    return 0
+
+
+def run_flying(args: argparse.Namespace) -> int:
     seeds = _seeds(args.seeds)
     poses = parse_list(args.poses, "--poses", int, positive=True)
     flights = parse_list(args.flights, "--flights", float, positive=True)
@@ -329,28 +264,11 @@ def run_flying(args: argparse.Namespace) -> int:
         raise StationError(f"--speed-fractions {args.speed_fractions!r}: each in (0, 1]")
     if args.truth_poses < 10:
         raise StationError("--truth-poses must be at least 10")
-    configs = _configs(args.configs, CONFIGS)
-    out_dir = _out_dir(args.out_dir)
-    doc = run_flying_bench(seeds, configs, poses=poses, flights_s=flights,
-                           speed_fractions=fractions, truth_poses=args.truth_poses, log=_log)
-    markdown = format_markdown(doc)
-    print(markdown, end="")
-    for path in _write(out_dir, "bench-flying", markdown, doc):
-        print(f"wrote {path}")
-    return 0
-
-
-def run_ik(args: argparse.Namespace) -> int:
-    from station.benchmarks.ik import format_ik, run_ik_bench
-    from station.errors import StationError
-
-    if args.n < 10 or args.repeats < 1 or args.poses < 10:
-        raise StationError("--n and --poses must be at least 10 and --repeats at least 1")
-    if args.robot is not None:
-        from station.benchmarks.ik import format_family, run_family
-
-        keys = None if args.robot == "all" else [k for k in args.robot.split(",") if k]
-        print(format_family(run_family(keys, args.poses, args.seed)))
-        return 0
-    print(format_ik(run_ik_bench(args.n, args.seed, args.repeats)))
+    flying = benchmarks.flying
+    configs = _configs(args.configs, flying.CONFIGS)
+    out_dir = output_dir(args.out_dir)
+    doc = flying.run_flying_bench(seeds, configs, poses=poses, flights_s=flights,
+                                  speed_fractions=fractions, truth_poses=args.truth_poses,
+                                  log=log)
+    _show(out_dir, "bench-flying", flying.format_markdown(doc), doc)
     return 0
