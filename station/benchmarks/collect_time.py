@@ -43,7 +43,7 @@ def main() -> None:
             CollectRequest(cell=config, plan_joints_deg=joints,
                            sim=SimRequest(seed=1, time_scale=time_scale)), Path(tmp) / "b.h5")
     summary, cell = outcome.summary, outcome.cell
-    moves = cell.motion.moves
+    moves = cell.moves()  # the cell ran in its own process: its motion log, kept at its stop
     motion = [m.end_s - m.start_s for m in moves]
     timings = summary.timings
     if len(motion) != len(timings):

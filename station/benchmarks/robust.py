@@ -38,6 +38,7 @@ from station.run.collection import CollectRequest, SimRequest, collect_session
 from station.run.sim_cell import sim_settings
 from station.session import load_poses, read_poses, read_session
 from station.sim import VirtualCell
+from station.sim.process import SimProcess
 from station.sim.reading_faults import ReadingFaults
 from station.sim.truth_check import aligned_distances_mm
 
@@ -50,7 +51,7 @@ class SimSession:
 
     path: Path
     data: PoseData
-    cell: VirtualCell  # stopped; truth and motion log kept
+    cell: SimProcess  # stopped; truth and motion log kept
     gross_rows: np.ndarray  # bool per stored pose: its reading was in a gross block
     gross_blocks: list[tuple[int, int]]  # stored rows (first, last) of each fault block
 
@@ -69,29 +70,39 @@ def collect_sim(out: Path, *, n: int = 120, seed: int = 0, faults: str = "",
     if not outcome.complete:
         raise RuntimeError(f"{out}: the collection did not complete")
     cell = outcome.cell
-    session = read_session(out)
-    gross = np.zeros(session.n_poses, bool)
-    for row, t in enumerate(session.poses.t_start_s):
-        move = cell.motion.index_at(t - cell.motion.wall_offset_s)
-        gross[row] = cell.reading_faults.gross_mm(move) != 0.0
-    blocks = []
-    for block in cell.reading_faults.blocks:
-        rows = [r for r, t in enumerate(session.poses.t_start_s)
-                if block.first <= cell.motion.index_at(t - cell.motion.wall_offset_s)
-                <= block.last]
-        if rows:
-            blocks.append((rows[0], rows[-1]))
+    gross, blocks = _gross_rows(cell, read_session(out).poses.t_start_s)
     return SimSession(out, read_poses(out), cell, gross, blocks)
 
 
-def fresh_poses(cell: VirtualCell, n: int = 300, seed: int = 0) -> tuple[PoseData, np.ndarray]:
+def _gross_rows(cell: SimProcess, t_start_s: np.ndarray
+                ) -> tuple[np.ndarray, list[tuple[int, int]]]:
+    """(bool per stored pose: its reading was in a gross block, the stored rows (first,
+    last) of each block). The cell lays its faults out over the visits (the moves it was
+    read after, `VirtualCell.visit_of`) and ran in its own process: the same faults drawn
+    again from its settings, each pose's move found in the motion log the cell kept."""
+    s = cell.settings
+    faults = ReadingFaults(s.faults.gross, s.faults.creep_mm, s.n_poses, s.seed)
+    starts = np.array([move.start_wall_s for move in cell.moves()])
+    moves = np.searchsorted(starts, t_start_s, side="right") - 1
+    visits = np.unique(moves, return_inverse=True)[1]  # every stored pose is one visit
+    gross = np.array([faults.gross_mm(int(v)) != 0.0 for v in visits], bool)
+    blocks = []
+    for block in faults.blocks:
+        rows = np.flatnonzero((visits >= block.first) & (visits <= block.last))
+        if rows.size:
+            blocks.append((int(rows[0]), int(rows[-1])))
+    return gross, blocks
+
+
+def fresh_poses(cell: VirtualCell | SimProcess, n: int = 300, seed: int = 0
+                ) -> tuple[PoseData, np.ndarray]:
     """(fresh poses read as the station would, with TRUE lengths; their true joints)."""
     settings = load_config(SIM_CONFIG).plan_settings(n=n, seed=seed)
     joints = candidate_pool(settings, n, np.random.default_rng(seed + 7919))
     return cell.fresh_poses(joints), joints
 
 
-def truth_figures(cal: Calibration, cell: VirtualCell, fresh: PoseData,
+def truth_figures(cal: Calibration, cell: VirtualCell | SimProcess, fresh: PoseData,
                   true_joints: np.ndarray) -> dict:
     """The calibration against the cell's truth on fresh poses (module docstring)."""
     error = cal.predict_mm(fresh) - fresh.length_mm

@@ -13,13 +13,14 @@ DIR/bench-speed.md and .json when --out-dir is given). `station bench ik [--n 10
 [--seed 0] [--repeats 5]` times the inverse kinematics; `station bench ik --robot KEY|all
 [--poses 10000]` checks it on every configuration of each robot file. `station bench extrapolation
 [--seeds 0,1,2,3] [--config CELL.toml] [--out-dir DIR]` calibrates virtual cells on narrow
-poses and checks them on wide ones (DIR/bench-extrapolation.md/.json). See
-station.benchmarks.
+poses and checks them on wide ones (DIR/bench-extrapolation.md/.json). This module holds
+the options and the wording; the benchmarks live in station.benchmarks.
 """
 
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -37,11 +38,24 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Benchmarks of the identification engine (figures, not pass/fail).",
     )
     which = parser.add_subparsers(dest="bench", metavar="BENCH", required=True)
-    paper = which.add_parser(
-        "paper",
-        help="every method on the same poses beside the paper's Table II",
-        description="Re-run the paper's Table II (Before, M1..M9) on the same data for each "
-        "model; print it and write bench-paper.md and bench-paper.json.",
+    for add in (_register_paper, _register_speed, _register_ik, _register_extrapolation,
+                _register_realistic, _register_flying):
+        add(which)
+
+
+def _benchmark(which: argparse._SubParsersAction, name: str, run: Callable[..., int],
+               help_text: str, description: str) -> argparse.ArgumentParser:
+    """The parser of `station bench NAME`, which calls `run` with the parsed arguments."""
+    parser = which.add_parser(name, help=help_text, description=description)
+    parser.set_defaults(run=run)
+    return parser
+
+
+def _register_paper(which: argparse._SubParsersAction) -> None:
+    paper = _benchmark(
+        which, "paper", run_paper, "every method on the same poses beside the paper's Table II",
+        "Re-run the paper's Table II (Before, M1..M9) on the same data for each model; print "
+        "it and write bench-paper.md and bench-paper.json.",
     )
     _data_argument(paper)
     paper.add_argument("--cv", type=int, default=10, metavar="K", help="CV folds, 0 to skip")
@@ -53,76 +67,88 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="comma-separated cable models, one table each (default joints,cartesian)",
     )
     _out_dir_argument(paper, "where to write bench-paper.md/.json")
-    paper.set_defaults(run=run_paper)
-    speed = which.add_parser(
-        "speed",
-        help="identification time beside least_squares with finite differences",
-        description="Time ukf-slm on the fixture poses and lm on synthetic poses, each beside "
-        'scipy least_squares(jac="2-point") on the same problem.',
+
+
+def _register_speed(which: argparse._SubParsersAction) -> None:
+    speed = _benchmark(
+        which, "speed", run_speed,
+        "identification time beside least_squares with finite differences",
+        "Time ukf-slm on the fixture poses and lm on synthetic poses, each beside scipy "
+        'least_squares(jac="2-point") on the same problem.',
     )
     _data_argument(speed)
     speed.add_argument(
         "--sizes", default="1000,10000", metavar="LIST", help="synthetic pose counts for lm"
     )
-    speed.add_argument("--repeats", type=int, default=5, help="timed runs per case (median)")
+    _repeats_argument(speed)
     speed.add_argument("--seed", type=int, default=0, help="seed of the synthetic poses")
     _out_dir_argument(speed, "also write bench-speed.md/.json here", default=None)
-    speed.set_defaults(run=run_speed)
-    ik = which.add_parser(
-        "ik",
-        help="closed-form nominal IK and calibrated IK: speed and accuracy",
-        description="Time the IRB 120's closed-form IK (10 x N poses, all configurations) "
-        "and the calibrated IK (N random targets, a virtual cell's truth as the calibration), "
-        "with the pose errors they leave.",
+
+
+def _register_ik(which: argparse._SubParsersAction) -> None:
+    ik = _benchmark(
+        which, "ik", run_ik, "closed-form nominal IK and calibrated IK: speed and accuracy",
+        "Time the IRB 120's closed-form IK (10 x N poses, all configurations) and the "
+        "calibrated IK (N random targets, a virtual cell's truth as the calibration), with "
+        "the pose errors they leave.",
     )
     ik.add_argument("--n", type=int, default=1000, help="calibrated IK targets (default 1000)")
     ik.add_argument("--seed", type=int, default=0, help="virtual cell and target seed")
-    ik.add_argument("--repeats", type=int, default=5, help="timed runs per case (median)")
+    _repeats_argument(ik)
     ik.add_argument("--robot", default=None, metavar="KEY[,KEY]|all",
                     help="check the IK of these robot files instead (all: every one): "
                          "--poses random poses, every configuration, FK(IK(x)) - x, nominal and "
                          "through the calibrated IK with a calibration drawn from the prior")
     ik.add_argument("--poses", type=int, default=10_000, help="poses per robot (--robot)")
-    ik.set_defaults(run=run_ik)
-    extrapolation = which.add_parser(
-        "extrapolation",
-        help="calibrate a virtual cell on narrow poses, check on wide ones",
-        description="Virtual cells measured on RobotCali-like narrow poses, identified with "
-        "--prior none and --prior tolerance (both models), checked on wide poses against "
-        "the true lengths and the true 3D hook positions; print the table and write "
+
+
+def _register_extrapolation(which: argparse._SubParsersAction) -> None:
+    extrapolation = _benchmark(
+        which, "extrapolation", run_extrapolation,
+        "calibrate a virtual cell on narrow poses, check on wide ones",
+        "Virtual cells measured on RobotCali-like narrow poses, identified with --prior none "
+        "and --prior tolerance (both models), checked on wide poses against the true lengths "
+        "and the true 3D hook positions; print the table and write "
         "bench-extrapolation.md/.json (and, of the first seed, the wide poses and the "
         "calibrations, for `station evaluate`).",
     )
-    extrapolation.add_argument("--seeds", default="0,1,2,3", metavar="LIST",
-                               help="virtual cell seeds (default 0,1,2,3)")
+    _seeds_argument(extrapolation)
     extrapolation.add_argument("--config", type=Path, default=None, metavar="CELL.toml",
                                help="cell configuration (default: fixtures/cells/sim.toml)")
     _out_dir_argument(extrapolation, "where to write the files (default: here)")
-    extrapolation.set_defaults(run=run_extrapolation)
-    _register_realistic(which)
-    _register_flying(which)
 
 
-def _seeds_and_configs(parser: argparse.ArgumentParser) -> None:
-    """--seeds and --configs of the virtual-cell benchmarks (realistic, flying)."""
-    parser.add_argument("--seeds", default="0,1,2,3", metavar="LIST",
-                        help="virtual cell seeds (default 0,1,2,3)")
-    parser.add_argument("--configs", default=None, metavar="LIST",
-                        help="cell configurations (default: sim.toml,sim-real.toml)")
+def _register_realistic(which: argparse._SubParsersAction) -> None:
+    realistic = _benchmark(
+        which, "realistic", run_realistic,
+        "the clean and the realistic virtual cell: geometric fits against term families",
+        "`station run --sim --validate N` on fixtures/cells/sim.toml and sim-real.toml (the "
+        "errors a real robot adds), identified with --terms auto and again with --terms "
+        "none; truth checks, adequacy, prior scale, validation per seed. Prints the table "
+        "and writes bench-realistic.md/.json.",
+    )
+    _seeds_argument(realistic)
+    _configs_argument(realistic)
+    realistic.add_argument("--time-scale", type=float, default=0.01, metavar="X",
+                           help="virtual cell time scale (default 0.01)")
+    realistic.add_argument("--validate", type=int, default=30, metavar="N",
+                           help="validation poses per run (default 30)")
+    _out_dir_argument(realistic, "where to write bench-realistic.md/.json (default: here)")
 
 
 def _register_flying(which: argparse._SubParsersAction) -> None:
-    fly = which.add_parser(
-        "flying",
-        help="flying against stop-and-go collections: robot time against aligned 3D error",
-        description="`station run --sim` with 30, 60 and 120 poses and `station run --sim "
-        "--flying S` for 15, 30, 45, 60 and 120 s on sim.toml and sim-real.toml (the 60 s "
-        "flight with a 30-pose validation run); on the first configuration also the 60 s "
-        "flight with the clock offset held and, for the first seed, at slower joint speed "
-        "fractions (the error against cable speed). Prints the table, the robot time to "
-        "the 120-pose accuracy, and writes bench-flying.md/.json.",
+    fly = _benchmark(
+        which, "flying", run_flying,
+        "flying against stop-and-go collections: robot time against aligned 3D error",
+        "`station run --sim` with 30, 60 and 120 poses and `station run --sim --flying S` "
+        "for 15, 30, 45, 60 and 120 s on sim.toml and sim-real.toml (the 60 s flight with a "
+        "30-pose validation run); on the first configuration also the 60 s flight with the "
+        "clock offset held and, for the first seed, at slower joint speed fractions (the "
+        "error against cable speed). Prints the table, the robot time to the 120-pose "
+        "accuracy, and writes bench-flying.md/.json.",
     )
-    _seeds_and_configs(fly)
+    _seeds_argument(fly)
+    _configs_argument(fly)
     fly.add_argument("--poses", default="30,60,120", metavar="LIST",
                      help="stop-and-go plan sizes (default 30,60,120)")
     fly.add_argument("--flights", default="15,30,45,60,120", metavar="LIST",
@@ -133,25 +159,20 @@ def _register_flying(which: argparse._SubParsersAction) -> None:
     fly.add_argument("--truth-poses", type=int, default=300, metavar="N",
                      help="fresh poses of the truth check (default 300)")
     _out_dir_argument(fly, "where to write bench-flying.md/.json (default: here)")
-    fly.set_defaults(run=run_flying)
 
 
-def _register_realistic(which: argparse._SubParsersAction) -> None:
-    realistic = which.add_parser(
-        "realistic",
-        help="the clean and the realistic virtual cell: geometric fits against term families",
-        description="`station run --sim --validate N` on fixtures/cells/sim.toml and "
-        "sim-real.toml (the errors a real robot adds), identified with --terms auto and "
-        "again with --terms none; truth checks, adequacy, prior scale, validation per seed. "
-        "Prints the table and writes bench-realistic.md/.json.",
-    )
-    _seeds_and_configs(realistic)
-    realistic.add_argument("--time-scale", type=float, default=0.01, metavar="X",
-                           help="virtual cell time scale (default 0.01)")
-    realistic.add_argument("--validate", type=int, default=30, metavar="N",
-                           help="validation poses per run (default 30)")
-    _out_dir_argument(realistic, "where to write bench-realistic.md/.json (default: here)")
-    realistic.set_defaults(run=run_realistic)
+def _seeds_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--seeds", default="0,1,2,3", metavar="LIST",
+                        help="virtual cell seeds (default 0,1,2,3)")
+
+
+def _configs_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--configs", default=None, metavar="LIST",
+                        help="cell configurations (default: sim.toml,sim-real.toml)")
+
+
+def _repeats_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--repeats", type=int, default=5, help="timed runs per case (median)")
 
 
 def _data_argument(parser: argparse.ArgumentParser) -> None:
