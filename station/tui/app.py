@@ -25,7 +25,12 @@ from textual.css.query import NoMatches
 from textual.message import Message
 from textual.screen import Screen
 
+from station import run as steps
+from station.tui import job, screens
+from station.tui.screens.confirm import ConfirmScreen
+from station.tui.screens.step_screen import StepScreen
 from station.tui.state import StationState, TuiOptions
+from station.tui.widgets.notice_line import NoticeLine
 
 log = logging.getLogger("station.tui")
 
@@ -75,8 +80,6 @@ class StationApp(App):
                timeout: float | None = None, markup: bool = False) -> None:
         """A notice in the screen's notice line (a toast on dialogs), also kept in
         `notified` and the log (device messages are not markup)."""
-        from station.tui.widgets.notice_line import NoticeLine
-
         self.notified.append((str(severity), title, message))
         log.log(logging.ERROR if severity == "error" else logging.INFO, "%s %s", title, message)
         lines = self.screen.query(NoticeLine) if self.screen_stack else ()
@@ -92,18 +95,13 @@ class StationApp(App):
         bench = self.bench
         return bench is not None and bench.ready(attended=False) and not self.collecting
 
-    def job_steps(self) -> list[Any]:
-        from station.tui.job import job_steps
-
-        return job_steps(self.state, robot_ready=self.robot_ready)
+    def job_steps(self) -> list[job.Step]:
+        return job.job_steps(self.state, robot_ready=self.robot_ready)
 
     def open_step(self, name: str) -> None:
         """Open the screen of the job's step `name` on top of identification, or say why
         the step is not possible yet."""
-        from station.tui.job import step
-        from station.tui.screens.step_screen import StepScreen
-
-        wanted = step(self.job_steps(), name)
+        wanted = job.step(self.job_steps(), name)
         if wanted.blocked:
             self.notify(wanted.blocked, severity="warning")
             return
@@ -117,38 +115,26 @@ class StationApp(App):
 
     # -- navigation --------------------------------------------------------------------------
     def on_mount(self) -> None:
-        from station.tui.screens.setup import SetupScreen
-
-        self.push_screen(self.first_screen() if self.first_screen else SetupScreen())
+        self.push_screen(self.first_screen() if self.first_screen else screens.setup.SetupScreen())
 
     def open_collection(self) -> None:
-        from station.tui.screens.collect import CollectScreen
-
-        self.push_screen(CollectScreen())
+        self.push_screen(screens.collect.CollectScreen())
 
     def open_identification(self, session_path: Path) -> None:
-        from station.tui.screens.identify import IdentifyScreen
-
         self.state.session_path = Path(session_path)
-        self.push_screen(IdentifyScreen())
+        self.push_screen(screens.identify.IdentifyScreen())
 
     @staticmethod
     def certificate_screen() -> Screen:
-        from station.tui.screens.certificate import CertificateScreen
-
-        return CertificateScreen()
+        return screens.certificate.CertificateScreen()
 
     @staticmethod
     def validation_screen() -> Screen:
-        from station.tui.screens.validate import ValidationScreen
-
-        return ValidationScreen()
+        return screens.validate.ValidationScreen()
 
     @staticmethod
     def compensation_screen() -> Screen:
-        from station.tui.screens.compensate import CompensationScreen
-
-        return CompensationScreen()
+        return screens.compensate.CompensationScreen()
 
     def open_certificate(self) -> None:
         self.open_step("certify")
@@ -160,14 +146,10 @@ class StationApp(App):
         self.open_step("compensate")
 
     def open_resume(self) -> None:
-        from station.tui.screens.resume import ResumeScreen
-
-        self.push_screen(ResumeScreen())
+        self.push_screen(screens.resume.ResumeScreen())
 
     def open_history(self) -> None:
-        from station.tui.screens.history import HistoryScreen
-
-        self.push_screen(HistoryScreen())
+        self.push_screen(screens.history.HistoryScreen())
 
     def on_collect_message(self, message: CollectMessage) -> None:
         screen = self.collect_screen
@@ -184,13 +166,11 @@ class StationApp(App):
     def start_sim(self) -> Any:
         """Start the virtual cell (blocking: call from a worker); returns the config that
         points at its fakes."""
-        from station.run.sim_cell import sim_settings, start_cell
-
         o = self.state.options
-        settings = sim_settings(self.state.config, seed=o.seed, faults=o.faults,
+        settings = steps.sim_settings(self.state.config, seed=o.seed, faults=o.faults,
                                 time_scale=o.time_scale,
                                 n_poses=o.sim_poses or o.plan_poses or 120)
-        cell, on_cell, listener = start_cell(self.state.config, settings)
+        cell, on_cell, listener = steps.start_cell(self.state.config, settings)
         self.state.cell = cell
         self._egm_listener = listener
         return on_cell
@@ -198,10 +178,8 @@ class StationApp(App):
     def sim_request(self) -> Any:
         """The virtual cell this app runs, as `station.run` takes it
         (`station.run.collection.SimRequest`; None on a real cell)."""
-        from station.run.collection import SimRequest
-
         cell = self.state.cell
-        return None if cell is None else SimRequest(
+        return None if cell is None else steps.SimRequest(
             seed=self.state.options.seed, faults=str(cell.settings.faults),
             time_scale=self.time_scale)
 
@@ -222,8 +200,6 @@ class StationApp(App):
     # -- leaving -----------------------------------------------------------------------------
     async def action_quit(self) -> None:
         if self.collecting:
-            from station.tui.screens.confirm import ConfirmScreen
-
             screen = self.collect_screen
             release = screen.hold_for_question() if screen is not None else (lambda: None)
 
@@ -241,8 +217,6 @@ class StationApp(App):
             return
         measuring = getattr(self.screen, "run_", None)  # a validation or drift check's run
         if measuring is not None and not measuring.finished.is_set():
-            from station.tui.screens.confirm import ConfirmScreen
-
             measuring.collector.pause()
 
             def stop(yes: bool | None) -> None:

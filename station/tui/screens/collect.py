@@ -14,23 +14,27 @@ finishes, no other starts until the operator answers. A device that stops answer
 notice; the pose waits for it and goes on when it is back.
 
 Each event's payload type has its handler in `SHOW` (a table, not names built from
-strings); a handler only sets panel values.
+strings); a handler only sets panel values. The dialogue with the operator (what the
+procedure waits for, whether it had its answer, how far the session is, which keys make
+sense) is one value, `station.tui.collect_dialogue.Dialogue`, whose changes redraw the
+footer; the threads that run the collection and move the robot are
+`station.tui.collect_worker.CollectionWorker`'s, and end in its messages.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
-from textual import work
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Vertical
+from textual.reactive import var
 from textual.screen import Screen
 from textual.widgets import Footer, Header
 
-from drivers.errors import FakeFailed
+from station import plan as plans
 from station.collect.events import (
     Accepted,
     AwaitingMove,
@@ -53,7 +57,13 @@ from station.collect.events import (
     Skipped,
     Stopped,
 )
+from station.collect.procedure import Wait
 from station.errors import StationError
+from station.tui.collect_dialogue import Dialogue, Ending, ending
+from station.tui.collect_worker import CollectionWorker
+from station.tui.screen_worker import ScreenWorker
+from station.tui.screens.confirm import ConfirmScreen
+from station.tui.screens.skip_reason import SkipReasonScreen
 from station.tui.widgets.collect_status import (
     CableLength,
     CollectLog,
@@ -63,6 +73,12 @@ from station.tui.widgets.collect_status import (
 )
 from station.tui.widgets.next_step import NextStep
 from station.tui.widgets.notice_line import NoticeLine
+
+if TYPE_CHECKING:
+    from station import run as steps
+    from station.collect.procedure import CollectSummary
+    from station.config.cell import CellConfig
+    from station.plan.motion import TimeLeft
 
 LIVE_PERIOD_S = 0.25  # the live length and joints, four times a second
 UNATTENDED_NEXT = ("the station moves the robot through the plan: keep clear of the cell "
@@ -84,6 +100,24 @@ def still_spread_mm(lengths: list, since: object, last: int) -> float | None:
     return round(float(np.std(window, ddof=1)), 4) if len(window) > 1 else None
 
 
+def time_left_model(run: steps.CollectionRun, config: CellConfig | None,
+                    time_scale: float) -> TimeLeft | None:
+    """The motion-time model of the run's remaining poses (unattended runs: attended,
+    the operator's pace decides), or None."""
+    if config is None or run.attended:
+        return None
+    try:
+        settings = config.plan_settings()
+        collect = config.collect_settings()
+        settle, sample = plans.motion.dwell_s(collect.settle_window_s, collect.n_samples,
+                                              collect.sample_interval_s)
+        return plans.motion.TimeLeft(plans.design.motion_profile(settings), run.plan,
+                                     run.collector.todo, dwell_estimate_s=settle + sample,
+                                     start_deg=settings.start_deg, time_scale=time_scale)
+    except StationError:  # a robot file without [motion]: the procedure's own estimate
+        return None
+
+
 class CollectScreen(Screen):
     """See the module docstring."""
 
@@ -103,31 +137,33 @@ class CollectScreen(Screen):
         Binding("escape", "setup", "Setup"),
     ]
 
-    def __init__(self, *, run: Any = None, start: bool = True, attended: bool = False) -> None:
+    # the operator's dialogue: the footer is redrawn when it changes, and only then (it
+    # is rebuilt each time, and a collection has many events per pose)
+    dialogue: var[Dialogue] = var(Dialogue, bindings=True)
+
+    def __init__(self, *, run: steps.CollectionRun | None = None, start: bool = True,
+                 attended: bool = False) -> None:
         """run: the CollectionRun (default the app's). start False: show only what
         handle_event() is given (snapshots); attended: the mode shown then."""
         super().__init__()
         self._run = run
         self.start = start
-        self.attended = attended
-        self.waiting: str | None = None  # "move" / "review" while the procedure waits
-        self.answered = False  # one answer per wait: a double key press must not carry over
-        self.overridable = True
+        self.dialogue = Dialogue(attended=attended)
+        self.worker = CollectionWorker(self)
         self.pose = 0  # the plan's number (1-based) of the pose worked on
         self.plan_index: int | None = None
-        self.target: Any = None
-        self.finished = False
-        self.closed = False
-        self.stopped = False
-        self.last_check: Any = None  # the Sampled payload of the current attempt
-        self.moving_robot = False
-        self.time_left: Any = None  # station.plan.motion.TimeLeft of an unattended run
+        self.target: tuple[float, ...] | None = None
+        self.last_check: Sampled | None = None  # the Sampled payload of the current attempt
+        self.time_left: TimeLeft | None = None  # the motion-time model of an unattended run
         self.stored_before = 0  # poses the session held when this run started
-        self._controls: tuple = ()
 
     @property
-    def run(self) -> Any:
+    def run(self) -> steps.CollectionRun | None:
         return self._run if self._run is not None else self.app.run_
+
+    @property
+    def attended(self) -> bool:
+        return self.dialogue.attended
 
     # -- layout ------------------------------------------------------------------------------
     def compose(self) -> ComposeResult:
@@ -175,67 +211,51 @@ class CollectScreen(Screen):
         run = self.run
         if run is not None:
             self.sub_title = str(run.path.name)
-            self.attended = run.attended
+            self.dialogue = Dialogue(attended=run.attended)
             self.set_total(len(run.plan))
             self.stored_before = run.writer.n_poses
             self.progress.stored = self.stored_before
-            self.time_left = self._time_left(run)
+            self.time_left = time_left_model(run, getattr(self.app.state, "config", None),
+                                             self.app.time_scale)
             if self.time_left is not None:  # the estimate, before the first pose is done
                 self.progress.eta_s = self.time_left.total_s()
         self.progress.attended = self.attended
         if run is not None and self.start:
             self.set_interval(LIVE_PERIOD_S, self.poll_live)
-            self.collect()
+            self.worker.start(run)
         self.update_controls()
 
     def on_unmount(self) -> None:
         if self.app.collect_screen is self:
             self.app.collect_screen = None
 
-    # -- the worker --------------------------------------------------------------------------
-    @work(thread=True, exclusive=True, group="collect", exit_on_error=False)
-    def collect(self) -> None:
-        run = self.run
-        try:
-            summary = run.run()
-        except FakeFailed as exc:
-            run.error = str(exc)
-            self.app.call_from_thread(self.app.stop_fatally, exc)
-            return
-        except Exception as exc:  # a failed session write stops the run: never silently
-            run.error = str(exc)
-            self.app.call_from_thread(self._failed, str(exc))
-            return
-        self.app.call_from_thread(self._run_done, summary)
-
-    def _failed(self, message: str) -> None:
+    # -- the run's end: the worker's messages ------------------------------------------------
+    def on_collection_worker_failed(self, message: CollectionWorker.Failed) -> None:
         self.finish_view("stopped")
-        self.log_view.say(f"collection stopped: {message}", "red")
-        self.notify(f"collection stopped: {message}", severity="error", timeout=15)
-        try:
-            self.run.close(complete=False)
-        except Exception as exc:  # the file keeps what was committed; say so
-            self.log_view.say(f"closing the session: {exc}", "red")
-        self.closed = True
+        self.log_view.say(f"collection stopped: {message.error}", "red")
+        self.notify(f"collection stopped: {message.error}", severity="error", timeout=15)
+        self.close_session(complete=False)
+        self.dialogue = self.dialogue.failed()
         self.next_step("the session keeps every pose stored so far: resume it from Setup, F3")
         self.update_controls()
 
-    def _run_done(self, summary: Any) -> None:
+    def on_collection_worker_ended(self, message: CollectionWorker.Ended) -> None:
+        self.run_ended(message.summary)
+
+    def run_ended(self, summary: CollectSummary) -> None:
+        """Close the session when the run's end says so (`ending`), else offer the
+        operator the choice."""
         run = self.run
         missing = run.missing
-        self.finish_view("aborted" if summary.stopped and summary.stop_reason == "stop requested"
-                         else "stopped" if summary.stopped
-                         else f"{len(missing)} not stored" if missing else "done")
-        self.waiting = None
-        if summary.stopped and summary.stop_reason == "stop requested":
-            run.close(complete=False)
-            self.closed = True
-            self.stopped = True
+        end, label = ending(summary, len(missing))
+        self.finish_view(label)
+        if end is not Ending.MISSING:
+            self.close_session(complete=end is Ending.COMPLETE)
+        self.dialogue = self.dialogue.run_over(end)
+        if end is Ending.ABORTED:
             self.next_step(f"collection aborted with {run.writer.n_poses} poses stored. The "
                            "session is saved and can be resumed (Setup, F3)")
-        elif not missing:
-            run.close(complete=True)
-            self.closed = True
+        elif end is Ending.COMPLETE:
             self.next_step(f"all {len(run.plan)} poses are stored and the session is closed. "
                            "Press i to identify the robot's parameters")
             self.notify("collection complete", timeout=4)
@@ -246,9 +266,17 @@ class CollectScreen(Screen):
                            "resumable")
         self.update_controls()
 
+    def close_session(self, *, complete: bool) -> None:
+        try:
+            self.run.close(complete=complete)
+        except Exception as exc:  # the file keeps what was committed; say so
+            self.log_view.say(f"closing the session: {exc}", "red")
+
+    def on_screen_worker_fatal(self, message: ScreenWorker.Fatal) -> None:
+        self.app.stop_fatally(message.error)
+
     def finish_view(self, ended: str = "done") -> None:
         """The run is over: `ended` says how (done, stopped, aborted, N not stored)."""
-        self.finished = True
         self.phase = "done"
         self.progress.ended = ended
         self.progress.finished = True
@@ -280,8 +308,7 @@ class CollectScreen(Screen):
 
     def show_pose_started(self, event: CollectEvent) -> None:
         self.pose_panel.note = ""
-        self.target = event.payload.target_deg
-        self.pose_panel.target = as_tuple(self.target)
+        self.target = self.pose_panel.target = as_tuple(event.payload.target_deg)
         self.last_check = None
         self.phase = "moving"
         # unattended, one sentence for the whole run (the mark beside the cable length
@@ -294,7 +321,7 @@ class CollectScreen(Screen):
 
     def show_awaiting_move(self, event: CollectEvent) -> None:
         self.phase = "awaiting_move"
-        self.set_waiting("move")
+        self.dialogue = self.dialogue.awaiting(Wait.MOVE)
         self.next_step("move the robot to the target joints above (or press g to let the "
                        "station move it), then press m; s skips the pose")
 
@@ -318,8 +345,7 @@ class CollectScreen(Screen):
     def show_awaiting_review(self, event: CollectEvent) -> None:
         review = event.payload
         self.phase = "review"
-        self.overridable = review.overridable
-        self.set_waiting("review")
+        self.dialogue = self.dialogue.awaiting(Wait.REVIEW, overridable=review.overridable)
         check = review.check
         n_samples = self.last_check.n_samples if self.last_check is not None else 0
         figures = (f"L = {check.length_mm:.4f} mm, spread {check.length_spread_mm:.4f} mm, "
@@ -328,7 +354,7 @@ class CollectScreen(Screen):
         if not review.problems:
             self.next_step(f"review {where}: {figures}. Press a to accept, r to retake, "
                            "s to skip")
-        elif self.overridable:
+        elif review.overridable:
             self.next_step(f"review {where}: {figures}; {problems}. a accepts it anyway "
                            "(flagged), r retakes, s skips")
         else:
@@ -337,18 +363,18 @@ class CollectScreen(Screen):
 
     def show_accepted(self, event: CollectEvent) -> None:
         self.progress.stored += 1
-        self.set_waiting(None)
+        self.dialogue = self.dialogue.awaiting(None)
         self.log_view.stored(self.pose, event.payload.record)
 
     def show_rejected(self, event: CollectEvent) -> None:
         self.progress.rejected += 1
-        self.set_waiting(None)
+        self.dialogue = self.dialogue.awaiting(None)
         why = "; ".join(event.payload.reasons) or event.message
         self.log_view.rejected(self.pose, event.attempt, why)
 
     def show_skipped(self, event: CollectEvent) -> None:
         self.progress.skipped += 1
-        self.set_waiting(None)
+        self.dialogue = self.dialogue.awaiting(None)
         self.log_view.skipped(self.pose, event.payload.reason)
         self.notify(f"pose {self.pose} skipped: {event.payload.reason}", severity="warning")
 
@@ -379,27 +405,6 @@ class CollectScreen(Screen):
         if self.time_left is not None and not self.attended:  # the moves' own times
             left = self.time_left.left_s(p.accepted + p.skipped, p.elapsed_s)
         panel.eta_s = left
-
-    def _time_left(self, run: Any) -> Any:
-        """The motion-time model of the run's remaining poses (unattended runs: attended,
-        the operator's pace decides), or None."""
-        from station.plan.design import motion_profile
-        from station.plan.motion import TimeLeft as Model
-        from station.plan.motion import dwell_s
-
-        config = getattr(self.app.state, "config", None)
-        if config is None or run.attended:
-            return None
-        try:
-            settings = config.plan_settings()
-            collect = config.collect_settings()
-            settle, sample = dwell_s(collect.settle_window_s, collect.n_samples,
-                                     collect.sample_interval_s)
-            return Model(motion_profile(settings), run.plan, run.collector.todo,
-                         dwell_estimate_s=settle + sample, start_deg=settings.start_deg,
-                         time_scale=self.app.time_scale)
-        except StationError:  # a robot file without [motion]: the procedure's own estimate
-            return None
 
     def show_paused(self, event: CollectEvent) -> None:
         self.phase = "paused"
@@ -433,11 +438,6 @@ class CollectScreen(Screen):
     def set_total(self, n: int) -> None:
         self.progress.total = self.pose_panel.total = n
 
-    def set_waiting(self, what: str | None) -> None:
-        self.waiting = what
-        self.answered = False
-        self.update_controls()
-
     # -- live values -------------------------------------------------------------------------
     def poll_live(self) -> None:
         run = self.run
@@ -456,7 +456,7 @@ class CollectScreen(Screen):
         elif run.live.joints is not None:
             self.show_actual(run.live.joints.joints_deg)
 
-    def show_actual(self, joints_deg: Any) -> None:
+    def show_actual(self, joints_deg: object) -> None:
         # to the 0.001 deg shown: a repaint only when a figure on screen changes
         self.pose_panel.actual = as_tuple(np.round(np.asarray(joints_deg, float), 3))
 
@@ -465,112 +465,74 @@ class CollectScreen(Screen):
 
     # -- keys --------------------------------------------------------------------------------
     def update_controls(self) -> None:
-        """Redraw the footer when what its keys depend on changed (only then: the footer
-        is rebuilt each time, and a collection has many events per pose)."""
-        key = (self.finished, self.closed, self.stopped, self.attended, self.waiting,
-               self.answered, self.overridable, self.paused, self.moving_robot)
-        if key != self._controls:
-            self._controls = key
-            self.refresh_bindings()
+        """The dialogue follows the run's pause (the footer is redrawn if that changed)."""
+        self.dialogue = self.dialogue.with_paused(self.paused)
 
     def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
         """Only the keys that make sense now are shown (and work)."""
-        running = not self.finished
-        if action == "accept":  # a pose with a hard problem cannot be accepted: no key
-            return running and self.attended and self.waiting == "review" and self.overridable
-        if action == "retake":
-            return running and self.attended and self.waiting == "review"
-        if action == "skip":
-            return running and self.attended and self.waiting in ("move", "review")
-        if action in ("go", "moved"):
-            return running and self.attended and self.waiting == "move"
-        if action in ("pause", "resume"):
-            return running and (action == "resume") == self.paused
-        if action == "abort":
-            return running or not self.closed
-        if action in ("again", "finish"):
-            return self.finished and not self.closed
-        if action == "identify":
-            return self.finished and self.closed and not self.stopped
-        if action == "setup":
-            return self.finished and self.closed
-        return True
+        return self.dialogue.allows(action)
 
-    def _answer(self, what: str) -> bool:
-        """True when the procedure waits for `what` and has had no answer to this wait."""
-        if self.run is None:
+    def _answer(self, wait: Wait) -> bool:
+        """True when the procedure waits for `wait` and has had no answer to this wait
+        (which is then answered)."""
+        if self.run is None or not self.dialogue.can_answer(wait, self.run.collector.waiting_for):
             return False
-        collector = self.run.collector
-        if self.waiting != what or self.answered or collector.waiting_for != what:
-            return False
-        self.answered = True
-        self.update_controls()
+        self.dialogue = self.dialogue.answering()
         return True
 
     def action_accept(self) -> None:
-        if self._answer("review"):
-            if not self.overridable:
-                self.answered = False
+        if not self.dialogue.overridable:
+            if self.run is not None and self.dialogue.can_answer(
+                    Wait.REVIEW, self.run.collector.waiting_for):
                 self.notify("this pose cannot be accepted: retake or skip it", severity="error")
-                return
+            return
+        if self._answer(Wait.REVIEW):
             self.run.collector.accept()
 
     def action_retake(self) -> None:
-        if self._answer("review"):
+        if self._answer(Wait.REVIEW):
             self.run.collector.retake()
 
     def action_skip(self) -> None:
-        if self.waiting not in ("move", "review") or self.answered:
+        wait = self.dialogue.wait
+        if wait is None or self.dialogue.answered:
             return
-        from station.tui.screens.skip_reason import SkipReasonScreen
-
-        what = self.waiting
 
         def chosen(reason: str | None) -> None:
-            if reason and self._answer(what):
+            if reason and self._answer(wait):
                 self.run.collector.skip(reason)
 
         self.app.push_screen(SkipReasonScreen(f"pose {self.pose} (plan index {self.plan_index})"),
                              chosen)
 
     def action_moved(self, arrived: bool = False) -> None:
-        if self.moving_robot and not arrived:
+        if self.dialogue.moving_robot and not arrived:
             self.notify("the station is still moving the robot", severity="warning")
             return
-        if self._answer("move"):
+        if self._answer(Wait.MOVE):
             self.run.collector.confirm_moved()
 
     def action_go(self) -> None:
-        if self.waiting != "move" or self.answered or self.moving_robot:
+        d = self.dialogue
+        if d.wait is not Wait.MOVE or d.answered or d.moving_robot:
             return
         mover = getattr(self.app.bench, "rapid_mover", None)
         if mover is None:
             self.notify("no controller connection to move the robot with", severity="error")
             return
-        self.moving_robot = True
+        self.dialogue = d.robot_moving(True)
         self.next_step("the station moves the robot to the target: keep clear of the cell")
-        self.move_robot(mover, [float(v) for v in self.target])
+        self.worker.move(mover, [float(v) for v in self.target],
+                         timeout_s=self.run.settings.move_timeout_s)
 
-    @work(thread=True, exclusive=True, group="go", exit_on_error=False)
-    def move_robot(self, mover: Any, target: list[float]) -> None:
-        try:
-            mover.move_to(target, timeout_s=self.run.settings.move_timeout_s)
-        except FakeFailed as exc:
-            self.app.call_from_thread(self.app.stop_fatally, exc)
-            return
-        except Exception as exc:  # device errors: a notice and the key again
-            self.app.call_from_thread(self._go_failed, str(exc))
-            return
-        self.app.call_from_thread(self._go_done)
-
-    def _go_failed(self, message: str) -> None:
-        self.moving_robot = False
-        self.notify(f"move failed: {message}", severity="error", timeout=10)
+    def on_collection_worker_move_failed(self, message: CollectionWorker.MoveFailed) -> None:
+        self.dialogue = self.dialogue.robot_moving(False)
+        self.notify(f"move failed: {message.error}", severity="error", timeout=10)
         self.next_step("the move failed (see the message): press g to try again, move the "
                        "robot yourself and press m, or s to skip")
 
-    def _go_done(self) -> None:
-        self.moving_robot = False
+    def on_collection_worker_arrived(self, message: CollectionWorker.Arrived) -> None:
+        self.dialogue = self.dialogue.robot_moving(False)
         self.action_moved(arrived=True)
 
     @property
@@ -597,13 +559,13 @@ class CollectScreen(Screen):
         """Pause the run while a question is open (the pose under way finishes, no other
         starts); returns what undoes it when the answer is no."""
         run = self.run
-        if run is None or self.finished or run.collector.paused:
+        if run is None or self.dialogue.finished or run.collector.paused:
             return lambda: None
         run.collector.pause()
         self.update_controls()
 
         def release() -> None:
-            if not self.finished:
+            if not self.dialogue.finished:
                 run.collector.resume()
                 self.phase = "idle" if self.phase == "paused" else self.phase
                 self.update_controls()
@@ -611,23 +573,20 @@ class CollectScreen(Screen):
         return release
 
     def action_abort(self) -> None:
-        from station.tui.screens.confirm import ConfirmScreen
-
         release = self.hold_for_question()
 
         def answered(yes: bool | None) -> None:
             if not yes:
                 release()
                 return
-            if self.finished:
+            if self.dialogue.finished:
                 self.run.close(complete=False)
-                self.closed = True
-                self.stopped = True
+                self.dialogue = self.dialogue.aborted()
                 self.next_step("the session is saved and can be resumed (Setup, F3)")
-                self.update_controls()
             else:
                 self.run.stop()
                 self.next_step("stopping after the current pose ...")
+            self.update_controls()
 
         self.app.push_screen(ConfirmScreen(
             "Abort the collection?",
@@ -635,12 +594,11 @@ class CollectScreen(Screen):
             "session file, which can be resumed later."), answered)
 
     def action_again(self) -> None:
-        run = self.run
-        new = run.again()
+        new = self.run.again()
         new.subscribe(self.app.collect_events.post)
         self.app.run_ = new
         self._run = None
-        self.finished = False
+        self.dialogue = self.dialogue.again()
         self.phase = "idle"
         self.progress.finished = False
         self.progress.eta_s = None
@@ -648,7 +606,7 @@ class CollectScreen(Screen):
         self.stored_before = new.writer.n_poses
         self.log_view.say(f"trying the {len(new.collector.todo)} missing pose(s) again")
         self.update_controls()
-        self.collect()
+        self.worker.start(new)
 
     def action_finish(self) -> None:
         run = self.run
@@ -656,9 +614,8 @@ class CollectScreen(Screen):
         run.writer.log_event("note", f"collection finished by the operator without "
                              f"{len(missing)} plan pose(s): {missing[:20]}")
         run.close(complete=True)
-        self.closed = True
+        self.dialogue = self.dialogue.finished_without_missing()
         self.next_step(f"session closed with {run.writer.n_poses} poses. Press i to identify")
-        self.update_controls()
 
     def action_setup(self) -> None:
         """Back to setup (a new session, or another one to resume)."""
@@ -666,4 +623,3 @@ class CollectScreen(Screen):
 
     def action_identify(self) -> None:
         self.app.open_identification(self.run.path)
-

@@ -10,26 +10,31 @@ answers; a device that does not shows the driver's message and what to check.
 Starting a new session first checks that the sessions folder can be written, then makes
 the plan (`station.run.plan.cell_plan`) with its stages shown as they pass. Resuming
 reads the session (`check_resume`, read-only) and asks before anything moves. The keys
-are function keys because the form's fields take letters; every device and disk access
-runs in a worker.
+are function keys because the form's fields take letters. Every device and disk access
+runs on a thread: the devices' in `station.tui.bench_worker`, the session's in
+`station.tui.session_opener`; this screen holds the layout, the form and the advice, and
+shows what their messages say.
 """
 
 from __future__ import annotations
 
-import datetime as dt
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 from rich.markup import escape
-from textual import on, work
+from textual import on
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import VerticalScroll
 from textual.screen import Screen
 from textual.widgets import Footer, Header, Input, Static
 
-from drivers.errors import FakeFailed
 from station.errors import StationError
+from station.tui.bench_worker import BenchWorker
+from station.tui.screen_worker import ScreenWorker
+from station.tui.screens.preparing import PreparingScreen
+from station.tui.screens.resume_confirm import ResumeConfirmScreen
+from station.tui.session_opener import IDENTITY_ENTRIES, NewSession, SessionOpener
 from station.tui.widgets.next_step import NextStep
 from station.tui.widgets.notice_line import NoticeLine
 from station.tui.widgets.setup_panels import (
@@ -41,6 +46,10 @@ from station.tui.widgets.setup_panels import (
     config_values,
     identity_defaults,
 )
+
+if TYPE_CHECKING:
+    from station.config.cell import CellConfig
+    from station.tui.devices import DeviceStatus
 
 MIN_PLAN_POSES, MAX_PLAN_POSES = 32, 1000  # more poses than the 31 parameters
 
@@ -63,7 +72,9 @@ class SetupScreen(Screen):
         super().__init__()
         self.busy = False
         self.attended = False
-        self.preparing: Any = None  # the PreparingScreen while a plan is made
+        self.preparing: PreparingScreen | None = None  # the dialog while a plan is made
+        self.bench_worker = BenchWorker(self)
+        self.opener = SessionOpener(self)
 
     # -- layout ------------------------------------------------------------------------------
     def compose(self) -> ComposeResult:
@@ -105,7 +116,7 @@ class SetupScreen(Screen):
             + ("  [reverse] virtual cell [/reverse]" if state.options.sim else ""))
         if state.options.sim:
             self.next_step("starting the virtual cell ...")
-            self.start_sim()
+            self.bench_worker.start_sim()
         else:
             self.check_devices()
         self.set_interval(0.5, self.poll_live)
@@ -113,7 +124,7 @@ class SetupScreen(Screen):
     def value(self, field_id: str) -> str:
         return self.form.value(field_id)
 
-    def config_from_form(self) -> Any:
+    def config_from_form(self) -> CellConfig:
         """The configuration with the form's corrections; StationError naming a bad field."""
         return self.form.config(self.app.state.config)
 
@@ -121,7 +132,7 @@ class SetupScreen(Screen):
     def show_mode(self) -> None:
         self.query_one(ModeLine).attended = self.attended
 
-    def show_device(self, name: str, status: Any, *, testing: bool = False) -> None:
+    def show_device(self, name: str, status: DeviceStatus, *, testing: bool = False) -> None:
         self.devices.show(name, status, testing=testing)
 
     def next_step(self, text: str) -> None:
@@ -154,19 +165,9 @@ class SetupScreen(Screen):
             self.advise()
 
     # -- the virtual cell and the devices ----------------------------------------------------
-    @work(thread=True, exclusive=True, group="setup", exit_on_error=False)
-    def start_sim(self) -> None:
-        try:
-            config = self.app.start_sim()
-        except (StationError, Exception) as exc:  # a cell that cannot start: say so, stay up
-            self.app.call_from_thread(self.app.notify, f"virtual cell did not start: {exc}",
-                                      severity="error", timeout=10)
-            return
-        self.app.call_from_thread(self._sim_started, config)
-
-    def _sim_started(self, config: Any) -> None:
-        self.app.state.config = config
-        self.form.fill(config_values(config))
+    def on_bench_worker_sim_started(self, message: BenchWorker.SimStarted) -> None:
+        self.app.state.config = message.config
+        self.form.fill(config_values(message.config))
         self.check_devices()
 
     def action_connect(self) -> None:
@@ -192,31 +193,12 @@ class SetupScreen(Screen):
             self.notify("connecting and testing the indicator, the controller and EGM ...",
                         title="Device test", timeout=3)
         self.devices.testing()
-        self.connect_devices(config)
+        self.bench_worker.connect(config, attended=lambda: self.attended)
 
-    @work(thread=True, exclusive=True, group="setup", exit_on_error=False)
-    def connect_devices(self, config: Any) -> None:
-        from station.tui.devices import DeviceBench
+    def on_bench_worker_device_shown(self, message: BenchWorker.DeviceShown) -> None:
+        self.show_device(message.status.name, message.status)
 
-        app = self.app
-        try:
-            old, app.bench = app.bench, None
-            if old is not None:
-                old.close()
-            bench = DeviceBench(config, egm_listener=app.egm_listener)
-            for connect in (bench.connect_indicator, lambda: bench.connect_rws(self.attended),
-                            bench.connect_egm):
-                status = connect()
-                app.call_from_thread(self.show_device, status.name, status)
-            app.bench = bench
-        except FakeFailed as exc:
-            app.call_from_thread(app.stop_fatally, exc)
-        except Exception as exc:  # never let a device problem take the screen down
-            app.call_from_thread(app.notify, f"device test failed: {exc}", severity="error")
-        finally:
-            app.call_from_thread(self._connected)
-
-    def _connected(self) -> None:
+    def on_bench_worker_tested(self, message: BenchWorker.Tested) -> None:
         self.busy = False
         bench = self.app.bench
         if bench is not None:
@@ -236,34 +218,25 @@ class SetupScreen(Screen):
     def poll_live(self) -> None:
         if self.busy or self.app.collecting or self.app.bench is None or not self.is_current:
             return
-        self.read_live()
+        self.bench_worker.read_live()
 
-    @work(thread=True, exclusive=True, group="live", exit_on_error=False)
-    def read_live(self) -> None:
-        bench = self.app.bench
-        if bench is None:
-            return
-        before = {n: s.ok for n, s in bench.status.items()}
-        try:
-            statuses = bench.read_live()
-        except FakeFailed as exc:
-            self.app.call_from_thread(self.app.stop_fatally, exc)
-            return
-        except Exception as exc:  # a readout problem is shown, never raised
-            self.app.call_from_thread(self.app.notify, f"live readout: {exc}", severity="error")
-            return
-        self.app.call_from_thread(self._live, statuses, before)
-
-    def _live(self, statuses: dict, before: dict) -> None:
-        for name, status in statuses.items():
+    def on_bench_worker_live_read(self, message: BenchWorker.LiveRead) -> None:
+        for name, status in message.statuses.items():
             self.show_device(name, status)
-            if before.get(name) is True and not status.ok:
+            was = message.before.get(name)
+            if was is True and not status.ok:
                 self.notify(f"{DEVICE_LABELS[name]} stopped answering: {status.error}",
                             severity="error", timeout=8)
-            elif before.get(name) is False and status.ok:
+            elif was is False and status.ok:
                 self.notify(f"{DEVICE_LABELS[name]} answers again", timeout=4)
         if not self.busy:
             self.advise()
+
+    def on_screen_worker_notice(self, message: ScreenWorker.Notice) -> None:
+        self.app.notify(message.text, severity=message.severity, timeout=message.timeout)
+
+    def on_screen_worker_fatal(self, message: ScreenWorker.Fatal) -> None:
+        self.app.stop_fatally(message.error)
 
     # -- keys --------------------------------------------------------------------------------
     def action_scroll(self, pages: int) -> None:
@@ -310,7 +283,7 @@ class SetupScreen(Screen):
             return None
         return operator
 
-    def start_collection(self, resume_path: Any) -> None:
+    def start_collection(self, resume_path: Path | None) -> None:
         """Start a new session (resume_path None) or offer to continue the one at
         resume_path (read first, then asked, then opened)."""
         operator = self.ready_to_collect()
@@ -319,7 +292,7 @@ class SetupScreen(Screen):
         self.busy = True
         if resume_path is not None:
             self.next_step(f"reading {Path(resume_path).name} ...")
-            self.check_resumable(Path(resume_path))
+            self.opener.check(Path(resume_path), self.app.state.config, self.app.sim_request())
             return
         try:
             n = int(self.value("plan_poses") or 120)
@@ -331,128 +304,52 @@ class SetupScreen(Screen):
                         f"{MAX_PLAN_POSES} (more poses than the 31 parameters)",
                         severity="error")
             return
-        from station.tui.screens.preparing import PreparingScreen
-
         self.preparing = PreparingScreen(f"Preparing a session of {n} poses",
                                          clock=not self.app.state.options.frozen_clock)
-        self.app.push_screen(self.preparing, lambda _: self._open_failed())
+        self.app.push_screen(self.preparing, lambda _: self.not_opened())
         self.next_step("making the plan (see the dialog) ...")
-        self.new_session(n, operator)
+        self.opener.new(self.new_session(n, operator), self.preparing, self.app.bench.devices)
 
-    def identity(self, operator: str) -> dict[str, Any]:
-        """The session identity: the cell's ([identity], devices) with the form's entries."""
-        from station.run.devices import cell_identity
+    def new_session(self, n_poses: int, operator: str) -> NewSession:
+        """What the new session is made of: the cell, the run and the form's identity."""
+        state, bench = self.app.state, self.app.bench
+        return NewSession(
+            config=state.config, n_poses=n_poses, operator=operator,
+            entries={name: self.value(name) for name in IDENTITY_ENTRIES},
+            robotware=getattr(bench.rws, "rw", state.config.rws.rw),
+            sim=self.app.sim_request(), attended=self.attended, seed=state.options.seed,
+            sessions_dir=state.options.sessions_dir, state_dir=state.options.state_dir)
 
-        config = self.app.state.config
-        bench = self.app.bench
-        rw = getattr(bench.rws, "rw", config.rws.rw)
-        ident = cell_identity(config, config.register_map(), controller_url=config.rws.url,
-                              robotware=rw)
-        ident["robot"]["serial"] = self.value("robot_serial")
-        ident["sensor"]["serial"] = self.value("sensor_serial")
-        ident["sensor"]["model"] = self.value("sensor_model") or ident["sensor"]["model"]
-        ident["indicator"]["serial"] = self.value("indicator_serial")
-        ident["operator"] = operator
-        return ident
-
-    def sim_request(self) -> Any:
-        """The virtual cell this app runs (None: a real cell), as `station.run` takes it."""
-        return self.app.sim_request()
-
-    def session_config(self) -> Any:
-        """What the new session records of its cell and run
-        (`station.config.session.SessionConfig`)."""
-        from station.run.collection import new_session_config, sim_run
-
-        config = self.app.state.config
-        request = self.sim_request()
-        return new_session_config(config, None if request is None else sim_run(config, request),
-                                  attended=self.attended)
-
-    @work(thread=True, exclusive=True, group="setup", exit_on_error=False)
-    def new_session(self, n: int, operator: str) -> None:
-        from station.run.collection import CollectionRun
-        from station.run.plan import PlanRequest, cell_plan
-        from station.tui.sessions import check_writable, new_session_path, remember, state_dir
-
-        app, state, dialog = self.app, self.app.state, self.preparing
-        config = state.config
-        try:
-            app.call_from_thread(dialog.begin, "the sessions folder can be written")
-            check_writable(state.options.sessions_dir)
-            plan = cell_plan(config, PlanRequest(n_poses=n, seed=state.options.seed,
-                                                 compare_random=False),
-                             progress=lambda stage, text: app.call_from_thread(
-                                 dialog.plan_stage, stage, text)).joints_deg
-            stamp = dt.datetime.now().strftime("%Y%m%d-%H%M%S")
-            path = new_session_path(state.options.sessions_dir, config.name,
-                                    self.value("robot_serial"), stamp)
-            app.call_from_thread(dialog.begin, f"opening {path.name}")
-            run = CollectionRun.new(path, self.session_config(), self.identity(operator),
-                                    plan, app.bench.devices)
-            remember(state_dir(state.options.state_dir), run.path)
-        except (StationError, Exception) as exc:
-            app.call_from_thread(dialog.failed, f"cannot start: {exc}")
-            app.call_from_thread(app.notify, f"cannot start: {exc}", severity="error",
-                                 timeout=10)
-            return
-        app.call_from_thread(self._run_opened, run, dialog)
-
-    @work(thread=True, exclusive=True, group="setup", exit_on_error=False)
-    def check_resumable(self, path: Path) -> None:
-        from station.run.collection import check_resume
-
-        try:
-            check = check_resume(path, cell=self.app.state.config, sim=self.sim_request())
-        except (StationError, Exception) as exc:
-            self.app.call_from_thread(self.app.notify, f"cannot resume: {exc}",
-                                      severity="error", timeout=10)
-            self.app.call_from_thread(self._open_failed)
-            return
-        self.app.call_from_thread(self._ask_resume, check)
-
-    def _ask_resume(self, check: Any) -> None:
-        from station.tui.screens.resume_confirm import ResumeConfirmScreen
+    def on_session_opener_resumable(self, message: SessionOpener.Resumable) -> None:
+        check = message.check
 
         def answered(yes: bool | None) -> None:
             if yes:
                 self.next_step(f"resuming {check.path.name} ...")
-                self.resume_session(check)
+                self.opener.resume(check, self.app.bench.devices, attended=self.attended,
+                                   state=self.app.state.options.state_dir)
             else:
                 self.notify(f"{check.path.name} was left as it was", timeout=4)
-                self._open_failed()
+                self.not_opened()
 
         self.app.push_screen(ResumeConfirmScreen(check, self.attended), answered)
 
-    @work(thread=True, exclusive=True, group="setup", exit_on_error=False)
-    def resume_session(self, check: Any) -> None:
-        from station.run.collection import CollectionRun
-        from station.tui.sessions import remember, state_dir
-
-        app = self.app
-        try:
-            run = CollectionRun.resume(check, app.bench.devices, attended=self.attended)
-            remember(state_dir(app.state.options.state_dir), run.path)
-        except (StationError, Exception) as exc:
-            app.call_from_thread(app.notify, f"cannot resume: {exc}", severity="error",
-                                 timeout=10)
-            app.call_from_thread(self._open_failed)
-            return
-        app.call_from_thread(self._run_opened, run, None)
-
-    def _run_opened(self, run: Any, dialog: Any) -> None:
-        app = self.app
+    def on_session_opener_opened(self, message: SessionOpener.Opened) -> None:
+        app, run = self.app, message.run
         run.subscribe(app.collect_events.post)
         app.state.session_path = run.path
         app.run_ = run
         self.busy = False
         self.preparing = None
-        if dialog is not None:
-            dialog.done()  # its callback is _open_failed's advice: harmless now
+        if message.dialog is not None:
+            message.dialog.done()  # its callback is not_opened's advice: harmless now
         self.advise()
         app.open_collection()
 
-    def _open_failed(self) -> None:
+    def on_session_opener_not_opened(self, message: SessionOpener.NotOpened) -> None:
+        self.not_opened()
+
+    def not_opened(self) -> None:
         self.busy = False
         self.preparing = None
         self.advise()

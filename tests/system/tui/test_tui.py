@@ -59,7 +59,7 @@ async def _whole_flow_setup_to_certificate(tmp_path):
         await wait_for(pilot, lambda: isinstance(app.screen, CollectScreen), 30, "collection")
         await wait_for(pilot, lambda: collect_finished(app), 150, "the plan collected")
         screen = app.screen
-        assert screen.closed and not screen.stopped
+        assert screen.dialogue.closed and not screen.dialogue.stopped
         await press(pilot, "i")
         await wait_for(pilot, lambda: isinstance(app.screen, IdentifyScreen), 5, "identification")
         await wait_for(pilot, lambda: app.screen.n_poses == WHOLE_FLOW_POSES, 10,
@@ -198,7 +198,7 @@ async def _attended_review_skip_abort_then_resume(tmp_path):
         screen = app.screen
 
         async def at(what: str) -> None:
-            await wait_for(pilot, lambda: screen.waiting == what and not screen.answered, 30,
+            await wait_for(pilot, lambda: screen.dialogue.wait == what and not screen.dialogue.answered, 30,
                            f"the procedure to wait for {what}")
 
         # pose 1: let the station move the robot, accept
@@ -227,7 +227,7 @@ async def _attended_review_skip_abort_then_resume(tmp_path):
         await press(pilot, "x")
         await pilot.pause(0.05)
         await press(pilot, "y")
-        await wait_for(pilot, lambda: collect_finished(app) and screen.closed, 20, "the abort")
+        await wait_for(pilot, lambda: collect_finished(app) and screen.dialogue.closed, 20, "the abort")
         path = app.state.session_path
         partial = read_session(path)
         assert not partial.complete and partial.n_poses == 2
@@ -248,7 +248,7 @@ async def _attended_review_skip_abort_then_resume(tmp_path):
                        app.screen is not screen, 30, "the resumed collection")
         await wait_for(pilot, lambda: collect_finished(app), 90, "the resumed collection")
         resumed = app.screen
-        assert resumed.closed  # every missing pose, the skipped one too, was stored
+        assert resumed.dialogue.closed  # every missing pose, the skipped one too, was stored
         final = app.state.session_path
 
     session = read_session(final)
@@ -335,4 +335,4 @@ async def _rapid_stopped_blocks_unattended_only(tmp_path):
         assert app.bench.ready(attended=True)
         await press(pilot, "f5")
         await wait_for(pilot, lambda: isinstance(app.screen, CollectScreen), 30, "collection")
-        await wait_for(pilot, lambda: app.screen.waiting == "move", 30, "the first pose")
+        await wait_for(pilot, lambda: app.screen.dialogue.wait == "move", 30, "the first pose")

@@ -43,7 +43,7 @@ async def collect_some_then_abort(pilot, app, at_least: int) -> CollectScreen:
     await press(pilot, "x")
     await wait_for(pilot, lambda: type(app.screen).__name__ == "ConfirmScreen", 5, "the question")
     await press(pilot, "y")
-    await wait_for(pilot, lambda: collect_finished(app) and screen.closed, 30, "the abort")
+    await wait_for(pilot, lambda: collect_finished(app) and screen.dialogue.closed, 30, "the abort")
     return screen
 
 

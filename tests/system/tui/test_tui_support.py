@@ -71,7 +71,7 @@ def notifications(app: StationApp) -> list[str]:
 
 def collect_finished(app: StationApp) -> bool:
     screen = app.collect_screen
-    return screen is not None and screen.finished
+    return screen is not None and screen.dialogue.finished
 
 
 async def press(pilot, *keys: str) -> None:
