@@ -16,11 +16,11 @@ from typing import TYPE_CHECKING
 from textual.message import Message
 
 from drivers.errors import FakeFailed
-from station.tui.devices import DeviceBench, DeviceStatus
 from station.tui.screen_worker import ScreenWorker
 
 if TYPE_CHECKING:
     from station.config.cell import CellConfig
+    from station.tui.devices import DeviceStatus
 
 
 class BenchWorker(ScreenWorker):
@@ -65,6 +65,10 @@ class BenchWorker(ScreenWorker):
         self.post(BenchWorker.SimStarted(config))
 
     def _connect(self, config: CellConfig, attended: Callable[[], bool]) -> None:
+        # reason: the drivers (httpx with drivers.abb.rws) load on this thread, after the
+        # setup screen's first paint
+        from station.tui.devices import DeviceBench
+
         app = self.screen.app
         try:
             old, app.bench = app.bench, None

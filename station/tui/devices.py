@@ -20,7 +20,18 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
+from drivers.abb.rws import (
+    RapidNotRunning,
+    RwsConnectionError,
+    RwsTimeout,
+    RwsTlsError,
+    RwsUnavailable,
+    RwsUsageError,
+    infer_rw,
+)
 from drivers.errors import AuthenticationError, DeviceError, DeviceTimeout, FakeFailed
+from station import collect
+from station import run as steps
 from station.errors import StationError
 
 
@@ -59,15 +70,6 @@ def indicator_hint(exc: BaseException, port: str, register_map: Any) -> str:
 
 def rws_hint(exc: BaseException, url: str, password_env: str) -> str:
     """What to check when the controller fails."""
-    from drivers.abb.rws import (
-        RapidNotRunning,
-        RwsConnectionError,
-        RwsTimeout,
-        RwsTlsError,
-        RwsUnavailable,
-        RwsUsageError,
-    )
-
     if isinstance(exc, RwsTlsError):
         return "the controller's TLS certificate is not trusted: set [rws] ca_file or verify_tls"
     if isinstance(exc, RwsConnectionError | RwsTimeout):
@@ -99,10 +101,8 @@ class DeviceBench:
     """
 
     def __init__(self, config: Any, *, egm_listener: Any = None) -> None:
-        from station.run.devices import Devices
-
         self.config = config
-        self.devices = Devices()
+        self.devices = steps.Devices()
         self.indicator = None  # IndicatorClient
         self.rws = None  # RwsClient
         self.egm = egm_listener  # EgmListener
@@ -113,9 +113,6 @@ class DeviceBench:
 
     # -- connecting --------------------------------------------------------------------------
     def connect_indicator(self) -> DeviceStatus:
-        from station.collect.sources import IndicatorLengthSource
-        from station.run.devices import open_indicator
-
         c = self.config.indicator
         try:
             register_map = self.config.register_map()
@@ -131,7 +128,7 @@ class DeviceBench:
                 self.indicator = None
             client = None
             try:
-                client = open_indicator(self.config, register_map)
+                client = steps.open_indicator(self.config, register_map)
                 length = client.read_length_mm()
             except DeviceError as exc:
                 if client is not None:
@@ -141,21 +138,18 @@ class DeviceBench:
                 return self._set(DeviceStatus("indicator", False, summary, error=str(exc),
                                               hint=indicator_hint(exc, c.port, register_map)))
             self.indicator = self.devices.indicator = client
-            self.devices.length = IndicatorLengthSource(client)
+            self.devices.length = collect.sources.IndicatorLengthSource(client)
         return self._set(DeviceStatus("indicator", True, summary, readout=f"{length:.3f} mm"))
 
     def connect_rws(self, attended: bool = False) -> DeviceStatus:
-        from drivers.abb import rws
-        from station.run.devices import open_rws, rapid_mover, rws_joints
-
         r = self.config.rws
-        summary = f"{r.url}  RobotWare {r.rw or rws.infer_rw(r.url)}"
+        summary = f"{r.url}  RobotWare {r.rw or infer_rw(r.url)}"
         with self.lock:
             if self.rws is not None:
                 self.rws.close()
                 self.rws = None
             try:
-                client = open_rws(self.config)
+                client = steps.open_rws(self.config)
             except DeviceError as exc:
                 return self._set(DeviceStatus("rws", False, summary, error=str(exc),
                                               hint=rws_hint(exc, r.url, r.password_env)))
@@ -168,18 +162,16 @@ class DeviceBench:
             self.rws = client
             self.devices.rws = client
             # Kept even for attended runs: the operator may let the station drive (key g).
-            self.rapid_mover = self.devices.rapid_mover = rapid_mover(self.config, client)
+            self.rapid_mover = self.devices.rapid_mover = steps.rapid_mover(self.config, client)
             self.devices.mover = None if attended else self.rapid_mover
             if self.config.joint_source == "rws":
-                self.devices.joints = rws_joints(self.config, client)
+                self.devices.joints = steps.rws_joints(self.config, client)
         return self._set(status)
 
     def _rws_status(self, client: Any, summary: str) -> DeviceStatus:
         """The controller's state, mode, RAPID state (and joints if sampled over RWS);
         can_move False when the station could not move the robot (RAPID stopped, motors
         off), which only an attended run (the operator moves the robot) can live with."""
-        from drivers.abb.rws import RapidNotRunning
-
         r = self.config.rws
         state = client.controller_state()
         mode = client.operation_mode()
@@ -200,8 +192,6 @@ class DeviceBench:
         return DeviceStatus("rws", True, summary, readout=readout)
 
     def connect_egm(self) -> DeviceStatus:
-        from station.run.devices import egm_joints, open_egm
-
         e = self.config.egm
         if self.config.joint_source != "egm":
             return self._set(DeviceStatus("egm", True, "not used (joints sampled over RWS)",
@@ -209,13 +199,13 @@ class DeviceBench:
         with self.lock:
             try:
                 if self.egm is None:
-                    self.egm = open_egm(self.config)
+                    self.egm = steps.open_egm(self.config)
                 port = self.egm.port
                 sample = self.egm.wait_sample(2.0)
             except DeviceError as exc:
                 return self._set(DeviceStatus("egm", False, f"UDP {e.host}:{e.port}",
                                               error=str(exc), hint=egm_hint(e.port, e.host)))
-            self.devices.joints = egm_joints(self.config, self.egm)
+            self.devices.joints = steps.egm_joints(self.config, self.egm)
             self.devices.egm = self.egm
         rate = self.egm.stats.rate_hz
         return self._set(DeviceStatus("egm", True, f"UDP {e.host}:{port}",

@@ -11,11 +11,12 @@ from __future__ import annotations
 import json
 import os
 import re
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from station import session
 from station.errors import StationError
-from station.session.pose_files import is_session_path
 
 MAX_RECENT = 20
 
@@ -87,10 +88,8 @@ class SessionInfo:
 
 def session_info(path: Path) -> SessionInfo:
     """Read a session's header figures; an unreadable file gives ok=False and the reason."""
-    from station.session import read_session
-
     try:
-        s = read_session(path)
+        s = session.read_session(path)
     except StationError as exc:
         return SessionInfo(path, False, error=str(exc).removeprefix(f"{path}: "))
     return SessionInfo(path, True, s.complete, s.n_poses, int(s.plan_joints_deg.shape[0]),
@@ -133,7 +132,7 @@ def recent_sessions(sessions_dir: Path, directory: Path) -> list[Path]:
         if not folder.is_dir():
             continue
         for p in folder.iterdir():
-            if is_session_path(p) and p.is_file() and not p.name.startswith("."):
+            if session.is_session_path(p) and p.is_file() and not p.name.startswith("."):
                 found[str(p.resolve())] = p
     for p in remembered(directory):
         if p.is_file():
@@ -151,8 +150,6 @@ def recent_sessions(sessions_dir: Path, directory: Path) -> list[Path]:
 def check_writable(directory: Path) -> None:
     """StationError unless new session files can be written in `directory` (made if
     missing): said at once, before the plan is made, not after it."""
-    import tempfile
-
     try:
         directory.mkdir(parents=True, exist_ok=True)
         with tempfile.NamedTemporaryFile(dir=directory, prefix=".station-write-test-"):

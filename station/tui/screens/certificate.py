@@ -30,9 +30,14 @@ from textual.binding import Binding
 from textual.containers import VerticalScroll
 from textual.widgets import Footer, Header, Static
 
+from station import certificate as certificates
+from station import run as steps
 from station.errors import StationError
+from station.tui.screens.confirm import ConfirmScreen
 from station.tui.screens.step_screen import STEP_BINDINGS, StepScreen
+from station.tui.screens.validate import earlier_validation
 from station.tui.sessions import beside_session, shown_path
+from station.tui.viewer import open_with_viewer
 from station.tui.widgets.hanging import hanging
 from station.tui.widgets.next_step import NextStep
 from station.tui.widgets.notice_line import NoticeLine
@@ -76,15 +81,14 @@ def labelled(lines: list[str]) -> Any:
 
 def rule_lines(acceptance: dict[str, Any]) -> list[str]:
     """The verdict's rules as markup lines: outcome, the rule's figure, and what to do."""
-    from station.certificate.verdict import outcome_text, shown_detail
-
+    verdict = certificates.verdict
     lines = []
     for rule in acceptance.get("rules") or []:
-        outcome = outcome_text(rule)
+        outcome = verdict.outcome_text(rule)
         colour = "green" if rule["held"] is True else "red" if rule["held"] is False \
             and rule["id"] != "identity" else "yellow"
         lines.append(f"[{colour}]{'✔' if rule['held'] is True else '✖'} {outcome:<8}[/{colour}]"
-                     f" [b]{escape(rule['id'])}[/b]: {escape(shown_detail(rule))}")
+                     f" [b]{escape(rule['id'])}[/b]: {escape(verdict.shown_detail(rule))}")
         if rule["held"] is not True:
             todo = NO_VALIDATION if rule["id"] == "validation" and rule["held"] is None \
                 else ADVICE.get(rule["id"], "")
@@ -100,8 +104,6 @@ def find_validation(state: Any) -> None:
     if state.validation is not None or state.session_path is None \
             or state.calibration_path is None:
         return
-    from station.tui.screens.validate import earlier_validation
-
     found = earlier_validation(state.calibration_path, state.session_path)
     if found is not None:
         state.validation, state.validation_path = found
@@ -117,16 +119,13 @@ def find_certificate(state: Any, out_dir: Path | None) -> None:
     json_path = Path(out_dir) / "certificate.json"
     if not json_path.is_file():
         return
-    from station.certificate.certify import Issued
-    from station.certificate.document import read_certificate
-    from station.errors import StationError
-
     try:
-        cert = read_certificate(json_path)
+        cert = certificates.read_certificate(json_path)
     except StationError:
         return
     if (cert.get("calibration") or {}).get("digest") in set(state.calibration.digests):
-        state.certificate = Issued(json_path, json_path.with_name("certificate.pdf"), cert)
+        state.certificate = certificates.Issued(json_path, json_path.with_name("certificate.pdf"),
+                                                cert)
 
 
 class CertificateScreen(StepScreen):
@@ -209,8 +208,6 @@ class CertificateScreen(StepScreen):
             self.notify("identify the session first", severity="error")
             return
         if self.out_dir is not None and (self.out_dir / "certificate.json").exists():
-            from station.tui.screens.confirm import ConfirmScreen
-
             question = ConfirmScreen(
                 "Write a new certificate?",
                 f"{escape(self.out_dir.name)}/ already holds a certificate.pdf and "
@@ -241,20 +238,19 @@ class CertificateScreen(StepScreen):
     @work(thread=True, exclusive=True, group="certificate", exit_on_error=False)
     def write(self, session_path: Path, cal: Any, settings: Any, out_dir: Path,
               overwrite: bool = False) -> None:
-        from station.run.certify import certify, registry_location, validation_session_for
-
         app, state = self.app, self.app.state
         started = time.monotonic()
         when = dt.datetime(2026, 1, 1, tzinfo=dt.UTC) if state.options.frozen_clock else None
         stages = self.query_one(StageList)
         try:
-            registry = None if state.config is None else registry_location(None, state.config)
+            registry = (None if state.config is None
+                        else steps.registry_location(None, state.config))
             validation = None
             if state.validation_path is not None:  # this calibration's validation run
-                validation = validation_session_for(
+                validation = steps.validation_session_for(
                     state.calibration_path, state.validation_path,
                     Path(state.validation["session_path"]))
-            issued = certify(session_path, cal, settings, out_dir, issued=when,
+            issued = steps.certify.certify(session_path, cal, settings, out_dir, issued=when,
                              registry=registry, validation_session=validation,
                              overwrite=overwrite, calibration_file=state.calibration_path,
                              progress=lambda text: app.call_from_thread(stages.begin, text))
@@ -336,8 +332,6 @@ class CertificateScreen(StepScreen):
 
     @work(thread=True, exclusive=True, group="viewer", exit_on_error=False)
     def open_pdf(self, path: Path) -> None:
-        from station.tui.viewer import open_with_viewer
-
         try:
             viewer = open_with_viewer(path)
         except StationError as exc:

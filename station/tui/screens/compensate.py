@@ -33,7 +33,10 @@ from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
 from textual.widgets import DataTable, Footer, Header, Input, Label, Select, Static
 
+from station import compensate as compensation
+from station import run as steps
 from station.errors import StationError
+from station.tui.screens.confirm import ConfirmScreen
 from station.tui.screens.step_screen import STEP_BINDINGS, StepScreen
 from station.tui.sessions import beside_session
 from station.tui.widgets.next_step import NextStep
@@ -226,23 +229,16 @@ class CompensationScreen(StepScreen):
 
     @work(thread=True, exclusive=True, group="compensate", exit_on_error=False)
     def make_preview(self, source: str, path: Path | None, tool: str | None) -> None:
-        from station.compensate.plausibility import ImplausibleCalibration
-        from station.run.compensate import (
-            compensate_targets,
-            validation_targets,
-            write_joint_targets,
-        )
-
         app, state = self.app, self.app.state
         try:
             if source == "validation":
                 session = Path(state.validation["session_path"])
-                path = write_joint_targets(validation_targets_path(state.validation_path),
-                                           validation_targets(session))
-            preview = compensate_targets(
+                path = steps.write_joint_targets(validation_targets_path(state.validation_path),
+                                                 steps.validation_targets(session))
+            preview = steps.compensate_targets(
                 state.calibration_path, path, tool,
                 robot_serial=state.config.identity.robot_serial or None)
-        except ImplausibleCalibration as exc:
+        except compensation.plausibility.ImplausibleCalibration as exc:
             app.call_from_thread(self._refused, str(exc))
             return
         except (StationError, Exception) as exc:
@@ -293,17 +289,13 @@ class CompensationScreen(StepScreen):
         if self.preview is None or self.busy:
             self.notify("preview the targets first (p)", severity="warning")
             return
-        from station.run.compensate import free_output_dir
-
         self.busy = True
-        self.write(free_output_dir(compensation_dir(self.app.state.session_path)))
+        self.write(steps.free_output_dir(compensation_dir(self.app.state.session_path)))
 
     @work(thread=True, exclusive=True, group="compensate", exit_on_error=False)
     def write(self, out: Path) -> None:
-        from station.run.compensate import write_compensation
-
         try:
-            written = write_compensation(self.preview, out)
+            written = steps.write_compensation(self.preview, out)
         except (StationError, Exception) as exc:
             self.app.call_from_thread(self._failed, str(exc))
             return
@@ -334,10 +326,8 @@ class CompensationScreen(StepScreen):
 
     @work(thread=True, exclusive=True, group="rws-load", exit_on_error=False)
     def check_mode(self, bench: Any) -> None:
-        from station.run.compensate import program_load_refusal
-
         try:
-            refusal = program_load_refusal(bench.rws)
+            refusal = steps.program_load_refusal(bench.rws)
         except (StationError, Exception) as exc:
             self.app.call_from_thread(self.notify, f"controller: {exc}", severity="error")
             return
@@ -347,8 +337,6 @@ class CompensationScreen(StepScreen):
         if refusal:
             self.notify(refusal, severity="warning", timeout=10)
             return
-        from station.tui.screens.confirm import ConfirmScreen
-
         module = self.written / "Compensated.mod"
 
         def answered(yes: bool | None) -> None:
@@ -363,10 +351,8 @@ class CompensationScreen(StepScreen):
 
     @work(thread=True, exclusive=True, group="rws-load", exit_on_error=False)
     def load_module(self, module: Path) -> None:
-        from station.run.compensate import load_program_module
-
         try:
-            where = load_program_module(self.app.bench.rws, module, notify=lambda text: (
+            where = steps.load_program_module(self.app.bench.rws, module, notify=lambda text: (
                 self.app.call_from_thread(self.notify, text, title="Controller", timeout=10)))
         except (StationError, Exception) as exc:
             self.app.call_from_thread(self.notify, f"not loaded: {exc}", severity="error",

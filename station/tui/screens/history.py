@@ -26,9 +26,11 @@ from textual.containers import Vertical
 from textual.screen import Screen
 from textual.widgets import DataTable, Footer, Header, ProgressBar, Static
 
+from station import run as steps
 from station.collect.events import Progress
 from station.errors import StationError
-from station.tui.sessions import shown_path
+from station.tui.screens.confirm import ConfirmScreen
+from station.tui.sessions import shown_path, slug
 from station.tui.widgets.hanging import hanging
 from station.tui.widgets.next_step import NextStep
 from station.tui.widgets.notice_line import NoticeLine
@@ -122,10 +124,8 @@ class HistoryScreen(Screen):
     # -- reading -----------------------------------------------------------------------------
     @work(thread=True, exclusive=True, group="history", exit_on_error=False)
     def load(self) -> None:
-        from station.run.history import robot_history
-
         try:
-            history = robot_history(self.app.state.config)
+            history = steps.robot_history(self.app.state.config)
         except (StationError, Exception) as exc:
             self.app.call_from_thread(self.notify, f"history: {exc}", severity="error",
                                       timeout=10)
@@ -220,7 +220,6 @@ class HistoryScreen(Screen):
         if self.is_current(entry):
             self.notify("this is already the current calibration", timeout=4)
             return
-        from station.tui.screens.confirm import ConfirmScreen
 
         def answered(yes: bool | None) -> None:
             if yes:
@@ -234,12 +233,10 @@ class HistoryScreen(Screen):
 
     @work(thread=True, exclusive=True, group="history", exit_on_error=False)
     def make_current(self, entry_id: int) -> None:
-        from station.run.history import make_current, robot_history
-
         app = self.app
         try:
-            entry = make_current(app.state.config, entry_id)
-            history = robot_history(app.state.config)
+            entry = steps.make_current(app.state.config, entry_id)
+            history = steps.robot_history(app.state.config)
         except (StationError, Exception) as exc:
             app.call_from_thread(self.notify, f"not changed: {exc}", severity="error",
                                  timeout=10)
@@ -273,23 +270,18 @@ class HistoryScreen(Screen):
         self.check()
 
     def check_paths(self) -> Path:
-        from station.tui.sessions import slug
-
         o = self.app.state.options
         stamp = dt.datetime.now().strftime("%Y%m%d-%H%M%S")
         return o.sessions_dir / "checks" / f"{stamp}_{slug(self.serial or 'robot')}.check.json"
 
     @work(thread=True, exclusive=True, group="check", exit_on_error=False)
     def check(self) -> None:
-        from station.run.check import CheckRequest, run_check
-        from station.run.collection import OpenCell
-
         app, state = self.app, self.app.state
         config = state.config
         out = self.check_paths()
-        request = CheckRequest(cell=config, sim=app.sim_request(), n_poses=config.check.n_poses,
-                               operator=state.operator,
-                               given=OpenCell(app.bench.devices, state.cell))
+        request = steps.CheckRequest(cell=config, sim=app.sim_request(),
+                                     n_poses=config.check.n_poses, operator=state.operator,
+                                     given=steps.OpenCell(app.bench.devices, state.cell))
 
         def progress(event: Any) -> None:
             if isinstance(event.payload, Progress):
@@ -297,7 +289,7 @@ class HistoryScreen(Screen):
 
         try:
             out.parent.mkdir(parents=True, exist_ok=True)
-            doc = run_check(request, out, report=lambda text: None, subscribers=[progress],
+            doc = steps.run_check(request, out, report=lambda text: None, subscribers=[progress],
                             on_run=lambda run: setattr(self, "run_", run))
         except (StationError, Exception) as exc:
             app.call_from_thread(self._check_failed, str(exc))
@@ -344,8 +336,6 @@ class HistoryScreen(Screen):
         run = self.run_
         if run is None:
             return
-        from station.tui.screens.confirm import ConfirmScreen
-
         run.collector.pause()
 
         def answered(yes: bool | None) -> None:

@@ -35,9 +35,13 @@ from textual.widgets import (
     TabPane,
 )
 
+from station import run as steps
+from station import session
 from station.errors import StationError
+from station.identify import DEFAULT_METHOD, METHODS
 from station.model.calibration_report import FindingKind
 from station.model.held import Held, HoldCause
+from station.model.measurement import DEFAULT_MODEL, MODELS
 from station.model.report import robustness_summary
 from station.tui.screens.step_screen import STEP_BINDINGS, StepScreen
 from station.tui.sessions import beside_session
@@ -160,9 +164,6 @@ class IdentifyScreen(StepScreen):
         self.refused = ""  # why this session is not identified ("" when it can be)
 
     def compose(self) -> ComposeResult:
-        from station.identify import DEFAULT_METHOD, METHODS
-        from station.model.measurement import DEFAULT_MODEL, MODELS
-
         yield Header(icon="")
         yield self.steps_line()
         with Vertical(id="identify-body"):
@@ -210,10 +211,8 @@ class IdentifyScreen(StepScreen):
 
     @work(thread=True, exclusive=True, group="identify-info", exit_on_error=False)
     def load_session_info(self) -> None:
-        from station.session import read_session
-
         try:
-            s = read_session(self.session_path)
+            s = session.read_session(self.session_path)
             data = s.pose_data()
         except StationError as exc:
             self.app.call_from_thread(self.notify, str(exc), severity="error", timeout=10)
@@ -270,9 +269,7 @@ class IdentifyScreen(StepScreen):
         """The `station.run.identify.IdentifyRequest` of the selectors: the method and the
         model chosen, everything else as `station identify` defaults it (10 folds, seed 0,
         the tolerance prior, the robust fit, the session's robot, hook and sigmas)."""
-        from station.run.identify import IdentifyRequest
-
-        return IdentifyRequest(method=str(self.query_one("#method", Select).value),
+        return steps.IdentifyRequest(method=str(self.query_one("#method", Select).value),
                                model=str(self.query_one("#model", Select).value))
 
     def _progress(self, text: str, fraction: float) -> None:
@@ -281,12 +278,10 @@ class IdentifyScreen(StepScreen):
 
     @work(thread=True, exclusive=True, group="identify", exit_on_error=False)
     def identify(self, request: Any) -> None:
-        from station.run.identify import identify_session
-
         app = self.app
         out = calibration_path(self.session_path)
         try:  # with the geometry the session's cell records (station.run.geometry)
-            identified = identify_session(
+            identified = steps.identify_session(
                 self.session_path, request, out=out,
                 progress=lambda text, fraction: app.call_from_thread(self._progress, text,
                                                                      fraction))

@@ -28,6 +28,8 @@ from textual.widgets import DirectoryTree, Footer, Header, OptionList, Static
 from textual.widgets.option_list import Option
 
 from station.session.schema import SESSION_SUFFIXES
+from station.tui.screens.setup import SetupScreen
+from station.tui.sessions import recent_sessions, remember, session_info, state_dir
 from station.tui.widgets.notice_line import NoticeLine
 
 
@@ -98,8 +100,6 @@ class ResumeScreen(Screen):
 
     @work(thread=True, exclusive=True, group="recent", exit_on_error=False)
     def load_recent(self) -> None:
-        from station.tui.sessions import recent_sessions, session_info, state_dir
-
         o = self.app.state.options
         infos = [session_info(p) for p in recent_sessions(o.sessions_dir, state_dir(o.state_dir))]
         self.app.call_from_thread(self._recent, infos)
@@ -154,8 +154,6 @@ class ResumeScreen(Screen):
 
     @work(thread=True, exclusive=True, group="open", exit_on_error=False)
     def open_session(self, path: Path, identify: bool) -> None:
-        from station.tui.sessions import remember, session_info, state_dir
-
         info = session_info(path)
         if info.ok:
             remember(state_dir(self.app.state.options.state_dir), path)
@@ -179,8 +177,6 @@ class ResumeScreen(Screen):
             app.pop_screen()
             app.open_identification(info.path)
             return
-        from station.tui.screens.setup import SetupScreen
-
         app.pop_screen()
         setup = app.screen
         if isinstance(setup, SetupScreen):

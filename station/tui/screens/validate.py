@@ -26,7 +26,9 @@ from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
 from textual.widgets import DataTable, Footer, Header, Input, Label, ProgressBar, Static
 
+from station import run as steps
 from station.collect.events import DeviceFailed, Progress, Rejected, Skipped
+from station.tui.screens.confirm import ConfirmScreen
 from station.tui.screens.step_screen import STEP_BINDINGS, StepScreen
 from station.tui.sessions import beside_session
 from station.tui.widgets.next_step import NextStep
@@ -76,14 +78,12 @@ def earlier_validation(calibration_path: Path | None, session_path: Path
                        ) -> tuple[dict[str, Any], Path] | None:
     """(V.json's content, its path) of the newest validation beside the session that
     validated this very calibration (the same digest), else None."""
-    from station.run.certify import validation_session_for
-
     number, found = 1, None
     while True:
         out_json, session = validation_paths(session_path, number)
         if not out_json.exists() and not session.exists():
             break
-        if validation_session_for(calibration_path, out_json, session) is not None:
+        if steps.validation_session_for(calibration_path, out_json, session) is not None:
             found = out_json
         number += 1
     if found is None:
@@ -210,16 +210,13 @@ class ValidationScreen(StepScreen):
 
     @work(thread=True, exclusive=True, group="validate", exit_on_error=False)
     def validate(self, n: int) -> None:
-        from station.run.collection import OpenCell
-        from station.run.validate import ValidationRequest, run_validation
-
         app, state = self.app, self.app.state
         out_json, session_path = free_validation_paths(state.session_path)
-        request = ValidationRequest(calibration=state.calibration_path, cell=state.config,
+        request = steps.ValidationRequest(calibration=state.calibration_path, cell=state.config,
                                     sim=app.sim_request(), n_poses=n, operator=state.operator,
-                                    given=OpenCell(app.bench.devices, state.cell))
+                                    given=steps.OpenCell(app.bench.devices, state.cell))
         try:
-            doc = run_validation(
+            doc = steps.run_validation(
                 request, out_json, session_path,
                 report=lambda line: app.call_from_thread(self.set_status, escape(line)),
                 subscribers=[lambda event: app.call_from_thread(self._event, event)],
@@ -287,8 +284,6 @@ class ValidationScreen(StepScreen):
         run = self.run_
         if run is None:
             return
-        from station.tui.screens.confirm import ConfirmScreen
-
         run.collector.pause()
 
         def answered(yes: bool | None) -> None:

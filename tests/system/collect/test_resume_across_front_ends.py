@@ -89,7 +89,7 @@ async def _tui_collects_three_poses_and_aborts(tmp_path, toml):
         await press(pilot, "x")
         await pilot.pause(0.05)
         await press(pilot, "y")
-        await wait_for(pilot, lambda: collect_finished(app) and app.screen.closed, 20,
+        await wait_for(pilot, lambda: collect_finished(app) and app.screen.dialogue.closed, 20,
                        "the abort")
         return app.state.session_path
 
@@ -124,4 +124,4 @@ async def _tui_resumes(tmp_path, path):
         await wait_for(pilot, lambda: isinstance(app.screen, CollectScreen), 30,
                        "the resumed collection")
         await wait_for(pilot, lambda: collect_finished(app), 60, "the resumed collection")
-        assert app.screen.closed
+        assert app.screen.dialogue.closed

@@ -198,7 +198,8 @@ async def _attended_review_skip_abort_then_resume(tmp_path):
         screen = app.screen
 
         async def at(what: str) -> None:
-            await wait_for(pilot, lambda: screen.dialogue.wait == what and not screen.dialogue.answered, 30,
+            await wait_for(pilot, lambda: screen.dialogue.wait == what
+                           and not screen.dialogue.answered, 30,
                            f"the procedure to wait for {what}")
 
         # pose 1: let the station move the robot, accept
@@ -227,7 +228,8 @@ async def _attended_review_skip_abort_then_resume(tmp_path):
         await press(pilot, "x")
         await pilot.pause(0.05)
         await press(pilot, "y")
-        await wait_for(pilot, lambda: collect_finished(app) and screen.dialogue.closed, 20, "the abort")
+        await wait_for(pilot, lambda: collect_finished(app) and screen.dialogue.closed, 20,
+                       "the abort")
         path = app.state.session_path
         partial = read_session(path)
         assert not partial.complete and partial.n_poses == 2
