@@ -3,7 +3,8 @@
 `Dialogue` says what the procedure waits for (`Wait`: the move, the review, or nothing),
 whether that wait has had its answer, whether a pose with a problem may still be accepted,
 whether the station is moving the robot (key g), whether the run is paused, and how far
-the session is (`Stage`). Its methods are the transitions, each returning a new value,
+the session is (`Stage`). Its methods are the transitions, each returning a new value
+(`hearing` the procedure's events, the others the operator's keys and the run's end),
 and `allows(action)` is the rule of which keys make sense now. `Ending` is the rule of
 when a session is complete once its run is over. No textual here: a unit test drives the
 dialogue as the screen does (tests/unit/tui/test_collect_dialogue.py).
@@ -14,6 +15,7 @@ from __future__ import annotations
 import enum
 from dataclasses import dataclass, replace
 
+from station.collect.events import Accepted, AwaitingMove, AwaitingReview, Rejected, Skipped
 from station.collect.procedure import CollectSummary, Wait
 
 STOP_REQUESTED = "stop requested"  # the procedure's stop reason when stop() ended the run
@@ -82,6 +84,17 @@ class Dialogue:
         return self.stage is Stage.ABORTED
 
     # -- transitions -------------------------------------------------------------------------
+    def hearing(self, payload: object) -> Dialogue:
+        """After an event of the procedure (its payload): a wait begins with the event that
+        asks for it and ends with the pose's outcome."""
+        if isinstance(payload, AwaitingMove):
+            return self.awaiting(Wait.MOVE)
+        if isinstance(payload, AwaitingReview):
+            return self.awaiting(Wait.REVIEW, overridable=payload.overridable)
+        if isinstance(payload, Accepted | Rejected | Skipped):
+            return self.awaiting(None)
+        return self
+
     def awaiting(self, wait: Wait | None, *, overridable: bool | None = None) -> Dialogue:
         """The procedure waits for `wait` (None: for nothing); it has no answer yet."""
         return replace(self, wait=wait, answered=False,

@@ -292,6 +292,7 @@ class CollectScreen(Screen):
             # a pause comes before the next pose: the header stays on the pose worked on
             self.pose = self.progress.pose = self.pose_panel.pose = event.plan_index + 1
             self.plan_index = self.pose_panel.plan_index = event.plan_index
+        self.dialogue = self.dialogue.hearing(event.payload)
         self.SHOW[type(event.payload)](self, event)
         self.update_controls()
 
@@ -321,7 +322,6 @@ class CollectScreen(Screen):
 
     def show_awaiting_move(self, event: CollectEvent) -> None:
         self.phase = "awaiting_move"
-        self.dialogue = self.dialogue.awaiting(Wait.MOVE)
         self.next_step("move the robot to the target joints above (or press g to let the "
                        "station move it), then press m; s skips the pose")
 
@@ -345,7 +345,6 @@ class CollectScreen(Screen):
     def show_awaiting_review(self, event: CollectEvent) -> None:
         review = event.payload
         self.phase = "review"
-        self.dialogue = self.dialogue.awaiting(Wait.REVIEW, overridable=review.overridable)
         check = review.check
         n_samples = self.last_check.n_samples if self.last_check is not None else 0
         figures = (f"L = {check.length_mm:.4f} mm, spread {check.length_spread_mm:.4f} mm, "
@@ -363,18 +362,15 @@ class CollectScreen(Screen):
 
     def show_accepted(self, event: CollectEvent) -> None:
         self.progress.stored += 1
-        self.dialogue = self.dialogue.awaiting(None)
         self.log_view.stored(self.pose, event.payload.record)
 
     def show_rejected(self, event: CollectEvent) -> None:
         self.progress.rejected += 1
-        self.dialogue = self.dialogue.awaiting(None)
         why = "; ".join(event.payload.reasons) or event.message
         self.log_view.rejected(self.pose, event.attempt, why)
 
     def show_skipped(self, event: CollectEvent) -> None:
         self.progress.skipped += 1
-        self.dialogue = self.dialogue.awaiting(None)
         self.log_view.skipped(self.pose, event.payload.reason)
         self.notify(f"pose {self.pose} skipped: {event.payload.reason}", severity="warning")
 
@@ -472,22 +468,25 @@ class CollectScreen(Screen):
         """Only the keys that make sense now are shown (and work)."""
         return self.dialogue.allows(action)
 
+    def _waits_for(self, wait: Wait) -> bool:
+        """The procedure waits for `wait` and has had no answer to this wait."""
+        run = self.run
+        return run is not None and self.dialogue.can_answer(wait, run.collector.waiting_for)
+
     def _answer(self, wait: Wait) -> bool:
         """True when the procedure waits for `wait` and has had no answer to this wait
         (which is then answered)."""
-        if self.run is None or not self.dialogue.can_answer(wait, self.run.collector.waiting_for):
+        if not self._waits_for(wait):
             return False
         self.dialogue = self.dialogue.answering()
         return True
 
     def action_accept(self) -> None:
-        if not self.dialogue.overridable:
-            if self.run is not None and self.dialogue.can_answer(
-                    Wait.REVIEW, self.run.collector.waiting_for):
-                self.notify("this pose cannot be accepted: retake or skip it", severity="error")
-            return
-        if self._answer(Wait.REVIEW):
-            self.run.collector.accept()
+        if self.dialogue.overridable:
+            if self._answer(Wait.REVIEW):
+                self.run.collector.accept()
+        elif self._waits_for(Wait.REVIEW):
+            self.notify("this pose cannot be accepted: retake or skip it", severity="error")
 
     def action_retake(self) -> None:
         if self._answer(Wait.REVIEW):

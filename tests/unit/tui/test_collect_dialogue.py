@@ -4,9 +4,12 @@ of when a session is complete."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
+from station.collect.events import AwaitingMove, AwaitingReview, Moving, Rejected, Skipped
 from station.collect.procedure import CollectSummary, Wait
+from station.collect.samples import PoseCheck
 from station.tui.collect_dialogue import STOP_REQUESTED, Dialogue, Ending, Stage, ending
 
 KEYS = ("accept", "retake", "skip", "go", "moved", "pause", "resume", "abort", "again",
@@ -30,6 +33,19 @@ def test_attended_move_then_review():
     d = d.awaiting(Wait.REVIEW, overridable=True)
     assert shown(d) == {"accept", "retake", "skip", "pause", "abort"}
     assert d.can_answer(Wait.REVIEW, Wait.REVIEW)
+
+
+def test_the_procedures_events_open_and_close_the_waits():
+    check = PoseCheck(("robot not at the target",), (), 433.2, 0.01, np.zeros(6),
+                      np.full(6, 0.001), 0.004, None, None)
+    d = Dialogue(attended=True).hearing(AwaitingMove(np.zeros(6)))
+    assert d.wait is Wait.MOVE and not d.answered
+    d = d.answering().hearing(Moving(np.zeros(6)))
+    assert d.wait is Wait.MOVE and d.answered  # other events leave the wait as it is
+    d = d.hearing(AwaitingReview(check))
+    assert d.wait is Wait.REVIEW and not d.answered and not d.overridable
+    assert d.hearing(Rejected(("spread",))).wait is None
+    assert d.hearing(Skipped("cable rubs")).wait is None
 
 
 def test_a_pose_that_cannot_be_accepted_has_no_accept_key():
