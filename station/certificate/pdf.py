@@ -24,7 +24,7 @@ import matplotlib
 import numpy as np
 from matplotlib.backends.backend_pdf import PdfPages
 
-from station.certificate import plots, robustness, validation
+from station.certificate import plots, robustness
 from station.certificate.figures import L, P, format_figure
 from station.certificate.layout import (
     GREY,
@@ -534,6 +534,41 @@ def render_pdf(
         font_log.setLevel(level)
 
 
+def _validation(doc: Document, cert: dict[str, Any]) -> None:
+    """The validation section (station.certificate.validation), when attached: the
+    before/after table, the per-pose plot, the session's hash."""
+    section = cert.get("validation")
+    if not section or "errors_mm" not in section:
+        return
+    doc.section("Validation on fresh poses (compensated targets)", keep_mm=100)
+    doc.paragraph(
+        f"{section['n_poses']} fresh poses inside the calibration's envelope, measured with "
+        "the compensated joints and again with the uncompensated ones (station validate). "
+        "Error: measured minus expected cable length at the intended point, mm; "
+        "repeatability: 3 poses visited 5 times, mean + 3 s of the deviations (ISO 9283 RP "
+        "along the cable).", size=7.2)
+
+    def cell(value: Any) -> str:
+        return "n/a" if value is None else L(value)
+
+    rows = [[which, cell(f["rmse_mm"]), cell(f["mean_abs_mm"]), cell(f["max_mm"]),
+             cell(f["repeatability_mm"]), str(f["n_measured"])]
+            for which, f in (("uncompensated", section["uncompensated"]),
+                             ("compensated", section["compensated"]))]
+    doc.table([Column("targets", 40), Column("RMSE", 24, "right"),
+               Column("mean |e|", 24, "right"), Column("max |e|", 24, "right"),
+               Column("repeatability", 28, "right"), Column("poses", 16, "right")],
+              rows, size=7.2, row_mm=3.8)
+    doc.paragraph(f"Validation session {section['session_file']}, SHA-256 "
+                  f"{section['session_sha256']}; calibration applied: "
+                  f"{section['calibration_digest']}", size=6.6)
+    doc.ensure(62)
+    page, top = doc.page, doc.y
+    plots.errors_per_pose(page.axes(LEFT_MM + 12, top + 2, RIGHT_MM - LEFT_MM - 14, 50),
+                          section)
+    doc.y = top + 62
+
+
 def _render(cert: dict[str, Any], joints_deg: np.ndarray, path: str | Path,
             metadata: dict[str, Any], style: dict[str, Any]) -> int:
     with matplotlib.rc_context(style):
@@ -544,7 +579,7 @@ def _render(cert: dict[str, Any], joints_deg: np.ndarray, path: str | Path,
         _measurement(doc, cert)
         _results(doc, cert)
         _uncertainty(doc, cert)
-        validation.render(doc, cert)  # station validate's section, when attached
+        _validation(doc, cert)  # station validate's section, when attached
         doc.new_page()
         _method(doc, cert)
         _parameters(doc, cert)

@@ -5,7 +5,8 @@
   the excluded outliers marked;
 - histogram of the before and after residuals on common bins;
 - joint-space coverage: per joint, the distribution of the poses inside the joint limits;
-- the validity envelope: per joint, the measured range and its margin inside the limits.
+- the validity envelope: per joint, the measured range and its margin inside the limits;
+- a validation session's errors per pose, uncompensated and compensated.
 
 All data come from the certificate dict, except the joint angles (from the session).
 """
@@ -16,6 +17,7 @@ from typing import Any
 
 import numpy as np
 from matplotlib.axes import Axes
+from matplotlib.ticker import MaxNLocator
 
 BEFORE = "#d9822b"
 AFTER = "#1f5fa8"
@@ -151,3 +153,19 @@ def envelope(ax: Axes, cert: dict[str, Any]) -> None:
     ax.set_title("Validity envelope: measured joint ranges (dark) with margin (light)",
                  fontsize=8.0)
     _style(ax, size=6.3)
+
+
+def errors_per_pose(ax: Axes, section: dict[str, Any]) -> None:
+    """Both passes' errors per validation pose (certificate.json's `validation`), mm."""
+    for which, colour, marker in (("uncompensated", BEFORE, "o"),
+                                  ("compensated", AFTER, "s")):
+        values = np.array([np.nan if v is None else v for v in section["errors_mm"][which]])
+        rmse = section[which]["rmse_mm"]
+        ax.plot(np.arange(1, values.size + 1), values, marker, color=colour, markersize=3,
+                label=f"{which} (RMSE {rmse:.4f} mm)")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.axhline(0.0, color="#555555", linewidth=0.6)
+    ax.set_xlabel("validation pose", fontsize=7)
+    ax.set_ylabel("measured - expected, mm", fontsize=7)
+    ax.legend(fontsize=6.5, loc="best", frameon=False)
+    _style(ax)

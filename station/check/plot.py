@@ -1,10 +1,14 @@
 """The drift-check trend as a PNG: RMS length error of each check of a robot, in order,
-with the watch and recalibrate thresholds it was judged by (matplotlib, Agg)."""
+with the watch and recalibrate thresholds it was judged by (matplotlib's Figure, drawn by
+Agg: no pyplot, so no backend is chosen and no figure stays registered). Only `station
+check --plot` imports this module, so matplotlib costs the other commands nothing."""
 
 from __future__ import annotations
 
 from pathlib import Path
 from typing import Any
+
+from matplotlib.figure import Figure
 
 from station.errors import StationError
 
@@ -13,12 +17,8 @@ COLOURS = {"ok": "#1e7b34", "watch": "#b26a00", "recalibrate": "#b42318"}
 
 def plot_trend(checks: list[dict[str, Any]], path: Path) -> None:
     """One point per check (registry entries of kind "check"), oldest first."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(7.5, 3.6), dpi=110)
+    fig = Figure(figsize=(7.5, 3.6), dpi=110)
+    ax = fig.subplots()
     x = list(range(1, len(checks) + 1))
     rmse = [c["rmse_mm"] for c in checks]
     ax.plot(x, rmse, "-", color="#888888", lw=0.8)
@@ -39,5 +39,3 @@ def plot_trend(checks: list[dict[str, Any]], path: Path) -> None:
         fig.savefig(path)
     except OSError as exc:
         raise StationError(f"{path}: cannot write ({exc.strerror or exc})") from None
-    finally:
-        plt.close(fig)

@@ -21,7 +21,9 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+from drivers.abb.rws import RapidMoveTimeout, RwsConnectionError, RwsTlsError
 from drivers.errors import DeviceError, DeviceTimeout
+from station.collect.events import DeviceBack, DeviceLost
 
 DEFAULT_MAX_OUTAGE_S = 300.0
 
@@ -32,8 +34,6 @@ class DeviceOutage(DeviceError):
 
 def is_outage(exc: BaseException) -> bool:
     """A device that stopped answering (may come back), not one that answered wrongly."""
-    from drivers.abb.rws import RapidMoveTimeout, RwsConnectionError, RwsTlsError
-
     if isinstance(exc, RapidMoveTimeout | RwsTlsError):
         return False
     if isinstance(exc, DeviceTimeout | RwsConnectionError):
@@ -133,8 +133,6 @@ def hold_sources(length: Any, joints: Any, *, notify: Callable[..., None],
     (DeviceLost(name, error), "outage: <name>: <error>; waiting for the device") and
     (DeviceBack(name, outage_s), "<name> answers again after <s> s").
     """
-    from station.collect.events import DeviceBack, DeviceLost
-
     def wrap(read: Callable[[], Any], name: str, tap: Callable[[Any], None]) -> HoldingSource:
         def lost(message: str) -> None:
             notify(DeviceLost(name, message[len(name) + 2:]),

@@ -25,6 +25,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from drivers.abb.rws import RapidMoveError
 from drivers.errors import DeviceError
 
 
@@ -153,8 +154,6 @@ class RapidRobotMover:
         self.mover = mover
 
     def move_to(self, joints_deg: Sequence[float], timeout_s: float = 60.0) -> None:
-        from drivers.abb.rws import RapidMoveError
-
         try:
             self.mover.move_to(list(joints_deg), timeout_s=timeout_s)
         except RapidMoveError as exc:

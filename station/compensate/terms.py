@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from station.model.data import PoseData
+from station.model.terms.model import TermModel, cable_model
 
 FIXED_POINT_ROUNDS = 4
 
@@ -30,8 +31,6 @@ def has_joint_terms(calibration: Any) -> bool:
 
 def commanded_joints_rad(calibration: Any, link_rad: np.ndarray) -> np.ndarray:
     """Motor angles q (N, 6) rad whose links reach `link_rad` (N, 6) (module docstring)."""
-    from station.model.terms.model import TermModel, cable_model
-
     link = np.atleast_2d(np.asarray(link_rad, float))
     if not has_joint_terms(calibration) or link.shape[0] == 0:
         return link.copy()

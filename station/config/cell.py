@@ -52,13 +52,17 @@ import os
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from station.collect.settings import CollectSettings
 from station.errors import StationError
 from station.inputs.config import check_cell_config
 from station.inputs.files import read_small_text
+from station.inputs.register_map import resolve_register_map
 from station.plan.design import PlanSettings, Workspace
+
+if TYPE_CHECKING:
+    from drivers.indicator import RegisterMap
 
 PASSWORD_ENV = "STATION_RWS_PASSWORD"
 FIXTURES_DIR = Path(__file__).resolve().parents[2] / "fixtures"
@@ -247,10 +251,8 @@ class CellConfig:
         """[collect] with the cable range of [geometry]."""
         return dataclasses.replace(self.collect, cable_range_mm=self.geometry.cable_range_mm)
 
-    def register_map(self):
+    def register_map(self) -> RegisterMap:
         """The indicator's `RegisterMap` (built-in name or TOML path)."""
-        from station.inputs.register_map import resolve_register_map
-
         base = Path(self.path).parent if self.path else Path.cwd()
         where = f"{self.path or 'config'}: [indicator] register_map"
         return resolve_register_map(self.indicator.register_map, where, base)

@@ -24,6 +24,7 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
+from station import session as session_store  # lazy (PEP 562): h5py when a session is read
 from station.collect.settings import CollectSettings
 from station.config.cell import CellConfig, config_from_json, section_from_json
 from station.errors import StationError
@@ -137,6 +138,4 @@ def settings_json(settings: Any) -> dict[str, Any]:
 
 def read_session_config(path: Any) -> SessionConfig:
     """The `SessionConfig` of the session file at `path` (read-only)."""
-    from station.session import read_session
-
-    return SessionConfig.from_json(read_session(path).config, str(path))
+    return SessionConfig.from_json(session_store.read_session(path).config, str(path))

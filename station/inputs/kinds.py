@@ -22,7 +22,7 @@ from pathlib import Path
 
 from station.errors import StationError
 
-HDF5_MAGIC = b"\x89HDF\r\n\x1a\n"
+HDF5_MAGIC = b"\x89HDF\r\n\x1a\n"  # the signature every HDF5 file starts with
 _SNIFF_BYTES = 64 << 20  # the JSON files the station writes stay below this
 
 
@@ -120,7 +120,7 @@ def _listable(path: Path) -> bool:
 
 
 def _hdf5_kind(path: Path) -> Kind:
-    import h5py
+    import h5py  # only an HDF5 file is opened: a CSV's kind loads no HDF5 reader
 
     try:
         with h5py.File(path, "r") as f:

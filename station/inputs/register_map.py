@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from drivers.indicator import GENERIC_FLOAT32, RegisterMap, RegisterMapError
 from station.errors import StationError
 
 FIXTURES_DIR = Path(__file__).resolve().parents[2] / "fixtures" / "indicators"
@@ -20,10 +21,8 @@ def fixture_names() -> list[str]:
     return sorted(p.stem for p in FIXTURES_DIR.glob("*.toml"))
 
 
-def resolve_register_map(name: str, where: str, base: Path | None = None):
+def resolve_register_map(name: str, where: str, base: Path | None = None) -> RegisterMap:
     """The `RegisterMap` that `name` means (see the module docstring)."""
-    from drivers.indicator import GENERIC_FLOAT32, RegisterMap, RegisterMapError
-
     if name in BUILTIN_MAPS:
         return GENERIC_FLOAT32
     given = Path(name)

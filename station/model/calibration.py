@@ -26,7 +26,6 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -35,8 +34,10 @@ from station.errors import StationError
 from station.inputs.files import MAX_JSON_BYTES, read_small_text
 from station.model.calibration_doc import check_calibration_doc
 from station.model.calibration_report import CalibrationReport, JsonDoc
+from station.model.correction import RBFCorrection, correction_from_json
 from station.model.data import PoseData
 from station.model.digest import DIGEST_VERSION, check_digest, with_digest
+from station.model.discrepancy import Discrepancy, discrepancy_from_json
 from station.model.envelope import Envelope
 from station.model.held import Held, HoldCause
 from station.model.measurement import CableModel
@@ -44,10 +45,6 @@ from station.model.parameters import ANCHOR, N_PARAMETERS, ParameterLayout
 from station.model.terms.model import cable_model
 from station.model.terms.termset import TermSet
 from station.robots import load_robot
-
-if TYPE_CHECKING:
-    from station.model.correction import RBFCorrection
-    from station.model.discrepancy import Discrepancy
 
 FORMAT = "station-calibration"
 VERSION = 1
@@ -245,13 +242,9 @@ def read_calibration(path: str | Path) -> Calibration:
         residuals = doc.get("residuals_mm") or {}
         correction = None
         if doc.get("correction"):
-            from station.model.correction import correction_from_json
-
             correction = correction_from_json(doc["correction"])
         discrepancy = None
         if doc.get("discrepancy"):
-            from station.model.discrepancy import discrepancy_from_json
-
             discrepancy = discrepancy_from_json(doc["discrepancy"])
         return Calibration(
             method=doc["method"],

@@ -18,7 +18,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from scipy.interpolate import RBFInterpolator
+import scipy  # its submodules load on first use: interpolate when a correction is built
 
 RBF_KIND = "rbf"
 
@@ -47,7 +47,7 @@ class RBFCorrection:
         self.epsilon = None if epsilon is None else float(epsilon)
         self.degree = int(degree)
         kwargs: dict[str, Any] = {} if self.epsilon is None else {"epsilon": self.epsilon}
-        self._interpolant = RBFInterpolator(
+        self._interpolant = scipy.interpolate.RBFInterpolator(
             self.joints_deg,
             self.correction_mm,
             kernel=self.kernel,

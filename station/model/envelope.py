@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import scipy  # its submodules load on first use: spatial when a distance is asked
 
 from station.errors import StationError
 
@@ -87,9 +88,7 @@ class Envelope:
     def _tree(self):
         tree = self.__dict__.get("_tree_cache")
         if tree is None:
-            from scipy.spatial import cKDTree  # imported when needed: scipy.spatial is slow
-
-            tree = cKDTree(self.joints_deg / self.scale_deg)
+            tree = scipy.spatial.cKDTree(self.joints_deg / self.scale_deg)
             object.__setattr__(self, "_tree_cache", tree)
         return tree
 

@@ -35,7 +35,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.interpolate
+import scipy.interpolate  # and scipy.signal, loaded on first use (scipy is lazy)
 
 from station.model.data import PoseData
 
@@ -83,8 +83,6 @@ def cable_speed_mm_s(readings: Readings, window_s: float = SPEED_WINDOW_S) -> np
     """dy/dt at each reading, mm/s: the readings resampled onto a uniform grid at their
     median interval, differentiated by a cubic Savitzky-Golay filter over `window_s`
     (scipy.signal.savgol_filter; Savitzky & Golay 1964), read back at each reading."""
-    import scipy.signal
-
     t = np.asarray(readings.time_s, float)
     step = float(np.median(np.diff(t)))
     grid = np.arange(t[0], t[-1] + 0.5 * step, step)
@@ -157,8 +155,6 @@ def stream_rates_at(stream: JointStream, controller_time_s: np.ndarray,
     cubic Savitzky-Golay derivatives over `window_s` of each piece of the stream
     (scipy.signal.savgol_filter, the samples taken as evenly spaced at their median
     interval), interpolated; zeros outside every piece."""
-    import scipy.signal
-
     t = np.atleast_1d(np.asarray(controller_time_s, float))
     where = piece_of(stream, t)
     speed, accel = np.zeros((t.size, 6)), np.zeros((t.size, 6))
@@ -215,8 +211,6 @@ def first_order_lag(time_s: np.ndarray, signal: np.ndarray, lag_ms: float,
     `time_s` (the sensor's response, for the virtual cell and tests): the exact
     discretisation for a piecewise-linear input (scipy.signal.cont2discrete, "foh") on a
     uniform grid of `step_s`, started at rest, then read back at `time_s`."""
-    import scipy.signal
-
     t = np.asarray(time_s, float)
     u = np.asarray(signal, float)
     if lag_ms <= 0:

@@ -38,10 +38,13 @@ from pathlib import Path
 
 import numpy as np
 
+from station import session  # lazy (PEP 562): h5py loads when a session is read
 from station.errors import StationError
 from station.identify.identifiability import base_parameters
 from station.inputs.numbers import finite_number
+from station.model.data import PoseData
 from station.model.kinematics import Geometry, forward_position_mm
+from station.model.measurement import CableModel
 from station.model.parameters import ANCHOR, CABLE_ZERO, HOOK, N_PARAMETERS, ParameterLayout
 from station.plan.clearance import check_moves, check_poses
 from station.plan.motion import (
@@ -53,6 +56,7 @@ from station.plan.motion import (
 )
 from station.plan.order import order_tour
 from station.robots import Robot, load_robot
+from station.session.pose_files import is_session_path
 
 PLAN_COLUMNS = ("index", "q1", "q2", "q3", "q4", "q5", "q6")
 NUISANCE = np.r_[np.arange(24, 27), CABLE_ZERO]
@@ -213,9 +217,6 @@ def candidate_pool(settings: PlanSettings, size: int, rng: np.random.Generator,
 def identification_jacobian(joints_deg: np.ndarray, settings: PlanSettings,
                             layout: ParameterLayout | None = None) -> np.ndarray:
     """dL/dparameters (N, 31) at the nominal parameters (the `joints` model)."""
-    from station.model.data import PoseData
-    from station.model.measurement import CableModel
-
     layout = layout or ParameterLayout.for_robot(load_robot(settings.robot))
     q = np.atleast_2d(np.asarray(joints_deg, float))
     data = PoseData(q, np.ones(q.shape[0]))
@@ -541,15 +542,11 @@ def read_plan(path: str | Path, robot: str | Robot = "irb120") -> np.ndarray:
     path = Path(path)
     if not path.is_file():
         raise StationError(f"{path}: no such plan file")
-    from station.session.pose_files import is_session_path
-
     if is_session_path(path):
-        from station.session import read_session
-
-        session = read_session(path)
-        if session.n_poses == 0:
+        stored = session.read_session(path)
+        if stored.n_poses == 0:
             raise StationError(f"{path}: the session has no measured poses to re-measure")
-        joints = session.plan_joints_deg[np.asarray(session.poses.plan_index, int)]
+        joints = stored.plan_joints_deg[np.asarray(stored.poses.plan_index, int)]
     else:
         joints = _read_plan_csv(path)
     robot = robot if isinstance(robot, Robot) else load_robot(robot)

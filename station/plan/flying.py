@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from station.errors import StationError
+from station.inputs.bounds import FLYING_S, MAX_CABLE_SPEED_MM_S
 from station.model.kinematics import Geometry, forward_position_mm
 from station.plan.clearance import check_poses
 from station.plan.design import PlanProgress, PlanSettings, make_plan, motion_profile
@@ -161,8 +162,6 @@ def make_flying_plan(settings: PlanSettings, duration_s: float,
     """The flying plan whose readings take about duration_s (module docstring); the
     duration and the speed within station.inputs.bounds. progress(stage, text): each
     D-optimal plan's stages as they start (`make_plan`)."""
-    from station.inputs.bounds import FLYING_S, MAX_CABLE_SPEED_MM_S
-
     FLYING_S.check("--flying", float(duration_s))
     MAX_CABLE_SPEED_MM_S.check("--max-cable-speed", float(max_cable_speed_mm_s))
     tell = progress or (lambda stage, text: None)

@@ -14,6 +14,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from station.errors import StationError
+from station.plan.clearance import check_moves
+from station.robots import load_robot
 
 if TYPE_CHECKING:
     from station.plan.design import PlanSettings
@@ -65,9 +67,6 @@ def _clear_places(poses: np.ndarray, wanted: list[int], every: int,
                   settings: PlanSettings) -> list[int]:
     """For each wanted place (insert before pose index p), the nearest place whose two
     moves (pose p-1 -> pose 0 -> pose p) keep the cable clear; places left out if none."""
-    from station.plan.clearance import check_moves
-    from station.robots import load_robot
-
     robot = load_robot(settings.robot)
     n = poses.shape[0]
     reach = max(every // 2, 1)

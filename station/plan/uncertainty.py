@@ -37,7 +37,10 @@ import math
 import numpy as np
 
 from station.identify.prior import GeometrySigma, gauge_fixed, tolerance_sigma
+from station.model.data import PoseData
+from station.model.measurement import CableModel
 from station.model.parameters import N_PARAMETERS, ParameterLayout
+from station.plan.design import _nominal_values, candidate_pool, identification_jacobian
 from station.robots import load_robot
 
 WORKSPACE_POSES = 300
@@ -55,8 +58,6 @@ def workspace_poses(settings, n: int = WORKSPACE_POSES, seed: int = WORKSPACE_SE
                     ) -> np.ndarray:
     """Poses (deg) over the reachable workspace within the cable range, as the truth check
     samples them (the box and the base-axis radius lifted)."""
-    from station.plan.design import candidate_pool
-
     ws = dataclasses.replace(settings.workspace, box_min_mm=(-math.inf,) * 3,
                              box_max_mm=(math.inf,) * 3, min_radius_mm=0.0)
     return candidate_pool(dataclasses.replace(settings, workspace=ws), n,
@@ -105,10 +106,6 @@ def predicted_position_sigma_mm(joints_deg: np.ndarray, settings, *, length_sigm
                                 workspace_deg: np.ndarray | None = None,
                                 readout_sigma: float = 0.0) -> float:
     """sigma_3D (mm) of a plan's poses (module docstring). settings: a PlanSettings."""
-    from station.model.data import PoseData
-    from station.model.measurement import CableModel
-    from station.plan.design import _nominal_values, identification_jacobian
-
     robot = load_robot(settings.robot)
     layout = ParameterLayout.for_robot(robot)
     free = np.setdiff1d(np.arange(N_PARAMETERS), gauge_fixed(layout))

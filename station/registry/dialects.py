@@ -22,6 +22,7 @@ failing when it upgrades a read lock. Neither driver is imported before it is ne
 from __future__ import annotations
 
 import re
+import sqlite3
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -93,8 +94,6 @@ def connect(location: RegistryLocation, lock_timeout_s: float) -> tuple[Any, Dia
 def _connect_sqlite(path: Path, lock_timeout_s: float, default: bool) -> tuple[Any, Dialect]:
     """An SQLite file; its folder is created only at the default location (a folder that
     does not exist elsewhere is a mistyped path, not a new history)."""
-    import sqlite3
-
     if not default and not path.parent.is_dir():
         raise StationError(
             f"registry {path}: folder {path.parent} does not exist (a mistyped --registry or "
@@ -116,7 +115,7 @@ def _connect_sqlite(path: Path, lock_timeout_s: float, default: bool) -> tuple[A
 
 
 def _connect_postgresql(location: RegistryLocation) -> tuple[Any, Dialect]:
-    import psycopg
+    import psycopg  # 240 ms of imports: only a PostgreSQL registry loads it
 
     try:
         conn = psycopg.connect(location.url, password=location.password, connect_timeout=10,

@@ -26,7 +26,7 @@ from __future__ import annotations
 import mmap
 from pathlib import Path
 
-from station.session.superblock import SIGNATURE
+from station.inputs.kinds import HDF5_MAGIC
 
 MAGIC = b"GCOL"
 VERSION = 1
@@ -37,7 +37,7 @@ _WRAPS = 2**63  # an advance this large overflows the library's pointer (its che
 
 def size_of_lengths(head: bytes) -> int:
     """Size of lengths from a superblock at offset 0 (8, h5py's default, if unreadable)."""
-    if head[:8] != SIGNATURE or len(head) < 15:
+    if head[:8] != HDF5_MAGIC or len(head) < 15:
         return 8
     version = head[8]
     value = head[10] if version in (2, 3) else head[14] if version in (0, 1) else 8

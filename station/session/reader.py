@@ -24,11 +24,12 @@ import h5py
 import numpy as np
 
 from station.errors import StationError
+from station.inputs.kinds import HDF5_MAGIC
 from station.model.data import PoseData, validate
 from station.session import schema
 from station.session.global_heap import endless_collection
 from station.session.record import PoseRecord
-from station.session.superblock import SIGNATURE, clear_status_flags, read_superblock
+from station.session.superblock import clear_status_flags, read_superblock
 
 # What h5py raises for unreadable or inconsistent HDF5 content (it maps HDF5 errors to
 # OSError, KeyError, ValueError, TypeError and RuntimeError subclasses).
@@ -228,13 +229,13 @@ def open_h5(path: Path) -> Iterator[Opened]:
         try:
             size = path.stat().st_size
             with path.open("rb") as handle:
-                head = handle.read(len(SIGNATURE))
+                head = handle.read(len(HDF5_MAGIC))
             block = read_superblock(path)
         except OSError as exc:
             raise StationError(f"{path}: cannot read ({exc.strerror or exc})") from None
         if size == 0:
             raise StationError(f"{path}: empty file, not a station session")
-        if head == SIGNATURE and size < 64:
+        if head == HDF5_MAGIC and size < 64:
             raise StationError(f"{path}: truncated (ends inside the HDF5 superblock)")
         left_open = block is not None and block.open_for_write
         short = block is not None and size < block.eof_address

@@ -32,6 +32,7 @@ import numpy as np
 
 from station.errors import StationError
 from station.model.flight_timing import JointStream, Readings
+from station.session.writer import utc_now_iso
 
 FORMAT = "station-flying"
 VERSION = 1
@@ -39,12 +40,6 @@ BLOCK_S = 1.0  # the collection appends this much of both streams at a time
 _EGM = (("time_s", (), "s", "controller"), ("joints_deg", (6,), "deg", ""),
         ("flange_mm", (3,), "mm", ""))
 _INDICATOR = (("time_s", (), "s", "host"), ("length_mm", (), "mm", ""))
-
-
-def _utc_now() -> str:
-    from station.session.writer import utc_now_iso
-
-    return utc_now_iso()
 
 
 class StreamWriter:
@@ -60,7 +55,7 @@ class StreamWriter:
         if path.exists():
             raise StationError(f"{path}: already exists; choose another --out")
         f = h5py.File(path, "w")
-        f.attrs.update({"format": FORMAT, "version": VERSION, "created": _utc_now(),
+        f.attrs.update({"format": FORMAT, "version": VERSION, "created": utc_now_iso(),
                         "complete": 0, "config": json.dumps(config), "plan": json.dumps(plan)})
         for group, columns in (("egm", _EGM), ("indicator", _INDICATOR)):
             g = f.create_group(group)
@@ -123,7 +118,7 @@ class StreamWriter:
         time (`StoredStreams.pieces`)."""
         pieces = self.pieces
         pieces.append({"path_start_s": float(path_start_s),
-                       "controller_start_s": float(controller_start_s), "started": _utc_now()})
+                       "controller_start_s": float(controller_start_s), "started": utc_now_iso()})
         self._f.attrs["pieces"] = json.dumps(pieces)
         self._f.flush()
 

@@ -22,7 +22,8 @@ import struct
 from dataclasses import dataclass
 from pathlib import Path
 
-SIGNATURE = b"\x89HDF\r\n\x1a\n"
+from station.inputs.kinds import HDF5_MAGIC
+
 _MASK = 0xFFFFFFFF
 WRITE_ACCESS = 0x01  # H5F_SUPER_WRITE_ACCESS
 SWMR_WRITE_ACCESS = 0x04  # H5F_SUPER_SWMR_WRITE_ACCESS
@@ -89,7 +90,7 @@ def read_superblock(path: str | Path) -> Superblock | None:
     with a valid checksum (older formats have no status flags; HDF5 reports the rest)."""
     with open(path, "rb") as handle:
         head = handle.read(12)
-        if len(head) < 12 or head[:8] != SIGNATURE or head[8] not in (2, 3):
+        if len(head) < 12 or head[:8] != HDF5_MAGIC or head[8] not in (2, 3):
             return None
         offset_size = head[9]
         if offset_size not in (2, 4, 8):

@@ -35,16 +35,19 @@ from typing import Any
 
 import numpy as np
 
+from station import session as session_store  # lazy (PEP 562): h5py when a session is read
 from station.compensate.apply import compensate
 from station.compensate.frames import Tool
 from station.compensate.pose import forward_pose, with_tool
 from station.compensate.targets import JOINT_COLUMNS, Targets
+from station.config.session import SessionConfig
 from station.errors import StationError
 from station.identify.metrics import length_metrics
 from station.model.calibration import Calibration
 from station.model.envelope import farthest_point_indices
 from station.model.kinematics import Geometry
 from station.model.parameters import ANCHOR, CABLE_ZERO, HOOK
+from station.model.terms.families import sensor_reading_mm
 from station.plan.design import PlanSettings, candidate_pool, feasible
 from station.robots import load_robot
 
@@ -106,8 +109,6 @@ class ValidationPlan:
     def expected_length_mm(self) -> np.ndarray:
         """|p_i - P0| + l0 (n,), as the sensor reads it: with the calibration's scale and
         exit-point terms, (1 + s) |p_i - P0| - u^T S u + l0 (`terms.families`)."""
-        from station.model.terms.families import sensor_reading_mm
-
         terms = self.sensor_terms or {}
         exit_t = terms.get("exit")
         return sensor_reading_mm(self.intended_mm() - self.anchor_mm,
@@ -291,10 +292,7 @@ def session_measurements(session: Any, plan: ValidationPlan) -> np.ndarray:
 
 def evaluate_session(path: str | Path) -> tuple[ValidationPlan, dict[str, Any]]:
     """The validation plan and figures recomputed from a validation session alone."""
-    from station.config.session import SessionConfig
-    from station.session import read_session
-
-    session = read_session(path)
+    session = session_store.read_session(path)
     config = SessionConfig.from_json(session.config, str(path))
     plan = ValidationPlan.from_json(config.source, str(path))
     return plan, evaluate(plan, session_measurements(session, plan))
