@@ -21,7 +21,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from drivers.abb.rws import RapidMoveTimeout, RwsConnectionError, RwsTlsError
+from drivers.abb import rws
 from drivers.errors import DeviceError, DeviceTimeout
 from station.collect.events import DeviceBack, DeviceLost
 
@@ -34,9 +34,9 @@ class DeviceOutage(DeviceError):
 
 def is_outage(exc: BaseException) -> bool:
     """A device that stopped answering (may come back), not one that answered wrongly."""
-    if isinstance(exc, RapidMoveTimeout | RwsTlsError):
+    if isinstance(exc, rws.RapidMoveTimeout | rws.RwsTlsError):
         return False
-    if isinstance(exc, DeviceTimeout | RwsConnectionError):
+    if isinstance(exc, DeviceTimeout | rws.RwsConnectionError):
         return True
     text = str(exc)
     return "serial port" in text or "EGM feedback stopped" in text

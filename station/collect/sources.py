@@ -21,12 +21,17 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
 
-from drivers.abb.rws import RapidMoveError
+from drivers.abb import rws
 from drivers.errors import DeviceError
+
+if TYPE_CHECKING:
+    from drivers.abb.egm import EgmListener
+    from drivers.abb.rws import RapidMover, RwsClient
+    from drivers.indicator import IndicatorClient
 
 
 @dataclass(frozen=True)
@@ -70,7 +75,7 @@ class IndicatorLengthSource:
     reply) during it, i.e. the value came from a retry.
     """
 
-    def __init__(self, client) -> None:
+    def __init__(self, client: IndicatorClient) -> None:
         self.client = client
 
     def read_length(self) -> LengthReading:
@@ -91,7 +96,8 @@ class RwsJointSource:
     re-authentication) is `faulted`: the joints belong to an uncertain moment.
     """
 
-    def __init__(self, client, max_read_s: float = 0.1, cartesian: bool = True) -> None:
+    def __init__(self, client: RwsClient, max_read_s: float = 0.1, cartesian: bool = True
+                 ) -> None:
         self.client = client
         self.max_read_s = float(max_read_s)
         self.cartesian = cartesian
@@ -116,7 +122,8 @@ class EgmJointSource:
     stalled or lost several messages in a row).
     """
 
-    def __init__(self, listener, max_age_s: float = 0.02, first_timeout_s: float = 2.0) -> None:
+    def __init__(self, listener: EgmListener, max_age_s: float = 0.02,
+                 first_timeout_s: float = 2.0) -> None:
         self.listener = listener
         self.max_age_s = float(max_age_s)
         self.first_timeout_s = float(first_timeout_s)
@@ -150,11 +157,11 @@ class RapidRobotMover:
     MoveAbsJ error) becomes `MoveRefused`; other device errors pass through.
     """
 
-    def __init__(self, mover) -> None:
+    def __init__(self, mover: RapidMover) -> None:
         self.mover = mover
 
     def move_to(self, joints_deg: Sequence[float], timeout_s: float = 60.0) -> None:
         try:
             self.mover.move_to(list(joints_deg), timeout_s=timeout_s)
-        except RapidMoveError as exc:
+        except rws.RapidMoveError as exc:
             raise MoveRefused(str(exc)) from None

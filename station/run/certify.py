@@ -2,31 +2,44 @@
 
 from __future__ import annotations
 
+import dataclasses
+import datetime as dt
 import json
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
+from station import certificate  # lazy (PEP 562): its modules load when one is written
+from station.certificate.verdict import verdict_report
 from station.config.cell import CellConfig
 from station.errors import StationError
+from station.inputs.kinds import FLIGHT_NOT_CERTIFIED, is_flying_calibration
+from station.model.calibration import Calibration, read_calibration
+from station.model.digest import require_same_calibration, sha256_file
+from station.registry import Registry, RegistryLocation, resolve
+from station.registry.records import certificate_record
+from station.run.geometry import IdentificationGeometry
 from station.run.identify import IdentifyRequest
+from station.session.pose_files import load_poses
+
+if TYPE_CHECKING:
+    from station.certificate.certify import Issued
+    from station.identify.settings import Settings
 
 
-def registry_location(given: str | None, cell: CellConfig) -> Any:
+def registry_location(given: str | None, cell: CellConfig) -> RegistryLocation:
     """Where the certificate is recorded (station.registry.location: the option, the
     environment, the cell's [registry], the user's data folder)."""
-    from station.registry import resolve
-
     return resolve(given, config_url=cell.registry.url, password_env=cell.registry.password_env)
 
 
-def checked_registry(given: Any, cell: CellConfig | None = None) -> Any:
+def checked_registry(given: RegistryLocation | str | Path | None,
+                     cell: CellConfig | None = None) -> RegistryLocation:
     """The registry a certificate will be recorded in (`registry_location`, or `given`
     as a location, URL or path; None: the environment's or the default), opened and
     written to once before any work: a missing folder or a registry that refuses a write
     is exit 2 before a device starts or a fit runs (docs/records.md)."""
-    from station.registry import Registry, RegistryLocation, resolve
-
     if isinstance(given, RegistryLocation):
         location = given
     elif cell is not None:
@@ -37,10 +50,11 @@ def checked_registry(given: Any, cell: CellConfig | None = None) -> Any:
     return location
 
 
-def certify(session_path: Path, calibration: Any, settings: Any, out: Path, *,
-            validation_session: Path | None = None, registry: Any = None,
-            issued: Any = None, overwrite: bool = False,
-            calibration_file: Path | None = None, **options: Any) -> Any:
+def certify(session_path: Path, calibration: Calibration | None, settings: Settings,
+            out: Path, *, validation_session: Path | None = None,
+            registry: RegistryLocation | str | Path | bool | None = None,
+            issued: dt.datetime | None = None, overwrite: bool = False,
+            calibration_file: Path | None = None, **options: Any) -> Issued:
     """The certify step: write the certificate of `calibration` (made from the session with
     `settings`; None: identify now) into `out`, with the validation session's section when
     given, recorded in `registry` (`registry_location`; False: not recorded); the
@@ -50,12 +64,10 @@ def certify(session_path: Path, calibration: Any, settings: Any, out: Path, *,
     `write_certificate`'s (accept_rmse_mm, allow_incomplete, progress(text) for each slow
     stage).
     StationError when it cannot be written."""
-    from station.certificate import write_certificate
-
     if calibration is not None and calibration_file is not None:
         check_calibration_file(calibration, calibration_file)
     progress = options.pop("progress", None)
-    written = write_certificate(session_path, calibration, out, settings=settings,
+    written = certificate.write_certificate(session_path, calibration, out, settings=settings,
                                 issued=issued, validation_session=validation_session,
                                 overwrite=overwrite, progress=progress, **options)
     if registry is False:
@@ -65,13 +77,10 @@ def certify(session_path: Path, calibration: Any, settings: Any, out: Path, *,
     return record_certificate(written, session_path, registry)
 
 
-def check_calibration_file(calibration: Any, path: Path) -> None:
+def check_calibration_file(calibration: Calibration, path: Path) -> None:
     """StationError unless the calibration file at `path` (when there is one) holds
     `calibration`: read as every consumer reads it (an edited file is refused), and the
     same digest, both named otherwise."""
-    from station.model.calibration import read_calibration
-    from station.model.digest import require_same_calibration
-
     if not Path(path).exists():
         return
     on_file = read_calibration(path)
@@ -105,8 +114,8 @@ class Certified:
     the lines to show beside the verdict: the default model's note for data without
     controller positions, a given calibration's missing-digest warning ("" when none)."""
 
-    issued: Any
-    geometry: Any = None
+    issued: Issued
+    geometry: IdentificationGeometry | None = None
     note: str = ""
     warning: str = ""
 
@@ -118,22 +127,16 @@ def certify_session(session_path: Path, request: CertifyRequest, out: Path) -> C
     # the session's geometry: robot, hook and the prior sigmas of its [geometry]
     geometry, calibration, note, warning = request.identify.geometry(session_path), None, "", ""
     if request.calibration_path is not None:
-        from station.certificate.certify import settings_for
-        from station.model.calibration import read_calibration
-
         calibration = read_calibration(request.calibration_path)  # exit 2 when edited
-        from station.inputs.kinds import FLIGHT_NOT_CERTIFIED, is_flying_calibration
-
         if is_flying_calibration(calibration):
             raise StationError(f"{request.calibration_path}: identified from a flight; "
                                f"{FLIGHT_NOT_CERTIFIED}")
         warning = calibration.digest_warning
         # method, model, robot and hook are the calibration's; folds and seed as given
-        settings = settings_for(calibration, request.identify.cv_folds, request.identify.seed)
+        settings = certificate.certify.settings_for(calibration, request.identify.cv_folds,
+                                                    request.identify.seed)
         geometry = None
     else:
-        from station.session.pose_files import load_poses
-
         identify, note = request.identify.for_data(load_poses(session_path))
         settings = identify.settings(geometry)
     issued = certify(session_path, calibration, settings, out,
@@ -144,17 +147,12 @@ def certify_session(session_path: Path, request: CertifyRequest, out: Path) -> C
     return Certified(issued, geometry, note, warning)
 
 
-def record_certificate(issued: Any, session_path: Path, registry: Any = None) -> Any:
+def record_certificate(issued: Issued, session_path: Path,
+                       registry: RegistryLocation | str | Path | None = None) -> Issued:
     """Record an issued certificate in the registry (one transaction, with where the
     certificate it archived went); the `Issued` with its entry. registry: a
     RegistryLocation, a URL or path, or None (STATION_REGISTRY or the user's data folder).
     A failure is a StationError naming the files written."""
-    import dataclasses
-
-    from station.model.digest import sha256_file
-    from station.registry import Registry, RegistryLocation, resolve
-    from station.registry.records import certificate_record
-
     location = registry if isinstance(registry, RegistryLocation) else resolve(registry)
     entry, files = certificate_record(issued.certificate, issued.json_path, issued.pdf_path,
                                       issued.calibration_path, session_path)
@@ -170,13 +168,12 @@ def record_certificate(issued: Any, session_path: Path, registry: Any = None) ->
             f"NOT recorded in the history: {exc}") from None
 
 
-def certify_reported(session_path: Path, calibration: Any, settings: Any, out: Path, *,
-                     report: Any = print, **options: Any) -> Any:
+def certify_reported(session_path: Path, calibration: Calibration | None, settings: Settings,
+                     out: Path, *, report: Callable[[str], object] = print,
+                     **options: Any) -> Issued | None:
     """`certify` for the run: its verdict and files told to `report`, as `station
     certify` prints them; the `Issued`, or None when it could not be written (said, not
     raised: the calibrations are already written)."""
-    from station.certificate.verdict import verdict_report
-
     try:
         issued = certify(session_path, calibration, settings, out, **options)
     except StationError as exc:

@@ -26,44 +26,51 @@ from typing import Any
 
 import numpy as np
 
-from station.check.compare import choose_reference_poses, compare, thresholds
+from station.check.compare import Thresholds, choose_reference_poses, compare, thresholds
+from station.config.cell import CellConfig
 from station.errors import StationError
-from station.inputs.outputs import archive, archived_line
-from station.model.calibration import Calibration
+from station.inputs.files import check_output_file
+from station.inputs.kinds import FLYING_CALIBRATION_NOT_CURRENT, is_flying_calibration
+from station.inputs.outputs import archive, archived_line, refuse_existing
+from station.model.calibration import Calibration, read_calibration
+from station.model.digest import check_same_robot, require_same_calibration, sha256_file
+from station.registry import Registry, resolve
+from station.registry.records import check_record
+from station.run.collection import (
+    CollectionRun,
+    CollectRequest,
+    OpenCell,
+    SimRequest,
+    Subscriber,
+    collect_session,
+)
+from station.session import read_session  # h5py: the collection's writer loads it anyway
 
 
 @dataclass(frozen=True)
 class CheckRequest:
     """What `station check` was asked for. `sim` None: the configured (real) cell."""
 
-    cell: Any  # station.config.cell.CellConfig
+    cell: CellConfig
     calibration_path: Path | None = None  # None: the registry's current calibration
-    sim: Any = None  # station.run.collection.SimRequest | None
+    sim: SimRequest | None = None
     n_poses: int = 10
     registry: str | None = None
     other_robot: bool = False
     force: bool = False  # archive an existing CHECK.json and its session (records)
     operator: str = ""  # overrides the cell's [identity] operator
-    given: Any = None  # station.run.collection.OpenCell: devices already open (the TUI's)
+    given: OpenCell | None = None  # devices already open (the TUI's)
 
 
-def _calibration(request: CheckRequest, registry: Any
+def _calibration(request: CheckRequest, registry: Registry
                  ) -> tuple[Calibration, Path, dict[str, Any] | None]:
     """The calibration to check, its file, and the registry entry of the robot's current
     calibration (None when it has none)."""
-    from station.model.calibration import read_calibration
-    from station.model.digest import require_same_calibration
-
     serial = request.cell.identity.robot_serial
     entry = registry.current(serial)
     if request.calibration_path is not None:
         calibration = read_calibration(request.calibration_path)  # exit 2 when edited
         if entry is not None:
-            from station.inputs.kinds import (
-                FLYING_CALIBRATION_NOT_CURRENT,
-                is_flying_calibration,
-            )
-
             require_same_calibration(
                 calibration.digests, entry["calibration_digest"],
                 used_what=f"--cal {request.calibration_path} is calibration",
@@ -94,9 +101,6 @@ def _calibration(request: CheckRequest, registry: Any
 def check_outputs(out_json: Path, session_path: Path, force: bool = False) -> None:
     """CHECK.json and its session (records) can be written, and do not exist unless
     `force` (then they are archived when the check starts): before any device starts."""
-    from station.inputs.files import check_output_file
-    from station.inputs.outputs import refuse_existing
-
     for path, what in ((out_json, "check JSON"), (session_path, "check session")):
         check_output_file(path, what)
     refuse_existing([out_json, session_path], "drift check", force=force, record=True)
@@ -110,7 +114,7 @@ class PreparedCheck:
     calibration: Calibration
     calibration_path: Path
     digest: str
-    limits: Any  # station.check.compare.Thresholds
+    limits: Thresholds
     poses_deg: np.ndarray
     poses_stored: bool
     robot_check: dict[str, Any]
@@ -127,12 +131,10 @@ def check_session_path(out_json: Path) -> Path:
     return out_json.with_suffix(".h5")
 
 
-def prepare_check(request: CheckRequest, registry: Any) -> PreparedCheck:
+def prepare_check(request: CheckRequest, registry: Registry) -> PreparedCheck:
     """The calibration to check (the registry's current one, or a given file that must be
     it), the robot check, the thresholds and the reference poses (chosen once per
     calibration, stored)."""
-    from station.model.digest import check_same_robot
-
     cell = request.cell
     calibration, cal_path, current = _calibration(request, registry)
     robot_check = check_same_robot(calibration.robot_serial, cell.identity.robot_serial,
@@ -154,7 +156,7 @@ def check_source(prepared: PreparedCheck) -> dict[str, Any]:
     return {"kind": "drift-check", "calibration_digest": prepared.digest}
 
 
-def _report_prepared(prepared: PreparedCheck, report: Any) -> None:
+def _report_prepared(prepared: PreparedCheck, report: Callable[[str], object]) -> None:
     """The calibration's digest warning and the registry entry the check is of."""
     if prepared.calibration.digest_warning:
         report(prepared.calibration.digest_warning)
@@ -165,15 +167,11 @@ def _report_prepared(prepared: PreparedCheck, report: Any) -> None:
                f"current calibration of robot {current['robot_serial'] or '(no serial)'}")
 
 
-def finish_check(prepared: PreparedCheck, request: CheckRequest, registry: Any,
+def finish_check(prepared: PreparedCheck, request: CheckRequest, registry: Registry,
                  session_path: Path, out_json: Path, sim_json: dict[str, Any] | None
                  ) -> dict[str, Any]:
     """Compare the measured reference poses, write CHECK.json, record the check; its
     content (with `registry_entry` and `registry`)."""
-    from station.model.digest import sha256_file
-    from station.registry.records import check_record
-    from station.session import read_session
-
     cell, calibration, poses = request.cell, prepared.calibration, prepared.poses_deg
     session = read_session(session_path)
     if session.n_poses == 0:
@@ -212,17 +210,15 @@ def finish_check(prepared: PreparedCheck, request: CheckRequest, registry: Any,
     return doc
 
 
-def run_check(request: CheckRequest, out_json: Path, *, report: Any = print,
-              subscribers: Sequence[Any] = (),
-              on_run: Callable[[Any], None] | None = None) -> dict[str, Any]:
+def run_check(request: CheckRequest, out_json: Path, *,
+              report: Callable[[str], object] = print,
+              subscribers: Sequence[Subscriber] = (),
+              on_run: Callable[[CollectionRun], None] | None = None) -> dict[str, Any]:
     """Measure the reference poses into OUT.h5 (next to `out_json`; the robot moves
     unattended), compare, write CHECK.json, record the check in the registry; returns
     CHECK.json's content. The devices are `request.given`'s when given (they stay open),
     else the cell's (or the virtual cell's), opened and closed here. on_run(run): called
     with the `CollectionRun` before it runs. A check that stopped is not recorded."""
-    from station.registry import Registry, resolve
-    from station.run.collection import CollectRequest, collect_session
-
     cell = request.cell
     session_path = check_session_path(out_json)
     check_outputs(out_json, session_path, request.force)

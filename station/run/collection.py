@@ -32,7 +32,7 @@ import threading
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -41,10 +41,16 @@ from station.collect.events import CollectEvent, DeviceBack, DeviceLost
 from station.collect.outage import hold_sources
 from station.collect.procedure import Collector, CollectSummary, SessionSubscriber
 from station.collect.settings import CollectSettings
-from station.config.cell import CellConfig
+from station.collect.sources import JointReading
+from station.config.cell import CellConfig, load_config
 from station.config.session import SessionConfig, SimRun
 from station.errors import StationError
-from station.session import SessionWriter
+from station.run.devices import Devices, cell_identity, open_devices
+from station.session import SessionWriter, read_session
+
+if TYPE_CHECKING:
+    from station.sim.cell import VirtualCell
+    from station.sim.process import SimProcess
 
 Subscriber = Callable[[CollectEvent], None]
 
@@ -118,8 +124,6 @@ def check_resume(path: Path, *, cell: CellConfig | None = None, sim: SimRequest 
     """May the session at `path` be continued on `cell` (None: the cell it records),
     on the virtual cell `sim` (None: a real cell), with `plan_joints_deg` (None: its own)?
     Reads the file only; StationError says why not."""
-    from station.session import read_session
-
     path = Path(path)
     if not path.is_file():
         raise StationError(f"{path}: no such session to resume")
@@ -171,7 +175,7 @@ class Live:
     reader copies), and the outage in progress ("" when none)."""
 
     lengths: collections.deque = field(default_factory=lambda: collections.deque(maxlen=50))
-    joints: Any = None  # station.collect.sources.JointReading
+    joints: JointReading | None = None
     outage: str = ""
 
 
@@ -183,7 +187,7 @@ class CollectionRun:
     """
 
     def __init__(self, writer: SessionWriter, config: SessionConfig, plan_joints_deg: np.ndarray,
-                 todo: Sequence[int], devices: Any, settings: CollectSettings, *,
+                 todo: Sequence[int], devices: Devices, settings: CollectSettings, *,
                  attended: bool, resumed: bool) -> None:
         """Internal: use `new` or `resume`."""
         self.writer = writer
@@ -221,7 +225,7 @@ class CollectionRun:
     # -- making one ------------------------------------------------------------------------
     @classmethod
     def new(cls, path: Path, config: SessionConfig, identity: dict, plan_joints_deg: np.ndarray,
-            devices: Any) -> CollectionRun:
+            devices: Devices) -> CollectionRun:
         """A new session at `path` (its directory is made): attended as `config.mode`
         says, with `config.collect` (default: the cell's) as the procedure's settings."""
         if config.cell is None:
@@ -241,7 +245,7 @@ class CollectionRun:
             raise
 
     @classmethod
-    def resume(cls, check: ResumeCheck, devices: Any, *, attended: bool) -> CollectionRun:
+    def resume(cls, check: ResumeCheck, devices: Devices, *, attended: bool) -> CollectionRun:
         """Continue the session `check_resume` approved (this appends its `resume` event)."""
         writer = SessionWriter.resume(check.path)
         try:
@@ -305,8 +309,8 @@ class OpenCell:
     virtual_cell: the running `station.sim.cell.VirtualCell` they are on (None: a real
     cell), whose truth a validation asks."""
 
-    devices: Any
-    virtual_cell: Any = None
+    devices: Devices
+    virtual_cell: VirtualCell | SimProcess | None = None
 
 
 @dataclass(frozen=True)
@@ -337,17 +341,16 @@ class CollectOutcome:
     complete: bool
     path: Path
     config: SessionConfig
-    cell: Any = None  # station.sim.cell.VirtualCell or None
+    cell: VirtualCell | SimProcess | None = None
 
 
 @contextlib.contextmanager
-def open_collection(request: CollectRequest, out: Path) -> Iterator[tuple[CollectionRun, Any]]:
+def open_collection(request: CollectRequest, out: Path
+                    ) -> Iterator[tuple[CollectionRun, VirtualCell | SimProcess | None]]:
     """Open the devices (the cell's, or a started virtual cell's) and the session (new or
     resumed); yield (run, virtual cell or None). On leaving, the session is closed complete
     when the run went to the end of its poses (a skipped pose stays skipped, its reason in
     the log), else resumable; then the devices and the cell are closed."""
-    from station.config.cell import load_config
-
     out = Path(out)
     check = None
     if request.resume:
@@ -391,30 +394,26 @@ def open_collection(request: CollectRequest, out: Path) -> Iterator[tuple[Collec
 
 
 def _devices(request: CollectRequest, cell_config: CellConfig, sim: SimRun | None,
-             attended: bool, n_poses: int) -> tuple[Any, Any]:
+             attended: bool, n_poses: int) -> tuple[Devices, VirtualCell | SimProcess | None]:
     """(devices, virtual cell or None) for a collection: the given ones, a started virtual
     cell's, or the configured cell's."""
     if request.given is not None:
         return request.given.devices, request.given.virtual_cell
     if sim is not None:
-        from station.run.sim_cell import open_sim, sim_settings
+        from station.run.sim_cell import open_sim, sim_settings  # the simulator: scipy, --sim only
 
         cell, devices = open_sim(cell_config, sim_settings(
             cell_config, seed=sim.seed, faults=sim.faults, time_scale=sim.time_scale,
             n_poses=n_poses), attended=attended)
         return devices, cell
-    from station.run.devices import open_devices
-
     return open_devices(cell_config, attended=attended), None
 
 
-def _identity(devices: Any, cell_config: CellConfig) -> dict[str, Any]:
+def _identity(devices: Devices, cell_config: CellConfig) -> dict[str, Any]:
     """The session identity the devices found when they were opened together, else (opened
     one by one, by the TUI's setup) the cell's as `open_devices` makes it."""
     if devices.identity:
         return dict(devices.identity)
-    from station.run.devices import cell_identity
-
     rws = devices.rws
     return cell_identity(cell_config, cell_config.register_map(),
                          controller_url=rws.url if rws is not None else cell_config.rws.url,

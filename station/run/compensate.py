@@ -30,12 +30,31 @@ import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from station.compensate.apply import IMPLAUSIBLE, is_compensated
+from drivers.errors import DeviceError
+from station import session as session_store  # lazy (PEP 562): h5py when a session is read
+from station import validate  # lazy: only `validation_targets` asks it
+from station.compensate.apply import IMPLAUSIBLE, Compensation, compensate, is_compensated
+from station.compensate.calibration_file import load_calibration
+from station.compensate.frames import Tool, parse_tool
+from station.compensate.output import (
+    CSV_NAME,
+    JSON_NAME,
+    MODULE_FILE,
+    check_output_dir,
+    write_outputs,
+)
+from station.compensate.plausibility import check_calibration
+from station.compensate.targets import Targets, read_targets
 from station.errors import StationError
+from station.model.digest import check_same_robot
+from station.model.parameters import HOOK
+
+if TYPE_CHECKING:
+    from drivers.abb.rws import RwsClient
 
 
 @dataclass(frozen=True)
@@ -73,10 +92,10 @@ class CompensationOutcome:
     (None: a preview, nothing written)."""
 
     targets: tuple[TargetResult, ...]
-    compensation: Any  # station.compensate.apply.Compensation
+    compensation: Compensation
     calibration: dict[str, Any]  # station.compensate.calibration_file.load_calibration's
     robot_check: dict[str, Any]
-    tool: Any  # station.compensate.frames.Tool
+    tool: Tool
     written_to: Path | None = None
     warning: str = ""  # the calibration's missing-digest warning ("" when its digest checked)
 
@@ -117,7 +136,8 @@ class CompensationOutcome:
                 "comes from the kinematic model, a single cable does not measure it")
 
 
-def compensate_targets(calibration_path: Path, targets: Path | Any, tool: str | Any | None = None,
+def compensate_targets(calibration_path: Path, targets: Path | Targets,
+                       tool: str | Tool | None = None,
                        out_dir: Path | None = None, *, robot: str | None = None,
                        robot_serial: str | None = None, other_robot: bool = False,
                        force: bool = False) -> CompensationOutcome:
@@ -131,15 +151,6 @@ def compensate_targets(calibration_path: Path, targets: Path | Any, tool: str | 
     the robot's reach is refused. StationError for bad input; ImplausibleCalibration
     (exit 1) for a calibration that fails the parameters rule, unless `force`, which then
     also writes implausible targets."""
-    from station.compensate.apply import compensate
-    from station.compensate.calibration_file import load_calibration
-    from station.compensate.frames import Tool, parse_tool
-    from station.compensate.output import check_output_dir
-    from station.compensate.plausibility import check_calibration
-    from station.compensate.targets import read_targets
-    from station.model.digest import check_same_robot
-    from station.model.parameters import HOOK
-
     if out_dir is not None:
         check_output_dir(out_dir, force)
     calibration, identity = load_calibration(calibration_path, robot=robot)
@@ -165,8 +176,6 @@ def write_compensation(outcome: CompensationOutcome, out: Path, force: bool = Fa
     """compensated.csv, Compensated.mod and compensation.json of a computed `outcome` (a
     preview) into `out` (all or none; `out` must not exist, or be empty, unless `force`
     replaces the three files); the paths written."""
-    from station.compensate.output import CSV_NAME, JSON_NAME, MODULE_FILE, write_outputs
-
     write_outputs(out, outcome.compensation, {"calibration": outcome.calibration,
                                               "robot_check": outcome.robot_check,
                                               "targets": outcome.compensation.targets.source},
@@ -174,7 +183,7 @@ def write_compensation(outcome: CompensationOutcome, out: Path, force: bool = Fa
     return [out / CSV_NAME, out / MODULE_FILE, out / JSON_NAME]
 
 
-def _per_target(result: Any) -> tuple[TargetResult, ...]:
+def _per_target(result: Compensation) -> tuple[TargetResult, ...]:
     problems: dict[int, list[str]] = {}
     worst: dict[int, str] = {}
     statuses = result.status
@@ -218,12 +227,9 @@ def free_output_dir(base: Path) -> Path:
 def validation_targets(validation_session: Path) -> np.ndarray:
     """The program's joint targets (deg, (n, 6)) a validation session measured: the poses
     `station validate` chose inside the calibration's envelope."""
-    from station.session import read_session
-    from station.validate.evaluation import SOURCE_KIND
-
-    session = read_session(validation_session)
+    session = session_store.read_session(validation_session)
     source = (session.config or {}).get("source") or {}
-    if source.get("kind") != SOURCE_KIND or "intended_deg" not in source:
+    if source.get("kind") != validate.evaluation.SOURCE_KIND or "intended_deg" not in source:
         raise StationError(f"{validation_session}: not a validation session (it records no "
                            "validation poses)")
     joints = np.asarray(source["intended_deg"], float)
@@ -256,7 +262,7 @@ LOAD_MODES = ("MANR", "MANF")  # the controller's manual modes: a person holds t
 CONTROLLER_DIR = "$HOME"
 
 
-def program_load_refusal(rws: Any) -> str:
+def program_load_refusal(rws: RwsClient) -> str:
     """Why Compensated.mod may not be loaded onto the controller now ("" when it may): the
     station changes a robot's program only in manual mode, with RAPID stopped."""
     mode = rws.operation_mode()
@@ -268,15 +274,13 @@ def program_load_refusal(rws: Any) -> str:
     return ""
 
 
-def load_program_module(rws: Any, module: Path, task: str = "T_ROB1",
+def load_program_module(rws: RwsClient, module: Path, task: str = "T_ROB1",
                         notify: Callable[[str], None] | None = None) -> str:
     """Upload `module` to the controller's $HOME and load it into `task` (replacing a
     module of the same name); where it went. In manual mode the controller gives a remote
     client write access only once the FlexPendant grants RMMP: `notify` tells the operator
     to accept it there while the request is polled. StationError when the controller
     refuses, in one line naming what it wants."""
-    from drivers.errors import DeviceError
-
     refusal = program_load_refusal(rws)
     if refusal:
         raise StationError(refusal)

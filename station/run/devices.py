@@ -14,8 +14,11 @@ sources (`station.collect.sources`) and collected in `Devices`.
 from __future__ import annotations
 
 import contextlib
-from typing import Any
+from collections.abc import Callable
+from typing import TYPE_CHECKING
 
+from drivers import indicator  # a lazy face: pymodbus loads when an indicator connects
+from drivers.abb import egm, rws
 from station.collect.sources import (
     EgmJointSource,
     IndicatorLengthSource,
@@ -25,6 +28,12 @@ from station.collect.sources import (
     RobotMover,
     RwsJointSource,
 )
+
+if TYPE_CHECKING:
+    from drivers.abb.egm import EgmListener
+    from drivers.abb.rws import RwsClient
+    from drivers.indicator import IndicatorClient, RegisterMap
+    from station.config.cell import CellConfig
 
 DEFAULT_SENSOR_MODEL = "drawstring cable sensor"
 
@@ -40,11 +49,11 @@ class Devices:
         self.joints: JointSource | None = None
         self.mover: RobotMover | None = None
         self.rapid_mover: RobotMover | None = None
-        self.indicator: Any = None  # drivers.indicator.IndicatorClient
-        self.rws: Any = None  # drivers.abb.rws.RwsClient
-        self.egm: Any = None  # drivers.abb.egm.EgmListener
+        self.indicator: IndicatorClient | None = None
+        self.rws: RwsClient | None = None
+        self.egm: EgmListener | None = None
         self.identity: dict = {}
-        self._closers: list = []
+        self._closers: list[Callable[[], object]] = []
 
     @property
     def station_mover(self) -> RobotMover | None:
@@ -52,7 +61,7 @@ class Devices:
         handshake kept for the operator (a validation after an attended collection)."""
         return self.mover or self.rapid_mover
 
-    def on_close(self, closer: Any) -> None:
+    def on_close(self, closer: Callable[[], object]) -> None:
         self._closers.append(closer)
 
     def close(self) -> None:
@@ -70,37 +79,32 @@ class Devices:
 
 # -- one device each ---------------------------------------------------------------------------
 
-def connect_indicator(port: str, register_map: Any, *, timeout_s: float, retries: int,
-                      inter_frame_s: float | None = None) -> Any:
+def connect_indicator(port: str, register_map: RegisterMap, *, timeout_s: float, retries: int,
+                      inter_frame_s: float | None = None) -> IndicatorClient:
     """An `IndicatorClient` on `port`, connected (DeviceError if not). inter_frame_s None:
     the RTU gap of the map's baud rate."""
-    from drivers.indicator import IndicatorClient
-
-    client = IndicatorClient(port, register_map, timeout_s=timeout_s, retries=retries,
+    client = indicator.IndicatorClient(port, register_map, timeout_s=timeout_s, retries=retries,
                              inter_frame_s=inter_frame_s)
     client.connect()
     return client
 
 
 def connect_rws(url: str, *, rw: int | None, user: str | None, password: str | None,
-                verify_tls: bool | str, timeout_s: float) -> Any:
+                verify_tls: bool | str, timeout_s: float) -> RwsClient:
     """An `RwsClient` logged in to the controller at `url` (DeviceError if not). rw None:
     7 for https://, 6 for http://; user/password None: the RobotWare default."""
-    from drivers.abb import rws
-
     return rws.connect(url, rw=rw, user=user, password=password, verify_tls=verify_tls,
                        timeout_s=timeout_s)
 
 
-def listen_egm(port: int, host: str) -> Any:
+def listen_egm(port: int, host: str) -> EgmListener:
     """An `EgmListener` on UDP host:port, started (feedback arrives when the controller
     streams to it); the caller stops it."""
-    from drivers.abb.egm import EgmListener
-
-    return EgmListener(port, host=host).start()
+    return egm.EgmListener(port, host=host).start()
 
 
-def open_indicator(config: Any, register_map: Any = None) -> Any:
+def open_indicator(config: CellConfig, register_map: RegisterMap | None = None
+                   ) -> IndicatorClient:
     """The cell's indicator ([indicator]), connected (DeviceError if not)."""
     c = config.indicator
     return connect_indicator(c.port, register_map or config.register_map(),
@@ -108,34 +112,32 @@ def open_indicator(config: Any, register_map: Any = None) -> Any:
                              inter_frame_s=c.inter_frame_s)
 
 
-def open_rws(config: Any) -> Any:
+def open_rws(config: CellConfig) -> RwsClient:
     """The cell's controller ([rws]), logged in (DeviceError if not)."""
     r = config.rws
     return connect_rws(r.url, rw=r.rw, user=r.user, password=r.password(),
                        verify_tls=r.ca_file or r.verify_tls, timeout_s=r.timeout_s)
 
 
-def open_egm(config: Any) -> Any:
+def open_egm(config: CellConfig) -> EgmListener:
     """The cell's EGM listener ([egm] host:port), started."""
     return listen_egm(config.egm.port, config.egm.host)
 
 
-def rapid_mover(config: Any, client: Any) -> RapidRobotMover:
+def rapid_mover(config: CellConfig, client: RwsClient) -> RapidRobotMover:
     """The StationMove handshake over an open RWS session ([rws] poll_s)."""
-    from drivers.abb import rws
-
     return RapidRobotMover(rws.RapidMover(client, poll_s=config.rws.poll_s))
 
 
-def rws_joints(config: Any, client: Any) -> RwsJointSource:
+def rws_joints(config: CellConfig, client: RwsClient) -> RwsJointSource:
     return RwsJointSource(client, max_read_s=config.rws.max_read_s)
 
 
-def egm_joints(config: Any, listener: Any) -> EgmJointSource:
+def egm_joints(config: CellConfig, listener: EgmListener) -> EgmJointSource:
     return EgmJointSource(listener, max_age_s=config.egm.max_age_s)
 
 
-def cell_identity(config: Any, register_map: Any, *, controller_url: str = "",
+def cell_identity(config: CellConfig, register_map: RegisterMap, *, controller_url: str = "",
                   robotware: object = None) -> dict:
     """The session store's nested identity (`station.session`) for a cell: the robot model,
     the controller and RobotWare version as connected, the register map, and the serials,
@@ -167,7 +169,8 @@ def _number_text(value: float | None) -> str:
 
 # -- all of them -------------------------------------------------------------------------------
 
-def open_devices(config: Any, *, attended: bool = False, egm_listener: Any = None) -> Devices:
+def open_devices(config: CellConfig, *, attended: bool = False,
+                 egm_listener: EgmListener | None = None) -> Devices:
     """Connect the indicator, RWS (always: moves and identity) and, when the joints come
     from EGM, the EGM listener (`egm_listener`: one already started, which the caller
     keeps and stops). Unattended, the mover is the StationMove handshake."""

@@ -14,6 +14,12 @@ from pathlib import Path
 
 import numpy as np
 
+from station.identify.anchor import refit_anchor
+from station.identify.metrics import length_metrics
+from station.model.calibration import read_calibration
+from station.model.digest import check_same_robot
+from station.session.pose_files import load_poses, robot_identity
+
 
 def evaluate_poses(calibration_path: Path, data_path: Path, *, other_robot: bool = False) -> dict:
     """{n_poses, metrics: {nominal, calibrated}, outside_envelope (a count, None if the
@@ -23,12 +29,6 @@ def evaluate_poses(calibration_path: Path, data_path: Path, *, other_robot: bool
 
     Refuses (StationError) a session of a robot whose serial differs from the calibration's
     unless `other_robot` (station.model.digest.check_same_robot)."""
-    from station.identify.anchor import refit_anchor
-    from station.identify.metrics import length_metrics
-    from station.model.calibration import read_calibration
-    from station.model.digest import check_same_robot
-    from station.session.pose_files import load_poses, robot_identity
-
     calibration = read_calibration(calibration_path)  # exit 2 when edited after written
     robot_check = check_same_robot(
         calibration.robot_serial, robot_identity(data_path).robot_serial,

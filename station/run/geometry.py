@@ -19,9 +19,11 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from station.config.session import SessionConfig
-from station.identify.adequacy import SensorNoise
+from station.config.session import SessionConfig, read_session_config
+from station.identify.adequacy import SensorNoise, session_sensor_noise
 from station.identify.prior import GeometrySigma
+from station.identify.settings import Settings
+from station.session.pose_files import is_session_path
 
 DEFAULT_ROBOT = "irb120"
 DEFAULT_HOOK_MM = (0.0, 0.0, 0.0)
@@ -41,12 +43,10 @@ class IdentificationGeometry:
     approach: str = "row order"  # "fixed": every pose approached from below
     sensor: SensorNoise = SensorNoise()  # the sensor's noise on a pose's length
 
-    def settings(self, **fields: object) -> Any:
+    def settings(self, **fields: object) -> Settings:
         """The identification `Settings` on this geometry (robot, hook, its prior sigma,
         loads, approach, sensor noise) with the other `fields` as given (method, model,
         cv_folds, seed, ...; they override)."""
-        from station.identify.calibrate import Settings
-
         given: dict[str, Any] = {
             "robot": self.robot, "hook_mm": self.hook_mm, "geometry_sigma": self.sigma,
             "approach": self.approach, "sensor_sigma_mm": self.sensor.sigma_mm,
@@ -106,10 +106,6 @@ def geometry_for(path: str | Path, *, hook_mm: tuple[float, float, float] | None
                  robot: str | None = None) -> IdentificationGeometry:
     """`identification_geometry` for the data file at `path` (a session is read for its
     configuration; a CSV has none)."""
-    from station.config.session import read_session_config
-    from station.identify.adequacy import session_sensor_noise
-    from station.session.pose_files import is_session_path
-
     session = is_session_path(path)
     config = read_session_config(path) if session else None
     sensor = session_sensor_noise(path) if session else None

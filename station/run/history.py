@@ -10,6 +10,9 @@ from dataclasses import dataclass
 from typing import Any
 
 from station.config.cell import CellConfig
+from station.errors import StationError
+from station.registry import Registry
+from station.run.certify import registry_location
 
 
 @dataclass(frozen=True)
@@ -42,9 +45,6 @@ class RobotHistory:
 def robot_history(cell: CellConfig, registry: str | None = None,
                   robot_serial: str | None = None) -> RobotHistory:
     """The cell's robot's history (robot_serial None: the cell's [identity] serial)."""
-    from station.registry import Registry
-    from station.run.certify import registry_location
-
     serial = cell.identity.robot_serial if robot_serial is None else robot_serial
     location = registry_location(registry, cell)
     with Registry.open(location) as reg:
@@ -56,10 +56,6 @@ def make_current(cell: CellConfig, entry_id: int, registry: str | None = None
                  ) -> dict[str, Any]:
     """Make certificate `entry_id` its robot's current calibration; the entry.
     StationError if it is a check, or of another robot than the cell's."""
-    from station.errors import StationError
-    from station.registry import Registry
-    from station.run.certify import registry_location
-
     with Registry.open(registry_location(registry, cell)) as reg:
         entry = reg.entry(entry_id)
         serial = cell.identity.robot_serial

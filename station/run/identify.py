@@ -16,13 +16,21 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from station import session as session_store  # lazy (PEP 562): h5py for a flight only
+from station.config.cell import config_from_json
+from station.errors import StationError
+from station.identify import calibrate as fitting  # the module: `fitting.calibrate(...)`
 from station.identify.settings import Settings
+from station.inputs.kinds import Kind, detect
+from station.model.measurement import DEFAULT_MODEL, default_model
+from station.run import flying  # lazy: a flight's identification loads when one is given
+from station.run.geometry import IdentificationGeometry, geometry_for
+from station.session.pose_files import load_poses, robot_identity
 
 if TYPE_CHECKING:
     from station.identify.crossval import Progress
     from station.model.calibration import Calibration
     from station.model.data import PoseData
-    from station.run.geometry import IdentificationGeometry
 
 # The Settings fields a request chooses; the others come from the geometry of the data.
 FIT_CHOICES = ("method", "cv_folds", "seed", "prior", "loss", "exclude_outliers",
@@ -72,8 +80,6 @@ class IdentifyRequest:
     def geometry(self, path: str | Path) -> IdentificationGeometry:
         """The `station.run.geometry.IdentificationGeometry` this request means for the
         data file at `path` (robot, hook and prior sigmas, and where each came from)."""
-        from station.run.geometry import geometry_for
-
         return geometry_for(path, robot=self.robot, hook_mm=self.hook_mm).with_sigma(
             anchor_mm=self.anchor_sigma_mm, hook_mm=self.hook_sigma_mm,
             cable_zero_mm=self.cable_zero_sigma_mm)
@@ -82,8 +88,6 @@ class IdentifyRequest:
         """This request with its model decided for the poses `data` (PoseData): as asked,
         else `station.model.measurement.default_model` (cartesian; joints for data without
         controller positions), and the note that says so ("" for the default itself)."""
-        from station.model.measurement import default_model
-
         if self.model is not None:
             return self, ""
         model, note = default_model(data)
@@ -92,8 +96,6 @@ class IdentifyRequest:
     def settings(self, geometry: IdentificationGeometry) -> Settings:
         """The identification `Settings` (station.identify.settings) on `geometry` (model
         None: DEFAULT_MODEL; `for_data` decides it for the poses at hand)."""
-        from station.model.measurement import DEFAULT_MODEL
-
         sensor = {} if self.sensor_sigma_mm is None else {
             "sensor_sigma_mm": self.sensor_sigma_mm, "sensor_sigma_source": "--sensor-sigma"}
         choices = {name: getattr(self.fit, name) for name in FIT_CHOICES}
@@ -117,17 +119,13 @@ def identify_session(path: Path, request: IdentifyRequest, *,
     request means for them, the fit, the robot identity stamped on the calibration,
     written to `out` when given. progress(text, fraction): the fit's stages as they start
     (`station.identify.calibrate.calibrate`). StationError for bad data or settings."""
-    from station.identify.calibrate import calibrate
-    from station.inputs.kinds import Kind, detect
-    from station.session.pose_files import load_poses, robot_identity
-
     if detect(path) is Kind.FLIGHT:  # by its bytes: a CSV loads no HDF5 reader
         return _identify_flying(path, request, out)
     data = load_poses(path)  # a file that is not pose data is refused first
     request, note = request.for_data(data)
     geometry = request.geometry(path)
     settings = request.settings(geometry)
-    calibration = calibrate(data, settings, progress=progress)
+    calibration = fitting.calibrate(data, settings, progress=progress)
     identity = robot_identity(path)  # the session's robot: serial and controller
     calibration.robot_serial, calibration.controller = identity.robot_serial, identity.controller
     if out is not None:
@@ -139,17 +137,14 @@ def _identify_flying(path: Path, request: IdentifyRequest, out: Path | None) -> 
     """A flying collection (DIR/flying.h5, `station.run.flying.identify`) on the cell its
     file stores; identified with its method and model, and the request's terms, folds,
     seed and sensor sigma."""
-    from station.config.cell import config_from_json
-    from station.errors import StationError
-    from station.run.flying.identify import METHOD, MODEL, FlyingFit, identify_flying
-    from station.session.streams import read_streams
-
-    if request.model not in (None, MODEL) or request.method not in (DEFAULT_FIT.method, METHOD):
-        raise StationError(f"{path}: a flying collection is identified with --method {METHOD} "
-                           f"and the {MODEL} model (its readings' joints come with EGM's "
+    method, model = flying.identify.METHOD, flying.identify.MODEL
+    if request.model not in (None, model) or request.method not in (DEFAULT_FIT.method, method):
+        raise StationError(f"{path}: a flying collection is identified with --method {method} "
+                           f"and the {model} model (its readings' joints come with EGM's "
                            f"flange positions)")
-    config = config_from_json(read_streams(path).config, f"{path}: its cell configuration")
-    found = identify_flying(path, config, FlyingFit(
+    config = config_from_json(session_store.streams.read_streams(path).config,
+                              f"{path}: its cell configuration")
+    found = flying.identify.identify_flying(path, config, flying.identify.FlyingFit(
         terms=request.fit.terms, cv_folds=request.fit.cv_folds, seed=request.fit.seed,
         sensor_sigma_mm=request.sensor_sigma_mm), report=print)
     if out is not None:

@@ -17,17 +17,32 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from station.config.cell import CellConfig
 from station.errors import StationError
+from station.inputs.progress import StageProgress
 from station.model.measurement import DEFAULT_MODEL
+from station.model.report import terms_line
+from station.plan.design import PlanSettings, estimate_robot_time, write_plan
 from station.run.certify import certify_reported, checked_registry
-from station.run.collection import CollectOutcome, CollectRequest, SimRequest, collect_session
+from station.run.collection import (
+    CollectOutcome,
+    CollectRequest,
+    SimRequest,
+    Subscriber,
+    collect_session,
+)
 from station.run.identify import IdentifyRequest, identify_session
 from station.run.plan import PlanRequest, cell_plan
+from station.run.validate import validate_run_calibration
+from station.sim.truth_check import truth_check, truth_joints
+
+if TYPE_CHECKING:
+    from station.certificate.certify import Issued
+    from station.registry import RegistryLocation
 
 MODELS = ("joints", "cartesian")
 
@@ -45,7 +60,7 @@ class PipelineRequest:
     reference_every: int | None = None  # visit the first pose again after every N poses
     validate_poses: int = 0  # > 0: a validation run of this many fresh poses (run.validate)
     validate_model: str = DEFAULT_MODEL  # the calibration the validation applies
-    registry: Any = None  # --registry or its location (None: STATION_REGISTRY, the cell's)
+    registry: RegistryLocation | str | None = None  # None: STATION_REGISTRY, the cell's
     operator: str = ""  # who ran it (overrides the cell's [identity] operator)
     terms: str | tuple[str, ...] = "auto"  # --terms (station.model.terms)
 
@@ -60,7 +75,7 @@ class PipelineResult:
     calibrations: dict[str, Any] = field(default_factory=dict)  # model -> Calibration
     truth: dict[str, Any] = field(default_factory=dict)
     summary: dict[str, Any] = field(default_factory=dict)
-    certificate: Any = None  # station.certificate.certify.Issued; None: not written
+    certificate: Issued | None = None  # None: not written
 
     @property
     def exit_code(self) -> int:
@@ -78,10 +93,8 @@ class PipelineResult:
 
 
 def run_pipeline(request: PipelineRequest, out: Path, *, report: Callable[[str], None] = print,
-                 subscribers: Sequence[Callable] = ()) -> PipelineResult:
+                 subscribers: Sequence[Subscriber] = ()) -> PipelineResult:
     """Plan, collect, identify, certify, check against the truth (module docstring)."""
-    from station.plan.design import write_plan
-
     config = request.cell
     seed = config.sim.seed if request.sim.seed is None else int(request.sim.seed)
     result = PipelineResult(Path(out), seed)
@@ -94,9 +107,6 @@ def run_pipeline(request: PipelineRequest, out: Path, *, report: Callable[[str],
     except OSError as exc:
         raise StationError(f"{out}: cannot create the output directory ({exc})") from None
     started = time.monotonic()
-
-    from station.inputs.progress import StageProgress
-
     with StageProgress("planning", say=report) as progress:
         planned = cell_plan(config, PlanRequest(n_poses=request.n_poses, seed=seed,
                                                 reference_every=request.reference_every),
@@ -154,30 +164,25 @@ def run_pipeline(request: PipelineRequest, out: Path, *, report: Callable[[str],
     return result
 
 
-def stop_and_go_time(plan_joints: np.ndarray, plan_settings: Any, config: CellConfig,
+def stop_and_go_time(plan_joints: np.ndarray, plan_settings: PlanSettings, config: CellConfig,
                      elapsed_s: float, time_scale: float) -> dict[str, Any]:
     """run-summary.json `collection` of a stop-and-go run: robot_time_s the plan's robot
     time at the cell's [collect] settings (`station.plan.design.estimate_robot_time`: the
     moves, settling and sampling at time scale 1); `elapsed_scaled_s` the collection's
     elapsed time over the time scale (an upper bound: the station's own overhead per pose
     does not scale)."""
-    from station.plan.design import estimate_robot_time
-
     estimate = estimate_robot_time(plan_joints, plan_settings, config.collect_settings())
     return {"mode": "stop-and-go", "robot_time_s": float(estimate.total_s),
             "robot_time_source": "estimated from the plan (station.plan.motion)",
             "elapsed_scaled_s": float(elapsed_s) / float(time_scale)}
 
 
-def _identify_and_check(request: PipelineRequest, result: PipelineResult, plan_settings: Any,
+def _identify_and_check(request: PipelineRequest, result: PipelineResult,
+                        plan_settings: PlanSettings,
                         report: Callable[[str], None]) -> dict[str, Any]:
     """Identify the session with both models (DIR/calibration-MODEL.json) and check each
     against the virtual cell's truth on fresh poses of its reachable workspace
     (`result.calibrations`, `result.truth`); returns the settings each was made with."""
-    from station.inputs.progress import StageProgress
-    from station.model.report import terms_line
-    from station.sim.truth_check import truth_check, truth_joints
-
     cell = result.collect.cell
     rng = np.random.default_rng(result.seed + 7919)
     fresh_joints = truth_joints(plan_settings, request.truth_poses, rng)
@@ -225,10 +230,9 @@ def truth_lines(truth: dict[str, Any]) -> list[str]:
 
 
 def _validate(request: PipelineRequest, result: PipelineResult, sim: SimRequest,
-              report: Callable[[str], None], subscribers: Sequence[Callable]) -> dict[str, Any]:
+              report: Callable[[str], None], subscribers: Sequence[Subscriber]
+              ) -> dict[str, Any]:
     """The validation run of one of the calibrations just made (station.validate.evaluation)."""
-    from station.run.validate import validate_run_calibration
-
     return validate_run_calibration(
         result.out, request.validate_model, request.cell, sim, request.validate_poses,
         result.seed, report=report, subscribers=subscribers)

@@ -15,12 +15,27 @@ import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from station.config.cell import CellConfig
 from station.errors import StationError
+from station.identify.prior import GeometrySigma
+from station.plan.design import (
+    Plan,
+    PlanProgress,
+    PlanSettings,
+    check_plan_clearance,
+    make_plan,
+    read_plan,
+)
+from station.plan.reference import with_reference_visits
+from station.plan.uncertainty import length_sigma_mm as cell_sigma
+from station.plan.uncertainty import (
+    predicted_position_sigma_mm,
+    readout_sigma_mm,
+    workspace_poses,
+)
 
 BASE_PARAMETERS = 25  # a plan needs more poses than the base set's parameters
 MAX_TARGET_POSES = 480
@@ -55,7 +70,7 @@ class PlanRequest:
         if self.length_sigma_mm is not None and not self.length_sigma_mm > 0:
             raise StationError(f"--length-sigma-mm {self.length_sigma_mm:g} must be > 0")
 
-    def settings(self, cell: CellConfig) -> Any:
+    def settings(self, cell: CellConfig) -> PlanSettings:
         """The `station.plan.design.PlanSettings` of the cell with this request's values."""
         settings = cell.plan_settings(n=self.n_poses, seed=self.seed)
         changes = {name: value for name, value in (
@@ -70,11 +85,8 @@ class Prediction:
     (`station.plan.uncertainty`). length_sigma_mm None: the cell's [sim] sensor noise over
     [collect] n_samples and its flange resolution (`source` says which)."""
 
-    def __init__(self, cell: CellConfig, settings: Any, length_sigma_mm: float | None) -> None:
-        from station.identify.prior import GeometrySigma
-        from station.plan.uncertainty import length_sigma_mm as cell_sigma
-        from station.plan.uncertainty import readout_sigma_mm, workspace_poses
-
+    def __init__(self, cell: CellConfig, settings: PlanSettings,
+                 length_sigma_mm: float | None) -> None:
         self.settings = settings
         self.source = "given"
         if length_sigma_mm is None:
@@ -91,8 +103,6 @@ class Prediction:
 
     def sigma_mm(self, joints_deg: np.ndarray) -> float:
         """RMS over the reachable workspace of the predicted aligned 3D error, mm."""
-        from station.plan.uncertainty import predicted_position_sigma_mm
-
         return predicted_position_sigma_mm(joints_deg, self.settings,
                                            length_sigma=self.length_sigma_mm,
                                            geometry_sigma=self.geometry,
@@ -106,9 +116,9 @@ class Planned:
     the joint targets to measure in visiting order (deg, reference visits included), the
     settings they were planned with, and the prediction when asked."""
 
-    plan: Any  # station.plan.design.Plan | None
+    plan: Plan | None
     joints_deg: np.ndarray
-    settings: Any  # station.plan.design.PlanSettings
+    settings: PlanSettings
     prediction: Prediction | None = None
 
     @property
@@ -120,23 +130,21 @@ class Planned:
         return self.prediction.sigma_mm(poses)
 
 
-def with_references(joints_deg: np.ndarray, every: int | None, settings: Any) -> np.ndarray:
+def with_references(joints_deg: np.ndarray, every: int | None,
+                    settings: PlanSettings) -> np.ndarray:
     """The targets with a visit of the first pose after every `every` poses and at the
     end (`station.plan.reference`); unchanged for None."""
-    from station.plan.reference import with_reference_visits
-
     if every is None:
         return joints_deg
     return with_reference_visits(joints_deg, every, settings)
 
 
-def cell_plan(cell: CellConfig, request: PlanRequest, *, progress: Any = None) -> Planned:
+def cell_plan(cell: CellConfig, request: PlanRequest, *,
+              progress: PlanProgress | None = None) -> Planned:
     """The plan step: the D-optimal plan for the cell (seconds of CPU; with `target_mm`,
     one plan per size the bisection tries), ordered for the least motion time, then the
     reference visits. progress(stage, text): told as each stage of a plan starts
     (`station.plan.design.PLAN_STAGES`)."""
-    from station.plan.design import make_plan
-
     settings = request.settings(cell)
     prediction = None
     if request.predict or request.target_mm is not None:
@@ -155,8 +163,6 @@ def plan_from_file(cell: CellConfig, path: Path, request: PlanRequest = PlanRequ
     (with reference visits when asked): refused, naming the pose, when a pose or a move
     between two brings the cable closer to a link than [workspace] cable_clearance_mm
     (unless check_clearance is False: a resumed session's plan, checked when it began)."""
-    from station.plan.design import check_plan_clearance, read_plan
-
     settings = request.settings(cell)
     joints = with_references(read_plan(path, settings.robot), request.reference_every, settings)
     if check_clearance:
@@ -165,14 +171,12 @@ def plan_from_file(cell: CellConfig, path: Path, request: PlanRequest = PlanRequ
     return Planned(None, joints, settings, prediction)
 
 
-def plan_for_target(settings: Any, prediction: Prediction, target_mm: float, *,
-                    progress: Any = None) -> Any:
+def plan_for_target(settings: PlanSettings, prediction: Prediction, target_mm: float, *,
+                    progress: PlanProgress | None = None) -> Plan:
     """The plan of the fewest poses whose prediction meets `target_mm` (bisection over n
     from settings.n; the prediction falls with n). progress: each plan's stages
     (`cell_plan`)."""
-    from station.plan.design import make_plan
-
-    plans: dict[int, Any] = {}
+    plans: dict[int, Plan] = {}
 
     def meets(n: int) -> bool:
         plans[n] = make_plan(dataclasses.replace(settings, n=n,

@@ -11,15 +11,19 @@ they record the reads or the wire): `VirtualCell`, whose fakes share this interp
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
+from typing import TYPE_CHECKING
 
 from station.config.cell import CellConfig
 from station.model.terms.statics import Loads
 from station.plan.motion import MotionProfile
 from station.robots import load_robot
-from station.run.devices import Devices, open_devices
+from station.run.devices import Devices, listen_egm, open_devices
 from station.sim.cell import CellFaults, SimSettings, VirtualCell
 from station.sim.motion import MotionSettings
+from station.sim.process import SimProcess
+
+if TYPE_CHECKING:
+    from drivers.abb.egm import EgmListener
 
 
 def sim_settings(config: CellConfig, *, seed: int | None = None, faults: str | None = None,
@@ -60,7 +64,8 @@ def sim_settings(config: CellConfig, *, seed: int | None = None, faults: str | N
     )
 
 
-def config_on_cell(config: CellConfig, cell: Any, egm_port: int = 0) -> CellConfig:
+def config_on_cell(config: CellConfig, cell: VirtualCell | SimProcess,
+                   egm_port: int = 0) -> CellConfig:
     """The configuration with its device addresses replaced by the running cell's fakes:
     the indicator's pty, the fake controller's URL (and CA file), the EGM port."""
     return dataclasses.replace(
@@ -74,18 +79,16 @@ def config_on_cell(config: CellConfig, cell: Any, egm_port: int = 0) -> CellConf
 
 def start_cell(config: CellConfig, settings: SimSettings, *, record_reads: bool = False,
                record_wire: int = 0, in_process: bool = False
-               ) -> tuple[Any, CellConfig, object]:
+               ) -> tuple[VirtualCell | SimProcess, CellConfig, EgmListener | None]:
     """Start a virtual cell (and, when the joints come from EGM, the listener its EGM
     streams to); returns the cell (a `SimProcess`; a `VirtualCell` in this process with
     `in_process`, `record_reads` or `record_wire`), the configuration pointing at its
     fakes and the listener (None for RWS joints). The caller stops both."""
     egm_listener = None
     if config.joint_source == "egm":
-        from station.run.devices import listen_egm
-
         egm_listener = listen_egm(0, "127.0.0.1")
     egm_port = egm_listener.port if egm_listener else None
-    cell: Any
+    cell: VirtualCell | SimProcess
     try:
         if in_process or record_reads or record_wire:
             cell = VirtualCell(settings, config.register_map())
@@ -95,8 +98,6 @@ def start_cell(config: CellConfig, settings: SimSettings, *, record_reads: bool 
                 cell.stop()
                 raise
         else:
-            from station.sim.process import SimProcess
-
             cell = SimProcess(settings, config.register_map(), egm_port=egm_port).start()
     except BaseException:
         if egm_listener is not None:
@@ -107,7 +108,7 @@ def start_cell(config: CellConfig, settings: SimSettings, *, record_reads: bool 
 
 def open_sim(config: CellConfig, settings: SimSettings, *, attended: bool = False,
              record_reads: bool = False, record_wire: int = 0, in_process: bool = False
-             ) -> tuple[Any, Devices]:
+             ) -> tuple[VirtualCell | SimProcess, Devices]:
     """Start a virtual cell (`start_cell`) and connect the station's devices to its fakes
     (the same `open_devices` as a real cell); closing the devices stops the EGM listener."""
     cell, on_cell, egm_listener = start_cell(config, settings, record_reads=record_reads,

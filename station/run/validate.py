@@ -5,19 +5,40 @@ all run `run_validation`)."""
 
 from __future__ import annotations
 
+import datetime as dt
+import json
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
+from station.compensate.calibration_file import load_calibration
+from station.config.cell import CellConfig
+from station.config.session import SimRun
 from station.errors import StationError
-from station.model.digest import sha256_file
+from station.inputs.files import check_output_file
+from station.inputs.outputs import archive, archived_line, refuse_existing
+from station.model.digest import check_same_robot, sha256_file
+from station.run.collection import (
+    CollectionRun,
+    CollectRequest,
+    OpenCell,
+    SimRequest,
+    Subscriber,
+    collect_session,
+)
+from station.session import read_session  # h5py: the collection's writer loads it anyway
 from station.validate.evaluation import (
     ValidationPlan,
     choose_poses,
     evaluate,
+    format_report,
     session_measurements,
     truth_errors,
 )
+
+if TYPE_CHECKING:
+    from station.sim.truth import CellTruth
 
 
 @dataclass(frozen=True)
@@ -25,22 +46,19 @@ class ValidationRequest:
     """What `station validate` was asked for. `sim` None: the configured (real) cell."""
 
     calibration: Path
-    cell: Any  # station.config.cell.CellConfig
-    sim: Any = None  # station.run.collection.SimRequest | None
+    cell: CellConfig
+    sim: SimRequest | None = None
     n_poses: int = 30
     seed: int | None = None  # pose choice (default: the virtual cell's seed, else 0)
     other_robot: bool = False
     operator: str = ""  # overrides the cell's [identity] operator
-    given: Any = None  # station.run.collection.OpenCell: devices already open (the TUI's)
+    given: OpenCell | None = None  # devices already open (the TUI's)
     force: bool = False  # archive an existing V.json and V.h5 (records) first
 
 
 def check_outputs(out_json: Path, session_path: Path, force: bool = False) -> None:
     """V.json and V.h5 can be written (folder there, writable, not a folder) and do not
     exist unless `force`: before any device starts."""
-    from station.inputs.files import check_output_file
-    from station.inputs.outputs import refuse_existing
-
     if out_json.resolve() == session_path.resolve():
         raise StationError(f"--out and --session are the same file ({out_json})")
     check_output_file(out_json, "validation JSON")
@@ -69,9 +87,6 @@ class PreparedValidation:
 def prepare_validation(request: ValidationRequest) -> PreparedValidation:
     """Load and check the calibration (robot model and serial) and choose the poses;
     StationError before anything moves."""
-    from station.compensate.calibration_file import load_calibration
-    from station.model.digest import check_same_robot
-
     cell = request.cell
     calibration, identity = load_calibration(request.calibration, robot=cell.robot)
     robot_check = check_same_robot(identity["robot_serial"], cell.identity.robot_serial,
@@ -88,15 +103,10 @@ def prepare_validation(request: ValidationRequest) -> PreparedValidation:
 
 def finish_validation(
     prepared: PreparedValidation, session_path: Path, out_json: Path | None, *,
-    sim: Any = None, truth: Any = None,
+    sim: SimRun | None = None, truth: CellTruth | None = None,
 ) -> dict[str, Any]:
     """V.json's content from the collected session (written to `out_json` if given).
     sim: the SimRun the session ran on; truth: the virtual cell's CellTruth (or None)."""
-    import datetime as dt
-    import json
-
-    from station.session import read_session
-
     plan = prepared.plan
     session = read_session(session_path)
     figures = evaluate(plan, session_measurements(session, plan))
@@ -130,16 +140,13 @@ def run_validation(
     out_json: Path,
     session_path: Path,
     *,
-    report: Any = print,
-    subscribers: Any = (),
-    on_run: Any = None,
+    report: Callable[[str], object] = print,
+    subscribers: Sequence[Subscriber] = (),
+    on_run: Callable[[CollectionRun], None] | None = None,
 ) -> dict[str, Any]:
     """Choose the poses, collect both passes into `session_path` (the robot moves
     unattended), write V.json to `out_json`; returns its content. on_run: told the
     `CollectionRun` before it starts."""
-    from station.inputs.outputs import archive, archived_line
-    from station.run.collection import CollectRequest, collect_session
-
     check_outputs(out_json, session_path, request.force)
     prepared = prepare_validation(request)
     if prepared.warning:
@@ -159,14 +166,13 @@ def run_validation(
                              truth=None if outcome.cell is None else outcome.cell.settled_truth)
 
 
-def validate_run_calibration(out: Path, model: str, cell: Any, sim: Any, n_poses: int,
-                             seed: int, *, report: Any = print, subscribers: Any = ()
-                             ) -> dict[str, Any]:
+def validate_run_calibration(out: Path, model: str, cell: CellConfig, sim: SimRequest | None,
+                             n_poses: int, seed: int, *,
+                             report: Callable[[str], object] = print,
+                             subscribers: Sequence[Subscriber] = ()) -> dict[str, Any]:
     """The validation run of `station run --validate N`: DIR/calibration-<model>.json on the
     cell into DIR/validation.json and DIR/validation.h5, its report lines told; returns
     run-summary.json's `validation` entry (RMSEs in mm)."""
-    from station.validate.evaluation import format_report
-
     request = ValidationRequest(calibration=out / f"calibration-{model}.json", cell=cell,
                                 sim=sim, n_poses=n_poses, seed=seed)
     doc = run_validation(request, out / "validation.json", out / "validation.h5",

@@ -21,7 +21,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -30,6 +30,9 @@ from station.model.flight_timing import JointStream, Readings
 from station.plan.flying import FlyingPath
 from station.session.streams import BLOCK_S, StreamWriter
 from station.sim.flying import CONTROLLER_EPOCH_S, FlightTiming, fly
+
+if TYPE_CHECKING:
+    from station.sim.cell import VirtualCell
 
 RESTART_REST_S = 2.0  # the controller time between the stored end and the restarted piece
 PROGRESS_EVERY_S = 10.0  # a progress line per this much robot time
@@ -83,7 +86,7 @@ def restart_point(path: FlyingPath, pieces: list[dict[str, Any]], stored_until_s
     return float(knots[move]), float(min(reached, path.duration_s))
 
 
-def fly_into(path: FlyingPath, cell: Any, timing: FlightTiming, streams_path: Path, *,
+def fly_into(path: FlyingPath, cell: VirtualCell, timing: FlightTiming, streams_path: Path, *,
              config_json: dict[str, Any], seed: int, time_scale: float, resume: bool = False,
              max_cable_speed_mm_s: float | None = None,
              report: Callable[[str], None] = print) -> Flown:

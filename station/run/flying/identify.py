@@ -24,17 +24,21 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from station.config.cell import CellConfig
+from station.config.session import SessionConfig
 from station.errors import StationError
+from station.identify.adequacy import SensorNoise
+from station.identify.calibrate import calibrate, identification_problem
 from station.identify.settings import Settings
+from station.identify.timing_fit import START_LAG_MS, TimingFit, fit_timing
 from station.model.envelope import Envelope
 from station.model.flight_timing import JointStream
+from station.plan.flying import DEFAULT_MAX_CABLE_SPEED_MM_S
+from station.run.geometry import IdentificationGeometry, identification_geometry
+from station.session.streams import StoredStreams, read_streams
 
 if TYPE_CHECKING:
-    from station.identify.timing_fit import TimingFit
     from station.model.calibration import Calibration
     from station.model.terms.termset import TermSet
-    from station.run.geometry import IdentificationGeometry
-    from station.session.streams import StoredStreams
 
 METHOD = "slm"
 MODEL = "cartesian"
@@ -86,10 +90,6 @@ class FlyingIdentified:
 
 
 def _geometry(config: CellConfig, fit: FlyingFit) -> IdentificationGeometry:
-    from station.config.session import SessionConfig
-    from station.identify.adequacy import SensorNoise
-    from station.run.geometry import identification_geometry
-
     noise = (None if fit.sensor_sigma_mm is None
              else SensorNoise(fit.sensor_sigma_mm, "the reading noise given"))
     return identification_geometry(SessionConfig(cell=config), sensor=noise)
@@ -108,11 +108,6 @@ def identify_flying(streams_path: Path, config: CellConfig, fit: FlyingFit, *,
                     ) -> FlyingIdentified:
     """The calibration of the flying collection in `streams_path` (module docstring);
     `stored`: its streams, already read (`read_streams`)."""
-    from station.identify.calibrate import calibrate, identification_problem
-    from station.identify.timing_fit import START_LAG_MS, fit_timing
-    from station.plan.flying import DEFAULT_MAX_CABLE_SPEED_MM_S
-    from station.session.streams import read_streams
-
     stored = read_streams(streams_path) if stored is None else stored
     if not stored.complete:  # stopped early: identified as it stands
         report(f"{streams_path}: the flight was stopped before the end of its path; "

@@ -25,6 +25,17 @@ import numpy as np
 
 from station.config.cell import CellConfig
 from station.errors import StationError
+from station.inputs.progress import StageProgress
+from station.plan.flying import DEFAULT_MAX_CABLE_SPEED_MM_S, make_flying_plan, write_path
+from station.run.collection import SimRequest
+from station.run.flying.flight import fly_into
+from station.run.flying.identify import MODEL, FlyingFit, identify_flying
+from station.run.sim_cell import sim_settings
+from station.run.validate import validate_run_calibration
+from station.session.streams import read_streams
+from station.sim.cell import VirtualCell
+from station.sim.flying import draw_timing
+from station.sim.truth_check import truth_check, truth_joints
 
 
 @dataclass(frozen=True)
@@ -72,15 +83,6 @@ def earlier_summary(out: Path) -> dict[str, Any]:
 def run_flying(request: FlyingRequest, out: Path, *, report: Callable[[str], None] = print
                ) -> dict[str, Any]:
     """Plan, fly, store, identify, check (module docstring); returns run-summary.json."""
-    from station.plan.flying import DEFAULT_MAX_CABLE_SPEED_MM_S, make_flying_plan, write_path
-    from station.run.flying.flight import fly_into
-    from station.run.flying.identify import MODEL, FlyingFit, identify_flying
-    from station.run.sim_cell import sim_settings
-    from station.session.streams import read_streams
-    from station.sim.cell import VirtualCell
-    from station.sim.flying import draw_timing
-    from station.sim.truth_check import truth_check, truth_joints
-
     config = request.cell
     seed = config.sim.seed if request.seed is None else int(request.seed)
     out = Path(out)
@@ -102,8 +104,6 @@ def run_flying(request: FlyingRequest, out: Path, *, report: Callable[[str], Non
     if request.speed_fraction is not None:
         plan_settings = dataclasses.replace(plan_settings, workspace=dataclasses.replace(
             plan_settings.workspace, joint_speed_fraction=request.speed_fraction))
-    from station.inputs.progress import StageProgress
-
     with StageProgress("planning", say=report) as progress:
         plan = make_flying_plan(plan_settings, request.seconds, max_speed, progress=progress)
     write_path(plan.path, out / "plan-flying.csv")
@@ -163,9 +163,6 @@ def run_flying(request: FlyingRequest, out: Path, *, report: Callable[[str], Non
         "elapsed_s": time.monotonic() - started,
     }
     if request.validate_poses:
-        from station.run.collection import SimRequest
-        from station.run.validate import validate_run_calibration
-
         summary["validation"] = validate_run_calibration(
             out, MODEL, config, SimRequest(seed=seed, time_scale=time_scale),
             request.validate_poses, seed, report=report)
