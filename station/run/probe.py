@@ -8,12 +8,15 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING
 
 from station.run.devices import connect_indicator, connect_rws, listen_egm
 
+if TYPE_CHECKING:
+    from drivers.indicator import RegisterMap
 
-def read_indicator(port: str, register_map: Any, *, samples: int, interval_s: float,
+
+def read_indicator(port: str, register_map: RegisterMap, *, samples: int, interval_s: float,
                    timeout_s: float, retries: int) -> list[float]:
     """`samples` cable lengths, mm, `interval_s` apart (0: as fast as the line allows)."""
     client = connect_indicator(port, register_map, timeout_s=timeout_s, retries=retries)
