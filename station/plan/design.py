@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from station import session  # lazy (PEP 562): h5py loads when a session is read
+from station import session as session_store  # lazy (PEP 562): h5py when a session is read
 from station.errors import StationError
 from station.identify.identifiability import base_parameters
 from station.inputs.numbers import finite_number
@@ -543,10 +543,10 @@ def read_plan(path: str | Path, robot: str | Robot = "irb120") -> np.ndarray:
     if not path.is_file():
         raise StationError(f"{path}: no such plan file")
     if is_session_path(path):
-        stored = session.read_session(path)
-        if stored.n_poses == 0:
+        session = session_store.read_session(path)
+        if session.n_poses == 0:
             raise StationError(f"{path}: the session has no measured poses to re-measure")
-        joints = stored.plan_joints_deg[np.asarray(stored.poses.plan_index, int)]
+        joints = session.plan_joints_deg[np.asarray(session.poses.plan_index, int)]
     else:
         joints = _read_plan_csv(path)
     robot = robot if isinstance(robot, Robot) else load_robot(robot)
