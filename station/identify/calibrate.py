@@ -31,7 +31,7 @@ import numpy as np
 from station.errors import StationError
 from station.identify import drift as drift_fit
 from station.identify.base_set import NUISANCE
-from station.identify.candidates import final_stage, pushed_scale
+from station.identify.candidates import final_stage
 from station.identify.choose import choose_model
 from station.identify.crossval import FIT_SHARE, Progress, cross_validate
 from station.identify.drift import remove_drift
@@ -42,7 +42,6 @@ from station.identify.metrics import length_metrics
 from station.identify.problem import Problem
 from station.identify.record import record_calibration
 from station.identify.settings import (
-    PriorScale,
     Settings,
     TermChoice,
     prior_settings_from_json,
@@ -91,15 +90,7 @@ def calibrate(data: PoseData, settings: Settings = DEFAULT_SETTINGS, *,
     measured = data
     data, drift = remove_drift(data)
     chosen = choose_model(data, settings, layout, tell)
-    model_settings = settings
-    if settings.chooses_scale and pushed_scale(chosen.fit, layout):
-        # the evidence's scale absorbs an error the model lacks: it would choose the term
-        # families and outliers for bent parameters, so they are chosen at the tolerances
-        # as they stand; the final stage still weighs the evidence's scale as a candidate
-        tell("the data push the prior's scale past its hyperprior: choosing the model at "
-             "the tolerances as they stand", FIT_SHARE / 2)
-        model_settings = replace(settings, prior_scale=PriorScale.FIXED)
-        chosen = choose_model(data, model_settings, layout, tell)
+    model_settings = chosen.settings  # the prior's scale fixed when the evidence pushed it
     fit, flagged, terms = chosen.fit, chosen.flagged, chosen.terms
     model, held, condition = fit.model, fit.held, fit.condition_number
     # --keep-outliers: reported (outlier_share, blocks, warnings), not excluded

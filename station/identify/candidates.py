@@ -34,14 +34,12 @@ from typing import Any
 import numpy as np
 
 from station.identify import discrepancy as gp
-from station.identify import prior_scale as scale_fit
 from station.identify.base_set import NUISANCE
 from station.identify.fit import Fit, scale_groups
 from station.identify.problem import Problem
 from station.identify.settings import PriorScale, Settings
 from station.model.data import PoseData
 from station.model.discrepancy import Discrepancy
-from station.model.parameters import ParameterLayout
 from station.model.plausibility import PRIOR_SIGMAS, within_prior
 
 RATIO_TIE = 0.02  # region ratios this close count as a tie (evidence preferred)
@@ -256,14 +254,6 @@ def choose_final(problem: Problem, x: np.ndarray, groups: list[str | None], name
     return FinalChoice(chosen, candidates, reason, found,
                        gp.posterior_sigma(problem, chosen.x, chosen.hyper, joints,
                                           chosen.prior_sigma), cv, tau)
-
-
-def pushed_scale(fit: Fit, layout: ParameterLayout) -> bool:
-    """Whether the evidence put some group's factor beyond PUSH_SIGMAS hyperprior sigmas
-    (`prior_scale.ScaleFit.pushed`): an error source the model lacks."""
-    if fit.scale is None:
-        return False
-    return bool(scale_fit.pushed_factors(fit.scale.factors, layout.robot.prior_scale.log_sigma))
 
 
 def final_stage(fit: Fit, used: PoseData, settings: Settings) -> tuple[Fit, FinalChoice | None]:

@@ -11,16 +11,17 @@ the same rule flags poses of the fit of step 3.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from station.errors import StationError
+from station.identify import prior_scale as scale_fit
 from station.identify import robust, term_select
 from station.identify.crossval import FIT_SHARE, Progress
 from station.identify.fit import Fit, TooFewPoses, evidence_of, fit_poses
 from station.identify.robust_fit import robust_estimate, robust_from
-from station.identify.settings import Settings
+from station.identify.settings import PriorScale, Settings
 from station.model.data import PoseData
 from station.model.parameters import ANCHOR, ParameterLayout
 from station.model.terms import families as term_families
@@ -31,13 +32,26 @@ from station.model.terms.termset import TermSet
 class ChosenModel:
     """Steps 1-4 with the model chosen: the fit (of the kept poses once outliers are out),
     the flagged rows and the screening that found them, the term families, how they were
-    chosen."""
+    chosen, and the settings they were chosen with."""
 
     fit: Fit
     flagged: np.ndarray
     screening: robust.RobustFit | None
     terms: TermSet | None
     selection: dict
+    settings: Settings  # those it was chosen with: the prior's scale fixed when pushed
+
+
+@dataclass
+class _Screened:
+    """Steps 1-4 at the prior as given, before the model is chosen: the fit of every pose
+    at scale 1, its screening, the term families' inputs. Both choices of the model start
+    from it (at scale 1 the evidence's settings and the fixed tolerances' fit alike)."""
+
+    fit: Fit
+    screening: robust.RobustFit | None
+    flagged: np.ndarray
+    inputs: TermSet
 
 
 def choose_model(data: PoseData, settings: Settings, layout: ParameterLayout, tell: Progress
@@ -45,14 +59,39 @@ def choose_model(data: PoseData, settings: Settings, layout: ParameterLayout, te
     """Steps 1-4 at the prior as given (scale 1), then, on the poses that screening keeps,
     the term families (`auto`) and the prior's scale (a block of gross errors would bend
     the evidence's choice of the scale), and step 4 again with the model they make, from
-    that model's answer. tell(text, fraction): each stage as it starts."""
-    requested = settings.terms
+    that model's answer. When the evidence pushes the prior's scale past its hyperprior
+    (`pushed_scale`: it absorbs an error the model lacks, and would choose the families
+    and outliers for bent parameters), they are chosen again at the tolerances as they
+    stand, from the same fit at scale 1 (`ChosenModel.settings` says which; the final stage
+    still weighs the evidence's scale as a candidate). tell(text, fraction): each stage as
+    it starts."""
+    first = _screened(data, settings, layout, tell)
+    chosen = _choose(data, settings, layout, tell, first, stop_if_pushed=settings.chooses_scale)
+    if chosen is None:
+        tell("the data push the prior's scale past its hyperprior: choosing the model at "
+             "the tolerances as they stand", FIT_SHARE / 2)
+        chosen = _choose(data, replace(settings, prior_scale=PriorScale.FIXED), layout, tell,
+                         first, stop_if_pushed=False)
+        assert chosen is not None
+    return chosen
+
+
+def _screened(data: PoseData, settings: Settings, layout: ParameterLayout, tell: Progress
+              ) -> _Screened:
     tell(f"fitting {settings.method} to the {data.n_poses} poses", 0.0)
     fit = fit_poses(data, settings, layout, None, factors={})
     if settings.loss.is_robust:
         tell(f"screening the poses for outliers ({settings.loss} loss)", FIT_SHARE / 3)
     screening, flagged = screen(fit, settings)
-    inputs = term_inputs(settings, layout, fit)
+    return _Screened(fit, screening, flagged, term_inputs(settings, layout, fit))
+
+
+def _choose(data: PoseData, settings: Settings, layout: ParameterLayout, tell: Progress,
+            first: _Screened, *, stop_if_pushed: bool) -> ChosenModel | None:
+    """The model chosen from `first` (`choose_model`); None, as soon as it shows, when
+    `stop_if_pushed` and the evidence pushed the prior's scale."""
+    requested = settings.terms
+    fit, screening, flagged, inputs = first.fit, first.screening, first.flagged, first.inputs
     selection: dict = {"requested": requested.to_json()}
     chosen: tuple[str, ...] = () if requested.auto else requested.families
     for name in chosen:
@@ -71,6 +110,8 @@ def choose_model(data: PoseData, settings: Settings, layout: ParameterLayout, te
         else:
             model_fit = fit_poses(data.subset(kept), settings, layout, None, terms=terms,
                                   start=fit)
+        if stop_if_pushed and model_fit.scale is not None and _pushed(model_fit.scale, layout):
+            return None  # the fit below keeps this scale: it would be pushed too
         factors = None if model_fit.scale is None else dict(model_fit.scale.factors)
         fit = fit_poses(data, settings, layout, None, terms=terms, start=fit, factors=factors)
         fit.scale = fit.scale or model_fit.scale
@@ -78,7 +119,15 @@ def choose_model(data: PoseData, settings: Settings, layout: ParameterLayout, te
     elif terms is not None:
         fit = fit_poses(data, settings, layout, None, terms=terms, start=fit)
         screening, flagged = screen(fit, settings)
-    return ChosenModel(fit, flagged, screening, terms, selection)
+    if stop_if_pushed and fit.scale is not None and _pushed(fit.scale, layout):
+        return None
+    return ChosenModel(fit, flagged, screening, terms, selection, settings)
+
+
+def _pushed(scale: scale_fit.ScaleFit, layout: ParameterLayout) -> bool:
+    """Whether the evidence put some group's factor beyond PUSH_SIGMAS hyperprior sigmas
+    (`prior_scale.pushed_factors`): an error source the model lacks."""
+    return bool(scale_fit.pushed_factors(scale.factors, layout.robot.prior_scale.log_sigma))
 
 
 def screen(fit: Fit, settings: Settings, from_values: np.ndarray | None = None

@@ -21,6 +21,7 @@ the tolerance prior the MAP fit with sigma_L and the prior's scale chosen by the
 from __future__ import annotations
 
 import time
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,13 +31,13 @@ from station.identify import prior_scale as scale_fit
 from station.identify.base_set import NUISANCE, base_set
 from station.identify.methods import get_estimator, slm
 from station.identify.prior import GeometrySigma, gauge_fixed, gauge_held, tolerance_sigma
-from station.identify.problem import Problem
+from station.identify.problem import Evaluations, Problem
 from station.identify.result import Result
 from station.identify.settings import Method, PriorScale, Settings
 from station.model.data import PoseData
 from station.model.discrepancy import Discrepancy
 from station.model.held import Held
-from station.model.measurement import CableModel
+from station.model.measurement import CableModel, ModelKind
 from station.model.parameters import ANCHOR, CABLE_ZERO, HOOK, N_PARAMETERS, ParameterLayout
 from station.model.terms.model import cable_model
 from station.model.terms.termset import TermSet
@@ -122,6 +123,35 @@ def fit_before(model: CableModel, measured_mm: np.ndarray, hook_mm: np.ndarray,
     return values
 
 
+BEFORE_MEMO = 16  # "before" fits remembered (`nominal_before`)
+_befores: OrderedDict[bytes, tuple[ParameterLayout, np.ndarray]] = OrderedDict()
+
+
+def nominal_before(layout: ParameterLayout, data: PoseData, kind: ModelKind,
+                   hook_mm: np.ndarray, start: np.ndarray | None = None) -> np.ndarray:
+    """`fit_before` of the geometric model of `data` (N_PARAMETERS,). A model with term
+    families has its terms at 0 there, where it predicts what the geometric one does to
+    the last bit (no joint offsets, the sensor's scale and exit terms 0), so "before" is
+    the same for every model of the same poses: the term selection's candidates, and the
+    two choices of the model, fit it once (remembered by the poses' content)."""
+    hook = np.asarray(hook_mm, float)
+    parts = [str(kind).encode(), np.ascontiguousarray(data.joints_deg, float).tobytes(),
+             np.ascontiguousarray(data.length_mm, float).tobytes(), hook.tobytes(),
+             b"-" if start is None else np.asarray(start, float).tobytes()]
+    if data.cartesian_mm is not None:
+        parts.append(np.ascontiguousarray(data.cartesian_mm, float).tobytes())
+    key = b"|".join(parts)
+    found = _befores.get(key)
+    if found is not None and found[0] is layout:
+        _befores.move_to_end(key)
+        return found[1].copy()
+    values = fit_before(CableModel(layout, data, kind), data.length_mm, hook, start)
+    _befores[key] = (layout, values.copy())
+    if len(_befores) > BEFORE_MEMO:
+        _befores.popitem(last=False)
+    return values
+
+
 def fit_poses(
     data: PoseData, settings: Settings, layout: ParameterLayout, free: np.ndarray | None,
     warm: Fit | None = None, terms: TermSet | None = None, start: Fit | None = None,
@@ -134,17 +164,21 @@ def fit_poses(
     converging stage from its answer, the new families at their prior mean; `factors`
     given fixes the prior's scale factors (missing groups: 1) instead of estimating them."""
     model = cable_model(layout, data, settings.model, terms)
+    evaluations = Evaluations(model)
     begin = None if warm is None else warm.base_values[NUISANCE]
-    base_values = fit_before(model, data.length_mm, np.array(settings.hook_mm, float), begin)
+    base_values = np.zeros(model.n_values)  # the term families at 0: nominal
+    base_values[:N_PARAMETERS] = nominal_before(layout, data, settings.model,
+                                                np.array(settings.hook_mm, float), begin)
     if settings.has_prior:
         return _fit_map(data, settings, layout, free, model, base_values, warm, terms, start,
-                        factors)
+                        factors, evaluations)
     held: dict[int, Held] = {}
     condition = float("nan")
     fixed_set = free is not None
     if free is None:
         free, held, condition = base_set(layout, data, base_values, terms=terms)
-    problem = _problem(model, data, free, base_values, settings, layout, terms=terms)
+    problem = _problem(model, data, free, base_values, settings, layout, terms=terms,
+                       evaluations=evaluations)
     result = get_estimator(settings.method)(problem, problem.x0, seed=settings.seed)
     if not fixed_set and not settings.method.is_correction:
         # Identifiability is local: a parameter with no effect at nominal (the wrist roll
@@ -155,7 +189,8 @@ def fit_poses(
                                                           terms=terms)
         if grown.size > free.size:
             free, held, condition = grown, grown_held, grown_condition
-            problem = _problem(model, data, free, base_values, settings, layout, terms=terms)
+            problem = _problem(model, data, free, base_values, settings, layout, terms=terms,
+                               evaluations=evaluations)
             second = get_estimator(settings.method)(problem, estimate[free], seed=settings.seed)
             second.elapsed_s += result.elapsed_s
             result = second
@@ -173,6 +208,7 @@ def _fit_map(
     terms: TermSet | None = None,
     start: Fit | None = None,
     fixed_factors: dict[str, float] | None = None,
+    evaluations: Evaluations | None = None,
 ) -> Fit:
     """Step 2-3 with the tolerance prior: every parameter but the gauge-fixed ones, the
     prior's scale chosen by the evidence unless `settings.prior_scale` is "fixed", the
@@ -195,7 +231,7 @@ def _fit_map(
         method, x0 = settings.method.gauss_newton_stage, begin[free]
     problem = _problem(
         model, data, free, base_values, settings, layout, length_sigma_mm=start_sigma,
-        terms=terms,
+        terms=terms, evaluations=evaluations,
     )
     groups = None
     factors: dict[str, float] = {}
@@ -333,6 +369,7 @@ def _problem(
     layout: ParameterLayout,
     length_sigma_mm: float | None = None,
     terms: TermSet | None = None,
+    evaluations: Evaluations | None = None,
 ) -> Problem:
     """The estimators' problem; MAP (prior mean "before") when length_sigma_mm is given."""
     if data.n_poses <= free.size:
@@ -351,4 +388,5 @@ def _problem(
         prior_mean=None if length_sigma_mm is None else base_values,
         length_sigma_mm=length_sigma_mm,
         weights=data.weight,
+        evaluations=evaluations,
     )

@@ -20,11 +20,62 @@ grows with the cable's speed) have r_i and its Jacobian row multiplied by sqrt(w
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
 
 from station.model.measurement import CableModel
+
+MEMO_SIZE = 8  # model evaluations each memo keeps (an LM step's x and candidate, a few more)
+
+
+class Evaluations:
+    """The last few evaluations of one cable model, by parameter vector: the estimators'
+    last Jacobian is asked for again by the posterior sigma, the evidence, the effective
+    parameters and the conditioning, and a fit's answer starts the next. The model is
+    deterministic, so an answer from here is the one it would compute; predictions alone
+    and with the Jacobian are kept apart (their arithmetic differs in the last bit)."""
+
+    def __init__(self, model: CableModel) -> None:
+        self.model = model
+        self._lengths: OrderedDict[bytes, np.ndarray] = OrderedDict()
+        self._with_jacobian: OrderedDict[bytes, tuple[np.ndarray, np.ndarray]] = OrderedDict()
+
+    def predict(self, values: np.ndarray) -> np.ndarray:
+        """`model.predict(values)` (read-only)."""
+        key = np.ascontiguousarray(values, float).tobytes()
+        found = self._lengths.get(key)
+        if found is None:
+            found = _frozen(self.model.predict(values))
+            _remember(self._lengths, key, found)
+        else:
+            self._lengths.move_to_end(key)
+        return found
+
+    def predict_and_jacobian(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """`model.predict_and_jacobian(values)` (read-only)."""
+        key = np.ascontiguousarray(values, float).tobytes()
+        found = self._with_jacobian.get(key)
+        if found is None:
+            predicted, jac = self.model.predict_and_jacobian(values)
+            found = (_frozen(predicted), _frozen(jac))
+            _remember(self._with_jacobian, key, found)
+        else:
+            self._with_jacobian.move_to_end(key)
+        return found
+
+
+def _frozen(array: np.ndarray) -> np.ndarray:
+    array = np.asarray(array)
+    array.setflags(write=False)  # a caller that changed it would change the memo's answer
+    return array
+
+
+def _remember(entries: OrderedDict, key: bytes, value: object) -> None:
+    entries[key] = value
+    if len(entries) > MEMO_SIZE:
+        entries.popitem(last=False)
 
 
 class Problem:
@@ -41,13 +92,19 @@ class Problem:
         prior_mean: np.ndarray | None = None,
         length_sigma_mm: float | None = None,
         weights: np.ndarray | None = None,
+        evaluations: Evaluations | None = None,
     ):
         """prior_sigma (full vector): the plausible size of each parameter (the Kalman
         filters' initial covariance). prior_mean (full vector) given: the objective is
         MAP with that mean and prior_sigma, the cable residuals weighted by 1 /
         length_sigma_mm; None: least squares. weights (N,) given: each residual scaled by
-        sqrt(weights) (module docstring)."""
+        sqrt(weights) (module docstring). evaluations: the memo of `model`'s evaluations
+        to share with another problem on it (default a new one; the problems derived from
+        this one share it)."""
         self.model = model
+        if evaluations is None or evaluations.model is not model:
+            evaluations = Evaluations(model)
+        self.evaluations = evaluations
         self.measured_mm = np.asarray(measured_mm, float)
         self.free = np.asarray(free, int)
         self.base_values = np.asarray(base_values, float)
@@ -110,8 +167,15 @@ class Problem:
         values[:, self.free] = xs
         return values
 
+    def _memo(self) -> Evaluations:
+        """The memo of this problem's model (a new one if a subclass replaced the model)."""
+        memo = getattr(self, "evaluations", None)
+        if memo is None or memo.model is not self.model:
+            memo = self.evaluations = Evaluations(self.model)
+        return memo
+
     def residuals(self, x: np.ndarray) -> np.ndarray:
-        return self._weigh(self.model.predict(self.values(x)) - self.measured_mm)
+        return self._weigh(self._memo().predict(self.values(x)) - self.measured_mm)
 
     def jacobian(self, x: np.ndarray) -> np.ndarray:
         return self.residuals_and_jacobian(x)[1]
@@ -122,7 +186,7 @@ class Problem:
                            - self.measured_mm)
 
     def residuals_and_jacobian(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        predicted, jac = self.model.predict_and_jacobian(self.values(x))
+        predicted, jac = self._memo().predict_and_jacobian(self.values(x))
         jac = jac[:, self.free]
         root = getattr(self, "root_weight", None)
         if root is not None:
