@@ -37,6 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from station.identify import bounded_newton
 from station.identify.problem import Problem
 from station.model.discrepancy import Discrepancy, kernel
 from station.model.envelope import Envelope
@@ -94,6 +95,19 @@ class _Evidence:
         self.group_terms = [(jac[:, k] * self.base2[k]) @ jac[:, k].T for k in self.members]
 
     def parts(self, theta: np.ndarray) -> tuple[float, np.ndarray]:
+        """(-(ln E + ln hyperprior), its gradient) at theta; inf where S is not positive
+        definite."""
+        value, gradient, _, _ = self._evaluate(theta, second=False)
+        return value, gradient
+
+    def newton_parts(self, theta: np.ndarray
+                     ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+        """`parts` and the Hessian of the same, with the Fisher information (its
+        expectation, positive semi-definite) as the fallback (`bounded_newton`)."""
+        return self._evaluate(theta, second=True)
+
+    def _evaluate(self, theta: np.ndarray, second: bool
+                  ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
         n = self.r_m.size
         sigma2 = np.exp(2.0 * theta[0])
         g = len(self.names)
@@ -106,10 +120,11 @@ class _Evidence:
             amp2, ell = np.exp(2.0 * theta[-2]), np.exp(theta[-1])
             k = np.exp(-0.5 * self.d2 / ell**2)
             s = s + amp2 * k
+        m = theta.size
         try:
             chol = np.linalg.cholesky(s)
         except np.linalg.LinAlgError:
-            return np.inf, np.zeros_like(theta)
+            return np.inf, np.zeros_like(theta), np.eye(m), np.eye(m)
         root = np.linalg.inv(chol)  # triangular: S^-1 = root^T root
         inverse = root.T @ root
         a = inverse @ self.r_m
@@ -125,28 +140,64 @@ class _Evidence:
         if self.tau is not None:
             hyper = float(np.sum(-0.5 * (u / self.tau) ** 2))
             grad[1:1 + g] -= u / self.tau**2
+        scaled_d2 = None
         if k is not None:
             amp2, ell = np.exp(2.0 * theta[-2]), np.exp(theta[-1])
             qk = q * k
+            scaled_d2 = self.d2 / ell**2
             grad[-2] = amp2 * float(np.sum(qk))
             grad[-1] = 0.5 * amp2 * float(np.sum(qk * self.d2)) / ell**2
         self.last_log_evidence = log_e
-        return -(log_e + hyper), -grad
+        if not second:
+            return -(log_e + hyper), -grad, np.empty((0, 0)), np.empty((0, 0))
+        # dS/d theta_i (D_i) and d2S/d theta_i d theta_j (module docstring's S): every
+        # term is exp(2 theta_i) times a fixed matrix but the kernel's length scale
+        ds = [2.0 * sigma2 * np.eye(n)] + [2.0 * f2 * term for f2, term in
+                                           zip(factors2, self.group_terms, strict=True)]
+        if k is not None:
+            ds += [2.0 * amp2 * k, amp2 * k * scaled_d2]
+        w = [inverse @ d for d in ds]  # S^-1 D_i
+        c = [wi @ a for wi in w]  # S^-1 D_i a
+        b = [d @ a for d in ds]  # D_i a
+        fisher = np.array([[0.5 * float(np.sum(wi * wj.T)) for wj in w] for wi in w])
+        # 1/2 tr(q d2S/d theta_i d theta_j), the gradient of ln E alone being 1/2 tr(q D_i):
+        # 2 grad_i on the diagonal for the exp(2 theta) terms
+        plain = grad.copy()
+        if self.tau is not None:
+            plain[1:1 + g] += u / self.tau**2
+        second_terms = np.zeros((m, m))
+        exp_terms = m - (2 if k is not None else 0)
+        second_terms[np.arange(exp_terms), np.arange(exp_terms)] = 2.0 * plain[:exp_terms]
+        if k is not None:
+            second_terms[-2, -2] = 2.0 * plain[-2]
+            second_terms[-2, -1] = second_terms[-1, -2] = 2.0 * plain[-1]
+            second_terms[-1, -1] = (0.5 * amp2 * float(np.sum(q * k * scaled_d2**2))
+                                    - 2.0 * plain[-1])
+        hessian = _ln_e_hessian(second_terms, b, c, fisher)
+        prior = np.zeros((m, m))
+        if self.tau is not None:
+            prior[np.arange(1, 1 + g), np.arange(1, 1 + g)] = 1.0 / self.tau**2
+        return -(log_e + hyper), -grad, prior - hessian, prior + fisher
+
+
+def _ln_e_hessian(second_terms: np.ndarray, b: list[np.ndarray], c: list[np.ndarray],
+                  fisher: np.ndarray) -> np.ndarray:
+    """d2 ln E / d theta_i d theta_j = 1/2 tr(q D_ij) - (D_i a).(S^-1 D_j a)
+    + 1/2 tr(S^-1 D_i S^-1 D_j) (Rasmussen & Williams 2006, eq. 5.9 differentiated)."""
+    cross = np.array([[float(bi @ cj) for cj in c] for bi in b])
+    return second_terms - cross + fisher
 
 
 def _best(evidence: _Evidence, starts: list[np.ndarray], bounds: list[tuple[float, float]]
           ) -> tuple[float, np.ndarray, float]:
-    """The lowest -(ln E + ln hyperprior) of L-BFGS-B from each start: (its value, theta,
-    ln E there)."""
-    import scipy.optimize  # the fit's own optimiser; identify has imported scipy by now
-
+    """The lowest -(ln E + ln hyperprior) of projected Newton (`bounded_newton`) from
+    each start: (its value, theta, ln E there)."""
     best: tuple[float, np.ndarray, float] | None = None
     for theta0 in starts:
-        found = scipy.optimize.minimize(evidence.parts, theta0, jac=True, method="L-BFGS-B",
-                                        bounds=bounds)
-        if best is None or found.fun < best[0]:
-            evidence.parts(found.x)
-            best = (float(found.fun), found.x, evidence.last_log_evidence)
+        theta, value = bounded_newton.minimise(evidence.newton_parts, theta0, bounds)
+        if best is None or value < best[0]:
+            evidence.parts(theta)
+            best = (value, theta, evidence.last_log_evidence)
     assert best is not None
     return best
 

@@ -13,8 +13,8 @@ The envelope records the training poses and answers, for a new pose q (deg):
     nearest-neighbour distance among the training poses themselves (leave-one-out), i.e.
     no further from the data than the data's own widest gap.
 
-Nearest neighbours of new poses come from scipy's k-d tree (scipy.spatial.cKDTree); the
-training poses' own gaps (a few hundred poses) by direct pairwise distances.
+Nearest neighbours come from direct pairwise distances, in blocks (a few thousand poses
+at most; scipy's k-d tree would cost its import, half a second at the command line).
 """
 
 from __future__ import annotations
@@ -68,8 +68,7 @@ class Envelope:
     def distance(self, joints_deg: np.ndarray) -> np.ndarray:
         """Scaled joint-space distance (N,) of each pose to the nearest training pose."""
         joints = self._check(joints_deg)
-        distance, _ = self._tree.query(joints / self.scale_deg, k=1)
-        return np.asarray(distance, float)
+        return _nearest(joints / self.scale_deg, self.joints_deg / self.scale_deg)
 
     def within_range(self, joints_deg: np.ndarray) -> np.ndarray:
         """(N,) bool: every joint within the training range plus the margin."""
@@ -82,16 +81,6 @@ class Envelope:
         joints = self._check(joints_deg)
         # A tiny slack so the training poses and their rounded copies are always inside.
         return self.within_range(joints) & (self.distance(joints) <= self.radius * (1 + 1e-9))
-
-    @property
-    def _tree(self):
-        tree = self.__dict__.get("_tree_cache")
-        if tree is None:
-            from scipy.spatial import cKDTree  # imported when needed: scipy.spatial is slow
-
-            tree = cKDTree(self.joints_deg / self.scale_deg)
-            object.__setattr__(self, "_tree_cache", tree)
-        return tree
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -126,6 +115,16 @@ class Envelope:
         if not shapes_ok or not np.all(envelope.scale_deg > 0):
             raise StationError("envelope record is malformed (inconsistent shapes or scales)")
         return envelope
+
+
+def _nearest(points: np.ndarray, reference: np.ndarray, block: int = 256) -> np.ndarray:
+    """Distance (M,) of each of `points` to its nearest point of `reference`, in blocks."""
+    out = np.empty(points.shape[0])
+    for first in range(0, points.shape[0], block):
+        rows = points[first : first + block]
+        d2 = np.sum((rows[:, None, :] - reference[None, :, :]) ** 2, axis=2)
+        out[first : first + rows.shape[0]] = np.sqrt(np.min(d2, axis=1))
+    return out
 
 
 def _nearest_other(points: np.ndarray, block: int = 256) -> np.ndarray:
