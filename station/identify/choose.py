@@ -102,6 +102,9 @@ def _choose(data: PoseData, settings: Settings, layout: ParameterLayout, tell: P
     kept = np.setdiff1d(np.arange(data.n_poses), outliers)
     terms = inputs.with_families(chosen) if chosen else None
     if not settings.method.is_correction and (requested.auto or settings.chooses_scale):
+        if requested.auto and stop_if_pushed and _richest_pushes(data.subset(kept), settings,
+                                                                 layout, inputs, fit):
+            return None
         if requested.auto:
             tell("choosing the term families the data support", FIT_SHARE / 2)
             chosen, selection, model_fit = select_terms(data.subset(kept), settings, layout,
@@ -122,6 +125,23 @@ def _choose(data: PoseData, settings: Settings, layout: ParameterLayout, tell: P
     if stop_if_pushed and fit.scale is not None and _pushed(fit.scale, layout):
         return None
     return ChosenModel(fit, flagged, screening, terms, selection, settings)
+
+
+def _richest_pushes(data: PoseData, settings: Settings, layout: ParameterLayout,
+                    inputs: TermSet, start: Fit) -> bool:
+    """Whether the evidence pushes the prior's scale even with every available term
+    family (the kept poses `data`, from `start`): then no family explains the error the
+    scale absorbs, and the families the forward selection would keep at that scale are
+    not needed to know it (`choose_model` chooses them at the tolerances as they stand).
+    False when the richest model cannot be fitted (too few poses)."""
+    families = tuple(f for f in term_families.FAMILY_ORDER
+                     if not term_families.unavailable(f, layout.robot, inputs.loads))
+    terms = inputs.with_families(families) if families else None
+    try:
+        richest = fit_poses(data, settings, layout, None, terms=terms, start=start)
+    except TooFewPoses:
+        return False
+    return richest.scale is not None and _pushed(richest.scale, layout)
 
 
 def _pushed(scale: scale_fit.ScaleFit, layout: ParameterLayout) -> bool:
