@@ -150,16 +150,8 @@ class _Evidence:
         self.last_log_evidence = log_e
         if not second:
             return -(log_e + hyper), -grad, np.empty((0, 0)), np.empty((0, 0))
-        # dS/d theta_i (D_i) and d2S/d theta_i d theta_j (module docstring's S): every
-        # term is exp(2 theta_i) times a fixed matrix but the kernel's length scale
-        ds = [2.0 * sigma2 * np.eye(n)] + [2.0 * f2 * term for f2, term in
-                                           zip(factors2, self.group_terms, strict=True)]
-        if k is not None:
-            ds += [2.0 * amp2 * k, amp2 * k * scaled_d2]
-        w = [inverse @ d for d in ds]  # S^-1 D_i
-        c = [wi @ a for wi in w]  # S^-1 D_i a
-        b = [d @ a for d in ds]  # D_i a
-        fisher = np.array([[0.5 * float(np.sum(wi * wj.T)) for wj in w] for wi in w])
+        b, c, fisher = self._second_parts(sigma2, factors2, inverse, a, k, scaled_d2,
+                                          0.0 if k is None else amp2)
         # 1/2 tr(q d2S/d theta_i d theta_j), the gradient of ln E alone being 1/2 tr(q D_i):
         # 2 grad_i on the diagonal for the exp(2 theta) terms
         plain = grad.copy()
@@ -178,6 +170,50 @@ class _Evidence:
         if self.tau is not None:
             prior[np.arange(1, 1 + g), np.arange(1, 1 + g)] = 1.0 / self.tau**2
         return -(log_e + hyper), -grad, prior - hessian, prior + fisher
+
+    def _second_parts(self, sigma2: float, factors2: np.ndarray, inverse: np.ndarray,
+                      a: np.ndarray, k: np.ndarray | None, scaled_d2: np.ndarray | None,
+                      amp2: float) -> tuple[list[np.ndarray], list[np.ndarray], np.ndarray]:
+        """For each theta_i, b_i = D_i a and c_i = S^-1 D_i a (D_i = dS/d theta_i), and the
+        Fisher information 1/2 tr(S^-1 D_i S^-1 D_j). A group's D_g = J_g diag(w) J_g^T
+        (w = 2 alpha_g^2 s_j^2) enters through Z = S^-1 J and M = J^T Z, never as an N x N
+        product: tr(S^-1 D_g S^-1 D_h) = sum w_j w_l M_jl^2, tr(S^-1 S^-1 D_g) = sum w_j
+        |Z_j|^2; sigma_L's D = 2 sigma_L^2 I; the kernel's two, dense."""
+        n = a.size
+        s_inv_a = inverse @ a
+        b = [2.0 * sigma2 * a]
+        c = [2.0 * sigma2 * s_inv_a]
+        weights = [2.0 * f2 * self.base2[members] for f2, members in
+                   zip(factors2, self.members, strict=True)]
+        z = inverse @ self.jac if self.members else np.zeros((n, 0))
+        m_full = self.jac.T @ z
+        for w, members in zip(weights, self.members, strict=True):
+            t = w * (self.jac[:, members].T @ a)
+            b.append(self.jac[:, members] @ t)
+            c.append(z[:, members] @ t)
+        dense = [] if k is None else [2.0 * amp2 * k, amp2 * k * scaled_d2]
+        w_dense = [inverse @ d for d in dense]  # S^-1 D_i
+        for d, wd in zip(dense, w_dense, strict=True):
+            b.append(d @ a)
+            c.append(wd @ a)
+        size = 1 + len(weights) + len(dense)
+        trace = np.zeros((size, size))  # tr(S^-1 D_i S^-1 D_j)
+        trace[0, 0] = 4.0 * sigma2**2 * float(np.sum(inverse * inverse))
+        z2 = np.sum(z * z, axis=0)
+        for i, (w, members) in enumerate(zip(weights, self.members, strict=True), start=1):
+            trace[0, i] = trace[i, 0] = 2.0 * sigma2 * float(w @ z2[members])
+            for j, (w2, others) in enumerate(zip(weights, self.members, strict=True),
+                                             start=1):
+                trace[i, j] = float(w @ (m_full[np.ix_(members, others)] ** 2) @ w2)
+            for j, wd in enumerate(w_dense, start=1 + len(weights)):
+                jg, zg = self.jac[:, members], z[:, members]
+                trace[i, j] = trace[j, i] = float(np.einsum("nj,nm,mj,j->", jg, wd, zg, w))
+        first_dense = 1 + len(weights)
+        for i, wd in enumerate(w_dense, start=first_dense):
+            trace[0, i] = trace[i, 0] = 2.0 * sigma2 * float(np.sum(inverse * wd.T))
+            for j, wd2 in enumerate(w_dense, start=first_dense):
+                trace[i, j] = float(np.sum(wd * wd2.T))
+        return b, c, 0.5 * trace
 
 
 def _ln_e_hessian(second_terms: np.ndarray, b: list[np.ndarray], c: list[np.ndarray],
@@ -240,43 +276,59 @@ def covariance(hyper: Hyper, joints_deg: np.ndarray) -> np.ndarray:
     return c
 
 
-def _gls_cost(r: np.ndarray, root: np.ndarray, z: np.ndarray) -> float:
-    w = root @ r
-    return float(w @ w + z @ z)
+class _Whitening:
+    """Multiplication by C^-1/2 (the inverse Cholesky factor of `covariance`): a scale
+    when C is sigma_L^2 I (no discrepancy), else the triangular matrix."""
+
+    def __init__(self, hyper: Hyper, joints_deg: np.ndarray) -> None:
+        self.scale = 1.0 / hyper.length_sigma_mm
+        self.root = None
+        if hyper.has_discrepancy:
+            self.root = np.linalg.inv(np.linalg.cholesky(covariance(hyper, joints_deg)))
+
+    def __call__(self, v: np.ndarray) -> np.ndarray:
+        return self.scale * v if self.root is None else self.root @ v
 
 
 def refit(problem: Problem, x: np.ndarray, hyper: Hyper, joints_deg: np.ndarray,
           prior_sigma: np.ndarray, rows: np.ndarray | None = None,
           free: np.ndarray | None = None) -> np.ndarray:
     """The GLS MAP estimate (module docstring) on `rows` (default all), from x, moving only
-    the positions `free` of x (default all) with the prior sigmas `prior_sigma`."""
+    the positions `free` of x (default all) with the prior sigmas `prior_sigma`: each
+    Gauss-Newton step from the normal equations (one Cholesky of the k x k posterior
+    precision; the prior keeps it well conditioned), halved until the cost falls."""
     rows = np.arange(problem.n_poses) if rows is None else np.asarray(rows, int)
     moving = np.arange(x.size) if free is None else np.asarray(free, int)
-    root = np.linalg.inv(np.linalg.cholesky(covariance(hyper, np.asarray(joints_deg)[rows])))
+    white = _Whitening(hyper, np.asarray(joints_deg)[rows])
     mean, sigma = problem.prior_mean, np.asarray(prior_sigma, float)
+    prior_precision = np.diag(1.0 / sigma[moving] ** 2)
     x = np.asarray(x, float).copy()
 
     def evaluate(at: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
         r, jac = problem.residuals_and_jacobian(at)
         z = (at - mean)[moving] / sigma[moving]
-        return r[rows], jac[np.ix_(rows, moving)], _gls_cost(r[rows], root, z)
+        w = white(r[rows])
+        return w, white(jac[np.ix_(rows, moving)]), float(w @ w + z @ z)
 
-    r, jac, cost = evaluate(x)
+    w, w_jac, cost = evaluate(x)
     for _ in range(REFIT_ITERATIONS):
-        system = np.vstack([root @ jac, np.diag(1.0 / sigma[moving])])
-        rhs = -np.r_[root @ r, (x - mean)[moving] / sigma[moving]]
-        step = np.linalg.lstsq(system, rhs, rcond=None)[0]
+        gradient = w_jac.T @ w + (x - mean)[moving] / sigma[moving] ** 2
+        try:
+            chol = np.linalg.cholesky(w_jac.T @ w_jac + prior_precision)
+        except np.linalg.LinAlgError:
+            break
+        step = -np.linalg.solve(chol.T, np.linalg.solve(chol, gradient))
         for _ in range(20):
             trial = x.copy()
             trial[moving] += step
-            r_t, jac_t, cost_t = evaluate(trial)
+            w_t, w_jac_t, cost_t = evaluate(trial)
             if cost_t <= cost:
                 break
             step = step / 2.0
         else:
             break
         improvement = (cost - cost_t) / max(cost, 1e-300)
-        x, r, jac, cost = trial, r_t, jac_t, cost_t
+        x, w, w_jac, cost = trial, w_t, w_jac_t, cost_t
         if improvement < REFIT_RTOL:
             break
     return x
@@ -349,9 +401,7 @@ def held_out(problem: Problem, x: np.ndarray, hyper: Hyper, joints_deg: np.ndarr
 def posterior_sigma(problem: Problem, x: np.ndarray, hyper: Hyper, joints_deg: np.ndarray,
                     prior_sigma: np.ndarray) -> np.ndarray:
     """The Laplace posterior sigma of x: sqrt diag (J^T C^-1 J + diag(1 / p^2))^-1."""
-    jac = problem.residuals_and_jacobian(x)[1]
-    root = np.linalg.inv(np.linalg.cholesky(covariance(hyper, joints_deg)))
-    white = root @ jac
+    white = _Whitening(hyper, joints_deg)(problem.residuals_and_jacobian(x)[1])
     precision = white.T @ white + np.diag(1.0 / np.asarray(prior_sigma, float) ** 2)
     try:
         return np.sqrt(np.clip(np.diag(np.linalg.inv(precision)), 0.0, None))

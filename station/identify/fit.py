@@ -289,9 +289,10 @@ def map_estimate(
     start = time.perf_counter()
     if groups is not None:
         problem = problem.with_prior_scale(scale_vector(groups, factors or {}))
-    result = get_estimator(method)(problem, problem.x0 if x0 is None else x0, seed=seed)
+    result = get_estimator(method, warm=x0 is not None)(
+        problem, problem.x0 if x0 is None else x0, seed=seed)
     method = Method(method)
-    refine = get_estimator(method.refined_by)
+    refine = get_estimator(method.refined_by, warm=True)  # from the last round's answer
     first_message, history, iterations = result.message, list(result.history), result.n_iterations
     rounds = 1
     found = None

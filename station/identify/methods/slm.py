@@ -36,6 +36,15 @@ iterations of the unregularised joints fit lower the RMSE by 2 um of 226 um.
 STALL_RTOL = 1e-3 (0.2 um there per 10 steps) is far below the data's resolution
 (RobotCali's lengths are given to 0.01 mm). A damped system that rounding makes
 indefinite is damped more, as a rejected step would be.
+
+From a nearby fit's answer (`estimate_warm`: a refit at another sigma_L, prior scale or
+set of weights, a model with one more term family, a CV fold), the first step is the
+full one and the damping starts at WARM_LAMBDA_0, the choice of Madsen, Nielsen &
+Tingleff ("Methods for non-linear least squares problems", IMM 2004, sec. 3.2: tau =
+1e-6 of the largest diagonal of J^T J, here the unit-scaled columns', when x0 is believed
+close to the minimiser). The short, damped first steps are for a start far from it; from
+one near it they only take iterations (about half of them on RobotCali's poses). The
+stopping rules, and so the minimiser to within them, are the same.
 """
 
 from __future__ import annotations
@@ -50,6 +59,8 @@ from station.identify.result import Result
 DELTA_0 = 0.5  # first step scale
 MU = 1.5  # step scale growth per iteration, capped at 1
 LAMBDA_0 = 1e-3  # initial damping
+WARM_DELTA_0 = 1.0  # from a nearby fit's answer (`estimate_warm`): the full step at once
+WARM_LAMBDA_0 = 1e-6  # and little damping
 NU_0 = 2.0  # damping growth after a rejected step (doubles with each further rejection)
 LAMBDA_SHRINK_MIN = 1.0 / 3.0  # Nielsen's floor on the damping decrease factor
 LAMBDA_MAX = 1e16  # damping overflow: no step lowers the cost
@@ -102,6 +113,7 @@ def estimate(
     *,
     seed: int = 0,
     delta_0: float = DELTA_0,
+    lambda_0: float = LAMBDA_0,
     mu: float = MU,
     max_iterations: int = MAX_ITERATIONS,
     geodesic: bool = True,
@@ -111,7 +123,7 @@ def estimate(
     x = np.array(x0, float)
     f, jac = problem.objective_and_jacobian(x)
     cost = float(f @ f)
-    lam, nu, delta = LAMBDA_0, NU_0, delta_0
+    lam, nu, delta = lambda_0, NU_0, delta_0
     history = [_rmse(problem.residuals_of(f))]
     rms = [float(np.sqrt(cost / f.size))]  # of the objective: what the stall rule watches
     termination = "max_iterations"
@@ -159,6 +171,11 @@ def estimate(
                 termination = "damping"
                 break
     return _result(problem, x, f, history, start, termination, iteration)
+
+
+def estimate_warm(problem: Problem, x0: np.ndarray, *, seed: int = 0) -> Result:
+    """`estimate` from a nearby fit's answer x0 (module docstring)."""
+    return estimate(problem, x0, seed=seed, delta_0=WARM_DELTA_0, lambda_0=WARM_LAMBDA_0)
 
 
 def _lm_step(problem: Problem, x: np.ndarray, f: np.ndarray, js: np.ndarray, scale: np.ndarray,
