@@ -115,9 +115,13 @@ def _choose(data: PoseData, settings: Settings, layout: ParameterLayout, tell: P
                                   start=fit)
         if stop_if_pushed and model_fit.scale is not None and _pushed(model_fit.scale, layout):
             return None  # the fit below keeps this scale: it would be pushed too
-        factors = None if model_fit.scale is None else dict(model_fit.scale.factors)
-        fit = fit_poses(data, settings, layout, None, terms=terms, start=fit, factors=factors)
-        fit.scale = fit.scale or model_fit.scale
+        if kept.size == data.n_poses and model_fit.scale is None:
+            fit = model_fit  # the poses it was fitted to are all of them: the same fit
+        else:
+            factors = None if model_fit.scale is None else dict(model_fit.scale.factors)
+            fit = fit_poses(data, settings, layout, None, terms=terms, start=fit,
+                            factors=factors)
+            fit.scale = fit.scale or model_fit.scale
         screening, flagged = screen(fit, settings, from_values=model_fit.values)
     elif terms is not None:
         fit = fit_poses(data, settings, layout, None, terms=terms, start=fit)
