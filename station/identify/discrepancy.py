@@ -125,8 +125,8 @@ class _Evidence:
             chol = np.linalg.cholesky(s)
         except np.linalg.LinAlgError:
             return np.inf, np.zeros_like(theta), np.eye(m), np.eye(m)
-        root = np.linalg.inv(chol)  # triangular: S^-1 = root^T root
-        inverse = root.T @ root
+        inverse = np.linalg.inv(s)  # (numpy's inverse of the triangular factor is slower)
+        inverse = 0.5 * (inverse + inverse.T)
         a = inverse @ self.r_m
         log_e = (-0.5 * float(self.r_m @ a) - float(np.sum(np.log(np.diag(chol))))
                  - 0.5 * n * np.log(2.0 * np.pi))
@@ -236,6 +236,18 @@ def _best(evidence: _Evidence, starts: list[np.ndarray], bounds: list[tuple[floa
             best = (value, theta, evidence.last_log_evidence)
     assert best is not None
     return best
+
+
+def _white_noise_best(r: np.ndarray, bounds: tuple[float, float]
+                      ) -> tuple[float, np.ndarray, float]:
+    """`_best` of the evidence of residuals r with no parameters and no discrepancy (S =
+    sigma_L^2 I), in closed form: ln E = -|r|^2 / (2 sigma_L^2) - N ln sigma_L - N/2 ln 2 pi
+    is largest at sigma_L^2 = |r|^2 / N (within `bounds` of ln sigma_L)."""
+    n = r.size
+    log_sigma = float(np.clip(0.5 * np.log(max(float(r @ r), 1e-300) / n), *bounds))
+    log_e = (-0.5 * float(r @ r) * np.exp(-2.0 * log_sigma) - n * log_sigma
+             - 0.5 * n * np.log(2.0 * np.pi))
+    return -log_e, np.array([log_sigma]), log_e
 
 
 def _sigma_bounds(sigma_start_mm: float, fixed_sigma: bool) -> tuple[float, float]:
@@ -355,8 +367,7 @@ def discrepancy_hyper(residual_mm: np.ndarray, joints_deg: np.ndarray, sigma_sta
     d2 = _squared_distances(joints_deg)
     empty = np.zeros((r.size, 0))
     sigma_bounds = _sigma_bounds(sigma_start_mm, fixed_sigma)
-    none = _best(_Evidence(r, empty, np.zeros(0), [], d2, None, False),
-                 [np.r_[np.log(sigma_start_mm)]], [sigma_bounds])
+    none = _white_noise_best(r, sigma_bounds)
     amplitude = max(float(np.std(r)), 2 * AMPLITUDE_BOUNDS_MM[0])
     found = _best(_Evidence(r, empty, np.zeros(0), [], d2, None, True),
                   [np.r_[np.log(sigma_start_mm), np.log(amplitude), np.log(ell)]
