@@ -134,19 +134,27 @@ def groups_of(names: list[str], units: list[str], families: list[str | None]) ->
     return out
 
 
-def _posterior(jac: np.ndarray, r_m: np.ndarray, prior: np.ndarray, sigma: float
+def _posterior(jac: np.ndarray, r_m: np.ndarray, prior: np.ndarray, sigma: float,
+               products: tuple[np.ndarray, np.ndarray] | None = None
                ) -> tuple[np.ndarray, np.ndarray, float, float]:
-    """delta, diag(A^-1), the cost at delta and ln |A| for prior sigmas `prior` (k,)."""
-    information = jac.T @ jac / sigma**2
+    """delta, diag(A^-1), the cost at delta and ln |A| for prior sigmas `prior` (k,);
+    `products`: (J^T J, -J^T r_m) when already formed (`_products`)."""
+    gram, moment = _products(jac, r_m) if products is None else products
+    information = gram / sigma**2
     precision = information + np.diag(1.0 / prior**2)
     chol = np.linalg.cholesky(precision)
-    rhs = -jac.T @ r_m / sigma**2
+    rhs = moment / sigma**2
     delta = np.linalg.solve(chol.T, np.linalg.solve(chol, rhs))
     inverse = np.linalg.inv(chol)
     diag = np.sum(inverse**2, axis=0)
     fitted = r_m + jac @ delta
     cost = float(fitted @ fitted) / sigma**2 + float(np.sum((delta / prior) ** 2))
     return delta, diag, cost, 2.0 * float(np.sum(np.log(np.diag(chol))))
+
+
+def _products(jac: np.ndarray, r_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(J^T J, -J^T r_m): what `_posterior` needs of the linear model at any prior."""
+    return jac.T @ jac, -jac.T @ r_m
 
 
 def log_evidence(jac: np.ndarray, r_m: np.ndarray, prior: np.ndarray, sigma: float) -> float:
@@ -176,9 +184,10 @@ def maximise(jac: np.ndarray, r_m: np.ndarray, base_sigma: np.ndarray,
             prior[member[g]] *= values[g]
         return prior
 
+    products = _products(jac, r_m)  # the same at every iteration
     for _ in range(INNER_ITERATIONS):
         prior = prior_of(current)
-        delta, diag, _, _ = _posterior(jac, r_m, prior, sigma)
+        delta, diag, _, _ = _posterior(jac, r_m, prior, sigma, products)
         gamma = np.clip(1.0 - diag / prior**2, 0.0, 1.0)
         updated = {}
         for g in names:
@@ -198,7 +207,7 @@ def maximise(jac: np.ndarray, r_m: np.ndarray, base_sigma: np.ndarray,
         if change < INNER_RTOL:
             break
     prior = prior_of(current)
-    _, diag, _, _ = _posterior(jac, r_m, prior, sigma)
+    _, diag, _, _ = _posterior(jac, r_m, prior, sigma, products)
     gamma_total = float(np.clip(1.0 - diag / prior**2, 0.0, 1.0).sum())
     return ScaleFit(current, sigma, log_evidence(jac, r_m, prior, sigma), gamma_total,
                     hyper_log_sigma=hyper_log_sigma)
