@@ -47,6 +47,7 @@ any model, `auto` compares term families by it (`station.identify.term_select`).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -91,24 +92,26 @@ def hyperprior_factor(z2: float, determined: float, tau: float | None) -> float:
     bracket's safe side."""
     if tau is None:
         return float(np.sqrt(z2 / determined)) if determined > 1e-9 else SCALE_BOUNDS[0]
-    low, high = np.log(SCALE_BOUNDS)
+    low, high = math.log(SCALE_BOUNDS[0]), math.log(SCALE_BOUNDS[1])
+    z2, determined, curvature = float(z2), float(determined), 1.0 / float(tau) ** 2
 
     def slope(u: float) -> float:
-        return z2 * np.exp(-2.0 * u) - determined - u / tau**2
+        return z2 * math.exp(-2.0 * u) - determined - u * curvature
 
     if slope(low) <= 0.0:
         return SCALE_BOUNDS[0]
     if slope(high) >= 0.0:
         return SCALE_BOUNDS[1]
     # f is convex and decreasing: Newton from the left converges monotonically to the root
+    # (scalar math: numpy's per-call overhead would be most of the fixed point's time)
     u = low
     for _ in range(100):
         f = slope(u)
-        step = f / (2.0 * z2 * np.exp(-2.0 * u) + 1.0 / tau**2)
+        step = f / (2.0 * z2 * math.exp(-2.0 * u) + curvature)
         u = min(u + step, high)
         if abs(step) < 1e-12:
             break
-    return float(np.exp(u))
+    return math.exp(u)
 
 
 def log_hyperprior(factors: dict[str, float], tau: float | None) -> float:
@@ -144,8 +147,8 @@ def _posterior(jac: np.ndarray, r_m: np.ndarray, prior: np.ndarray, sigma: float
     precision = information + np.diag(1.0 / prior**2)
     chol = np.linalg.cholesky(precision)
     rhs = moment / sigma**2
-    delta = np.linalg.solve(chol.T, np.linalg.solve(chol, rhs))
-    inverse = np.linalg.inv(chol)
+    inverse = np.linalg.inv(chol)  # L^-1: A^-1 = L^-T L^-1
+    delta = inverse.T @ (inverse @ rhs)
     diag = np.sum(inverse**2, axis=0)
     fitted = r_m + jac @ delta
     cost = float(fitted @ fitted) / sigma**2 + float(np.sum((delta / prior) ** 2))
