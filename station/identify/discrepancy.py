@@ -38,6 +38,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from station.identify import bounded_newton
+from station.identify.index_sets import others
+from station.identify.order_stats import quantile
 from station.identify.problem import Problem
 from station.model.discrepancy import Discrepancy, kernel
 from station.model.envelope import Envelope
@@ -202,9 +204,9 @@ class _Evidence:
         z2 = np.sum(z * z, axis=0)
         for i, (w, members) in enumerate(zip(weights, self.members, strict=True), start=1):
             trace[0, i] = trace[i, 0] = 2.0 * sigma2 * float(w @ z2[members])
-            for j, (w2, others) in enumerate(zip(weights, self.members, strict=True),
-                                             start=1):
-                trace[i, j] = float(w @ (m_full[np.ix_(members, others)] ** 2) @ w2)
+            for j, (w2, columns) in enumerate(zip(weights, self.members, strict=True),
+                                              start=1):
+                trace[i, j] = float(w @ (m_full[np.ix_(members, columns)] ** 2) @ w2)
             for j, wd in enumerate(w_dense, start=1 + len(weights)):
                 jg, zg = self.jac[:, members], z[:, members]
                 trace[i, j] = trace[j, i] = float(np.einsum("nj,nm,mj,j->", jg, wd, zg, w))
@@ -391,9 +393,8 @@ def held_out(problem: Problem, x: np.ndarray, hyper: Hyper, joints_deg: np.ndarr
     none) conditioned on them. Poses in no fold are NaN."""
     joints = np.asarray(joints_deg, float)
     out = [np.full(problem.n_poses, np.nan) for _ in predicts]
-    everything = np.arange(problem.n_poses)
     for test in folds:
-        train = np.setdiff1d(everything, test)
+        train = others(problem.n_poses, test)
         x_fold = refit(problem, x, hyper, joints, prior_sigma, train)
         r = problem.residuals(x_fold)
         inside = None
@@ -426,7 +427,7 @@ def region_folds(joints_deg: np.ndarray) -> list[tuple[str, np.ndarray]]:
     q = np.asarray(joints_deg, float)
     out = []
     for j in REGION_JOINTS:
-        low, high = np.quantile(q[:, j], [REGION_TAIL, 1.0 - REGION_TAIL])
+        low, high = quantile(q[:, j], [REGION_TAIL, 1.0 - REGION_TAIL])
         tails = np.flatnonzero((q[:, j] < low) | (q[:, j] > high))
         if tails.size:
             out.append((f"q{j + 1}", tails))
@@ -437,7 +438,7 @@ def nominal_held_out(problem: Problem, joints_deg: np.ndarray, nuisance: np.ndar
                      test: np.ndarray) -> np.ndarray:
     """Held-out residual of the nominal kinematics at `test`, its anchor and cable zero
     (the positions `nuisance` of x) fitted on the other rows by least squares."""
-    train = np.setdiff1d(np.arange(problem.n_poses), test)
+    train = others(problem.n_poses, test)
     x = problem.prior_mean.copy()
     white = Hyper({}, 1.0, 0.0, 0.0, 0.0, 0.0)
     loose = np.full(x.size, 1e6)
