@@ -162,7 +162,7 @@ def _candidate(label: str, problem: Problem, x: np.ndarray, groups: list[str | N
     hyper = hyper_at(x, hyper.factors, hyper.length_sigma_mm)
     sigma = _prior_sigma(problem, groups, hyper.factors)
     x = gp.refit(problem, x, hyper, joints_deg, sigma)
-    r = problem.residuals(x)
+    r = gp.fitted_residuals(problem, x)
     return Candidate(label, hyper, x, sigma, _implausible(problem, x, groups, names),
                      physical_rmse_mm=float(np.sqrt(np.mean(r**2))))
 
@@ -170,7 +170,7 @@ def _candidate(label: str, problem: Problem, x: np.ndarray, groups: list[str | N
 def _with_discrepancy(candidate: Candidate, problem: Problem, joints_deg: np.ndarray,
                       fixed_sigma: bool) -> Candidate | None:
     """The candidate's predictions with the discrepancy its residuals earn (None: none)."""
-    found = gp.discrepancy_hyper(problem.residuals(candidate.x), joints_deg,
+    found = gp.discrepancy_hyper(gp.fitted_residuals(problem, candidate.x), joints_deg,
                                  candidate.hyper.length_sigma_mm, fixed_sigma)
     if not found.has_discrepancy:
         return None

@@ -39,6 +39,7 @@ import numpy as np
 
 from station.identify import bounded_newton
 from station.identify.index_sets import others
+from station.identify.linear_evidence import LinearEvidence
 from station.identify.order_stats import quantile
 from station.identify.problem import Problem
 from station.model.discrepancy import Discrepancy, kernel
@@ -79,165 +80,64 @@ def _squared_distances(joints_deg: np.ndarray) -> np.ndarray:
     return np.clip(d2, 0.0, None)
 
 
-class _Evidence:
-    """-(ln E + ln hyperprior) and its gradient in theta = [ln sigma_L, ln alpha_g...,
-    (ln s, ln l)] for one linearisation."""
+class _KernelEvidence:
+    """-ln E of residuals r with no parameters left, S = sigma_L^2 I + s^2 K, over theta =
+    [ln sigma_L, ln s, ln l], with its gradient, Hessian and Fisher information
+    (`bounded_newton`): the derivatives of S are 2 sigma_L^2 I, 2 s^2 K and s^2 K . d2 / l^2."""
 
-    def __init__(self, r_m: np.ndarray, jac: np.ndarray, base_sigma: np.ndarray,
-                 groups: list[str | None], d2: np.ndarray, tau: float | None,
-                 with_gp: bool) -> None:
-        self.r_m, self.jac, self.d2, self.tau, self.with_gp = r_m, jac, d2, tau, with_gp
-        self.names = sorted({g for g in groups if g is not None})
-        self.members = [np.array([k for k, h in enumerate(groups) if h == g])
-                        for g in self.names]
-        self.base2 = np.asarray(base_sigma, float) ** 2
-        fixed = np.array([g is None for g in groups], bool)
-        jf = jac[:, fixed]
-        self.s_fixed = (jf * self.base2[fixed]) @ jf.T
-        self.group_terms = [(jac[:, k] * self.base2[k]) @ jac[:, k].T for k in self.members]
+    def __init__(self, r: np.ndarray, d2: np.ndarray) -> None:
+        self.r, self.d2 = np.asarray(r, float), d2
 
-    def parts(self, theta: np.ndarray) -> tuple[float, np.ndarray]:
-        """(-(ln E + ln hyperprior), its gradient) at theta; inf where S is not positive
-        definite."""
-        value, gradient, _, _ = self._evaluate(theta, second=False)
-        return value, gradient
+    def log_evidence(self, theta: np.ndarray, value: float) -> float:
+        """ln E at theta, given f there (no hyperprior: -f)."""
+        return -value
 
     def newton_parts(self, theta: np.ndarray
                      ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
-        """`parts` and the Hessian of the same, with the Fisher information (its
-        expectation, positive semi-definite) as the fallback (`bounded_newton`)."""
-        return self._evaluate(theta, second=True)
-
-    def _evaluate(self, theta: np.ndarray, second: bool
-                  ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
-        n = self.r_m.size
-        sigma2 = np.exp(2.0 * theta[0])
-        g = len(self.names)
-        factors2 = np.exp(2.0 * theta[1:1 + g])
-        s = sigma2 * np.eye(n) + self.s_fixed
-        for f2, term in zip(factors2, self.group_terms, strict=True):
-            s = s + f2 * term
-        k = None
-        if self.with_gp:
-            amp2, ell = np.exp(2.0 * theta[-2]), np.exp(theta[-1])
-            k = np.exp(-0.5 * self.d2 / ell**2)
-            s = s + amp2 * k
-        m = theta.size
+        n = self.r.size
+        sigma2, amp2 = np.exp(2.0 * theta[0]), np.exp(2.0 * theta[1])
+        ell = np.exp(theta[2])
+        k = np.exp(-0.5 * self.d2 / ell**2)
+        s = sigma2 * np.eye(n) + amp2 * k
         try:
             chol = np.linalg.cholesky(s)
         except np.linalg.LinAlgError:
-            return np.inf, np.zeros_like(theta), np.eye(m), np.eye(m)
+            return np.inf, np.zeros(3), np.eye(3), np.eye(3)
         inverse = np.linalg.inv(s)  # (numpy's inverse of the triangular factor is slower)
         inverse = 0.5 * (inverse + inverse.T)
-        a = inverse @ self.r_m
-        log_e = (-0.5 * float(self.r_m @ a) - float(np.sum(np.log(np.diag(chol))))
+        a = inverse @ self.r
+        log_e = (-0.5 * float(self.r @ a) - float(np.sum(np.log(np.diag(chol))))
                  - 0.5 * n * np.log(2.0 * np.pi))
         q = np.outer(a, a) - inverse
-        grad = np.empty_like(theta)
-        grad[0] = sigma2 * np.trace(q)
-        for i, (f2, term) in enumerate(zip(factors2, self.group_terms, strict=True)):
-            grad[1 + i] = f2 * float(np.sum(q * term))
-        u = theta[1:1 + g]
-        hyper = 0.0
-        if self.tau is not None:
-            hyper = float(np.sum(-0.5 * (u / self.tau) ** 2))
-            grad[1:1 + g] -= u / self.tau**2
-        scaled_d2 = None
-        if k is not None:
-            amp2, ell = np.exp(2.0 * theta[-2]), np.exp(theta[-1])
-            qk = q * k
-            scaled_d2 = self.d2 / ell**2
-            grad[-2] = amp2 * float(np.sum(qk))
-            grad[-1] = 0.5 * amp2 * float(np.sum(qk * self.d2)) / ell**2
-        self.last_log_evidence = log_e
-        if not second:
-            return -(log_e + hyper), -grad, np.empty((0, 0)), np.empty((0, 0))
-        b, c, fisher = self._second_parts(sigma2, factors2, inverse, a, k, scaled_d2,
-                                          0.0 if k is None else amp2)
-        # 1/2 tr(q d2S/d theta_i d theta_j), the gradient of ln E alone being 1/2 tr(q D_i):
-        # 2 grad_i on the diagonal for the exp(2 theta) terms
-        plain = grad.copy()
-        if self.tau is not None:
-            plain[1:1 + g] += u / self.tau**2
-        second_terms = np.zeros((m, m))
-        exp_terms = m - (2 if k is not None else 0)
-        second_terms[np.arange(exp_terms), np.arange(exp_terms)] = 2.0 * plain[:exp_terms]
-        if k is not None:
-            second_terms[-2, -2] = 2.0 * plain[-2]
-            second_terms[-2, -1] = second_terms[-1, -2] = 2.0 * plain[-1]
-            second_terms[-1, -1] = (0.5 * amp2 * float(np.sum(q * k * scaled_d2**2))
-                                    - 2.0 * plain[-1])
-        hessian = _ln_e_hessian(second_terms, b, c, fisher)
-        prior = np.zeros((m, m))
-        if self.tau is not None:
-            prior[np.arange(1, 1 + g), np.arange(1, 1 + g)] = 1.0 / self.tau**2
-        return -(log_e + hyper), -grad, prior - hessian, prior + fisher
-
-    def _second_parts(self, sigma2: float, factors2: np.ndarray, inverse: np.ndarray,
-                      a: np.ndarray, k: np.ndarray | None, scaled_d2: np.ndarray | None,
-                      amp2: float) -> tuple[list[np.ndarray], list[np.ndarray], np.ndarray]:
-        """For each theta_i, b_i = D_i a and c_i = S^-1 D_i a (D_i = dS/d theta_i), and the
-        Fisher information 1/2 tr(S^-1 D_i S^-1 D_j). A group's D_g = J_g diag(w) J_g^T
-        (w = 2 alpha_g^2 s_j^2) enters through Z = S^-1 J and M = J^T Z, never as an N x N
-        product: tr(S^-1 D_g S^-1 D_h) = sum w_j w_l M_jl^2, tr(S^-1 S^-1 D_g) = sum w_j
-        |Z_j|^2; sigma_L's D = 2 sigma_L^2 I; the kernel's two, dense."""
-        n = a.size
-        s_inv_a = inverse @ a
-        b = [2.0 * sigma2 * a]
-        c = [2.0 * sigma2 * s_inv_a]
-        weights = [2.0 * f2 * self.base2[members] for f2, members in
-                   zip(factors2, self.members, strict=True)]
-        z = inverse @ self.jac if self.members else np.zeros((n, 0))
-        m_full = self.jac.T @ z
-        for w, members in zip(weights, self.members, strict=True):
-            t = w * (self.jac[:, members].T @ a)
-            b.append(self.jac[:, members] @ t)
-            c.append(z[:, members] @ t)
-        dense = [] if k is None else [2.0 * amp2 * k, amp2 * k * scaled_d2]
-        w_dense = [inverse @ d for d in dense]  # S^-1 D_i
-        for d, wd in zip(dense, w_dense, strict=True):
-            b.append(d @ a)
-            c.append(wd @ a)
-        size = 1 + len(weights) + len(dense)
-        trace = np.zeros((size, size))  # tr(S^-1 D_i S^-1 D_j)
-        trace[0, 0] = 4.0 * sigma2**2 * float(np.sum(inverse * inverse))
-        z2 = np.sum(z * z, axis=0)
-        for i, (w, members) in enumerate(zip(weights, self.members, strict=True), start=1):
-            trace[0, i] = trace[i, 0] = 2.0 * sigma2 * float(w @ z2[members])
-            for j, (w2, columns) in enumerate(zip(weights, self.members, strict=True),
-                                              start=1):
-                trace[i, j] = float(w @ (m_full[np.ix_(members, columns)] ** 2) @ w2)
-            for j, wd in enumerate(w_dense, start=1 + len(weights)):
-                jg, zg = self.jac[:, members], z[:, members]
-                trace[i, j] = trace[j, i] = float(np.einsum("nj,nm,mj,j->", jg, wd, zg, w))
-        first_dense = 1 + len(weights)
-        for i, wd in enumerate(w_dense, start=first_dense):
-            trace[0, i] = trace[i, 0] = 2.0 * sigma2 * float(np.sum(inverse * wd.T))
-            for j, wd2 in enumerate(w_dense, start=first_dense):
-                trace[i, j] = float(np.sum(wd * wd2.T))
-        return b, c, 0.5 * trace
+        scaled_d2 = self.d2 / ell**2
+        qk = q * k
+        grad = np.array([sigma2 * np.trace(q), amp2 * float(np.sum(qk)),
+                         0.5 * amp2 * float(np.sum(qk * scaled_d2))])  # of ln E: 1/2 tr(q D_i)
+        dense = [2.0 * amp2 * k, amp2 * k * scaled_d2]
+        w = [2.0 * sigma2 * inverse] + [inverse @ d for d in dense]  # S^-1 D_i
+        b = [2.0 * sigma2 * a] + [d @ a for d in dense]  # D_i a
+        c = [wi @ a for wi in w]  # S^-1 D_i a
+        fisher = np.array([[0.5 * float(np.sum(wi * wj.T)) for wj in w] for wi in w])
+        cross = np.array([[float(bi @ cj) for cj in c] for bi in b])
+        # 1/2 tr(q d2S / d theta_i d theta_j)
+        second = np.diag(2.0 * grad)
+        second[1, 2] = second[2, 1] = 2.0 * grad[2]
+        second[2, 2] = 0.5 * amp2 * float(np.sum(qk * scaled_d2**2)) - 2.0 * grad[2]
+        hessian = second - cross + fisher  # of ln E
+        return -log_e, -grad, -hessian, fisher
 
 
-def _ln_e_hessian(second_terms: np.ndarray, b: list[np.ndarray], c: list[np.ndarray],
-                  fisher: np.ndarray) -> np.ndarray:
-    """d2 ln E / d theta_i d theta_j = 1/2 tr(q D_ij) - (D_i a).(S^-1 D_j a)
-    + 1/2 tr(S^-1 D_i S^-1 D_j) (Rasmussen & Williams 2006, eq. 5.9 differentiated)."""
-    cross = np.array([[float(bi @ cj) for cj in c] for bi in b])
-    return second_terms - cross + fisher
-
-
-def _best(evidence: _Evidence, starts: list[np.ndarray], bounds: list[tuple[float, float]]
-          ) -> tuple[float, np.ndarray, float]:
+def _best(evidence: _KernelEvidence | LinearEvidence, starts: list[np.ndarray],
+          bounds: list[tuple[float, float]]) -> tuple[float, np.ndarray, float]:
     """The lowest -(ln E + ln hyperprior) of projected Newton (`bounded_newton`) from
     each start: (its value, theta, ln E there)."""
-    best: tuple[float, np.ndarray, float] | None = None
+    best: tuple[float, np.ndarray] | None = None
     for theta0 in starts:
         theta, value = bounded_newton.minimise(evidence.newton_parts, theta0, bounds)
         if best is None or value < best[0]:
-            evidence.parts(theta)
-            best = (value, theta, evidence.last_log_evidence)
+            best = (value, theta)
     assert best is not None
-    return best
+    return best[0], best[1], evidence.log_evidence(best[1], best[0])
 
 
 def _white_noise_best(r: np.ndarray, bounds: tuple[float, float]
@@ -270,8 +170,7 @@ def choose_hyper(problem: Problem, x: np.ndarray, groups: list[str | None],
         groups, start = [None] * len(groups), {}
     r, jac = problem.residuals_and_jacobian(x)
     r_m = r - jac @ (x - problem.prior_mean)
-    evidence = _Evidence(r_m, jac, problem.unscaled_prior_sigma, groups, np.zeros((0, 0)),
-                         tau, with_gp=False)
+    evidence = LinearEvidence(jac, r_m, problem.unscaled_prior_sigma, groups, tau)
     u0 = [np.log(np.clip(start.get(g, 1.0), *FACTOR_BOUNDS)) for g in evidence.names]
     bounds = ([_sigma_bounds(sigma_start_mm, fixed_sigma)]
               + [tuple(np.log(FACTOR_BOUNDS))] * len(u0))
@@ -310,7 +209,8 @@ def refit(problem: Problem, x: np.ndarray, hyper: Hyper, joints_deg: np.ndarray,
     """The GLS MAP estimate (module docstring) on `rows` (default all), from x, moving only
     the positions `free` of x (default all) with the prior sigmas `prior_sigma`: each
     Gauss-Newton step from the normal equations (one Cholesky of the k x k posterior
-    precision; the prior keeps it well conditioned), halved until the cost falls."""
+    precision; the prior keeps it well conditioned), halved until the cost falls, until
+    the step's predicted or actual decrease is below REFIT_RTOL of the cost."""
     rows = np.arange(problem.n_poses) if rows is None else np.asarray(rows, int)
     moving = np.arange(x.size) if free is None else np.asarray(free, int)
     white = _Whitening(hyper, np.asarray(joints_deg)[rows])
@@ -332,6 +232,8 @@ def refit(problem: Problem, x: np.ndarray, hyper: Hyper, joints_deg: np.ndarray,
         except np.linalg.LinAlgError:
             break
         step = -np.linalg.solve(chol.T, np.linalg.solve(chol, gradient))
+        if -float(gradient @ step) < REFIT_RTOL * max(cost, 1e-300):
+            break  # the Gauss-Newton model's own decrease (g^T A^-1 g / 2) is below it
         for _ in range(20):
             trial = x.copy()
             trial[moving] += step
@@ -348,6 +250,12 @@ def refit(problem: Problem, x: np.ndarray, hyper: Hyper, joints_deg: np.ndarray,
     return x
 
 
+def fitted_residuals(problem: Problem, x: np.ndarray) -> np.ndarray:
+    """The residuals at x of a fit that has just evaluated its Jacobian there (`refit`),
+    from that evaluation (the problem's memo) rather than a fresh prediction."""
+    return problem.residuals_and_jacobian(x)[0]
+
+
 def conditioned(problem: Problem, x: np.ndarray, hyper: Hyper, joints_deg: np.ndarray,
                 rows: np.ndarray | None = None) -> Discrepancy | None:
     """The discrepancy conditioned on the physical residuals at x of `rows` (default all);
@@ -355,7 +263,7 @@ def conditioned(problem: Problem, x: np.ndarray, hyper: Hyper, joints_deg: np.nd
     if not hyper.has_discrepancy:
         return None
     rows = np.arange(problem.n_poses) if rows is None else np.asarray(rows, int)
-    residual = -problem.residuals(x)[rows]  # measured - physical model
+    residual = -fitted_residuals(problem, x)[rows]  # measured - physical model
     return Discrepancy(hyper.amplitude_mm, hyper.length_scale_deg, hyper.length_sigma_mm,
                        np.asarray(joints_deg, float)[rows], residual, hyper.log_evidence_gain)
 
@@ -367,11 +275,10 @@ def discrepancy_hyper(residual_mm: np.ndarray, joints_deg: np.ndarray, sigma_sta
     not earn GAIN_THRESHOLD over none)."""
     r = np.asarray(residual_mm, float)
     d2 = _squared_distances(joints_deg)
-    empty = np.zeros((r.size, 0))
     sigma_bounds = _sigma_bounds(sigma_start_mm, fixed_sigma)
     none = _white_noise_best(r, sigma_bounds)
     amplitude = max(float(np.std(r)), 2 * AMPLITUDE_BOUNDS_MM[0])
-    found = _best(_Evidence(r, empty, np.zeros(0), [], d2, None, True),
+    found = _best(_KernelEvidence(r, d2),
                   [np.r_[np.log(sigma_start_mm), np.log(amplitude), np.log(ell)]
                    for ell in LENGTH_SCALE_STARTS_DEG],
                   [sigma_bounds, tuple(np.log(AMPLITUDE_BOUNDS_MM)),
@@ -396,7 +303,7 @@ def held_out(problem: Problem, x: np.ndarray, hyper: Hyper, joints_deg: np.ndarr
     for test in folds:
         train = others(problem.n_poses, test)
         x_fold = refit(problem, x, hyper, joints, prior_sigma, train)
-        r = problem.residuals(x_fold)
+        r = fitted_residuals(problem, x_fold)
         inside = None
         for held, predict in zip(out, predicts, strict=True):
             held[test] = r[test]
@@ -443,4 +350,4 @@ def nominal_held_out(problem: Problem, joints_deg: np.ndarray, nuisance: np.ndar
     white = Hyper({}, 1.0, 0.0, 0.0, 0.0, 0.0)
     loose = np.full(x.size, 1e6)
     x = refit(problem, x, white, joints_deg, loose, train, nuisance)
-    return problem.residuals(x)[test]
+    return fitted_residuals(problem, x)[test]
