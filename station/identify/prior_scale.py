@@ -21,8 +21,11 @@ It is maximised by MacKay's fixed point: with gamma_j = 1 - (A^-1)_jj / (alpha s
     alpha_g^2 = sum_{j in g} (delta_j / s_j)^2 / sum_{j in g} gamma_j,
     sigma_L^2 = |r_m + J delta|^2 / (N - sum_j gamma_j),
 
-iterated to convergence on the linear model; `calibrate` then refits the nonlinear
-model at the new factors and repeats until they settle.
+the stationarity conditions of ln E (`linear_evidence`). `maximise` solves them by
+projected Newton with ln E's closed-form Hessian (`bounded_newton`, a few steps), not by
+iterating the fixed point, which crawls when a group is pushed far from 1 (tens of
+iterations on RobotCali); `calibrate` then refits the nonlinear model at the new factors
+and repeats until they settle.
 
 A scale with no prior of its own is a switch: when the data carry an error the model
 lacks, the fixed point widens whichever group can absorb it without limit and narrows
@@ -31,12 +34,12 @@ N(0, tau^2) (tau from the robot file's [prior_scale] factor_1sigma), and the fac
 maximise ln E + sum_g ln p(u_g) (type-II MAP; Gelman, "Prior distributions for variance
 parameters in hierarchical models", Bayesian Analysis 1, 2006, on weakly informative
 priors for group scales). Since d ln E / d u_g = z2_g exp(-2 u_g) - gamma_g (z2_g =
-sum_{j in g} (delta_j / s_j)^2), the fixed point's update becomes the root of
+sum_{j in g} (delta_j / s_j)^2), each factor's condition becomes
 
     z2_g exp(-2 u_g) - gamma_g - u_g / tau^2 = 0,
 
-which is unique (the left side falls monotonically in u_g) and tends to MacKay's as tau
-grows. The factors are still clipped to SCALE_BOUNDS, a numerical guard. `pushed`
+which tends to MacKay's as tau grows. The factors stay within SCALE_BOUNDS, a numerical
+guard. `pushed`
 names the groups the data hold more than PUSH_SIGMAS hyperprior sigmas from 1: an error
 source the model lacks, which a group of well-determined parameters can absorb against
 any hyperprior (`station.identify.candidates` then keeps the tolerances as they stand).
@@ -47,14 +50,15 @@ any model, `auto` compares term families by it (`station.identify.term_select`).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from station.identify import bounded_newton
+from station.identify.linear_evidence import LinearEvidence
+
 SCALE_BOUNDS = (0.05, 100.0)
-INNER_ITERATIONS = 500
-INNER_RTOL = 1e-6
+SIGMA_CEILING_MM = 1e6  # sigma_L's upper bound in the search (a numerical guard only)
 CURVE_FACTORS = np.geomspace(0.1, 100.0, 16)
 PUSH_SIGMAS = 2.0  # a factor beyond tau^PUSH_SIGMAS either way: the data push the hyperprior
 LENGTHS, ANGLES = "lengths", "angles"
@@ -85,35 +89,6 @@ def pushed_factors(factors: dict[str, float], tau: float | None) -> dict[str, fl
     return {g: v for g, v in sorted(factors.items()) if abs(np.log(v)) > limit}
 
 
-def hyperprior_factor(z2: float, determined: float, tau: float | None) -> float:
-    """The group's factor at the fixed point's update: MacKay's sqrt(z2 / gamma) without a
-    hyperprior (tau None), else exp(u) with u the root of z2 exp(-2u) - gamma - u / tau^2
-    (module docstring), by Newton's method on that convex, falling function from the
-    bracket's safe side."""
-    if tau is None:
-        return float(np.sqrt(z2 / determined)) if determined > 1e-9 else SCALE_BOUNDS[0]
-    low, high = math.log(SCALE_BOUNDS[0]), math.log(SCALE_BOUNDS[1])
-    z2, determined, curvature = float(z2), float(determined), 1.0 / float(tau) ** 2
-
-    def slope(u: float) -> float:
-        return z2 * math.exp(-2.0 * u) - determined - u * curvature
-
-    if slope(low) <= 0.0:
-        return SCALE_BOUNDS[0]
-    if slope(high) >= 0.0:
-        return SCALE_BOUNDS[1]
-    # f is convex and decreasing: Newton from the left converges monotonically to the root
-    # (scalar math: numpy's per-call overhead would be most of the fixed point's time)
-    u = low
-    for _ in range(100):
-        f = slope(u)
-        step = f / (2.0 * z2 * math.exp(-2.0 * u) + curvature)
-        u = min(u + step, high)
-        if abs(step) < 1e-12:
-            break
-    return math.exp(u)
-
-
 def log_hyperprior(factors: dict[str, float], tau: float | None) -> float:
     """sum_g ln N(ln alpha_g; 0, tau^2): the hyperprior's log density at the factors."""
     if tau is None:
@@ -137,27 +112,19 @@ def groups_of(names: list[str], units: list[str], families: list[str | None]) ->
     return out
 
 
-def _posterior(jac: np.ndarray, r_m: np.ndarray, prior: np.ndarray, sigma: float,
-               products: tuple[np.ndarray, np.ndarray] | None = None
+def _posterior(jac: np.ndarray, r_m: np.ndarray, prior: np.ndarray, sigma: float
                ) -> tuple[np.ndarray, np.ndarray, float, float]:
-    """delta, diag(A^-1), the cost at delta and ln |A| for prior sigmas `prior` (k,);
-    `products`: (J^T J, -J^T r_m) when already formed (`_products`)."""
-    gram, moment = _products(jac, r_m) if products is None else products
-    information = gram / sigma**2
+    """delta, diag(A^-1), the cost at delta and ln |A| for prior sigmas `prior` (k,)."""
+    information = jac.T @ jac / sigma**2
     precision = information + np.diag(1.0 / prior**2)
     chol = np.linalg.cholesky(precision)
-    rhs = moment / sigma**2
+    rhs = -jac.T @ r_m / sigma**2
     inverse = np.linalg.inv(chol)  # L^-1: A^-1 = L^-T L^-1
     delta = inverse.T @ (inverse @ rhs)
     diag = np.sum(inverse**2, axis=0)
     fitted = r_m + jac @ delta
     cost = float(fitted @ fitted) / sigma**2 + float(np.sum((delta / prior) ** 2))
     return delta, diag, cost, 2.0 * float(np.sum(np.log(np.diag(chol))))
-
-
-def _products(jac: np.ndarray, r_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(J^T J, -J^T r_m): what `_posterior` needs of the linear model at any prior."""
-    return jac.T @ jac, -jac.T @ r_m
 
 
 def log_evidence(jac: np.ndarray, r_m: np.ndarray, prior: np.ndarray, sigma: float) -> float:
@@ -172,45 +139,23 @@ def maximise(jac: np.ndarray, r_m: np.ndarray, base_sigma: np.ndarray,
              groups: list[str | None], length_sigma_mm: float, factors: dict[str, float],
              *, estimate_sigma: bool = True, sigma_floor_mm: float = 1e-3,
              hyper_log_sigma: float | None = None) -> ScaleFit:
-    """MacKay's fixed point for the factors of `groups` (and sigma_L) on the linear model
-    r_m + J delta (module docstring), from `factors` (missing: 1); with `hyper_log_sigma`
-    (tau), each factor under the log-normal hyperprior ln alpha ~ N(0, tau^2)."""
-    names = sorted({g for g in groups if g is not None})
-    member = {g: np.array([k for k, h in enumerate(groups) if h == g]) for g in names}
-    current = {g: float(factors.get(g, 1.0)) for g in names}
-    sigma = float(length_sigma_mm)
-    n = r_m.size
-
-    def prior_of(values: dict[str, float]) -> np.ndarray:
-        prior = np.asarray(base_sigma, float).copy()
-        for g in names:
-            prior[member[g]] *= values[g]
-        return prior
-
-    products = _products(jac, r_m)  # the same at every iteration
-    for _ in range(INNER_ITERATIONS):
-        prior = prior_of(current)
-        delta, diag, _, _ = _posterior(jac, r_m, prior, sigma, products)
-        gamma = np.clip(1.0 - diag / prior**2, 0.0, 1.0)
-        updated = {}
-        for g in names:
-            k = member[g]
-            determined = float(gamma[k].sum())
-            z2 = float(np.sum((delta[k] / base_sigma[k]) ** 2))
-            value = hyperprior_factor(z2, determined, hyper_log_sigma)
-            updated[g] = float(np.clip(value, *SCALE_BOUNDS))
-        new_sigma = sigma
-        if estimate_sigma:
-            fitted = r_m + jac @ delta
-            new_sigma = max(float(np.sqrt(fitted @ fitted / max(n - gamma.sum(), 1.0))),
-                            sigma_floor_mm)
-        change = max([abs(np.log(updated[g] / current[g])) for g in names]
-                     + [abs(np.log(new_sigma / sigma))])
-        current, sigma = updated, new_sigma
-        if change < INNER_RTOL:
-            break
-    prior = prior_of(current)
-    _, diag, _, _ = _posterior(jac, r_m, prior, sigma, products)
+    """The evidence's optimum over the factors of `groups` (and sigma_L, unless not
+    `estimate_sigma`) on the linear model r_m + J delta (module docstring), from `factors`
+    (missing: 1) and `length_sigma_mm`; with `hyper_log_sigma` (tau), each factor under
+    the log-normal hyperprior ln alpha ~ N(0, tau^2)."""
+    evidence = LinearEvidence(jac, r_m, base_sigma, groups, hyper_log_sigma)
+    names = evidence.names
+    log_sigma = float(np.log(max(float(length_sigma_mm), sigma_floor_mm)))
+    sigma_bounds = ((log_sigma, log_sigma) if not estimate_sigma
+                    else (float(np.log(sigma_floor_mm)), float(np.log(SIGMA_CEILING_MM))))
+    start = np.r_[log_sigma, [np.log(np.clip(factors.get(g, 1.0), *SCALE_BOUNDS))
+                              for g in names]]
+    theta, _ = bounded_newton.minimise(
+        evidence.newton_parts, start, [sigma_bounds] + [tuple(np.log(SCALE_BOUNDS))] * len(names))
+    current = {g: float(np.exp(theta[1 + i])) for i, g in enumerate(names)}
+    sigma = float(np.exp(theta[0]))
+    prior = evidence.prior(theta)
+    _, diag, _, _ = _posterior(jac, r_m, prior, sigma)
     gamma_total = float(np.clip(1.0 - diag / prior**2, 0.0, 1.0).sum())
     return ScaleFit(current, sigma, log_evidence(jac, r_m, prior, sigma), gamma_total,
                     hyper_log_sigma=hyper_log_sigma)

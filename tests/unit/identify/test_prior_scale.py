@@ -1,5 +1,6 @@
-"""The prior's scale by type-II maximum likelihood: MacKay's fixed point recovers the scale
-a linear model's parameters were drawn with, and it is the evidence's maximum."""
+"""The prior's scale by type-II maximum likelihood: the evidence's optimum recovers the scale
+a linear model's parameters were drawn with, it is the evidence's maximum, and it solves
+MacKay's stationarity conditions."""
 
 from __future__ import annotations
 
@@ -93,11 +94,19 @@ def test_the_hyperprior_keeps_every_factor_off_its_bounds():
     assert at_bound >= 4, "the case must drive MacKay's factors to a bound, or it tests nothing"
 
 
-def test_the_hyperprior_factor_solves_its_stationarity_condition():
+def test_the_optimum_solves_the_stationarity_conditions():
+    """At the optimum, sigma_L^2 = |e|^2 / (N - gamma) and each factor's condition
+    z2 exp(-2u) - gamma_g - u / tau^2 = 0 hold (module docstring): MacKay's fixed point."""
     tau = np.log(3.0)
-    for z2, gamma in ((40.0, 4.0), (0.01, 3.0), (1e5, 10.0), (0.0, 0.0)):
-        u = np.log(prior_scale.hyperprior_factor(z2, gamma, tau))
-        assert z2 * np.exp(-2 * u) - gamma - u / tau**2 == pytest.approx(0.0, abs=1e-6)
-    # a wide hyperprior gives MacKay's sqrt(z2 / gamma) back
-    assert prior_scale.hyperprior_factor(40.0, 4.0, 1e3) == pytest.approx(np.sqrt(10.0),
-                                                                          rel=1e-3)
+    jac, r_m, base, groups = unmodelled_case(2)
+    fit = prior_scale.maximise(jac, r_m, base, groups, 0.2, {}, hyper_log_sigma=tau)
+    prior = base * np.array([1.0 if g is None else fit.factors[g] for g in groups])
+    delta, diag, _, _ = prior_scale._posterior(jac, r_m, prior, fit.length_sigma_mm)
+    gamma = 1.0 - diag / prior**2
+    e = r_m + jac @ delta
+    assert fit.length_sigma_mm**2 == pytest.approx(e @ e / (r_m.size - gamma.sum()), rel=1e-6)
+    for g, factor in fit.factors.items():
+        k = np.array([h == g for h in groups])
+        z2 = float(np.sum((delta[k] / base[k]) ** 2))
+        u = np.log(factor)
+        assert z2 * np.exp(-2 * u) - gamma[k].sum() - u / tau**2 == pytest.approx(0.0, abs=1e-5)
