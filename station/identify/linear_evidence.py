@@ -46,21 +46,20 @@ class LinearEvidence:
         self.names = sorted({g for g in groups if g is not None})
         self.members = [np.array([k for k, h in enumerate(groups) if h == g], int)
                         for g in self.names]
+        self.indicator = np.zeros((len(self.names), self.base.size))  # [group, parameter]
+        for i, members in enumerate(self.members):
+            self.indicator[i, members] = 1.0
         self.gram = jac.T @ jac
         self.moment = jac.T @ self.r_m
-        self.last_log_evidence = np.nan
 
     def prior(self, theta: np.ndarray) -> np.ndarray:
         """P (k,): the base sigmas with each group's factor exp(theta_g)."""
-        p = self.base.copy()
-        for i, members in enumerate(self.members):
-            p[members] *= np.exp(theta[1 + i])
-        return p
+        return self.base * np.exp(self.indicator.T @ np.asarray(theta, float)[1:])
 
     def log_evidence(self, theta: np.ndarray, value: float) -> float:
         """ln E at theta, given f there (without the hyperprior)."""
         u = np.asarray(theta, float)[1:]
-        return -value - (float(np.sum(0.5 * (u / self.tau) ** 2)) if self.tau is not None
+        return -value + (float(np.sum(0.5 * (u / self.tau) ** 2)) if self.tau is not None
                          else 0.0)
 
     def newton_parts(self, theta: np.ndarray
@@ -87,33 +86,27 @@ class LinearEvidence:
         log_e = (-0.5 * (ee / sigma2 + float(y @ y)) - float(np.sum(np.log(np.diag(chol))))
                  - float(np.sum(np.log(p))) - 0.5 * n * np.log(sigma2)
                  - 0.5 * n * np.log(2.0 * np.pi))
-        self.last_log_evidence = log_e
         grad = np.empty(m)
         grad[0] = ee / sigma2 - (n - float(gamma.sum()))
-        for i, members in enumerate(self.members):
-            grad[1 + i] = float(np.sum(y[members] ** 2 - gamma[members]))
-        # the Hessian of ln E (module docstring)
+        grad[1:] = self.indicator @ (y**2 - gamma)
+        # the Hessian of ln E (module docstring); group sums through the indicator rows
         d = delta / p2
         a_inv_d = a_inv @ d
         normal = np.eye(p.size) - a_inv / np.outer(p, p)  # N = I - P^-1 A^-1 P^-1
         b = np.eye(p.size) - a_inv / p2[None, :]  # B = I - A^-1 P^-2
-        spread = a_inv @ self.gram @ a_inv  # A^-1 J^T J A^-1
+        spread = np.einsum("ij,ji->i", a_inv @ self.gram, a_inv)  # diag A^-1 J^T J A^-1
+        member = self.indicator
         hessian = np.zeros((m, m))
         fisher = np.zeros((m, m))
         fisher[0, 0] = 2.0 * (n - 2.0 * float(gamma.sum()) + float(np.sum(b * b.T)))
         hessian[0, 0] = (2.0 * grad[0] - 4.0 * (ee / sigma2 - float(d @ a_inv_d))
                          + fisher[0, 0])
-        for i, members in enumerate(self.members):
-            fisher[0, 1 + i] = fisher[1 + i, 0] = 2.0 * float(
-                np.sum(np.diag(spread)[members] / p2[members])) / sigma2
-            hessian[0, 1 + i] = hessian[1 + i, 0] = (
-                -4.0 * float(a_inv_d[members] @ d[members]) + fisher[0, 1 + i])
-            for j, others in enumerate(self.members):
-                block = normal[np.ix_(members, others)]
-                fisher[1 + i, 1 + j] = 2.0 * float(np.sum(block**2))
-                hessian[1 + i, 1 + j] = (-4.0 * float(y[members] @ block @ y[others])
-                                         + fisher[1 + i, 1 + j])
-            hessian[1 + i, 1 + i] += 2.0 * grad[1 + i]
+        if g:
+            fisher[0, 1:] = fisher[1:, 0] = 2.0 * (member @ (spread / p2)) / sigma2
+            hessian[0, 1:] = hessian[1:, 0] = -4.0 * (member @ (a_inv_d * d)) + fisher[0, 1:]
+            fisher[1:, 1:] = 2.0 * (member @ normal**2 @ member.T)
+            hessian[1:, 1:] = (-4.0 * (member @ (y[:, None] * normal * y[None, :]) @ member.T)
+                               + fisher[1:, 1:] + np.diag(2.0 * grad[1:]))
         value = -log_e
         prior_curvature = np.zeros((m, m))
         if self.tau is not None and g:
