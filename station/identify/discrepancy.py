@@ -83,10 +83,13 @@ def _squared_distances(joints_deg: np.ndarray) -> np.ndarray:
 class _KernelEvidence:
     """-ln E of residuals r with no parameters left, S = sigma_L^2 I + s^2 K, over theta =
     [ln sigma_L, ln s, ln l], with its gradient, Hessian and Fisher information
-    (`bounded_newton`): the derivatives of S are 2 sigma_L^2 I, 2 s^2 K and s^2 K . d2 / l^2."""
+    (`bounded_newton`). The derivatives of S are D_sigma = 2 sigma_L^2 I, D_s = 2 s^2 K =
+    2 (S - sigma_L^2 I) and D_l = s^2 K . d2 / l^2, so S^-1 D_s = 2 (I - sigma_L^2 S^-1)
+    needs no product: one evaluation is a Cholesky, an inverse and one N x N product."""
 
     def __init__(self, r: np.ndarray, d2: np.ndarray) -> None:
         self.r, self.d2 = np.asarray(r, float), d2
+        self.half_d2 = -0.5 * d2
 
     def log_evidence(self, theta: np.ndarray, value: float) -> float:
         """ln E at theta, given f there (no hyperprior: -f)."""
@@ -96,9 +99,10 @@ class _KernelEvidence:
                      ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
         n = self.r.size
         sigma2, amp2 = np.exp(2.0 * theta[0]), np.exp(2.0 * theta[1])
-        ell = np.exp(theta[2])
-        k = np.exp(-0.5 * self.d2 / ell**2)
-        s = sigma2 * np.eye(n) + amp2 * k
+        ell2 = np.exp(2.0 * theta[2])
+        k = np.exp(self.half_d2 / ell2)
+        s = amp2 * k
+        s.flat[:: n + 1] += sigma2
         try:
             chol = np.linalg.cholesky(s)
         except np.linalg.LinAlgError:
@@ -108,22 +112,37 @@ class _KernelEvidence:
         a = inverse @ self.r
         log_e = (-0.5 * float(self.r @ a) - float(np.sum(np.log(np.diag(chol))))
                  - 0.5 * n * np.log(2.0 * np.pi))
-        q = np.outer(a, a) - inverse
-        scaled_d2 = self.d2 / ell**2
-        qk = q * k
-        grad = np.array([sigma2 * np.trace(q), amp2 * float(np.sum(qk)),
-                         0.5 * amp2 * float(np.sum(qk * scaled_d2))])  # of ln E: 1/2 tr(q D_i)
-        dense = [2.0 * amp2 * k, amp2 * k * scaled_d2]
-        w = [2.0 * sigma2 * inverse] + [inverse @ d for d in dense]  # S^-1 D_i
-        b = [2.0 * sigma2 * a] + [d @ a for d in dense]  # D_i a
-        c = [wi @ a for wi in w]  # S^-1 D_i a
-        fisher = np.array([[0.5 * float(np.sum(wi * wj.T)) for wj in w] for wi in w])
+        d_ell = amp2 * k * (self.d2 / ell2)  # D_l
+        w_ell = inverse @ d_ell  # S^-1 D_l
+        trace_inv, trace_inv2 = float(np.trace(inverse)), float(np.sum(inverse * inverse))
+        s_inv_a = inverse @ a
+        aa = float(a @ a)
+        # the gradient of ln E, 1/2 tr(q D_i) = 1/2 (a^T D_i a - tr(S^-1 D_i))
+        d_ell_a = d_ell @ a
+        grad = np.array([sigma2 * (aa - trace_inv),
+                         float(self.r @ a) - sigma2 * aa - (n - sigma2 * trace_inv),
+                         0.5 * (float(a @ d_ell_a) - float(np.trace(w_ell)))])
+        # D_i a, S^-1 D_i a and the Fisher information 1/2 tr(S^-1 D_i S^-1 D_j)
+        b = [2.0 * sigma2 * a, 2.0 * (self.r - sigma2 * a), d_ell_a]
+        c = [2.0 * sigma2 * s_inv_a, 2.0 * (a - sigma2 * s_inv_a), w_ell @ a]
+        trace_w_ell = float(np.trace(w_ell))
+        inv_w_ell = float(np.sum(inverse * w_ell.T))  # tr(S^-1 S^-1 D_l)
+        fisher = 0.5 * np.array([
+            [4.0 * sigma2**2 * trace_inv2,
+             4.0 * sigma2 * (trace_inv - sigma2 * trace_inv2),
+             2.0 * sigma2 * inv_w_ell],
+            [0.0, 4.0 * (n - 2.0 * sigma2 * trace_inv + sigma2**2 * trace_inv2),
+             2.0 * (trace_w_ell - sigma2 * inv_w_ell)],
+            [0.0, 0.0, float(np.sum(w_ell * w_ell.T))]])
+        fisher = np.triu(fisher) + np.triu(fisher, 1).T
         cross = np.array([[float(bi @ cj) for cj in c] for bi in b])
-        # 1/2 tr(q d2S / d theta_i d theta_j)
+        # 1/2 tr(q d2S / d theta_i d theta_j), q = a a^T - S^-1
         second = np.diag(2.0 * grad)
         second[1, 2] = second[2, 1] = 2.0 * grad[2]
-        second[2, 2] = 0.5 * amp2 * float(np.sum(qk * scaled_d2**2)) - 2.0 * grad[2]
-        hessian = second - cross + fisher  # of ln E
+        d_ell2 = d_ell * (self.d2 / ell2)  # s^2 K (d2 / l^2)^2
+        second[2, 2] = (0.5 * (float(a @ d_ell2 @ a) - float(np.sum(inverse * d_ell2)))
+                        - 2.0 * grad[2])
+        hessian = second - 0.5 * (cross + cross.T) + fisher  # of ln E
         return -log_e, -grad, -hessian, fisher
 
 
