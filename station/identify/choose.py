@@ -134,11 +134,13 @@ def _choose(data: PoseData, settings: Settings, layout: ParameterLayout, tell: P
 
 def _richest_pushes(data: PoseData, settings: Settings, layout: ParameterLayout,
                     inputs: TermSet, start: Fit) -> bool:
-    """Whether the evidence pushes the prior's scale even with every available term
-    family (the kept poses `data`, from `start`): then no family explains the error the
-    scale absorbs, and the families the forward selection would keep at that scale are
-    not needed to know it (`choose_model` chooses them at the tolerances as they stand).
-    False when the richest model cannot be fitted (too few poses)."""
+    """Whether the evidence pushes the kinematics' own groups (the DH lengths or angles)
+    beyond the hyperprior even with every available term family (the kept poses `data`,
+    from `start`): then no family explains the error those tolerances absorb, and the
+    families the forward selection would keep at that scale are not needed to know it
+    (`choose_model` chooses them at the tolerances as they stand). A family's own factor
+    does not count: one the data do not need shrinks towards zero (`term_select`). False
+    when the richest model cannot be fitted (too few poses)."""
     families = tuple(f for f in term_families.FAMILY_ORDER
                      if not term_families.unavailable(f, layout.robot, inputs.loads))
     terms = inputs.with_families(families) if families else None
@@ -146,7 +148,11 @@ def _richest_pushes(data: PoseData, settings: Settings, layout: ParameterLayout,
         richest = fit_poses(data, settings, layout, None, terms=terms, start=start)
     except TooFewPoses:
         return False
-    return richest.scale is not None and _pushed(richest.scale, layout)
+    if richest.scale is None:
+        return False
+    kinematic = {g: v for g, v in richest.scale.factors.items()
+                 if g in (scale_fit.LENGTHS, scale_fit.ANGLES)}
+    return bool(scale_fit.pushed_factors(kinematic, layout.robot.prior_scale.log_sigma))
 
 
 def _pushed(scale: scale_fit.ScaleFit, layout: ParameterLayout) -> bool:

@@ -122,7 +122,8 @@ def window_start(problem: Problem, start: Result, method: Method, seed: int = 0
     if (n >= REDUNDANCY_FOR_WINDOWS * problem.n_free  # the model's freedom, not the prior's
             or n - width < problem.n_free + MIN_SPARE_POSES):  # too few left to judge by
         return None
-    inner = get_estimator(Method(method).gauss_newton_stage, warm=True)
+    inner = get_estimator(Method(method).gauss_newton_stage,
+                          warm=getattr(problem, "has_prior", False))
     best = None
     for first in range(0, n - width + 1, max(width // 4, 1)):
         weights = np.ones(n)
@@ -220,7 +221,8 @@ def _run_is_gross(problem: Problem, x: np.ndarray, run: tuple[int, int], method:
     weights = np.ones(problem.n_poses)
     weights[rows] = 0.0
     kept = weights > 0
-    inner = get_estimator(Method(method).gauss_newton_stage, warm=True)
+    inner = get_estimator(Method(method).gauss_newton_stage,
+                          warm=getattr(problem, "has_prior", False))
     scaled, noise = problem, SCALE_FLOOR_MM
     for _ in range(SIGMA_ROUNDS):
         weighted = WeightedProblem(scaled, weights)
@@ -234,7 +236,8 @@ def _run_is_gross(problem: Problem, x: np.ndarray, run: tuple[int, int], method:
 def _irls(problem: Problem, start: Result, method: Method, loss: Loss, seed: int,
           estimate_sigma: bool, *, robust_start: bool) -> tuple[Problem, Result, RobustFit]:
     """IRLS from `start` (a weighted or unweighted fit of `problem`)."""
-    inner = get_estimator(Method(method).gauss_newton_stage, warm=True)
+    inner = get_estimator(Method(method).gauss_newton_stage,
+                          warm=getattr(problem, "has_prior", False))
     residuals = problem.residuals(start.x)
     gamma = _fitted_parameters(problem, start.x)
     state = {"problem": problem, "result": start, "residuals": residuals}
