@@ -42,9 +42,11 @@ set of weights, a model with one more term family, a CV fold), the first step is
 full one and the damping starts at WARM_LAMBDA_0, the choice of Madsen, Nielsen &
 Tingleff ("Methods for non-linear least squares problems", IMM 2004, sec. 3.2: tau =
 1e-6 of the largest diagonal of J^T J, here the unit-scaled columns', when x0 is believed
-close to the minimiser). The short, damped first steps are for a start far from it; from
-one near it they only take iterations (about half of them on RobotCali's poses). The
-stopping rules, and so the minimiser to within them, are the same.
+close to the minimiser), without the geodesic acceleration. The short, damped first
+steps and the acceleration are for a start far from it, along a curved valley; from one
+near it they only take iterations (about half of them on RobotCali's poses) and the
+acceleration's extra residual evaluation per step (the steps are as many without it).
+The stopping rules, and so the minimiser to within them, are the same.
 """
 
 from __future__ import annotations
@@ -175,7 +177,8 @@ def estimate(
 
 def estimate_warm(problem: Problem, x0: np.ndarray, *, seed: int = 0) -> Result:
     """`estimate` from a nearby fit's answer x0 (module docstring)."""
-    return estimate(problem, x0, seed=seed, delta_0=WARM_DELTA_0, lambda_0=WARM_LAMBDA_0)
+    return estimate(problem, x0, seed=seed, delta_0=WARM_DELTA_0, lambda_0=WARM_LAMBDA_0,
+                    geodesic=False)
 
 
 def _lm_step(problem: Problem, x: np.ndarray, f: np.ndarray, js: np.ndarray, scale: np.ndarray,
