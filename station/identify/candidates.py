@@ -180,13 +180,15 @@ def _with_discrepancy(candidate: Candidate, problem: Problem, joints_deg: np.nda
 
 
 def _score(candidates: list[Candidate], problem: Problem, joints_deg: np.ndarray,
-           nuisance: np.ndarray, nominal: dict[str, np.ndarray]) -> None:
+           nuisance: np.ndarray, nominal: dict[str, np.ndarray],
+           insides: dict[bytes, np.ndarray]) -> None:
     """Leave-region-out scores of candidates that share one physical fit (a candidate and
-    its discrepancy twin: each fold fitted once); nominal's held-out residuals cached."""
+    its discrepancy twin: each fold fitted once); nominal's held-out residuals and the
+    folds' envelopes (`insides`) cached."""
     first = candidates[0]
     for name, test in gp.region_folds(joints_deg):
         held = gp.held_out(problem, first.x, first.hyper, joints_deg, first.prior_sigma,
-                           [test], tuple(c.predict for c in candidates))
+                           [test], tuple(c.predict for c in candidates), insides)
         if name not in nominal:
             nominal[name] = gp.nominal_held_out(problem, joints_deg, nuisance, test)
         for candidate, residual in zip(candidates, held, strict=True):
@@ -222,6 +224,7 @@ def choose_final(problem: Problem, x: np.ndarray, groups: list[str | None], name
     cable zero), the chosen one, its discrepancy, posterior sigma and 10-fold CV."""
     joints = np.asarray(joints_deg, float)
     nominal: dict[str, np.ndarray] = {}
+    insides: dict[bytes, np.ndarray] = {}  # the region folds' envelopes, for both pairs
     sigma_mm = float(problem.length_sigma_mm)
     candidates: list[Candidate] = []
     for label in SCALES if scale_by_evidence else (FIXED,):
@@ -229,7 +232,7 @@ def choose_final(problem: Problem, x: np.ndarray, groups: list[str | None], name
                               fixed_sigma)
         twin = _with_discrepancy(physical, problem, joints, fixed_sigma)
         pair = [physical] if twin is None else [physical, twin]
-        _score(pair, problem, joints, nuisance, nominal)
+        _score(pair, problem, joints, nuisance, nominal, insides)
         candidates += pair
     chosen, reason = _pick(candidates)
     folds = list(np.array_split(np.random.default_rng(seed).permutation(problem.n_poses),

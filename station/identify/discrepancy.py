@@ -312,11 +312,14 @@ def discrepancy_hyper(residual_mm: np.ndarray, joints_deg: np.ndarray, sigma_sta
 
 def held_out(problem: Problem, x: np.ndarray, hyper: Hyper, joints_deg: np.ndarray,
              prior_sigma: np.ndarray, folds: list[np.ndarray],
-             predicts: tuple[Hyper | None, ...] = (None,)) -> list[np.ndarray]:
+             predicts: tuple[Hyper | None, ...] = (None,),
+             insides: dict[bytes, np.ndarray] | None = None) -> list[np.ndarray]:
     """Held-out residuals (predicted - measured) of every pose in `folds`, one array for
     each of `predicts`: each fold's physical fit on the other rows (`refit` from x with
     `hyper`, once for all of them), plus the discrepancy of that `predicts` entry (None:
-    none) conditioned on them. Poses in no fold are NaN."""
+    none) conditioned on them. Poses in no fold are NaN. `insides`: which held-out poses
+    lie inside their fold's training envelope, by fold, kept for the next call."""
+    insides = {} if insides is None else insides
     joints = np.asarray(joints_deg, float)
     out = [np.full(problem.n_poses, np.nan) for _ in predicts]
     for test in folds:
@@ -331,7 +334,10 @@ def held_out(problem: Problem, x: np.ndarray, hyper: Hyper, joints_deg: np.ndarr
             if found is None:
                 continue
             if inside is None:  # inside the training poses' envelope only, as a calibration
-                inside = Envelope.from_joints(joints[train]).contains(joints[test])
+                key = np.asarray(test, np.int64).tobytes()
+                if key not in insides:
+                    insides[key] = Envelope.from_joints(joints[train]).contains(joints[test])
+                inside = insides[key]
             held[test[inside]] += found.predict_mm(joints[test[inside]])
     return out
 
