@@ -9,11 +9,13 @@ group g scaled by alpha_g), the lengths' marginal is r_m ~ N(0, S), S = C + J P^
 
 (Rasmussen & Williams 2006, eq. 5.8, with the physical parameters integrated out as a
 linear model's; O'Hagan 1978). Hyperparameters maximise ln E + sum_g ln N(ln alpha_g; 0,
-tau^2), the groups' log-normal hyperprior (`prior_scale`), by L-BFGS-B on their
-logarithms with the analytic gradient d ln E / d theta = 1/2 tr((a a^T - S^-1)
-dS/d theta), a = S^-1 r_m (ibid. eq. 5.9), in two steps (`station.identify.candidates`
-says why): the physical fit's sigma_L and alpha_g without a discrepancy (`choose_hyper`),
-then s, l and sigma_L on that fit's residuals with no parameter left (`discrepancy_hyper`).
+tau^2), the groups' log-normal hyperprior (`prior_scale`), by projected Newton on their
+logarithms (`bounded_newton`) with the analytic gradient d ln E / d theta = 1/2 tr((a a^T
+- S^-1) dS/d theta), a = S^-1 r_m (ibid. eq. 5.9), and its Hessian, in two steps
+(`station.identify.candidates` says why): the physical fit's sigma_L and alpha_g without
+a discrepancy (`choose_hyper`, in the parameters' space: `linear_evidence`), then s, l
+and sigma_L on that fit's residuals with no parameter left (`discrepancy_hyper`, from two
+starts of l).
 The discrepancy is kept only when it raises that optimum by more than GAIN_THRESHOLD
 over the best without it (the threshold the term families use).
 
