@@ -31,18 +31,18 @@ import numpy as np
 from station.errors import StationError
 from station.identify import drift as drift_fit
 from station.identify.base_set import NUISANCE
-from station.identify.candidates import final_stage, pushed_scale
+from station.identify.candidates import final_stage
 from station.identify.choose import choose_model
 from station.identify.crossval import FIT_SHARE, Progress, cross_validate
 from station.identify.drift import remove_drift
 from station.identify.fit import Fit, TooFewPoses, fit_before, fit_poses, prior_sigma
+from station.identify.index_sets import others
 from station.identify.joint_drift import joint_drift_fit
 from station.identify.methods import get_estimator
 from station.identify.metrics import length_metrics
 from station.identify.problem import Problem
 from station.identify.record import record_calibration
 from station.identify.settings import (
-    PriorScale,
     Settings,
     TermChoice,
     prior_settings_from_json,
@@ -91,26 +91,18 @@ def calibrate(data: PoseData, settings: Settings = DEFAULT_SETTINGS, *,
     measured = data
     data, drift = remove_drift(data)
     chosen = choose_model(data, settings, layout, tell)
-    model_settings = settings
-    if settings.chooses_scale and pushed_scale(chosen.fit, layout):
-        # the evidence's scale absorbs an error the model lacks: it would choose the term
-        # families and outliers for bent parameters, so they are chosen at the tolerances
-        # as they stand; the final stage still weighs the evidence's scale as a candidate
-        tell("the data push the prior's scale past its hyperprior: choosing the model at "
-             "the tolerances as they stand", FIT_SHARE / 2)
-        model_settings = replace(settings, prior_scale=PriorScale.FIXED)
-        chosen = choose_model(data, model_settings, layout, tell)
+    model_settings = chosen.settings  # the prior's scale fixed when the evidence pushed it
     fit, flagged, terms = chosen.fit, chosen.flagged, chosen.terms
     model, held, condition = fit.model, fit.held, fit.condition_number
     # --keep-outliers: reported (outlier_share, blocks, warnings), not excluded
     outliers = flagged if settings.exclude_outliers else np.array([], int)
     used = data
     if outliers.size:
-        used = data.subset(np.setdiff1d(np.arange(data.n_poses), outliers))
+        used = data.subset(others(data.n_poses, outliers))
         fit = fit_poses(used, model_settings, layout, fit.problem.free, terms=terms, start=fit)
         if settings.has_prior:
             condition = fit.condition_number  # of the MAP problem actually solved
-    kept = np.setdiff1d(np.arange(data.n_poses), outliers)
+    kept = others(data.n_poses, outliers)
     if drift.found and not settings.method.is_correction:
         fit, drift = joint_drift_fit(fit, measured.subset(kept), drift, model_settings)
         data = drift_fit.corrected(measured, drift)
@@ -127,7 +119,7 @@ def calibrate(data: PoseData, settings: Settings = DEFAULT_SETTINGS, *,
     cv_residuals = None if final is None else final.cv_residuals_mm
     if settings.cv_folds and cv_residuals is None:
         cv_residuals = cross_validate(used, settings, layout, fit.problem.free, fit, progress)
-    inliers = np.setdiff1d(np.arange(data.n_poses), outliers)
+    inliers = others(data.n_poses, outliers)
     metrics = {
         "before": length_metrics(residuals_before[inliers]),
         "after": length_metrics(residuals_after[inliers]),

@@ -34,14 +34,13 @@ from typing import Any
 import numpy as np
 
 from station.identify import discrepancy as gp
-from station.identify import prior_scale as scale_fit
 from station.identify.base_set import NUISANCE
 from station.identify.fit import Fit, scale_groups
+from station.identify.index_sets import contains
 from station.identify.problem import Problem
 from station.identify.settings import PriorScale, Settings
 from station.model.data import PoseData
 from station.model.discrepancy import Discrepancy
-from station.model.parameters import ParameterLayout
 from station.model.plausibility import PRIOR_SIGMAS, within_prior
 
 RATIO_TIE = 0.02  # region ratios this close count as a tie (evidence preferred)
@@ -163,7 +162,7 @@ def _candidate(label: str, problem: Problem, x: np.ndarray, groups: list[str | N
     hyper = hyper_at(x, hyper.factors, hyper.length_sigma_mm)
     sigma = _prior_sigma(problem, groups, hyper.factors)
     x = gp.refit(problem, x, hyper, joints_deg, sigma)
-    r = problem.residuals(x)
+    r = gp.fitted_residuals(problem, x)
     return Candidate(label, hyper, x, sigma, _implausible(problem, x, groups, names),
                      physical_rmse_mm=float(np.sqrt(np.mean(r**2))))
 
@@ -171,7 +170,7 @@ def _candidate(label: str, problem: Problem, x: np.ndarray, groups: list[str | N
 def _with_discrepancy(candidate: Candidate, problem: Problem, joints_deg: np.ndarray,
                       fixed_sigma: bool) -> Candidate | None:
     """The candidate's predictions with the discrepancy its residuals earn (None: none)."""
-    found = gp.discrepancy_hyper(problem.residuals(candidate.x), joints_deg,
+    found = gp.discrepancy_hyper(gp.fitted_residuals(problem, candidate.x), joints_deg,
                                  candidate.hyper.length_sigma_mm, fixed_sigma)
     if not found.has_discrepancy:
         return None
@@ -181,13 +180,15 @@ def _with_discrepancy(candidate: Candidate, problem: Problem, joints_deg: np.nda
 
 
 def _score(candidates: list[Candidate], problem: Problem, joints_deg: np.ndarray,
-           nuisance: np.ndarray, nominal: dict[str, np.ndarray]) -> None:
+           nuisance: np.ndarray, nominal: dict[str, np.ndarray],
+           insides: dict[bytes, np.ndarray]) -> None:
     """Leave-region-out scores of candidates that share one physical fit (a candidate and
-    its discrepancy twin: each fold fitted once); nominal's held-out residuals cached."""
+    its discrepancy twin: each fold fitted once); nominal's held-out residuals and the
+    folds' envelopes (`insides`) cached."""
     first = candidates[0]
     for name, test in gp.region_folds(joints_deg):
         held = gp.held_out(problem, first.x, first.hyper, joints_deg, first.prior_sigma,
-                           [test], tuple(c.predict for c in candidates))
+                           [test], tuple(c.predict for c in candidates), insides)
         if name not in nominal:
             nominal[name] = gp.nominal_held_out(problem, joints_deg, nuisance, test)
         for candidate, residual in zip(candidates, held, strict=True):
@@ -223,6 +224,7 @@ def choose_final(problem: Problem, x: np.ndarray, groups: list[str | None], name
     cable zero), the chosen one, its discrepancy, posterior sigma and 10-fold CV."""
     joints = np.asarray(joints_deg, float)
     nominal: dict[str, np.ndarray] = {}
+    insides: dict[bytes, np.ndarray] = {}  # the region folds' envelopes, for both pairs
     sigma_mm = float(problem.length_sigma_mm)
     candidates: list[Candidate] = []
     for label in SCALES if scale_by_evidence else (FIXED,):
@@ -230,7 +232,7 @@ def choose_final(problem: Problem, x: np.ndarray, groups: list[str | None], name
                               fixed_sigma)
         twin = _with_discrepancy(physical, problem, joints, fixed_sigma)
         pair = [physical] if twin is None else [physical, twin]
-        _score(pair, problem, joints, nuisance, nominal)
+        _score(pair, problem, joints, nuisance, nominal, insides)
         candidates += pair
     chosen, reason = _pick(candidates)
     folds = list(np.array_split(np.random.default_rng(seed).permutation(problem.n_poses),
@@ -258,14 +260,6 @@ def choose_final(problem: Problem, x: np.ndarray, groups: list[str | None], name
                                           chosen.prior_sigma), cv, tau)
 
 
-def pushed_scale(fit: Fit, layout: ParameterLayout) -> bool:
-    """Whether the evidence put some group's factor beyond PUSH_SIGMAS hyperprior sigmas
-    (`prior_scale.ScaleFit.pushed`): an error source the model lacks."""
-    if fit.scale is None:
-        return False
-    return bool(scale_fit.pushed_factors(fit.scale.factors, layout.robot.prior_scale.log_sigma))
-
-
 def final_stage(fit: Fit, used: PoseData, settings: Settings) -> tuple[Fit, FinalChoice | None]:
     """The fit of the kept poses `used` replaced by the chosen candidate's (module
     docstring), with its discrepancy, prior scale and sigma_L; unchanged (and None) when the
@@ -277,7 +271,7 @@ def final_stage(fit: Fit, used: PoseData, settings: Settings) -> tuple[Fit, Fina
     groups = scale_groups(problem, fit.terms)
     names = [*layout.names, *([] if fit.terms is None else fit.terms.names)]
     free_names = [names[k] for k in problem.free]
-    nuisance = np.flatnonzero(np.isin(problem.free, NUISANCE))
+    nuisance = np.flatnonzero(contains(problem.free, NUISANCE))
     start = {} if fit.scale is None else dict(fit.scale.factors)
     final = choose_final(problem, fit.result.x, groups, free_names, used.joints_deg, start,
                          layout.robot.prior_scale.log_sigma, nuisance,

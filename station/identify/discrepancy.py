@@ -9,11 +9,13 @@ group g scaled by alpha_g), the lengths' marginal is r_m ~ N(0, S), S = C + J P^
 
 (Rasmussen & Williams 2006, eq. 5.8, with the physical parameters integrated out as a
 linear model's; O'Hagan 1978). Hyperparameters maximise ln E + sum_g ln N(ln alpha_g; 0,
-tau^2), the groups' log-normal hyperprior (`prior_scale`), by L-BFGS-B on their
-logarithms with the analytic gradient d ln E / d theta = 1/2 tr((a a^T - S^-1)
-dS/d theta), a = S^-1 r_m (ibid. eq. 5.9), in two steps (`station.identify.candidates`
-says why): the physical fit's sigma_L and alpha_g without a discrepancy (`choose_hyper`),
-then s, l and sigma_L on that fit's residuals with no parameter left (`discrepancy_hyper`).
+tau^2), the groups' log-normal hyperprior (`prior_scale`), by projected Newton on their
+logarithms (`bounded_newton`) with the analytic gradient d ln E / d theta = 1/2 tr((a a^T
+- S^-1) dS/d theta), a = S^-1 r_m (ibid. eq. 5.9), and its Hessian, in two steps
+(`station.identify.candidates` says why): the physical fit's sigma_L and alpha_g without
+a discrepancy (`choose_hyper`, in the parameters' space: `linear_evidence`), then s, l
+and sigma_L on that fit's residuals with no parameter left (`discrepancy_hyper`, from two
+starts of l).
 The discrepancy is kept only when it raises that optimum by more than GAIN_THRESHOLD
 over the best without it (the threshold the term families use).
 
@@ -37,6 +39,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from station.identify import bounded_newton
+from station.identify.index_sets import others
+from station.identify.linear_evidence import LinearEvidence
+from station.identify.order_stats import quantile
 from station.identify.problem import Problem
 from station.model.discrepancy import Discrepancy, kernel
 from station.model.envelope import Envelope
@@ -76,79 +82,95 @@ def _squared_distances(joints_deg: np.ndarray) -> np.ndarray:
     return np.clip(d2, 0.0, None)
 
 
-class _Evidence:
-    """-(ln E + ln hyperprior) and its gradient in theta = [ln sigma_L, ln alpha_g...,
-    (ln s, ln l)] for one linearisation."""
+class _KernelEvidence:
+    """-ln E of residuals r with no parameters left, S = sigma_L^2 I + s^2 K, over theta =
+    [ln sigma_L, ln s, ln l], with its gradient, Hessian and Fisher information
+    (`bounded_newton`). The derivatives of S are D_sigma = 2 sigma_L^2 I, D_s = 2 s^2 K =
+    2 (S - sigma_L^2 I) and D_l = s^2 K . d2 / l^2, so S^-1 D_s = 2 (I - sigma_L^2 S^-1)
+    needs no product: one evaluation is a Cholesky, an inverse and one N x N product."""
 
-    def __init__(self, r_m: np.ndarray, jac: np.ndarray, base_sigma: np.ndarray,
-                 groups: list[str | None], d2: np.ndarray, tau: float | None,
-                 with_gp: bool) -> None:
-        self.r_m, self.jac, self.d2, self.tau, self.with_gp = r_m, jac, d2, tau, with_gp
-        self.names = sorted({g for g in groups if g is not None})
-        self.members = [np.array([k for k, h in enumerate(groups) if h == g])
-                        for g in self.names]
-        self.base2 = np.asarray(base_sigma, float) ** 2
-        fixed = np.array([g is None for g in groups], bool)
-        jf = jac[:, fixed]
-        self.s_fixed = (jf * self.base2[fixed]) @ jf.T
-        self.group_terms = [(jac[:, k] * self.base2[k]) @ jac[:, k].T for k in self.members]
+    def __init__(self, r: np.ndarray, d2: np.ndarray) -> None:
+        self.r, self.d2 = np.asarray(r, float), d2
+        self.half_d2 = -0.5 * d2
 
-    def parts(self, theta: np.ndarray) -> tuple[float, np.ndarray]:
-        n = self.r_m.size
-        sigma2 = np.exp(2.0 * theta[0])
-        g = len(self.names)
-        factors2 = np.exp(2.0 * theta[1:1 + g])
-        s = sigma2 * np.eye(n) + self.s_fixed
-        for f2, term in zip(factors2, self.group_terms, strict=True):
-            s = s + f2 * term
-        k = None
-        if self.with_gp:
-            amp2, ell = np.exp(2.0 * theta[-2]), np.exp(theta[-1])
-            k = np.exp(-0.5 * self.d2 / ell**2)
-            s = s + amp2 * k
+    def log_evidence(self, theta: np.ndarray, value: float) -> float:
+        """ln E at theta, given f there (no hyperprior: -f)."""
+        return -value
+
+    def newton_parts(self, theta: np.ndarray
+                     ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+        n = self.r.size
+        sigma2, amp2 = np.exp(2.0 * theta[0]), np.exp(2.0 * theta[1])
+        ell2 = np.exp(2.0 * theta[2])
+        k = np.exp(self.half_d2 / ell2)
+        s = amp2 * k
+        s.flat[:: n + 1] += sigma2
         try:
             chol = np.linalg.cholesky(s)
         except np.linalg.LinAlgError:
-            return np.inf, np.zeros_like(theta)
-        root = np.linalg.inv(chol)  # triangular: S^-1 = root^T root
-        inverse = root.T @ root
-        a = inverse @ self.r_m
-        log_e = (-0.5 * float(self.r_m @ a) - float(np.sum(np.log(np.diag(chol))))
+            return np.inf, np.zeros(3), np.eye(3), np.eye(3)
+        inverse = np.linalg.inv(s)  # (numpy's inverse of the triangular factor is slower)
+        inverse = 0.5 * (inverse + inverse.T)
+        a = inverse @ self.r
+        log_e = (-0.5 * float(self.r @ a) - float(np.sum(np.log(np.diag(chol))))
                  - 0.5 * n * np.log(2.0 * np.pi))
-        q = np.outer(a, a) - inverse
-        grad = np.empty_like(theta)
-        grad[0] = sigma2 * np.trace(q)
-        for i, (f2, term) in enumerate(zip(factors2, self.group_terms, strict=True)):
-            grad[1 + i] = f2 * float(np.sum(q * term))
-        u = theta[1:1 + g]
-        hyper = 0.0
-        if self.tau is not None:
-            hyper = float(np.sum(-0.5 * (u / self.tau) ** 2))
-            grad[1:1 + g] -= u / self.tau**2
-        if k is not None:
-            amp2, ell = np.exp(2.0 * theta[-2]), np.exp(theta[-1])
-            qk = q * k
-            grad[-2] = amp2 * float(np.sum(qk))
-            grad[-1] = 0.5 * amp2 * float(np.sum(qk * self.d2)) / ell**2
-        self.last_log_evidence = log_e
-        return -(log_e + hyper), -grad
+        d_ell = amp2 * k * (self.d2 / ell2)  # D_l
+        w_ell = inverse @ d_ell  # S^-1 D_l
+        trace_inv, trace_inv2 = float(np.trace(inverse)), float(np.sum(inverse * inverse))
+        s_inv_a = inverse @ a
+        aa = float(a @ a)
+        # the gradient of ln E, 1/2 tr(q D_i) = 1/2 (a^T D_i a - tr(S^-1 D_i))
+        d_ell_a = d_ell @ a
+        grad = np.array([sigma2 * (aa - trace_inv),
+                         float(self.r @ a) - sigma2 * aa - (n - sigma2 * trace_inv),
+                         0.5 * (float(a @ d_ell_a) - float(np.trace(w_ell)))])
+        # D_i a, S^-1 D_i a and the Fisher information 1/2 tr(S^-1 D_i S^-1 D_j)
+        b = [2.0 * sigma2 * a, 2.0 * (self.r - sigma2 * a), d_ell_a]
+        c = [2.0 * sigma2 * s_inv_a, 2.0 * (a - sigma2 * s_inv_a), w_ell @ a]
+        trace_w_ell = float(np.trace(w_ell))
+        inv_w_ell = float(np.sum(inverse * w_ell.T))  # tr(S^-1 S^-1 D_l)
+        fisher = 0.5 * np.array([
+            [4.0 * sigma2**2 * trace_inv2,
+             4.0 * sigma2 * (trace_inv - sigma2 * trace_inv2),
+             2.0 * sigma2 * inv_w_ell],
+            [0.0, 4.0 * (n - 2.0 * sigma2 * trace_inv + sigma2**2 * trace_inv2),
+             2.0 * (trace_w_ell - sigma2 * inv_w_ell)],
+            [0.0, 0.0, float(np.sum(w_ell * w_ell.T))]])
+        fisher = np.triu(fisher) + np.triu(fisher, 1).T
+        cross = np.array([[float(bi @ cj) for cj in c] for bi in b])
+        # 1/2 tr(q d2S / d theta_i d theta_j), q = a a^T - S^-1
+        second = np.diag(2.0 * grad)
+        second[1, 2] = second[2, 1] = 2.0 * grad[2]
+        d_ell2 = d_ell * (self.d2 / ell2)  # s^2 K (d2 / l^2)^2
+        second[2, 2] = (0.5 * (float(a @ d_ell2 @ a) - float(np.sum(inverse * d_ell2)))
+                        - 2.0 * grad[2])
+        hessian = second - 0.5 * (cross + cross.T) + fisher  # of ln E
+        return -log_e, -grad, -hessian, fisher
 
 
-def _best(evidence: _Evidence, starts: list[np.ndarray], bounds: list[tuple[float, float]]
-          ) -> tuple[float, np.ndarray, float]:
-    """The lowest -(ln E + ln hyperprior) of L-BFGS-B from each start: (its value, theta,
-    ln E there)."""
-    import scipy.optimize  # the fit's own optimiser; identify has imported scipy by now
-
-    best: tuple[float, np.ndarray, float] | None = None
+def _best(evidence: _KernelEvidence | LinearEvidence, starts: list[np.ndarray],
+          bounds: list[tuple[float, float]]) -> tuple[float, np.ndarray, float]:
+    """The lowest -(ln E + ln hyperprior) of projected Newton (`bounded_newton`) from
+    each start: (its value, theta, ln E there)."""
+    best: tuple[float, np.ndarray] | None = None
     for theta0 in starts:
-        found = scipy.optimize.minimize(evidence.parts, theta0, jac=True, method="L-BFGS-B",
-                                        bounds=bounds)
-        if best is None or found.fun < best[0]:
-            evidence.parts(found.x)
-            best = (float(found.fun), found.x, evidence.last_log_evidence)
+        theta, value = bounded_newton.minimise(evidence.newton_parts, theta0, bounds)
+        if best is None or value < best[0]:
+            best = (value, theta)
     assert best is not None
-    return best
+    return best[0], best[1], evidence.log_evidence(best[1], best[0])
+
+
+def _white_noise_best(r: np.ndarray, bounds: tuple[float, float]
+                      ) -> tuple[float, np.ndarray, float]:
+    """`_best` of the evidence of residuals r with no parameters and no discrepancy (S =
+    sigma_L^2 I), in closed form: ln E = -|r|^2 / (2 sigma_L^2) - N ln sigma_L - N/2 ln 2 pi
+    is largest at sigma_L^2 = |r|^2 / N (within `bounds` of ln sigma_L)."""
+    n = r.size
+    log_sigma = float(np.clip(0.5 * np.log(max(float(r @ r), 1e-300) / n), *bounds))
+    log_e = (-0.5 * float(r @ r) * np.exp(-2.0 * log_sigma) - n * log_sigma
+             - 0.5 * n * np.log(2.0 * np.pi))
+    return -log_e, np.array([log_sigma]), log_e
 
 
 def _sigma_bounds(sigma_start_mm: float, fixed_sigma: bool) -> tuple[float, float]:
@@ -169,8 +191,7 @@ def choose_hyper(problem: Problem, x: np.ndarray, groups: list[str | None],
         groups, start = [None] * len(groups), {}
     r, jac = problem.residuals_and_jacobian(x)
     r_m = r - jac @ (x - problem.prior_mean)
-    evidence = _Evidence(r_m, jac, problem.unscaled_prior_sigma, groups, np.zeros((0, 0)),
-                         tau, with_gp=False)
+    evidence = LinearEvidence(jac, r_m, problem.unscaled_prior_sigma, groups, tau)
     u0 = [np.log(np.clip(start.get(g, 1.0), *FACTOR_BOUNDS)) for g in evidence.names]
     bounds = ([_sigma_bounds(sigma_start_mm, fixed_sigma)]
               + [tuple(np.log(FACTOR_BOUNDS))] * len(u0))
@@ -189,46 +210,71 @@ def covariance(hyper: Hyper, joints_deg: np.ndarray) -> np.ndarray:
     return c
 
 
-def _gls_cost(r: np.ndarray, root: np.ndarray, z: np.ndarray) -> float:
-    w = root @ r
-    return float(w @ w + z @ z)
+class _Whitening:
+    """Multiplication by C^-1/2 (the inverse Cholesky factor of `covariance`): a scale
+    when C is sigma_L^2 I (no discrepancy), else the triangular matrix."""
+
+    def __init__(self, hyper: Hyper, joints_deg: np.ndarray) -> None:
+        self.scale = 1.0 / hyper.length_sigma_mm
+        self.root = None
+        if hyper.has_discrepancy:
+            self.root = np.linalg.inv(np.linalg.cholesky(covariance(hyper, joints_deg)))
+
+    def __call__(self, v: np.ndarray) -> np.ndarray:
+        return self.scale * v if self.root is None else self.root @ v
 
 
 def refit(problem: Problem, x: np.ndarray, hyper: Hyper, joints_deg: np.ndarray,
           prior_sigma: np.ndarray, rows: np.ndarray | None = None,
           free: np.ndarray | None = None) -> np.ndarray:
     """The GLS MAP estimate (module docstring) on `rows` (default all), from x, moving only
-    the positions `free` of x (default all) with the prior sigmas `prior_sigma`."""
+    the positions `free` of x (default all) with the prior sigmas `prior_sigma`: each
+    Gauss-Newton step from the normal equations (one Cholesky of the k x k posterior
+    precision; the prior keeps it well conditioned), halved until the cost falls, until
+    the step's predicted or actual decrease is below REFIT_RTOL of the cost."""
     rows = np.arange(problem.n_poses) if rows is None else np.asarray(rows, int)
     moving = np.arange(x.size) if free is None else np.asarray(free, int)
-    root = np.linalg.inv(np.linalg.cholesky(covariance(hyper, np.asarray(joints_deg)[rows])))
+    white = _Whitening(hyper, np.asarray(joints_deg)[rows])
     mean, sigma = problem.prior_mean, np.asarray(prior_sigma, float)
+    prior_precision = np.diag(1.0 / sigma[moving] ** 2)
     x = np.asarray(x, float).copy()
 
     def evaluate(at: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
         r, jac = problem.residuals_and_jacobian(at)
         z = (at - mean)[moving] / sigma[moving]
-        return r[rows], jac[np.ix_(rows, moving)], _gls_cost(r[rows], root, z)
+        w = white(r[rows])
+        return w, white(jac[np.ix_(rows, moving)]), float(w @ w + z @ z)
 
-    r, jac, cost = evaluate(x)
+    w, w_jac, cost = evaluate(x)
     for _ in range(REFIT_ITERATIONS):
-        system = np.vstack([root @ jac, np.diag(1.0 / sigma[moving])])
-        rhs = -np.r_[root @ r, (x - mean)[moving] / sigma[moving]]
-        step = np.linalg.lstsq(system, rhs, rcond=None)[0]
+        gradient = w_jac.T @ w + (x - mean)[moving] / sigma[moving] ** 2
+        try:
+            chol = np.linalg.cholesky(w_jac.T @ w_jac + prior_precision)
+        except np.linalg.LinAlgError:
+            break
+        step = -np.linalg.solve(chol.T, np.linalg.solve(chol, gradient))
+        if -float(gradient @ step) < REFIT_RTOL * max(cost, 1e-300):
+            break  # the Gauss-Newton model's own decrease (g^T A^-1 g / 2) is below it
         for _ in range(20):
             trial = x.copy()
             trial[moving] += step
-            r_t, jac_t, cost_t = evaluate(trial)
+            w_t, w_jac_t, cost_t = evaluate(trial)
             if cost_t <= cost:
                 break
             step = step / 2.0
         else:
             break
         improvement = (cost - cost_t) / max(cost, 1e-300)
-        x, r, jac, cost = trial, r_t, jac_t, cost_t
+        x, w, w_jac, cost = trial, w_t, w_jac_t, cost_t
         if improvement < REFIT_RTOL:
             break
     return x
+
+
+def fitted_residuals(problem: Problem, x: np.ndarray) -> np.ndarray:
+    """The residuals at x of a fit that has just evaluated its Jacobian there (`refit`),
+    from that evaluation (the problem's memo) rather than a fresh prediction."""
+    return problem.residuals_and_jacobian(x)[0]
 
 
 def conditioned(problem: Problem, x: np.ndarray, hyper: Hyper, joints_deg: np.ndarray,
@@ -238,7 +284,7 @@ def conditioned(problem: Problem, x: np.ndarray, hyper: Hyper, joints_deg: np.nd
     if not hyper.has_discrepancy:
         return None
     rows = np.arange(problem.n_poses) if rows is None else np.asarray(rows, int)
-    residual = -problem.residuals(x)[rows]  # measured - physical model
+    residual = -fitted_residuals(problem, x)[rows]  # measured - physical model
     return Discrepancy(hyper.amplitude_mm, hyper.length_scale_deg, hyper.length_sigma_mm,
                        np.asarray(joints_deg, float)[rows], residual, hyper.log_evidence_gain)
 
@@ -250,12 +296,10 @@ def discrepancy_hyper(residual_mm: np.ndarray, joints_deg: np.ndarray, sigma_sta
     not earn GAIN_THRESHOLD over none)."""
     r = np.asarray(residual_mm, float)
     d2 = _squared_distances(joints_deg)
-    empty = np.zeros((r.size, 0))
     sigma_bounds = _sigma_bounds(sigma_start_mm, fixed_sigma)
-    none = _best(_Evidence(r, empty, np.zeros(0), [], d2, None, False),
-                 [np.r_[np.log(sigma_start_mm)]], [sigma_bounds])
+    none = _white_noise_best(r, sigma_bounds)
     amplitude = max(float(np.std(r)), 2 * AMPLITUDE_BOUNDS_MM[0])
-    found = _best(_Evidence(r, empty, np.zeros(0), [], d2, None, True),
+    found = _best(_KernelEvidence(r, d2),
                   [np.r_[np.log(sigma_start_mm), np.log(amplitude), np.log(ell)]
                    for ell in LENGTH_SCALE_STARTS_DEG],
                   [sigma_bounds, tuple(np.log(AMPLITUDE_BOUNDS_MM)),
@@ -270,18 +314,20 @@ def discrepancy_hyper(residual_mm: np.ndarray, joints_deg: np.ndarray, sigma_sta
 
 def held_out(problem: Problem, x: np.ndarray, hyper: Hyper, joints_deg: np.ndarray,
              prior_sigma: np.ndarray, folds: list[np.ndarray],
-             predicts: tuple[Hyper | None, ...] = (None,)) -> list[np.ndarray]:
+             predicts: tuple[Hyper | None, ...] = (None,),
+             insides: dict[bytes, np.ndarray] | None = None) -> list[np.ndarray]:
     """Held-out residuals (predicted - measured) of every pose in `folds`, one array for
     each of `predicts`: each fold's physical fit on the other rows (`refit` from x with
     `hyper`, once for all of them), plus the discrepancy of that `predicts` entry (None:
-    none) conditioned on them. Poses in no fold are NaN."""
+    none) conditioned on them. Poses in no fold are NaN. `insides`: which held-out poses
+    lie inside their fold's training envelope, by fold, kept for the next call."""
+    insides = {} if insides is None else insides
     joints = np.asarray(joints_deg, float)
     out = [np.full(problem.n_poses, np.nan) for _ in predicts]
-    everything = np.arange(problem.n_poses)
     for test in folds:
-        train = np.setdiff1d(everything, test)
+        train = others(problem.n_poses, test)
         x_fold = refit(problem, x, hyper, joints, prior_sigma, train)
-        r = problem.residuals(x_fold)
+        r = fitted_residuals(problem, x_fold)
         inside = None
         for held, predict in zip(out, predicts, strict=True):
             held[test] = r[test]
@@ -290,7 +336,10 @@ def held_out(problem: Problem, x: np.ndarray, hyper: Hyper, joints_deg: np.ndarr
             if found is None:
                 continue
             if inside is None:  # inside the training poses' envelope only, as a calibration
-                inside = Envelope.from_joints(joints[train]).contains(joints[test])
+                key = np.asarray(test, np.int64).tobytes()
+                if key not in insides:
+                    insides[key] = Envelope.from_joints(joints[train]).contains(joints[test])
+                inside = insides[key]
             held[test[inside]] += found.predict_mm(joints[test[inside]])
     return out
 
@@ -298,9 +347,7 @@ def held_out(problem: Problem, x: np.ndarray, hyper: Hyper, joints_deg: np.ndarr
 def posterior_sigma(problem: Problem, x: np.ndarray, hyper: Hyper, joints_deg: np.ndarray,
                     prior_sigma: np.ndarray) -> np.ndarray:
     """The Laplace posterior sigma of x: sqrt diag (J^T C^-1 J + diag(1 / p^2))^-1."""
-    jac = problem.residuals_and_jacobian(x)[1]
-    root = np.linalg.inv(np.linalg.cholesky(covariance(hyper, joints_deg)))
-    white = root @ jac
+    white = _Whitening(hyper, joints_deg)(problem.residuals_and_jacobian(x)[1])
     precision = white.T @ white + np.diag(1.0 / np.asarray(prior_sigma, float) ** 2)
     try:
         return np.sqrt(np.clip(np.diag(np.linalg.inv(precision)), 0.0, None))
@@ -314,7 +361,7 @@ def region_folds(joints_deg: np.ndarray) -> list[tuple[str, np.ndarray]]:
     q = np.asarray(joints_deg, float)
     out = []
     for j in REGION_JOINTS:
-        low, high = np.quantile(q[:, j], [REGION_TAIL, 1.0 - REGION_TAIL])
+        low, high = quantile(q[:, j], [REGION_TAIL, 1.0 - REGION_TAIL])
         tails = np.flatnonzero((q[:, j] < low) | (q[:, j] > high))
         if tails.size:
             out.append((f"q{j + 1}", tails))
@@ -325,9 +372,9 @@ def nominal_held_out(problem: Problem, joints_deg: np.ndarray, nuisance: np.ndar
                      test: np.ndarray) -> np.ndarray:
     """Held-out residual of the nominal kinematics at `test`, its anchor and cable zero
     (the positions `nuisance` of x) fitted on the other rows by least squares."""
-    train = np.setdiff1d(np.arange(problem.n_poses), test)
+    train = others(problem.n_poses, test)
     x = problem.prior_mean.copy()
     white = Hyper({}, 1.0, 0.0, 0.0, 0.0, 0.0)
     loose = np.full(x.size, 1e6)
     x = refit(problem, x, white, joints_deg, loose, train, nuisance)
-    return problem.residuals(x)[test]
+    return fitted_residuals(problem, x)[test]
