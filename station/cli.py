@@ -22,6 +22,12 @@ from drivers.errors import ActionableError
 from station import __version__, commands
 
 EXIT_DONE, EXIT_FAILS_CRITERIA, EXIT_BAD_INPUT, EXIT_BUG = 0, 1, 2, 3
+# The station's matrices are a few hundred rows: a BLAS thread pool only adds its start-up
+# and its contention with the devices' threads, and one thread gives the same bits on every
+# machine (a certificate verified elsewhere computes what it was issued with). Set before
+# numpy loads, which is when a command runs (the parsers import none: tests/unit/
+# test_start_up.py); a value the user set is kept.
+ONE_BLAS_THREAD = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -38,6 +44,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    for variable in ONE_BLAS_THREAD:
+        os.environ.setdefault(variable, "1")
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

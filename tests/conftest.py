@@ -2,9 +2,16 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
+
+# One BLAS thread, as `station` sets for itself (station/cli.py ONE_BLAS_THREAD), before any
+# test loads numpy: what a test computes in its own process then has the same bits as what
+# the CLI it starts computes (a certificate issued in one and verified in the other).
+for _variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_variable, "1")
 
 ROOT = Path(__file__).resolve().parents[1]
 FIXTURES = ROOT / "fixtures"
@@ -21,8 +28,6 @@ def robotcali_csv() -> Path:
 def scratch_registry(tmp_path_factory) -> Path:
     """Every certificate and check the tests write is recorded in a scratch SQLite registry
     (STATION_REGISTRY, inherited by subprocesses), never in the user's data folder."""
-    import os
-
     path = tmp_path_factory.mktemp("registry") / "registry.sqlite"
     os.environ["STATION_REGISTRY"] = str(path)
     return path
