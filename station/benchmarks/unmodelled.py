@@ -16,6 +16,7 @@ Figures, not pass/fail.
 
 from __future__ import annotations
 
+import dataclasses
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
@@ -74,9 +75,21 @@ def whole_workspace(settings: PlanSettings, n: int, rng: np.random.Generator) ->
     return np.concatenate(found)[:n]
 
 
+def unmodelled_mm(truth: Any, joints_deg: np.ndarray) -> np.ndarray:
+    """(N,) how far the transmission error alone moves the true hook at `joints_deg`: what
+    a calibration that knew every other true parameter would still leave (its floor)."""
+    if truth.errors is None:
+        return np.zeros(joints_deg.shape[0])
+    geometric = dataclasses.replace(truth, errors=dataclasses.replace(
+        truth.errors, transmission_rad=np.zeros(6)))
+    return np.linalg.norm(truth.hook_position_mm(joints_deg)
+                          - geometric.hook_position_mm(joints_deg), axis=1)
+
+
 def compensated_truth(calibration: Any, truth: Any, joints_deg: np.ndarray) -> dict[str, Any]:
     """{inside, outside, all}: {n_poses, compensated, uncompensated} true 3D metrics (mm)
-    of `joints_deg` as targets, and how many targets could not be compensated."""
+    of `joints_deg` as targets, their RMS ratio and the floor's (`unmodelled_mm`), and how
+    many targets could not be compensated."""
     robot = calibration.layout.robot
     names = [f"t{k}" for k in range(joints_deg.shape[0])]
     text = [[repr(float(v)) for v in row] for row in joints_deg]
@@ -91,6 +104,7 @@ def compensated_truth(calibration: Any, truth: Any, joints_deg: np.ndarray) -> d
     uncompensated = truth.hook_position_mm(joints_deg)
     aligned_c = _axis1_aligned(compensated, intended, usable)
     aligned_u = _axis1_aligned(uncompensated, intended, usable)
+    unmodelled = unmodelled_mm(truth, joints_deg)
     inside = np.asarray(result.in_envelope, bool)
     doc: dict[str, Any] = {"not_compensated": int((~usable).sum())}
     for name, rows in (("inside", usable & inside), ("outside", usable & ~inside),
@@ -100,9 +114,11 @@ def compensated_truth(calibration: Any, truth: Any, joints_deg: np.ndarray) -> d
             continue
         c = np.linalg.norm(aligned_c[rows] - intended[rows], axis=1)
         u = np.linalg.norm(aligned_u[rows] - intended[rows], axis=1)
+        rms_u = np.sqrt(np.mean(u**2))
         doc[name] = {"n_poses": int(rows.sum()), "compensated": length_metrics(c),
                      "uncompensated": length_metrics(u),
-                     "ratio": float(np.sqrt(np.mean(c**2)) / np.sqrt(np.mean(u**2)))}
+                     "ratio": float(np.sqrt(np.mean(c**2)) / rms_u),
+                     "floor_ratio": float(np.sqrt(np.mean(unmodelled[rows]**2)) / rms_u)}
     return doc
 
 
@@ -144,8 +160,9 @@ def format_markdown(doc: dict[str, Any]) -> str:
     lines = [f"{doc['config']}: {doc['n_check']} fresh poses over the workspace, true 3D RMSE "
              "(mm) of the hook at its targets, compensated / uncompensated",
              "", "| seed | chosen | beyond 5 tolerances | cv mm | aligned 3D mm | inside n | "
-             "inside comp | inside uncomp | outside n | outside comp | outside uncomp |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "inside comp | inside uncomp | inside ratio (floor) | outside n | outside comp | "
+             "outside uncomp | outside ratio (floor) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for row in doc["rows"]:
         t = row["compensated_truth"]
         cells = [str(row["seed"]), str(row["chosen"]),
@@ -153,8 +170,9 @@ def format_markdown(doc: dict[str, Any]) -> str:
                  number(row["truth_3d_rmse_mm"]["calibrated"]["rmse_mm"])]
         for part in ("inside", "outside"):
             p = t[part]
-            cells += (["0", "-", "-"] if p is None else
+            cells += (["0", "-", "-", "-"] if p is None else
                       [str(p["n_poses"]), number(p["compensated"]["rmse_mm"]),
-                       number(p["uncompensated"]["rmse_mm"])])
+                       number(p["uncompensated"]["rmse_mm"]),
+                       f"{p['ratio']:.2f} ({p['floor_ratio']:.2f})"])
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
