@@ -32,6 +32,8 @@ from drivers.indicator.registermap import RegisterMap, RegisterMapError
 
 log = logging.getLogger("drivers.indicator")
 
+TIMEOUT_SLACK = 0.05  # of timeout_s: how late a wait for a reply may end past its deadline
+
 
 class ModbusExceptionError(ProtocolError):
     """The indicator answered with a Modbus exception reply."""
@@ -60,6 +62,19 @@ class ClientStats:
 
     def as_dict(self) -> dict[str, int]:
         return asdict(self)
+
+
+@dataclass(frozen=True)
+class TimedReading:
+    """One length reading with the instants of its exchange (time.monotonic(), s): when
+    its request's first byte was handed to the port, and when its reply's last byte was
+    in. The device measured somewhere between the request's arrival and its reply's
+    start: `request_s` plus the request's wire time, `reply_s` less the reply's
+    (`IndicatorClient.wire_s`)."""
+
+    request_s: float
+    reply_s: float
+    length_mm: float
 
 
 class _AttemptFault(Exception):
@@ -183,6 +198,24 @@ class IndicatorClient:
         """One length reading in mm."""
         return self._read_sample()[1]
 
+    def read_timed(self) -> TimedReading:
+        """One length reading with its request's and its reply's instants (`TimedReading`),
+        for readings taken back to back in motion."""
+        request_s, reply_s, length_mm = self._read_sample_timed()
+        return TimedReading(request_s, reply_s, length_mm)
+
+    def wire_s(self, frame_bytes: int) -> float:
+        """A frame of `frame_bytes` on the wire at the map's serial settings, s."""
+        m = self.register_map
+        bits = 1 + m.bytesize + (0 if m.parity == "N" else 1) + m.stopbits
+        return frame_bytes * bits / m.baudrate
+
+    def read_wire_s(self) -> tuple[float, float]:
+        """(request, reply) of a length read on the wire, s."""
+        m = self.register_map
+        return (self.wire_s(len(self._read_frame)),
+                self.wire_s(rtu.reply_length(m.function, m.register_count)))
+
     def read_samples(self, n: int, interval_s: float = 0.0) -> list[tuple[float, float]]:
         """`n` readings as (time_s, length_mm); time_s is time.monotonic() at the middle of
         the successful request/reply. With `interval_s` > 0 the requests are started on a
@@ -241,12 +274,17 @@ class IndicatorClient:
     # -- transaction ----------------------------------------------------------------------
 
     def _read_sample(self) -> tuple[float, float]:
+        request_s, reply_s, length_mm = self._read_sample_timed()
+        return (request_s + reply_s) / 2, length_mm
+
+    def _read_sample_timed(self) -> tuple[float, float, float]:
         m = self.register_map
         if not self.connected:
             self.connect()
         reply_len = rtu.reply_length(m.function, m.register_count)
         what = f"length read (function {m.function:02d}, register {m.register})"
-        reply, t_mid = self._transact(self._read_frame, reply_len, m.function, what)
+        reply, (request_s, reply_s) = self._transact(self._read_frame, reply_len, m.function,
+                                                     what)
         registers = reply.registers
         if len(registers) != m.register_count:
             self.stats.failures += 1
@@ -255,12 +293,13 @@ class IndicatorClient:
             )
         length_mm = m.decode(registers, self.decimals)
         self.stats.reads += 1
-        return t_mid, length_mm
+        return request_s, reply_s, length_mm
 
     def _transact(
         self, frame: bytes, reply_len: int, function: int, what: str
-    ) -> tuple[rtu.Reply, float]:
-        """Send `frame`, return the decoded reply and the mid time; retry on faults."""
+    ) -> tuple[rtu.Reply, tuple[float, float]]:
+        """Send `frame`, return the decoded reply and the (request, reply) instants of the
+        try that succeeded; retry on faults."""
         with self._lock:
             if self._serial is None:
                 self.connect()
@@ -301,7 +340,8 @@ class IndicatorClient:
                 raise ModbusExceptionError(message + hint, code=last.code or 0)
             raise ProtocolError(message)
 
-    def _attempt(self, frame: bytes, reply_len: int, function: int) -> tuple[rtu.Reply, float]:
+    def _attempt(self, frame: bytes, reply_len: int, function: int
+                 ) -> tuple[rtu.Reply, tuple[float, float]]:
         ser = self._serial
         assert ser is not None
         gap = self._last_io + self.inter_frame_s - time.monotonic()
@@ -313,8 +353,8 @@ class IndicatorClient:
                 self.stats.late_bytes += len(stale)
                 log.warning("%s: discarded %d stale byte(s) before sending: %s", self.port,
                             len(stale), rtu.hexstr(stale))
+            t_sent = time.monotonic()  # the request's instant: nothing between it and write
             ser.write(frame)
-            t_sent = time.monotonic()
             self.stats.requests += 1
             deadline = t_sent + self.timeout_s
             head = self._read_until(2, deadline)
@@ -349,18 +389,26 @@ class IndicatorClient:
             raise _AttemptFault("crc_errors", f"{exc} in reply {rtu.hexstr(data)}") from None
         if (code := reply.exception_code) is not None:
             raise _AttemptFault("exceptions", rtu.exception_text(code), code=code)
-        return reply, (t_sent + t_recv) / 2
+        return reply, (t_sent, t_recv)
 
     def _read_until(self, n: int, deadline: float) -> bytes:
-        """Up to `n` bytes, returning as soon as they are there or at the deadline."""
+        """Up to `n` bytes, returning as soon as they are there or at the deadline. Bytes
+        already waiting are read at once, and the port's timeout (a tcsetattr(3) each time
+        it changes) is changed only when it would end the wait more than `TIMEOUT_SLACK`
+        of `timeout_s` after the deadline, or before it."""
         ser = self._serial
         assert ser is not None
         data = b""
         while len(data) < n:
+            if ser.in_waiting >= n - len(data):
+                data += ser.read(n - len(data))
+                break
             remaining = deadline - time.monotonic()
             if remaining <= 0:
                 break
-            ser.timeout = remaining
+            slack = TIMEOUT_SLACK * self.timeout_s  # the wait may end this much late
+            if ser.timeout is None or not remaining <= ser.timeout <= remaining + slack:
+                ser.timeout = remaining + slack / 2
             chunk = ser.read(n - len(data))
             if not chunk:
                 break

@@ -6,14 +6,23 @@ The client opens `device_path` (/dev/pts/N) exactly as it opens a USB-RS485 adap
     (device_path)                                                        ModbusSerialServer
 
 The pymodbus server owns the register model (`SimDevice`) and answers; its action callback
-encodes `length_fn()` per the `RegisterMap` at the moment of each read. pymodbus' server has
+encodes `length_fn()` per the `RegisterMap` at the moment of each read. The one request a
+collection sends back to back, the read of exactly the value's registers (function 03 or
+04), the relay answers itself with the same frame (`_answer_value`), built by pymodbus
+as the server builds it: two pty hops and the server's turn on the loop fewer, so that
+the reply is ready within the line's time. pymodbus' server has
 no hook to drop, delay or garble a reply without stalling its loop, so a small relay between
 the two ptys does that on whole RTU frames. Everything on both ptys is real Modbus RTU.
 
 The device model is a half-duplex RS485 slave: requests for another unit id, requests with
 a bad CRC, and requests that arrive while a delayed reply is still pending get no answer.
 `line_time_fn` gives each reply the time a real line takes (both frames at the baud rate
-and the indicator's turnaround); a pty alone answers in microseconds.
+and the indicator's turnaround), counted from the request's arrival (`last_request_s`);
+a pty alone answers in microseconds. With `line_process` the client's end of the pty is
+held by a process of its own (`drivers.indicator.line`), which stamps each request's
+arrival and writes each reply at its instant, however late this process gets to them:
+the timing of a device on its own line, where the loop here shares its interpreter with
+whatever else runs beside it (a virtual cell's controller and EGM stream).
 Server and relay share one asyncio loop in a background thread. An exception inside that
 loop (a bug, or a pymodbus release that changed under us) is recorded once in
 `drivers.loopback` under the device path, and the fake stops answering: its client then
@@ -28,6 +37,9 @@ import fcntl
 import logging
 import os
 import random
+import socket
+import subprocess
+import sys
 import threading
 import time
 import tty
@@ -116,12 +128,17 @@ class FakeIndicator:
         decimals: int = 0,
         record_wire: int = 0,
         line_time_fn: Callable[[], float] | None = None,
+        line_process: bool = False,
     ) -> None:
         self.length_fn = length_fn
         # each read's time on an RS485 line from its request's arrival to its reply, s
         # (None: 0)
         self.line_time_fn = line_time_fn
         self.last_request_s: float | None = None  # monotonic time the last request arrived
+        self.line_process = line_process
+        self._line: subprocess.Popen[bytes] | None = None
+        self._line_socket: socket.socket | None = None
+        self._busy_until = 0.0  # with a line process: the last reply's end on the line
         self.register_map = register_map
         self.decimals = decimals
         if register_map.decimal_register is None and decimals:
@@ -147,6 +164,9 @@ class FakeIndicator:
         self._device_path: str | None = None
         self._ready = threading.Event()
         self._startup_error: BaseException | None = None
+        m = register_map
+        self._value_requests = frozenset(rtu.read_request(m.unit, function, m.register,
+                                                          m.register_count) for function in (3, 4))
 
     # -- lifecycle ------------------------------------------------------------------------
 
@@ -173,6 +193,8 @@ class FakeIndicator:
         self._master_b, slave_b, server_path = _open_pty()
         # Keep the slave ends open so the masters never see EIO while nobody else has them.
         self._fds = [self._master_a, slave_a, self._master_b, slave_b]
+        if self.line_process:
+            self._start_line()
         self._ready.clear()
         self._startup_error = None
         self._thread = threading.Thread(
@@ -185,6 +207,35 @@ class FakeIndicator:
         log.info("fake indicator on %s (%s)", self._device_path, self.register_map.name)
         return self
 
+    def _start_line(self) -> None:
+        """Start the line process (`drivers.indicator.line`) on the client's end of the pty."""
+        from drivers.indicator import line
+
+        ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+        try:
+            self._line = subprocess.Popen(
+                [sys.executable, "-I", line.__file__, str(self._master_a), str(theirs.fileno())],
+                pass_fds=(self._master_a, theirs.fileno()), close_fds=True,
+                stdin=subprocess.DEVNULL)
+        except OSError:
+            ours.close()
+            raise
+        finally:
+            theirs.close()
+        self._line_socket = ours
+
+    def _stop_line(self) -> None:
+        sock, proc = self._line_socket, self._line
+        self._line_socket = self._line = None
+        if sock is not None:
+            sock.close()  # the line process ends when its socket closes
+        if proc is not None:
+            try:
+                proc.wait(2)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+
     def stop(self) -> None:
         loop, thread = self._loop, self._thread
         if loop is not None and thread is not None and thread.is_alive():
@@ -193,6 +244,7 @@ class FakeIndicator:
             thread.join(5)
         self._thread = None
         self._loop = None
+        self._stop_line()
         for fd in self._fds:
             with contextlib.suppress(OSError):
                 os.close(fd)
@@ -270,12 +322,15 @@ class FakeIndicator:
         loop = asyncio.get_running_loop()
         self._from_client = _Framer(requests=True)
         self._from_server = _Framer(requests=False)
-        loop.add_reader(self._master_a, self._guarded, self._on_client_bytes)
+        if self._line_socket is not None:
+            loop.add_reader(self._line_socket.fileno(), self._guarded, self._on_line_message)
+        else:
+            loop.add_reader(self._master_a, self._guarded, self._on_client_bytes)
         loop.add_reader(self._master_b, self._guarded, self._on_server_bytes)
 
     async def _shutdown(self) -> None:
         loop = asyncio.get_running_loop()
-        for fd in (self._master_a, self._master_b):
+        for fd in self._reader_fds():
             with contextlib.suppress(Exception):
                 loop.remove_reader(fd)
         if self._server is not None:
@@ -303,9 +358,13 @@ class FakeIndicator:
             self._device_path, f"fake indicator ({loopback.library_version('pymodbus')})", exc)
         loop = self._loop
         if loop is not None:
-            for fd in (self._master_a, self._master_b):
+            for fd in self._reader_fds():
                 with contextlib.suppress(Exception):
                     loop.remove_reader(fd)
+
+    def _reader_fds(self) -> list[int]:
+        client = self._master_a if self._line_socket is None else self._line_socket.fileno()
+        return [client, self._master_b]
 
     # -- device model (runs in the server) ------------------------------------------------
 
@@ -365,6 +424,24 @@ class FakeIndicator:
             return
         except OSError:
             return
+        self._on_arrival(arrived, data)
+
+    def _on_line_message(self) -> None:
+        """Bytes the line process read from the client, with their arrival (module doc)."""
+        from drivers.indicator import line
+
+        assert self._line_socket is not None
+        try:
+            message = self._line_socket.recv(line.MAX_MESSAGE)
+        except (BlockingIOError, InterruptedError):
+            return
+        if not message:
+            raise RuntimeError("the fake indicator's line process ended")
+        if message[:1] == line.ARRIVED:
+            (arrived,) = line.STAMP.unpack_from(message, 1)
+            self._on_arrival(arrived, message[1 + line.STAMP.size:])
+
+    def _on_arrival(self, arrived: float, data: bytes) -> None:
         for frame in self._from_client.feed(data):
             self.last_request_s = arrived
             self._on_request(frame)
@@ -376,14 +453,29 @@ class FakeIndicator:
             if self._unplugged:
                 self.stats.ignored_unplugged += 1
                 return
-            if self._pending:
+            if self._pending or (self._line_socket is not None
+                                 and (self.last_request_s or 0.0) < self._busy_until):
                 self.stats.ignored_busy += 1
                 return
         if len(frame) < 4 or not rtu.crc_ok(frame) or frame[0] != self.register_map.unit:
             self.stats.ignored_bad += 1
             return
         self.stats.requests += 1
+        if frame in self._value_requests:
+            self._on_reply(self._answer_value(frame[1]))
+            return
         self._write(self._master_b, frame)
+
+    def _answer_value(self, function: int) -> bytes:
+        """The reply to a read of exactly the value's registers: what the server's action
+        answers (`_device_model`), the same bytes."""
+        m = self.register_map
+        try:
+            length_mm = float(self.length_fn()) - self.tare_offset_mm
+        except Exception:
+            log.exception("fake indicator: length_fn failed")
+            return rtu.exception_reply(m.unit, function, int(ExcCodes.DEVICE_FAILURE))
+        return rtu.read_reply(m.unit, function, m.encode(length_mm, self.decimals))
 
     def _on_server_bytes(self) -> None:
         try:
@@ -440,6 +532,13 @@ class FakeIndicator:
             mask = (garble_at >> 8) % 255 + 1  # 1..255: the byte always changes
             frame = frame[:index] + bytes([frame[index] ^ mask]) + frame[index + 1 :]
         line_s = 0.0 if self.line_time_fn is None else float(self.line_time_fn())
+        if self._line_socket is not None:  # the line process writes it at its instant
+            if delay:
+                self.stats.delayed += 1
+            start = time.monotonic() if self.last_request_s is None else self.last_request_s
+            self._busy_until = start + line_s + (delay_s if delay else 0.0)
+            self._send_reply(frame, self._busy_until)
+            return
         if line_s > 0 and self.last_request_s is not None:  # the line's time from the request
             line_s = max(self.last_request_s + line_s - time.monotonic(), 0.0)
         if delay:
@@ -460,11 +559,16 @@ class FakeIndicator:
         if not unplugged:
             self._send_reply(frame)
 
-    def _send_reply(self, frame: bytes) -> None:
+    def _send_reply(self, frame: bytes, not_before_s: float = 0.0) -> None:
         if self._record:
             self.wire.append(("reply", frame))
         self.stats.replies += 1
-        self._write(self._master_a, frame)
+        if self._line_socket is not None:
+            from drivers.indicator import line
+
+            self._line_socket.send(line.WRITE + line.STAMP.pack(not_before_s) + frame)
+        else:
+            self._write(self._master_a, frame)
 
     @staticmethod
     def _write(fd: int, data: bytes) -> None:

@@ -13,7 +13,9 @@ from pymodbus.framer import FramerRTU
 from pymodbus.pdu import DecodePDU, ExceptionResponse, ModbusPDU
 from pymodbus.pdu.register_message import (
     ReadHoldingRegistersRequest,
+    ReadHoldingRegistersResponse,
     ReadInputRegistersRequest,
+    ReadInputRegistersResponse,
     WriteSingleRegisterRequest,
 )
 
@@ -32,6 +34,7 @@ EXCEPTION_NAMES = {
 PERMANENT_EXCEPTIONS = frozenset({1, 2, 3})
 
 _REQUESTS = {3: ReadHoldingRegistersRequest, 4: ReadInputRegistersRequest}
+_RESPONSES = {3: ReadHoldingRegistersResponse, 4: ReadInputRegistersResponse}
 _client_framer = FramerRTU(DecodePDU(is_server=False))
 
 
@@ -48,6 +51,12 @@ def crc_ok(frame: bytes) -> bool:
 def read_request(unit: int, function: int, address: int, count: int) -> bytes:
     """Frame of a read holding (03) / input (04) registers request."""
     pdu = _REQUESTS[function](address=address, count=count, dev_id=unit)
+    return _client_framer.buildFrame(pdu)
+
+
+def read_reply(unit: int, function: int, registers: list[int]) -> bytes:
+    """Frame of a read holding (03) / input (04) registers reply holding `registers`."""
+    pdu = _RESPONSES[function](registers=list(registers), dev_id=unit)
     return _client_framer.buildFrame(pdu)
 
 

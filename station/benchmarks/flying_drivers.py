@@ -57,7 +57,7 @@ def drivers_flight(config: CellConfig, seed: int, seconds: float, out: Path,
             "aligned_3d_mm": checked["position_3d_mm"]["calibrated"]["rmse_mm"],
             "offset_ms": found.offset_ms, "true_offset_ms": true["offset_ms"],
             "lag_ms": found.lag_ms, "true_lag_ms": true["lag_ms"],
-            "outlier_blocks": len(calibration.extra.get("outlier_blocks") or []),
+            "outlier_blocks": len(calibration.report.outlier_blocks or []),
             "after_rmse_mm": calibration.metrics["after"]["rmse_mm"]}
 
 

@@ -4,12 +4,14 @@ The robot first goes to the path's start (or, restarting a stopped flight, to th
 of the move it stopped in), unrecorded. Then, while a thread runs the path's moves back
 to back (`RobotMover.move_to`: the StationMove handshake, MoveAbsJ to fine points, each
 target written as soon as the last one is reached), the indicator is read back to back
-as fast as its bus answers (`IndicatorClient.read_samples`), the line's silent interval
-(`inter_frame_s`) waited here before each request. Each reading is stamped with the
-host's monotonic clock at the instant its request leaves, and its reply's instant is
-taken when it is back: the indicator answers with what it measured as the request
-arrived, and the reply's wire and turnaround time (varying) would only add their
-variation to the stamp as sampling jitter. A reading whose reply came late is left out
+as fast as its bus answers (`IndicatorClient.read_timed`; the line's silent interval
+after each reply, `inter_frame_s`, is the client's). Each reading keeps both instants of
+its exchange on the host's monotonic clock: its request handed to the port plus the
+request's wire time (when the device holds the whole request: the reading's stamp), and
+its reply received less the reply's wire time (when the device started to answer). The
+device measured between the two; the stamp is the request's, taken right before the
+write, where the reply's instant carries the device's turnaround (varying) and the
+host's own wake-up after the reply. A reading whose reply came late is left out
 (`_Reads`, counted). The EGM
 listener's feedback is kept whole: each sample's controller clock (feedBack.time),
 joints and flange position. Every `BLOCK_S` of host time both are appended to the
@@ -111,26 +113,28 @@ class _EgmRecorder:
 
 
 class _Reads:
-    """The readings since the last take: (request instant, length, request to reply, s).
-    A take leaves out the readings whose reply came more than `LATE_REPLY_S` after the
-    quickest replies (their `QUICK_QUANTILE`, over the flight's replies so far): the bus
-    answers within its turnaround's spread of those, so something (the host, the adapter,
-    the device) held a later one up, and its request instant is then no longer the
-    device's sampling instant to within the bus's jitter."""
+    """The readings since the last take: (stamp, length, reply's start, s). A take leaves
+    out the readings whose reply started more than `LATE_REPLY_S` later after their stamp
+    than the quickest replies do (their `QUICK_QUANTILE`, over the flight's replies so
+    far): the bus answers within its turnaround's spread of those, so something (the
+    host, the adapter, the device) held a later one up, and its stamp is then no longer
+    the device's sampling instant to within the bus's jitter."""
 
     def __init__(self) -> None:
         self.times: list[float] = []
         self.lengths: list[float] = []
-        self.replies: list[float] = []
+        self.reply_starts: list[float] = []
+        self.replies: list[float] = []  # stamp to reply's start, s
         self.all_replies: list[float] = []
         self.late = 0
 
-    def add(self, t: float, length: float, reply_s: float) -> None:
+    def add(self, t: float, length: float, reply_start_s: float) -> None:
         if self.times and t <= self.times[-1]:
             return
         self.times.append(t)
         self.lengths.append(length)
-        self.replies.append(reply_s)
+        self.reply_starts.append(reply_start_s)
+        self.replies.append(reply_start_s - t)
 
     @property
     def held(self) -> int:
@@ -151,8 +155,9 @@ class _Reads:
         self.all_replies.extend(self.replies[: max(REPLY_POOL - len(self.all_replies), 0)])
         keep = reply <= self.quick_reply_s + LATE_REPLY_S
         self.late += int((~keep).sum())
-        out = Readings(np.array(self.times)[keep], np.array(self.lengths)[keep])
-        self.times, self.lengths, self.replies = [], [], []
+        out = Readings(np.array(self.times)[keep], np.array(self.lengths)[keep],
+                       np.array(self.reply_starts)[keep])
+        self.times, self.lengths, self.reply_starts, self.replies = [], [], [], []
         return out
 
 
@@ -240,17 +245,11 @@ def collect_flying(path: FlyingPath, devices: Any, writer: StreamWriter, *,
 
     mover_thread = threading.Thread(target=fly, name="flying mover", daemon=True)
     mover_thread.start()
-    gap_s = float(getattr(client, "inter_frame_s", 0.0))
-    last_io = 0.0
+    request_wire_s, reply_wire_s = client.read_wire_s()
     while not done.is_set():
-        pause = last_io + gap_s - time.monotonic()
-        if pause > 0:  # the line's silent interval, waited here: the request leaves at t
-            time.sleep(pause)
-        t = time.monotonic()
         try:
-            (_, length), = client.read_samples(1)
+            reading = client.read_timed()
         except DeviceError as exc:
-            last_io = time.monotonic()
             failed += 1
             in_a_row += 1
             if in_a_row > MAX_FAILED_READS:
@@ -259,9 +258,9 @@ def collect_flying(path: FlyingPath, devices: Any, writer: StreamWriter, *,
                 raise StationError(f"the indicator stopped answering during the flight "
                                    f"({exc})") from None
             continue
-        last_io = time.monotonic()
         in_a_row = 0
-        reads.add(t, length, last_io - t)
+        t = reading.request_s + request_wire_s
+        reads.add(t, reading.length_mm, reading.reply_s - reply_wire_s)
         if t >= next_block:
             flush()
             next_block += BLOCK_S

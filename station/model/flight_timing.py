@@ -66,17 +66,29 @@ class JointStream:
 
 @dataclass(frozen=True)
 class Readings:
-    """Indicator readings: (N,) host-clock times, s; (N,) cable lengths, mm."""
+    """Indicator readings: (N,) host-clock times, s; (N,) cable lengths, mm; and, where
+    the collection kept them, (N,) the host-clock instants each reading's reply started
+    on the line, s (NaN where unknown): the device measured between its request's
+    arrival (`time_s`) and then."""
 
     time_s: np.ndarray
     length_mm: np.ndarray
+    reply_s: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         t = np.asarray(self.time_s, float)
         if t.ndim != 1 or np.shape(self.length_mm) != t.shape:
             raise ValueError("readings need as many lengths as times")
+        if self.reply_s is not None and np.shape(self.reply_s) != t.shape:
+            raise ValueError("readings need as many reply instants as times")
         if not np.all(np.diff(t) > 0):
             raise ValueError("readings' times must increase strictly")
+
+    def take(self, rows: np.ndarray) -> Readings:
+        """The readings at `rows` (indices or a mask), in order."""
+        reply = None if self.reply_s is None else np.asarray(self.reply_s)[rows]
+        return Readings(np.asarray(self.time_s)[rows], np.asarray(self.length_mm)[rows],
+                        reply)
 
 
 def cable_speed_mm_s(readings: Readings, window_s: float = SPEED_WINDOW_S) -> np.ndarray:

@@ -12,7 +12,10 @@ unchanged and keeps its own format and version, `station.session.schema`):
                  clock, the identification's start; optional, 0), egm_clock
                  ("controller": feedBack.time, or "host": receive times; optional)
     /egm         time_s (M,) controller clock, s; joints_deg (M, 6); flange_mm (M, 3)
-    /indicator   time_s (N,) host clock, s; length_mm (N,)
+    /indicator   time_s (N,) host clock, s: each reading's request held by the device (its
+                 request sent plus the request's wire time); length_mm (N,); reply_s (N,)
+                 host clock, s: its reply's start on the line (received less the reply's
+                 wire time; NaN where unknown; optional: files written before it have none)
 
 Each dataset is chunked and resizable; `StreamWriter.append` adds a block to both streams
 and flushes, so a killed collection keeps every block written before it (at most one
@@ -38,7 +41,9 @@ VERSION = 1
 BLOCK_S = 1.0  # the collection appends this much of both streams at a time
 _EGM = (("time_s", (), "s", "controller"), ("joints_deg", (6,), "deg", ""),
         ("flange_mm", (3,), "mm", ""))
-_INDICATOR = (("time_s", (), "s", "host"), ("length_mm", (), "mm", ""))
+_INDICATOR = (("time_s", (), "s", "host"), ("length_mm", (), "mm", ""),
+              ("reply_s", (), "s", "host"))
+_OPTIONAL = {"reply_s"}  # absent from files written before it
 
 
 def _utc_now() -> str:
@@ -131,9 +136,13 @@ class StreamWriter:
         """Add a block of both streams (times after those stored) and flush."""
         blocks = {"egm": {"time_s": stream.time_s, "joints_deg": stream.joints_deg,
                           "flange_mm": stream.flange_mm},
-                  "indicator": {"time_s": readings.time_s, "length_mm": readings.length_mm}}
+                  "indicator": {"time_s": readings.time_s, "length_mm": readings.length_mm,
+                                "reply_s": (np.full(len(readings.time_s), np.nan)
+                                            if readings.reply_s is None else readings.reply_s)}}
         for group, columns in blocks.items():
             for name, values in columns.items():
+                if name not in self._f[group]:  # a file from before the column: without it
+                    continue
                 d = self._f[group][name]
                 n = d.shape[0]
                 d.resize(n + len(values), axis=0)
@@ -187,7 +196,8 @@ def read_streams(path: str | Path) -> StoredStreams:
         with h5py.File(path, "r") as f:
             _check_format(f, path)
             egm = {k: np.asarray(f["egm"][k]) for k, *_ in _EGM}
-            ind = {k: np.asarray(f["indicator"][k]) for k, *_ in _INDICATOR}
+            ind = {k: np.asarray(f["indicator"][k]) for k, *_ in _INDICATOR
+                   if k in f["indicator"] or k not in _OPTIONAL}
             complete = bool(f.attrs.get("complete", 0))
             config = json.loads(f.attrs.get("config", "{}"))
             plan = json.loads(f.attrs.get("plan", "{}"))
@@ -198,7 +208,11 @@ def read_streams(path: str | Path) -> StoredStreams:
         raise StationError(f"{path}: cannot read the flying collection ({exc})") from None
     try:
         stream = JointStream(egm["time_s"], egm["joints_deg"], egm["flange_mm"])
-        readings = Readings(ind["time_s"], ind["length_mm"])
+        reply = ind.get("reply_s")
+        if reply is not None and (reply.shape != ind["time_s"].shape
+                                  or not np.isfinite(reply).any()):
+            reply = None
+        readings = Readings(ind["time_s"], ind["length_mm"], reply)
     except ValueError as exc:
         raise StationError(f"{path}: {exc}") from None
     return StoredStreams(stream, readings, complete, config, plan, pieces, estimate, egm_clock)

@@ -46,7 +46,12 @@ from station.model.parameters import HOOK
 from station.model.terms.statics import Loads
 from station.robots import load_robot
 from station.sim.errors import draw_errors, scatter_mm
-from station.sim.flight_timing import FlightTiming, line_time_s, read_frame_bytes
+from station.sim.flight_timing import (
+    FlightTiming,
+    line_time_s,
+    read_frame_bytes,
+    request_wire_s,
+)
 from station.sim.link_drift import LinkDrift
 from station.sim.motion import Motion, MotionSettings
 from station.sim.reading_faults import ReadingFaults
@@ -289,12 +294,15 @@ class VirtualCell:
 
     def indicator_length_mm(self) -> float:
         """What the indicator shows now: true length (with ring-down, lagged by the drum
-        in a flight) plus noise. In a flight "now" is when the request reached the device
-        (`FakeIndicator.last_request_s`): a device samples then, however late the fake's
-        thread gets to it."""
+        in a flight) plus noise. In a flight "now" is when the request's last byte reached
+        the device on its line: its arrival on the pty (`FakeIndicator.last_request_s`,
+        stamped by its line process) plus the request's wire time. The device samples
+        then, however late the fake's thread gets to it."""
         t = time.monotonic()
-        if self.settings.flight is not None and self.indicator is not None:
-            t = min(t, self.indicator.last_request_s or t)
+        flight = self.settings.flight
+        if flight is not None and self.indicator is not None:
+            arrived = self.indicator.last_request_s
+            t = t if arrived is None else arrived + request_wire_s(flight)
         move = self.motion.index_at(t)
         visit = self.visit_of(move, register=True)
         true = self._true_length(t, move, visit)
@@ -363,6 +371,17 @@ class VirtualCell:
             return time.time()
         return now_mono + (flight.offset_ms + float(self._clock_rng.normal(
             0.0, flight.egm_jitter_ms))) * 1e-3
+
+    def egm_sample_at(self, t_mono: float) -> tuple[float, RobotState]:
+        """The controller's EGM sample of monotonic instant `t_mono` in a flight: its clock
+        there (`offset_ms` ahead of the host's, with stamping jitter) and the robot's
+        readout there (`EgmStreamer`'s sample_fn: its 4 ms cycle, however late its
+        thread runs)."""
+        flight = self.settings.flight
+        assert flight is not None
+        clock = t_mono + (flight.offset_ms + float(self._clock_rng.normal(
+            0.0, flight.egm_jitter_ms))) * 1e-3
+        return clock, self.readout(self.motion.joints_at(t_mono))
 
     def line_time_s(self) -> float:
         """One indicator read's time on the line from the request's arrival, s: both frames
@@ -448,6 +467,7 @@ class VirtualCell:
                 self.indicator_length_mm, self.register_map, FaultSpec.parse(s.faults.indicator),
                 seed=s.seed, record_wire=record_wire,
                 line_time_fn=self.line_time_s if s.flight is not None else None,
+                line_process=s.flight is not None,
             ).start()
             self.controller = FakeController(
                 s.rws_dialect, self.controller_state, self._move, port=rws_port
@@ -459,6 +479,7 @@ class VirtualCell:
                     egm_target_port, self.controller_state, rate_hz=s.egm_rate_hz,
                     loss_probability=s.faults.egm_loss, seed=s.seed,
                     clock_fn=self.controller_clock_s,
+                    sample_fn=self.egm_sample_at if s.flight is not None else None,
                 ).start()
         except BaseException:
             self.stop()

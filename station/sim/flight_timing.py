@@ -55,6 +55,12 @@ def wire_time_s(timing: FlightTiming, frame_bytes: int = FRAME_BYTES) -> float:
     return frame_bytes * 10 / timing.baud
 
 
+def request_wire_s(timing: FlightTiming) -> float:
+    """A read request's time on the wire (its `REQUEST_BYTES`, 10 bits each), s: from the
+    station's write to the device holding the whole request."""
+    return REQUEST_BYTES * 10 / timing.baud
+
+
 def line_time_s(timing: FlightTiming, rng: np.random.Generator,
                 frame_bytes: int = FRAME_BYTES) -> float:
     """One read's time on the RS485 line, s: both frames plus a turnaround."""

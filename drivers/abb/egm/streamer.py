@@ -6,9 +6,11 @@ asks `state_fn()` for the robot's state (a `drivers.abb.robot_state.RobotState` 
 sends one EgmRobot message to host:target_port, with the flange position and its unit
 orientation quaternion (identity if the state gives none) as a controller sends them.
 The schedule is drift-free (the next deadline is the previous one plus the period, not
-"now plus the period"). Loss is simulated on the sending side with a seeded generator: a
-dropped message still consumes its sequence number, so the listener sees the gap exactly
-as it would after real loss.
+"now plus the period"). With `sample_fn` each message is the state at its scheduled
+instant, as a controller samples on its own cycle whenever the message then leaves: a
+thread that runs late (a busy host) sends late, never off its grid. Loss is simulated on
+the sending side with a seeded generator: a dropped message still consumes its sequence
+number, so the listener sees the gap exactly as it would after real loss.
 
 For manual runs (e.g. against `station read-joints --egm-port`) see `python -m drivers.abb.egm`
 (__main__.py).
@@ -55,6 +57,7 @@ class EgmStreamer:
         *,
         start_seq: int = 0,
         clock_fn: Callable[[], float] = time.time,
+        sample_fn: Callable[[float], tuple[float, RobotState]] | None = None,
     ) -> None:
         if not (math.isfinite(rate_hz) and rate_hz > 0):
             raise ValueError(f"rate_hz must be positive, got {rate_hz}")
@@ -62,6 +65,9 @@ class EgmStreamer:
         self.rate_hz = float(rate_hz)
         self._state_fn = state_fn
         self._clock_fn = clock_fn  # the controller's clock (EgmClock), s since 1970
+        # (controller clock, state) at a scheduled monotonic instant; None: clock_fn and
+        # state_fn as each message is made
+        self._sample_fn = sample_fn
         self._loss = _check_probability(loss_probability)
         self._rng = random.Random(seed)
         self._next_seq = start_seq % SEQ_MODULUS
@@ -132,8 +138,12 @@ class EgmStreamer:
                 try:
                     # the clock as the state is sampled (a controller stamps its sample, not
                     # the moment the message is done: the state's readout takes time)
-                    now_mono, clock_s = time.monotonic(), self._clock_fn()
-                    state = as_state(self._state_fn())
+                    if self._sample_fn is not None:
+                        now_mono = deadline
+                        clock_s, state = self._sample_fn(deadline)
+                    else:
+                        now_mono, clock_s = time.monotonic(), self._clock_fn()
+                        state = as_state(self._state_fn())
                     data = encode_robot(
                         seq,
                         state.joints_deg,
