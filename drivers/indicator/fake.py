@@ -60,6 +60,8 @@ from drivers.indicator.registermap import RegisterMap
 
 log = logging.getLogger("drivers.indicator.fake")
 
+LINE_START_S = 10.0  # the line process's start (an interpreter's) on a busy machine
+
 
 @dataclass
 class FakeStats:
@@ -194,7 +196,11 @@ class FakeIndicator:
         # Keep the slave ends open so the masters never see EIO while nobody else has them.
         self._fds = [self._master_a, slave_a, self._master_b, slave_b]
         if self.line_process:
-            self._start_line()
+            try:
+                self._start_line()
+            except BaseException:
+                self.stop()
+                raise
         self._ready.clear()
         self._startup_error = None
         self._thread = threading.Thread(
@@ -223,6 +229,15 @@ class FakeIndicator:
         finally:
             theirs.close()
         self._line_socket = ours
+        ours.settimeout(LINE_START_S)
+        try:
+            up = ours.recv(line.MAX_MESSAGE)
+        except OSError:
+            up = b""
+        ours.settimeout(None)
+        if up != line.UP:
+            self._stop_line()
+            raise DeviceError("the fake indicator's line process did not start")
 
     def _stop_line(self) -> None:
         sock, proc = self._line_socket, self._line

@@ -14,6 +14,8 @@ wakes as soon as the kernel lets it:
   - it holds the client's end of the pty (the master) and, for every chunk of bytes
     that arrives, sends the fake `b"R" + arrival (monotonic s, <d) + bytes` over a
     SOCK_SEQPACKET socket (message boundaries kept);
+  - once it runs, it sends `b"U"` (up): the fake starts only then, so that no request
+    waits in the pty for this process to start and is stamped late;
   - the fake answers `b"W" + not_before (<d) + frame`: the reply, written to the pty at
     `not_before` (a precise timeout of select(2), not the event loop's millisecond
     epoll), or at once when that instant has passed; replies go out in order.
@@ -38,12 +40,14 @@ from collections import deque
 STAMP = struct.Struct("<d")
 ARRIVED = b"R"
 WRITE = b"W"
+UP = b"U"
 MAX_MESSAGE = 65536
 
 
 def serve(pty_fd: int, sock: socket.socket) -> int:
     """Relay between the pty and the fake (module docstring) until the socket closes."""
     os.set_blocking(pty_fd, False)
+    sock.send(UP)
     due: deque[tuple[float, bytes]] = deque()
     watched = [pty_fd, sock.fileno()]
     while True:

@@ -20,8 +20,14 @@ et al. 2013 identify a camera-IMU offset so). `TimingProblem` is that problem;
 Levenberg-Marquardt (`station.identify.methods.lm`) solves it, and the sigmas are the Laplace
 posterior's (J_f^T J_f)^-1 as for any MAP problem here (the offset's and the lag's
 include their correlation). o and tau have a weak prior (sigma `TIMING_PRIOR_MS`).
-The readings used are fixed before the fit (inside the stream, below the sensor's rated
-speed), so every evaluation sees the same rows. A stream with gaps (a restarted path, lost
+The readings used are fixed before each solve (inside the stream, below the sensor's rated
+speed), so every evaluation sees the same rows. Where the collection kept each reading's
+reply instant (`Readings.reply_s`), the first solve's residuals also tell the readings
+the device sampled later than their stamps (`late_samples`: a late host or line, seen
+as a residual against the cable's motion that a delay inside the exchange explains);
+those are left out of the second solve and counted, and the noise and jitter that weigh
+the rest come from the residuals' core (`robust_jitter_ms`), which a few late samples do
+not set. A stream with gaps (a restarted path, lost
 feedback) is fitted piece by piece (`station.model.flight_timing.stream_pieces`): the filter
 starts at rest at each piece's start, and readings `MARGIN_S` from a piece's ends are
 left out, which its settling cannot reach.
@@ -43,9 +49,11 @@ from station.model.flight_timing import (
     Readings,
     cable_speed_mm_s,
     inside_stream,
+    late_samples,
     motion_signs_at,
     piece_of,
     reading_weights,
+    robust_jitter_ms,
     stream_at,
     stream_pieces,
     stream_rates_at,
@@ -58,6 +66,7 @@ LAG_STEP_MS = 0.5
 GRID_S = 1e-3  # the lag filter's grid
 MARGIN_S = 0.2  # readings kept this far inside the stream (room for the offset to move)
 START_LAG_MS = 10.0  # where the lag starts: a drawstring's drum and spring
+LATE_PASSES = 2  # solves that look for late samples (at the first answer, then the weighted)
 
 
 def lagged_at(host_s: np.ndarray, values: np.ndarray, lag_ms: float, at_s: np.ndarray
@@ -183,6 +192,11 @@ class TimingProblem(Problem):
             jac = self.root_weight[:, None] * jac
         return self._weigh(r), jac
 
+    def raw_residuals(self, x: np.ndarray) -> np.ndarray:
+        """The readings' residuals at x (mm), unweighted."""
+        offset, lag = self.timing_ms(x)
+        return self.predicted_readings(self.values(x), offset, lag) - self.measured_mm
+
     def with_weights(self, weights: np.ndarray) -> TimingProblem:
         """The same problem with each reading's residual scaled by sqrt(weights)."""
         other = type(self).__new__(type(self))
@@ -217,6 +231,7 @@ class TimingFit:
     readings_outside: int  # outside the joint stream
     pairing: Pairing
     offset_identified: bool = True
+    readings_late: int = 0  # sampled later than their stamps (`late_samples`), left out
 
     def to_json(self) -> dict:
         return {"offset_ms": self.offset_ms,
@@ -225,7 +240,8 @@ class TimingFit:
                 "lag_ms": self.lag_ms, "lag_sigma_ms": self.lag_sigma_ms,
                 "jitter_ms": self.jitter_ms, "readings_used": self.readings_used,
                 "readings_dropped": self.readings_dropped,
-                "readings_outside_stream": self.readings_outside}
+                "readings_outside_stream": self.readings_outside,
+                "readings_late_samples": self.readings_late}
 
 
 def readings_to_use(stream: JointStream, readings: Readings, speed_mm_s: np.ndarray,
@@ -269,14 +285,34 @@ def fit_timing(problem_of, stream: JointStream, readings: Readings, *,
     result = estimate(timing, timing.x0)
     # the start's cable sigma saw the unmodelled lag and offset; at the answer the scatter
     # tells the noise and the jitter apart (`jitter_ms`): weigh each reading by its
-    # variance (`reading_weights`, sigma_L the noise of a still reading) and solve again
-    jitter, noise = estimate_jitter_ms(result.residuals_mm, speed[rows])
-    weights = reading_weights(speed[rows], noise, jitter) if weigh else np.ones(rows.size)
+    # variance (`reading_weights`, sigma_L the noise of a still reading) and solve again;
+    # where the exchanges are known, without the readings sampled later than their
+    # stamps (`late_samples`), looked for again at the weighted answer
     scatter = float(np.sqrt(np.mean(result.residuals_mm**2)))
-    sigma_mm = noise if weigh and noise > 0 else scatter
-    if timing.has_prior and sigma_mm > 0:
-        timing = timing.with_length_sigma(sigma_mm).with_weights(weights)
-        result = estimate(timing, result.x)
+    late = np.zeros(0, int)
+    if readings.reply_s is None:
+        jitter, noise = estimate_jitter_ms(result.residuals_mm, speed[rows])
+    else:
+        jitter, noise = robust_jitter_ms(result.residuals_mm, speed[rows])
+    for _ in range(LATE_PASSES if readings.reply_s is not None else 1):
+        if readings.reply_s is not None:
+            raw = timing.raw_residuals(result.x)
+            window_s = readings.reply_s[rows] - readings.time_s[rows]
+            flagged = late_samples(raw, speed[rows], window_s)
+            if not flagged.any() and late.size:
+                break  # nothing more left out: the weighted answer stands
+            if flagged.any() and rows.size - flagged.sum() >= 50:
+                late = np.r_[late, rows[flagged]]
+                rows = rows[~flagged]
+                timing = TimingProblem(problem, stream, readings, rows, (offset0, lag0),
+                                       None if identify_offset else offset0)
+        weights = reading_weights(speed[rows], noise, jitter) if weigh else np.ones(rows.size)
+        sigma_mm = noise if weigh and noise > 0 else scatter
+        if timing.has_prior and sigma_mm > 0:
+            timing = timing.with_length_sigma(sigma_mm).with_weights(weights)
+            result = estimate(timing, result.x)
+        elif late.size:  # the rows changed: solved again on those kept
+            result = estimate(timing, result.x)
     sigma = timing.sigma(result.x)
     offset, lag = timing.timing_ms(result.x)
     offset_sigma = float(sigma[-2]) if identify_offset else float("nan")
@@ -289,4 +325,4 @@ def fit_timing(problem_of, stream: JointStream, readings: Readings, *,
                     accel_deg_s2=joint_accel)
     pairing = Pairing(data, rows, speed, dropped, outside)
     return TimingFit(offset, offset_sigma, lag, float(sigma[-1]), jitter, int(rows.size),
-                     dropped, outside, pairing, identify_offset)
+                     dropped, outside, pairing, identify_offset, int(late.size))

@@ -290,6 +290,58 @@ def jitter_ms(residuals_mm: np.ndarray, speed_mm_s: np.ndarray) -> tuple[float, 
     return float(np.sqrt(max(jitter_var, 0.0)) * 1e3), float(np.sqrt(max(noise_var, 0.0)))
 
 
+JITTER_BINS = 8  # cable-speed bins of `robust_jitter_ms`
+LATE_STAMP_U = 4.0  # a reading this many of its sigmas off may be a late sample
+
+
+def robust_jitter_ms(residuals_mm: np.ndarray, speed_mm_s: np.ndarray,
+                     bins: int = JITTER_BINS) -> tuple[float, float]:
+    """(jitter ms, noise mm) as `jitter_ms`, from the readings' core: in each of `bins`
+    bins of equal count by |cable speed|, the residuals' normalised MAD s_b (1.4826
+    median|r - median r|), then s_b^2 = s_n^2 + s_j^2 mean(v^2) by least squares. A few
+    readings sampled well off their stamps (a late host, a late line) leave the MADs as
+    they are, where they would set a least-squares jitter and take the weight of every
+    fast reading with it."""
+    r = np.asarray(residuals_mm, float)
+    v2 = np.asarray(speed_mm_s, float) ** 2
+    order = np.argsort(v2)
+    groups = [g for g in np.array_split(order, bins) if g.size >= 5]
+    if len(groups) < 2:
+        return jitter_ms(r, np.sqrt(v2))
+    scale2 = [(1.482602218505602 * np.median(np.abs(r[g] - np.median(r[g])))) ** 2
+              for g in groups]
+    design = np.column_stack([np.ones(len(groups)), [v2[g].mean() for g in groups]])
+    (noise_var, jitter_var), *_ = np.linalg.lstsq(design, np.asarray(scale2), rcond=None)
+    return float(np.sqrt(max(jitter_var, 0.0)) * 1e3), float(np.sqrt(max(noise_var, 0.0)))
+
+
+LATE_NEIGHBOURS = 15  # readings the local level of `late_samples` is the median of
+
+
+def late_samples(residuals_mm: np.ndarray, speed_mm_s: np.ndarray, window_s: np.ndarray,
+                 u: float = LATE_STAMP_U) -> np.ndarray:
+    """(N,) bool: the readings (in time order) the device sampled later than their
+    stamps. A reading stamped at t_k that the device sampled at t_k + d reads y(t_k) +
+    d dy/dt, so its residual (model minus reading) is about -d dy/dt off its neighbours'
+    (the median of `LATE_NEIGHBOURS` about it: a model's error changes slowly): it is
+    taken for one when that is at least `u` of its sigmas (the neighbour-relative
+    residuals' noise and jitter, `robust_jitter_ms`) and d = -r / (dy/dt) lies inside its
+    exchange, 0 < d <= `window_s` (from the request's arrival to the reply's start: the
+    device measures in between; NaN: unknown, never). A set-up change shows at rest and
+    with either sign; a late sample only in motion, against the cable's direction."""
+    import scipy.ndimage
+
+    r = np.asarray(residuals_mm, float)
+    v = np.asarray(speed_mm_s, float)
+    r = r - scipy.ndimage.median_filter(r, size=LATE_NEIGHBOURS, mode="nearest")
+    jitter, noise_mm = robust_jitter_ms(r, v)
+    sigma = np.sqrt(noise_mm**2 + (jitter * 1e-3 * v) ** 2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        delay_s = -r / v
+    window = np.asarray(window_s, float)
+    return (np.abs(r) >= u * np.maximum(sigma, 1e-12)) & (delay_s > 0) & (delay_s <= window)
+
+
 def reading_weights(speed_mm_s: np.ndarray, noise_mm: float, jitter_ms: float) -> np.ndarray:
     """(N,) each reading's weight s_n^2 / (s_n^2 + s_j^2 (dy/dt)^2) (module docstring); all 1
     when the noise is not known (<= 0)."""

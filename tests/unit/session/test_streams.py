@@ -74,3 +74,24 @@ def test_a_file_killed_before_its_first_block_resumes_and_a_complete_one_does_no
     assert again.complete and again.stored_until_s is not None
     again.close_unchanged()
     assert read_streams(path).complete
+
+
+def test_reply_instants_are_kept_and_files_without_them_stay_readable(tmp_path: Path) -> None:
+    stream, readings = _block(0.0, 40)
+    timed = Readings(readings.time_s, readings.length_mm, readings.time_s + 0.002)
+    path = tmp_path / "flying.h5"
+    writer = StreamWriter.create(path, {}, {})
+    writer.append(stream, timed)
+    writer.close(complete=True)
+    stored = read_streams(path).readings
+    assert stored.reply_s is not None
+    assert np.array_equal(stored.reply_s, timed.reply_s)
+    # a file written before the column: no reply instants, and a resume appends without
+    with h5py.File(path, "a") as f:
+        del f["indicator/reply_s"]
+    assert read_streams(path).readings.reply_s is None
+    writer = StreamWriter.resume(path)
+    writer.append(*_block(0.2, 10))
+    writer.close(complete=True)
+    again = read_streams(path)
+    assert again.readings.reply_s is None and again.readings.time_s.size == 50
