@@ -33,6 +33,7 @@ from drivers.indicator.registermap import RegisterMap, RegisterMapError
 log = logging.getLogger("drivers.indicator")
 
 TIMEOUT_SLACK = 0.05  # of timeout_s: how late a wait for a reply may end past its deadline
+SPIN_S = 0.0005  # a silent interval shorter than this is waited out without sleeping
 
 
 class ModbusExceptionError(ProtocolError):
@@ -344,9 +345,7 @@ class IndicatorClient:
                  ) -> tuple[rtu.Reply, tuple[float, float]]:
         ser = self._serial
         assert ser is not None
-        gap = self._last_io + self.inter_frame_s - time.monotonic()
-        if gap > 0:
-            time.sleep(gap)
+        self._wait_for_silence()
         try:
             if ser.in_waiting:
                 stale = ser.read(ser.in_waiting)
@@ -390,6 +389,20 @@ class IndicatorClient:
         if (code := reply.exception_code) is not None:
             raise _AttemptFault("exceptions", rtu.exception_text(code), code=code)
         return reply, (t_sent, t_recv)
+
+    def _wait_for_silence(self) -> None:
+        """Wait out the line's silent interval since the last byte (`inter_frame_s`). One
+        shorter than `SPIN_S` is waited without sleeping: a sleep that short costs a
+        wake-up, and a busy host makes a wake-up late by milliseconds."""
+        until = self._last_io + self.inter_frame_s
+        gap = until - time.monotonic()
+        if gap <= 0:
+            return
+        if gap > SPIN_S:
+            time.sleep(gap)
+            return
+        while time.monotonic() < until:
+            pass
 
     def _read_until(self, n: int, deadline: float) -> bytes:
         """Up to `n` bytes, returning as soon as they are there or at the deadline. Bytes

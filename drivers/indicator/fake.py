@@ -61,6 +61,7 @@ from drivers.indicator.registermap import RegisterMap
 log = logging.getLogger("drivers.indicator.fake")
 
 LINE_START_S = 10.0  # the line process's start (an interpreter's) on a busy machine
+LOOP_NICE = -10  # the loop thread's nice with a line process, where allowed (Linux: per thread)
 
 
 @dataclass
@@ -305,6 +306,9 @@ class FakeIndicator:
     # -- the thread -----------------------------------------------------------------------
 
     def _run(self, server_path: str) -> None:
+        if self.line_process:  # a device's replies wait for no other thread of the process
+            with contextlib.suppress(AttributeError, OSError):
+                os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), LOOP_NICE)
         loop = asyncio.new_event_loop()
         loop.set_exception_handler(self._on_loop_error)
         self._loop = loop

@@ -56,7 +56,7 @@ def flying(config: CellConfig, seed: int, seconds: float, out: Path, *, cv_folds
     summary = run_flying(FlyingRequest(config, seconds, seed=seed, cv_folds=cv_folds,
                                        truth_poses=truth_poses, identify_offset=identify_offset,
                                        speed_fraction=speed_fraction, time_scale=0.01,
-                                       validate_poses=validate_poses),
+                                       validate_poses=validate_poses, in_process=True),
                          out, report=lambda _: None)
     timing, truth = summary["timing"], summary["truth"]["timing"]
     bands = summary.get("residual_by_speed") or {}

@@ -57,7 +57,7 @@ class EgmStreamer:
         *,
         start_seq: int = 0,
         clock_fn: Callable[[], float] = time.time,
-        sample_fn: Callable[[float], tuple[float, RobotState]] | None = None,
+        sample_fn: Callable[[float], tuple[float, RobotState | Sequence[Any]]] | None = None,
     ) -> None:
         if not (math.isfinite(rate_hz) and rate_hz > 0):
             raise ValueError(f"rate_hz must be positive, got {rate_hz}")
@@ -140,7 +140,8 @@ class EgmStreamer:
                     # the moment the message is done: the state's readout takes time)
                     if self._sample_fn is not None:
                         now_mono = deadline
-                        clock_s, state = self._sample_fn(deadline)
+                        clock_s, sampled = self._sample_fn(deadline)
+                        state = as_state(sampled)
                     else:
                         now_mono, clock_s = time.monotonic(), self._clock_fn()
                         state = as_state(self._state_fn())

@@ -1,6 +1,13 @@
 """Fly the virtual cell along a flying path into DIR/flying.h5, and restart a killed flight.
 
-The flight (`station.sim.flying.fly`) is delivered as a real cell's would arrive: in
+`station run --sim --flying` flies through the drivers
+(`station.run.flying.collection.fly_through_drivers`: the virtual cell's fakes in their
+own process, read over the pty, HTTP and UDP in real time, as `station collect --flying
+--sim`). The in-process flight here (`fly_into`) makes the streams from the cell's truth
+with EGM's and the bus's timing at any time scale, for the benchmarks' reference and fast
+tests of the identification.
+
+The in-process flight (`station.sim.flying.fly`) is delivered as a real cell's would arrive: in
 blocks of `BLOCK_S` of controller time, each appended to the streams file and flushed
 (`station.session.streams`) once the cell's time scale says the robot has flown it. A
 killed collection therefore keeps every block stored before the kill.

@@ -1,9 +1,11 @@
 """A flying calibration on the virtual cell (`station run --sim --flying SECONDS`).
 
 Plan a flying path (`station.plan.flying`); fly the virtual cell along it into
-DIR/flying.h5, block by block at the cell's time scale, or restart a killed flight there
-(`station.run.flying.flight`; the streams come from the cell's truth with EGM's and the bus's
-timing, `station.sim.flying`, not through the drivers' fakes). Then identify the stored
+DIR/flying.h5 through the station's drivers, in real time (the cell's fakes in their own
+process: `station.run.flying.flight.fly_through_drivers`, as `station collect --flying
+--sim`), or restart a killed flight there; --time-scale paces the validation only.
+`in_process` (the benchmarks' reference) makes the streams from the cell's truth instead,
+block by block at the time scale (`station.sim.flying`). Then identify the stored
 collection (`station.run.flying.identify`: the clock offset, the sensor's lag and the
 calibration) into DIR/calibration-cartesian.json, check it against the cell's truth
 (DIR/run-summary.json) and, asked for, validate it with a stop-and-go validation run
@@ -39,7 +41,9 @@ class FlyingRequest:
     max_cable_speed_mm_s: float | None = None  # None: the plan's default
     speed_fraction: float | None = None  # the path's joint speed fraction (None: the cell's)
     weigh: bool = True  # each reading weighted by its variance at its cable speed
-    time_scale: float | None = None  # the flight's pace (None: the cell's [sim] time_scale)
+    time_scale: float | None = None  # the validation's pace and an in-process flight's (None:
+    # the cell's [sim] time_scale); a flight through the drivers runs in real time
+    in_process: bool = False  # the streams from the cell's truth, not through the drivers
     resume: bool = False  # restart a killed flight in DIR/flying.h5 (station.run.flying.flight)
     validate_poses: int = 0  # > 0: a validation run of the calibration on this many poses
 
@@ -73,6 +77,7 @@ def run_flying(request: FlyingRequest, out: Path, *, report: Callable[[str], Non
                ) -> dict[str, Any]:
     """Plan, fly, store, identify, check (module docstring); returns run-summary.json."""
     from station.plan.flying import DEFAULT_MAX_CABLE_SPEED_MM_S, make_flying_plan, write_path
+    from station.run.flying.collection import fly_through_drivers
     from station.run.flying.flight import fly_into
     from station.run.flying.identify import MODEL, FlyingFit, identify_flying
     from station.run.sim_cell import sim_settings
@@ -112,12 +117,18 @@ def run_flying(request: FlyingRequest, out: Path, *, report: Callable[[str], Non
            f"{plan.check.max_cable_speed_mm_s:.0f} mm/s (limit {max_speed:g}), clearance "
            f"{plan.check.min_clearance_mm:.0f} mm -> {out / 'plan-flying.csv'}")
 
-    cell = VirtualCell(sim_settings(config, seed=seed))
     timing_truth = draw_timing(seed, config.sim.egm_rate_hz)
     time_scale = config.sim.time_scale if request.time_scale is None else request.time_scale
-    flown = fly_into(plan.path, cell, timing_truth, streams_path, config_json=config.to_json(),
-                     seed=seed, time_scale=time_scale, resume=request.resume,
-                     max_cable_speed_mm_s=max_speed, report=report)
+    if request.in_process:
+        cell = VirtualCell(sim_settings(config, seed=seed))
+        flown = fly_into(plan.path, cell, timing_truth, streams_path,
+                         config_json=config.to_json(), seed=seed, time_scale=time_scale,
+                         resume=request.resume, max_cable_speed_mm_s=max_speed, report=report)
+    else:
+        flown, flew = fly_through_drivers(plan.path, config, streams_path, seed=seed,
+                                          max_cable_speed_mm_s=max_speed,
+                                          resume=request.resume, report=report)
+        cell = flew if flew is not None else VirtualCell(sim_settings(config, seed=seed))
     robot_time_s = flown.total_robot_time_s
     stored = read_streams(streams_path)
     restarted = f", {flown.restarts} restart(s)" if flown.restarts else ""
