@@ -2,9 +2,11 @@
 certificate, as certify's INCOMPLETE), the run-summary's collection and truth timing, the
 CAL.json timing, and the identified clock offset and lag against the cell's truth.
 
-The bounds are for a 15 s path (about 3000 readings): the offset within 4 of its own
-sigmas and 1.5 ms of the truth, the lag within 20 % (issue 26 asks 0.5 ms and 20 % of a
-60 s path). --terms none, --cv 0 and 50 truth poses keep the test short."""
+The flight goes through the drivers (the virtual cell in its own process) in real time,
+whatever --time-scale says (it paces the validation). The bounds are for a 15 s path
+(about 2000 readings on a busy machine): the offset within 4 of its own sigmas and 1.5 ms
+of the truth, the lag within 20 % (issue 26 asks 0.5 ms and 20 % of a 60 s path).
+--terms none, --cv 0 and 50 truth poses keep the test short."""
 
 from __future__ import annotations
 
@@ -21,6 +23,7 @@ pytestmark = pytest.mark.system
 OFFSET_BOUND_MS = 1.5
 OFFSET_BOUND_SIGMAS = 4.0
 LAG_BOUND = 0.2
+ROBOT_TIME_MARGIN_S = 5.0  # the waypoints' handshakes over RWS, on a busy machine
 TIMING_KEYS = {"offset_ms", "offset_sigma_ms", "lag_ms", "readings_used", "readings_dropped"}
 
 
@@ -34,16 +37,18 @@ def test_run_sim_flying_identifies_the_timing_and_writes_its_contract(tmp_path, 
     collection = summary["collection"]
     assert collection["mode"] == "flying"
     path = np.loadtxt(out / "plan-flying.csv", delimiter=",", skiprows=1)
-    assert collection["robot_time_s"] == pytest.approx(path[-1, 0], abs=1e-4)
+    # flown in real time: the path's time, and the controller's answers at its waypoints
+    assert path[-1, 0] <= collection["robot_time_s"] < path[-1, 0] + ROBOT_TIME_MARGIN_S
     assert collection["path_s"] <= 15.0 + 1e-6
-    assert collection["robot_time_s"] == pytest.approx(
-        collection["path_s"] + collection["approach_s"])
+    assert path[-1, 0] == pytest.approx(collection["path_s"] + collection["approach_s"],
+                                        abs=1e-4)
     assert collection["path_check"]["ok"]
     cal = json.loads((out / "calibration-cartesian.json").read_text())
     timing = cal["timing"]
     assert set(timing) >= TIMING_KEYS
     assert timing == summary["timing"]
     assert timing["readings_used"] > 1000 and timing["readings_dropped"] >= 0
+    assert timing["readings_late_samples"] >= 0
     truth = summary["truth"]["timing"]
     assert {"offset_ms", "lag_ms"} <= set(truth)
     error_ms = abs(timing["offset_ms"] - truth["offset_ms"])
@@ -74,9 +79,9 @@ def test_run_sim_flying_with_a_bad_duration_is_one_line_and_exit_2(tmp_path, cap
 
 
 def test_a_killed_flight_restarts_its_move_keeps_its_readings_and_validates(tmp_path):
-    """SIGKILL during the flight (time scale 0.3: the 16 s path flies in about 5 s), then
-    `--resume --validate 10`: every stored reading is still there, first; the path
-    restarted at the move it stopped in, as a second piece of the streams; the
+    """SIGKILL during the flight (through the drivers, in real time: 10 s into the 16 s
+    path), then `--resume --validate 10`: every stored reading is still there, first; the
+    path restarted at the move it stopped in, as a second piece of the streams; the
     calibration validates (exit 0 for a flying run)."""
     import subprocess
     import sys
@@ -95,11 +100,11 @@ def test_a_killed_flight_restarts_its_move_keeps_its_readings_and_validates(tmp_
     lines = []
     for line in proc.stdout:  # the progress line after 10 s of robot time
         lines.append(line)
-        if line.startswith("flying: 10.0 of"):
+        if line.startswith("flying: 10 s,"):
             break
     proc.kill()  # SIGKILL: no clean-up of any kind
     proc.wait(timeout=10)
-    assert any(line.startswith("flying: 10.0 of") for line in lines), "".join(lines)
+    assert any(line.startswith("flying: 10 s,") for line in lines), "".join(lines)
     with h5py.File(out / "flying.h5", "r") as f:
         assert f.attrs["complete"] == 0
         before = np.asarray(f["indicator/time_s"]), np.asarray(f["indicator/length_mm"])
