@@ -306,6 +306,7 @@ def fit_timing(problem_of, stream: JointStream, readings: Readings, *,
                 rows = rows[~flagged]
                 timing = TimingProblem(problem, stream, readings, rows, (offset0, lag0),
                                        None if identify_offset else offset0)
+                jitter, noise = robust_jitter_ms(raw[~flagged], speed[rows])  # of those kept
         weights = reading_weights(speed[rows], noise, jitter) if weigh else np.ones(rows.size)
         sigma_mm = noise if weigh and noise > 0 else scatter
         if timing.has_prior and sigma_mm > 0:
