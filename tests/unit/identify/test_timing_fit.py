@@ -94,3 +94,28 @@ def test_a_stream_with_a_gap_is_fitted_piece_by_piece() -> None:
     found = fit_timing(problem_of, gapped, held, max_speed_mm_s=2000.0)
     assert found.offset_ms == pytest.approx(truth.offset_ms, abs=0.5)
     assert found.lag_ms == pytest.approx(truth.lag_ms, rel=0.2)
+
+
+def test_readings_sampled_after_their_stamps_are_left_out_where_the_exchange_is_known() -> None:
+    """A reading the device took 1 ms after its stamp (a late host or line) reads its cable
+    1 ms on: with the reply instants kept, such readings in motion are left out and the
+    timing is found as without them; without reply instants, nothing is left out."""
+    from station.model.flight_timing import Readings, cable_speed_mm_s
+
+    truth = FlightTiming(offset_ms=5.0, lag_ms=10.0, jitter_ms=0.02)
+    stream, readings, problem_of = _flight(truth)
+    speed = cable_speed_mm_s(readings)
+    fast = np.flatnonzero(np.abs(speed) > 200.0)
+    late = np.random.default_rng(3).choice(fast, size=fast.size // 20, replace=False)
+    length = readings.length_mm.copy()
+    length[late] += speed[late] * 1e-3  # sampled 1 ms after the stamp
+    reply = readings.time_s + 3e-3  # each reply started 3 ms after its stamp
+    timed = Readings(readings.time_s, length, reply)
+    found = fit_timing(problem_of, stream, timed, max_speed_mm_s=2000.0)
+    assert found.readings_late >= 0.8 * late.size
+    assert np.isin(found.pairing.rows, late).sum() <= 0.2 * late.size
+    assert found.to_json()["readings_late_samples"] == found.readings_late
+    assert found.offset_ms == pytest.approx(truth.offset_ms, abs=0.3)
+    untimed = fit_timing(problem_of, stream, Readings(readings.time_s, length),
+                         max_speed_mm_s=2000.0)
+    assert untimed.readings_late == 0

@@ -148,3 +148,29 @@ def test_stream_rates_are_the_joints_speed_and_acceleration() -> None:
     np.testing.assert_allclose(accel, expected_accel, atol=1e-2)
     outside_speed, _ = stream_rates_at(stream, np.array([99.0]))
     np.testing.assert_array_equal(outside_speed, np.zeros((1, 6)))
+
+
+def test_late_samples_are_residuals_against_the_motion_inside_the_exchange() -> None:
+    """A late sample reads the cable further on: its residual (model minus reading) is
+    -d dy/dt, flagged when large against its neighbours and d lies inside its exchange;
+    the same residual at rest, with the motion's sign, or past the exchange is not."""
+    from station.model.flight_timing import late_samples, robust_jitter_ms
+
+    rng = np.random.default_rng(5)
+    n = 4000
+    speed = 500.0 * np.sin(np.linspace(0.0, 40.0, n))
+    residual = rng.normal(0.0, 0.02, n)
+    window = np.full(n, 0.004)
+    late = np.arange(100, n - 100, 200)
+    residual[late] -= speed[late] * 1e-3  # sampled 1 ms after the stamp
+    moving = late[np.abs(speed[late]) > 150.0]
+    wrong_side = late + 50
+    residual[wrong_side] += speed[wrong_side] * 1e-3  # the other sign: not a late sample
+    flagged = late_samples(residual, speed, window)
+    assert flagged[moving].all()
+    assert not flagged[wrong_side].any()
+    assert flagged.sum() <= late.size
+    assert not late_samples(residual, speed, np.full(n, 0.0005))[late].any()  # past it
+    assert not late_samples(residual, speed, np.full(n, np.nan)).any()  # unknown: never
+    jitter, noise = robust_jitter_ms(residual, speed)
+    assert noise == pytest.approx(0.02, rel=0.15) and jitter < 0.02  # the core's, not the tail's
