@@ -5,12 +5,15 @@ cell's fakes in their own process, read over the pty, HTTP and UDP in real time)
 its identification (`run.flying_identify`, as `station identify F.h5` with the cell's
 reading noise given, as `station run --sim --flying` gives it) and the same truth check
 as `station run --sim --flying` (300 fresh poses of the cell, the aligned 3D hook
-error); beside it `station run --sim --flying S` on the same seed (the streams made
-in-process from the truth). Reported per seed: readings a second of robot time, the
-median request-to-reply time, the readings left out for a late reply, the aligned 3D
-error of both, the offset and lag found against the truth, and whether the robust fit
-warned of blocks of consecutive outliers. The machine's load average is recorded at the
-start of each flight: the flight runs in real time and shares the machine.
+error); beside it the in-process flight on the same seed (`FlyingRequest.in_process`:
+the streams made from the truth with the bus's timing, as `station run --sim --flying`
+made them before it flew through the drivers). Reported per seed: readings a second of
+robot time, the median time from a reading's stamp to its reply's start, the readings
+left out for a late reply (collect) and as sampled after their stamps (identify), the
+aligned 3D error of both, the offset and lag found against the truth, and whether the
+robust fit warned of blocks of consecutive outliers. The machine's load average is
+recorded at the start of each flight: the flight runs in real time and shares the
+machine.
 """
 
 from __future__ import annotations
@@ -54,6 +57,7 @@ def drivers_flight(config: CellConfig, seed: int, seconds: float, out: Path,
             "readings": collected["readings"],
             "readings_per_s": collected["readings"] / collected["robot_time_s"],
             "read_ms": collected["read_ms"], "late_replies": collected["late_replies"],
+            "late_samples": found.readings_late,
             "aligned_3d_mm": checked["position_3d_mm"]["calibrated"]["rmse_mm"],
             "offset_ms": found.offset_ms, "true_offset_ms": true["offset_ms"],
             "lag_ms": found.lag_ms, "true_lag_ms": true["lag_ms"],
@@ -63,7 +67,7 @@ def drivers_flight(config: CellConfig, seed: int, seconds: float, out: Path,
 
 def in_process_flight(config: CellConfig, seed: int, seconds: float, out: Path
                       ) -> dict[str, Any]:
-    """`station run --sim --flying` on the same seed (`station.benchmarks.flying.flying`)."""
+    """The in-process flight on the same seed (`station.benchmarks.flying.flying`)."""
     from station.benchmarks.flying import flying
 
     return flying(config, seed, seconds, out)
@@ -89,15 +93,16 @@ def format_row(r: dict[str, Any]) -> str:
     lag_error = abs(r["lag_ms"] - r["true_lag_ms"]) / r["true_lag_ms"]
     return (f"| {r['seed']} | {r['load_average']:.1f} | {r['robot_time_s']:.1f} | "
             f"{r['readings_per_s']:.0f} | {r['read_ms']:.2f} | {r['late_replies']} | "
+            f"{r.get('late_samples', 0)} | "
             f"{r['aligned_3d_mm']:.4f} | {r['in_process_aligned_3d_mm']:.4f} | "
             f"{r['aligned_3d_mm'] / r['in_process_aligned_3d_mm']:.2f} | "
             f"{r['offset_ms'] - r['true_offset_ms']:+.3f} | {100 * lag_error:.0f} % | "
             f"{r['outlier_blocks']} |")
 
 
-HEADER = ("| seed | load | robot time s | readings/s | read ms | late | aligned 3D mm | "
-          "in-process mm | ratio | offset error ms | lag error | outlier blocks |\n"
-          "|---|---|---|---|---|---|---|---|---|---|---|---|")
+HEADER = ("| seed | load | robot time s | readings/s | read ms | late | late samples | "
+          "aligned 3D mm | in-process mm | ratio | offset error ms | lag error | "
+          "outlier blocks |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 
 
 def format_markdown(rows: list[dict[str, Any]]) -> str:
