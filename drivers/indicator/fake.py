@@ -54,7 +54,7 @@ from pymodbus.simulator import DataType, SimData, SimDevice
 
 from drivers import loopback
 from drivers.errors import DeviceError
-from drivers.indicator import rtu
+from drivers.indicator import line, rtu
 from drivers.indicator.faults import FaultSpec
 from drivers.indicator.registermap import RegisterMap
 
@@ -216,8 +216,6 @@ class FakeIndicator:
 
     def _start_line(self) -> None:
         """Start the line process (`drivers.indicator.line`) on the client's end of the pty."""
-        from drivers.indicator import line
-
         ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
         try:
             self._line = subprocess.Popen(
@@ -447,8 +445,6 @@ class FakeIndicator:
 
     def _on_line_message(self) -> None:
         """Bytes the line process read from the client, with their arrival (module doc)."""
-        from drivers.indicator import line
-
         assert self._line_socket is not None
         try:
             message = self._line_socket.recv(line.MAX_MESSAGE)
@@ -583,8 +579,6 @@ class FakeIndicator:
             self.wire.append(("reply", frame))
         self.stats.replies += 1
         if self._line_socket is not None:
-            from drivers.indicator import line
-
             self._line_socket.send(line.WRITE + line.STAMP.pack(not_before_s) + frame)
         else:
             self._write(self._master_a, frame)

@@ -58,10 +58,10 @@ def test_egm_sampled_on_its_grid_whenever_its_thread_runs():
         first = listener.wait_sample(2.0)
         time.sleep(0.1)
         samples = listener.samples_since(first.time_s)
-    stamps = np.array([s.robot_time_s for s in samples])
-    np.testing.assert_allclose(np.diff(stamps), 0.004, atol=1e-6)
+    stamps = np.array([s.robot_time_s for s in samples])  # feedBack.time: whole microseconds
+    np.testing.assert_allclose(np.diff(stamps), 0.004, atol=2e-6)
     np.testing.assert_allclose([s.joints_deg[0] for s in samples],
-                               stamps - CONTROLLER_CLOCK_S, atol=1e-6)
+                               stamps - CONTROLLER_CLOCK_S, atol=2e-6)
 
 
 def test_a_line_process_stamps_the_request_and_keeps_the_line_time():
