@@ -4,8 +4,9 @@ CAL.json timing, and the identified clock offset and lag against the cell's trut
 
 The flight goes through the drivers (the virtual cell in its own process) in real time,
 whatever --time-scale says (it paces the validation). The bounds are for a 15 s path
-(about 2000 readings on a busy machine): the offset within 4 of its own sigmas and 1.5 ms
-of the truth, the lag within 20 % (issue 26 asks 0.5 ms and 20 % of a 60 s path).
+(about 2000 readings on a busy machine): the offset within 4 of its own sigmas (plus the
+pty's delivery of the requests, which the offset takes with it) and 1.5 ms of the truth,
+the lag within 20 % (issue 26 asks 0.5 ms and 20 % of a 60 s path).
 --terms none, --cv 0 and 50 truth poses keep the test short."""
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ pytestmark = pytest.mark.system
 OFFSET_BOUND_MS = 1.5
 OFFSET_BOUND_SIGMAS = 4.0
 LAG_BOUND = 0.2
+LINE_DELAY_MS = 0.5  # the pty's delivery of each request, a delay the offset takes with it
 ROBOT_TIME_MARGIN_S = 5.0  # the waypoints' handshakes over RWS, on a busy machine
 TIMING_KEYS = {"offset_ms", "offset_sigma_ms", "lag_ms", "readings_used", "readings_dropped"}
 
@@ -53,8 +55,8 @@ def test_run_sim_flying_identifies_the_timing_and_writes_its_contract(tmp_path, 
     assert {"offset_ms", "lag_ms"} <= set(truth)
     error_ms = abs(timing["offset_ms"] - truth["offset_ms"])
     assert 0 < timing["offset_sigma_ms"] < OFFSET_BOUND_MS
-    assert error_ms <= min(OFFSET_BOUND_MS, OFFSET_BOUND_SIGMAS * timing["offset_sigma_ms"]), (
-        timing, truth)
+    assert error_ms <= min(OFFSET_BOUND_MS, OFFSET_BOUND_SIGMAS * timing["offset_sigma_ms"]
+                           + LINE_DELAY_MS), (timing, truth)
     assert abs(timing["lag_ms"] - truth["lag_ms"]) <= LAG_BOUND * truth["lag_ms"], (timing, truth)
     # the truth never reaches the streams file
     assert b"truth" not in (out / "flying.h5").read_bytes()
