@@ -66,17 +66,29 @@ class JointStream:
 
 @dataclass(frozen=True)
 class Readings:
-    """Indicator readings: (N,) host-clock times, s; (N,) cable lengths, mm."""
+    """Indicator readings: (N,) host-clock times, s; (N,) cable lengths, mm; and, where
+    the collection kept them, (N,) the host-clock instants each reading's reply started
+    on the line, s (NaN where unknown): the device measured between its request's
+    arrival (`time_s`) and then."""
 
     time_s: np.ndarray
     length_mm: np.ndarray
+    reply_s: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         t = np.asarray(self.time_s, float)
         if t.ndim != 1 or np.shape(self.length_mm) != t.shape:
             raise ValueError("readings need as many lengths as times")
+        if self.reply_s is not None and np.shape(self.reply_s) != t.shape:
+            raise ValueError("readings need as many reply instants as times")
         if not np.all(np.diff(t) > 0):
             raise ValueError("readings' times must increase strictly")
+
+    def take(self, rows: np.ndarray) -> Readings:
+        """The readings at `rows` (indices or a mask), in order."""
+        reply = None if self.reply_s is None else np.asarray(self.reply_s)[rows]
+        return Readings(np.asarray(self.time_s)[rows], np.asarray(self.length_mm)[rows],
+                        reply)
 
 
 def cable_speed_mm_s(readings: Readings, window_s: float = SPEED_WINDOW_S) -> np.ndarray:
@@ -270,6 +282,58 @@ def jitter_ms(residuals_mm: np.ndarray, speed_mm_s: np.ndarray) -> tuple[float, 
     (noise_var, jitter_var), *_ = np.linalg.lstsq(design, np.asarray(residuals_mm) ** 2,
                                                    rcond=None)
     return float(np.sqrt(max(jitter_var, 0.0)) * 1e3), float(np.sqrt(max(noise_var, 0.0)))
+
+
+JITTER_BINS = 8  # cable-speed bins of `robust_jitter_ms`
+LATE_STAMP_U = 4.0  # a reading this many of its sigmas off may be a late sample
+
+
+def robust_jitter_ms(residuals_mm: np.ndarray, speed_mm_s: np.ndarray,
+                     bins: int = JITTER_BINS) -> tuple[float, float]:
+    """(jitter ms, noise mm) as `jitter_ms`, from the readings' core: in each of `bins`
+    bins of equal count by |cable speed|, the residuals' normalised MAD s_b (1.4826
+    median|r - median r|), then s_b^2 = s_n^2 + s_j^2 mean(v^2) by least squares. A few
+    readings sampled well off their stamps (a late host, a late line) leave the MADs as
+    they are, where they would set a least-squares jitter and take the weight of every
+    fast reading with it."""
+    r = np.asarray(residuals_mm, float)
+    v2 = np.asarray(speed_mm_s, float) ** 2
+    order = np.argsort(v2)
+    groups = [g for g in np.array_split(order, bins) if g.size >= 5]
+    if len(groups) < 2:
+        return jitter_ms(r, np.sqrt(v2))
+    scale2 = [(1.482602218505602 * np.median(np.abs(r[g] - np.median(r[g])))) ** 2
+              for g in groups]
+    design = np.column_stack([np.ones(len(groups)), [v2[g].mean() for g in groups]])
+    (noise_var, jitter_var), *_ = np.linalg.lstsq(design, np.asarray(scale2), rcond=None)
+    return float(np.sqrt(max(jitter_var, 0.0)) * 1e3), float(np.sqrt(max(noise_var, 0.0)))
+
+
+LATE_NEIGHBOURS = 15  # readings the local level of `late_samples` is the median of
+
+
+def late_samples(residuals_mm: np.ndarray, speed_mm_s: np.ndarray, window_s: np.ndarray,
+                 u: float = LATE_STAMP_U) -> np.ndarray:
+    """(N,) bool: the readings (in time order) the device sampled later than their
+    stamps. A reading stamped at t_k that the device sampled at t_k + d reads y(t_k) +
+    d dy/dt, so its residual (model minus reading) is about -d dy/dt off its neighbours'
+    (the median of `LATE_NEIGHBOURS` about it: a model's error changes slowly): it is
+    taken for one when that is at least `u` of its sigmas (the neighbour-relative
+    residuals' noise and jitter, `robust_jitter_ms`) and d = -r / (dy/dt) lies inside its
+    exchange, 0 < d <= `window_s` (from the request's arrival to the reply's start: the
+    device measures in between; NaN: unknown, never). A set-up change shows at rest and
+    with either sign; a late sample only in motion, against the cable's direction."""
+    import scipy.ndimage
+
+    r = np.asarray(residuals_mm, float)
+    v = np.asarray(speed_mm_s, float)
+    r = r - scipy.ndimage.median_filter(r, size=LATE_NEIGHBOURS, mode="nearest")
+    jitter, noise_mm = robust_jitter_ms(r, v)
+    sigma = np.sqrt(noise_mm**2 + (jitter * 1e-3 * v) ** 2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        delay_s = -r / v
+    window = np.asarray(window_s, float)
+    return (np.abs(r) >= u * np.maximum(sigma, 1e-12)) & (delay_s > 0) & (delay_s <= window)
 
 
 def reading_weights(speed_mm_s: np.ndarray, noise_mm: float, jitter_ms: float) -> np.ndarray:
