@@ -26,7 +26,13 @@ from typing import Any
 
 import numpy as np
 
+from station.benchmarks.flying import flying
 from station.config.cell import CellConfig, load_config
+from station.run.flying.collection import FlyingCollectRequest, collect_flying_cell
+from station.run.flying.identify import FlyingFit, identify_flying
+from station.run.sim_cell import sim_settings
+from station.sim.cell import VirtualCell
+from station.sim.truth_check import truth_check, truth_joints
 
 TRUTH_POSES = 300
 
@@ -34,11 +40,6 @@ TRUTH_POSES = 300
 def drivers_flight(config: CellConfig, seed: int, seconds: float, out: Path,
                    log: Callable[[str], None] = lambda _: None) -> dict[str, Any]:
     """One flight through the drivers, identified and checked (module docstring)."""
-    from station.run.flying.collection import FlyingCollectRequest, collect_flying_cell
-    from station.run.flying.identify import FlyingFit, identify_flying
-    from station.run.sim_cell import sim_settings
-    from station.sim.cell import VirtualCell
-    from station.sim.truth_check import truth_check, truth_joints
 
     out.mkdir(parents=True, exist_ok=True)
     load = os.getloadavg()[0]
@@ -68,7 +69,6 @@ def drivers_flight(config: CellConfig, seed: int, seconds: float, out: Path,
 def in_process_flight(config: CellConfig, seed: int, seconds: float, out: Path
                       ) -> dict[str, Any]:
     """The in-process flight on the same seed (`station.benchmarks.flying.flying`)."""
-    from station.benchmarks.flying import flying
 
     return flying(config, seed, seconds, out)
 

@@ -41,6 +41,7 @@ import numpy as np
 import scipy.interpolate
 import scipy.signal
 
+from station.identify.methods.lm import estimate
 from station.identify.problem import Problem
 from station.model.data import PoseData
 from station.model.flight_timing import (
@@ -265,8 +266,6 @@ def fit_timing(problem_of, stream: JointStream, readings: Readings, *,
     pairing returned has each reading's joints at its time + o and its length with the
     lag removed (`TimingProblem.corrected_lengths`) and, with `weigh`, each reading's
     weight for its speed (`station.model.flight_timing.reading_weights`)."""
-    from station.identify.methods.lm import estimate
-
     speed = cable_speed_mm_s(readings)
     rows, dropped, outside = readings_to_use(stream, readings, speed, max_speed_mm_s)
     if rows.size < 50:

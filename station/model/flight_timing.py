@@ -35,7 +35,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.interpolate  # and scipy.signal, loaded on first use (scipy is lazy)
+import scipy.interpolate  # and scipy.signal, scipy.ndimage: loaded on first use (scipy is lazy)
 
 from station.model.data import PoseData
 
@@ -323,8 +323,6 @@ def late_samples(residuals_mm: np.ndarray, speed_mm_s: np.ndarray, window_s: np.
     exchange, 0 < d <= `window_s` (from the request's arrival to the reply's start: the
     device measures in between; NaN: unknown, never). A set-up change shows at rest and
     with either sign; a late sample only in motion, against the cable's direction."""
-    import scipy.ndimage
-
     r = np.asarray(residuals_mm, float)
     v = np.asarray(speed_mm_s, float)
     r = r - scipy.ndimage.median_filter(r, size=LATE_NEIGHBOURS, mode="nearest")

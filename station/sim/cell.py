@@ -39,6 +39,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from drivers.abb.robot_state import RobotState
+from drivers.indicator.faults import FaultSpec, FaultSpecError
+from drivers.indicator.registermap import GENERIC_FLOAT32
 from station.config.cell import ErrorsConfig
 from station.errors import StationError
 from station.model.data import PoseData
@@ -112,8 +114,6 @@ class CellFaults:
     def parse(cls, text: str) -> CellFaults:
         """Parse "crc=0.1,drop=0.05,rws503=1,egm_loss=0.01,gross=0.2,creep=0.3,drift=0.3"
         (indicator keys as FaultSpec)."""
-        from drivers.indicator import FaultSpec, FaultSpecError
-
         indicator: list[str] = []
         values: dict[str, float] = {}
         for item in (text or "").split(","):
@@ -213,8 +213,6 @@ class VirtualCell:
     """The virtual robot, cable sensor and their fakes; see the module docstring."""
 
     def __init__(self, settings: SimSettings | None = None, register_map=None) -> None:
-        from drivers.indicator import GENERIC_FLOAT32
-
         self.settings = s = settings or SimSettings()
         robot = load_robot(s.robot)
         loads = replace(s.loads, masses=robot.masses)
@@ -455,8 +453,8 @@ class VirtualCell:
         record_reads: keep (time, served length) of every indicator read in `reads`;
         record_wire: keep the last N Modbus frames in `indicator.wire` (tests). The fakes
         stay readable (stats, wire) after stop()."""
-        from drivers.abb.rws.fake import FakeController
-        from drivers.indicator import FakeIndicator, FaultSpec
+        from drivers.abb.rws.fake import FakeController  # the servers: where fakes start only
+        from drivers.indicator.fake import FakeIndicator  # (the device process)
 
         s = self.settings
         self._record_reads = record_reads
@@ -473,7 +471,7 @@ class VirtualCell:
                 s.rws_dialect, self.controller_state, self._move, port=rws_port
             ).start()
             if egm_target_port is not None:
-                from drivers.abb.egm import EgmStreamer
+                from drivers.abb.egm import EgmStreamer  # the server: as above
 
                 self.egm = EgmStreamer(
                     egm_target_port, self.controller_state, rate_hz=s.egm_rate_hz,

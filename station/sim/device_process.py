@@ -24,6 +24,7 @@ import threading
 from dataclasses import dataclass
 from typing import IO, Any
 
+from drivers import loopback
 from drivers.indicator.registermap import RegisterMap
 from station.sim.cell import SimSettings, VirtualCell
 
@@ -82,8 +83,6 @@ def _tell_failures(cell: VirtualCell, events_fd: int) -> None:
     """Tell the parent the first failure of a fake (`drivers.loopback`: recorded in this
     process, under its address) as one line "address\tline", so that its client, which
     asks its own process's record, names it instead of blaming the wiring."""
-    from drivers import loopback
-
     addresses = [cell.device_path, cell.rws_url]
     out = os.fdopen(events_fd, "w", encoding="utf-8")
 

@@ -29,9 +29,10 @@ from typing import Any
 
 import numpy as np
 
+from drivers import loopback
 from station.errors import StationError
 from station.sim.cell import SimSettings, poses_at_rest
-from station.sim.device_process import Hello
+from station.sim.device_process import DEVICE_MEMBERS, Hello
 
 START_TIMEOUT_S = 30.0  # the child's imports and its fakes' start on a busy machine
 STOP_TIMEOUT_S = 5.0
@@ -55,8 +56,6 @@ class DeviceProxy:
 def _record_failures(events_fd: int) -> None:
     """Record here each fake's failure the process tells (`device_process._tell_failures`),
     under the address the station's clients open (`drivers.loopback`)."""
-    from drivers import loopback
-
     with os.fdopen(events_fd, "r", encoding="utf-8") as events:
         for line in events:
             address, _, text = line.rstrip("\n").partition("\t")
@@ -165,8 +164,6 @@ class SimProcess:
         proc, self._proc = self._proc, None
         if proc is None:
             return
-        from drivers import loopback
-
         for address in (self._addresses.get("device_path"), self._addresses.get("rws_url")):
             if address:
                 loopback.clear(address)  # the pty's name may be reused
@@ -248,15 +245,11 @@ class SimProcess:
     @property
     def controller(self) -> DeviceProxy:
         """The fake controller's pendant controls (operation mode, RAPID, its program)."""
-        from station.sim.device_process import DEVICE_MEMBERS
-
         return DeviceProxy(self, "controller", DEVICE_MEMBERS["controller"])
 
     @property
     def indicator(self) -> DeviceProxy:
         """The fake indicator's cable (unplug, replug) and its counts."""
-        from station.sim.device_process import DEVICE_MEMBERS
-
         return DeviceProxy(self, "indicator", DEVICE_MEMBERS["indicator"])
 
     def unplug_indicator(self) -> None:

@@ -26,8 +26,16 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from drivers.errors import DeviceError
+from station.collect.flying import collect_flying, restart_move
 from station.config.cell import CellConfig
 from station.errors import StationError
+from station.plan.flying import DEFAULT_MAX_CABLE_SPEED_MM_S, make_flying_plan
+from station.run.devices import open_devices
+from station.run.flying.flight import Flown, plan_json
+from station.run.sim_cell import open_sim, sim_settings
+from station.session.streams import StreamWriter, read_streams
+from station.sim.flight_timing import draw_timing
 
 # StationMove's arrival polled at most this often in flight: at a fine point the robot
 # waits at most this long, and RWS is not asked 200 times a second (which takes the
@@ -48,8 +56,6 @@ class FlyingCollectRequest:
 def _restart_at(out: Path, path: Any, resume: bool) -> int:
     """The move a flight starts at: 0 for a new one; for `resume`, the move the stored
     joints end in (the file only read: StationError, one line, for what cannot resume)."""
-    from station.collect.flying import restart_move
-    from station.session.streams import read_streams
 
     if not resume:
         return 0
@@ -85,9 +91,6 @@ def fly_cell(config: CellConfig, path: Any, out: Path, *, sim: bool, seed: int,
     """Open the cell's devices (with `sim` a virtual cell in its own process at time scale
     1), fly `path` into `out` from its start or, with `resume`, from the move the stored
     joints end in (module docstring), and close them."""
-    from station.collect.flying import collect_flying
-    from station.run.flying.flight import plan_json
-    from station.session.streams import StreamWriter
 
     config = dataclasses.replace(config, rws=dataclasses.replace(
         config.rws, poll_s=max(config.rws.poll_s, FLIGHT_POLL_S)))
@@ -121,7 +124,6 @@ def collect_flying_cell(request: FlyingCollectRequest, out: Path, *,
                         stop: threading.Event | None = None) -> dict[str, Any]:
     """Plan, open, fly, store (module docstring); returns what was stored and, on the
     virtual cell, its timing truth (not in the file)."""
-    from station.plan.flying import DEFAULT_MAX_CABLE_SPEED_MM_S, make_flying_plan
 
     config = request.cell
     seed = config.sim.seed if request.sim_seed is None else int(request.sim_seed)
@@ -163,8 +165,6 @@ def fly_through_drivers(path: Any, config: CellConfig, streams_path: Path, *, se
     stored joints end in; a stored flight that is complete is not flown again. Returns
     what was flown and the virtual cell (stopped, its truth kept; None when nothing
     flew)."""
-    from station.run.flying.flight import Flown
-    from station.session.streams import read_streams
 
     before, pieces = 0.0, 0
     if resume:
@@ -207,20 +207,13 @@ class _open:
         self.cell: Any = None
 
     def __enter__(self) -> tuple[Any, Any]:
-        from drivers.errors import DeviceError
-
         try:
             if self.sim:
-                from station.run.sim_cell import open_sim, sim_settings
-                from station.sim.flight_timing import draw_timing
-
                 settings = dataclasses.replace(
                     sim_settings(self.config, seed=self.seed, time_scale=1.0),
                     flight=draw_timing(self.seed, self.config.sim.egm_rate_hz))
                 self.cell, self.devices = open_sim(self.config, settings)
             else:
-                from station.run.devices import open_devices
-
                 self.devices = open_devices(self.config)
         except DeviceError as exc:
             self.__exit__()
