@@ -44,7 +44,7 @@ def record_failure(address: str, fake: str, exc: BaseException) -> bool:
 
 def library_version(distribution: str) -> str:
     """'pymodbus 3.16.3': an installed distribution and its version, for messages."""
-    from importlib.metadata import PackageNotFoundError, version
+    from importlib.metadata import PackageNotFoundError, version  # only on a failure
 
     try:
         return f"{distribution} {version(distribution)}"

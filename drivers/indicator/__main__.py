@@ -30,7 +30,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--faults", default="", help='e.g. "crc=0.1,drop=0.05,delay=0.02"')
     p.add_argument("--seed", type=int, default=0)
     args = p.parse_args(argv)
-    from drivers.indicator.fake import FakeIndicator
+    from drivers.indicator.fake import FakeIndicator  # pymodbus's server: after --help
 
     try:
         register_map = RegisterMap.from_toml(args.map) if args.map else GENERIC_FLOAT32
