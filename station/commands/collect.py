@@ -147,7 +147,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "auto)")
     r.add_argument("--flying", type=float, metavar="SECONDS",
                    help="a flying collection of about SECONDS of readings along a continuous "
-                        "path (cartesian calibration, no certificate; default: stop-and-go)")
+                        "path, flown in real time through the drivers (cartesian calibration, "
+                        "no certificate; --time-scale paces the validation only; default: "
+                        "stop-and-go)")
     r.add_argument("--clock-offset", choices=("identify", "none"),
                    help="--flying: identify the clock offset (default) or take the clocks as "
                         "one (the benchmark's comparison)")

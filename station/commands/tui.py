@@ -20,7 +20,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--config", type=Path, metavar="CELL.toml",
                         help="cell configuration (default with --sim: fixtures/cells/sim.toml)")
     parser.add_argument("--sim", action="store_true",
-                        help="run against the virtual cell (fakes of every device in this process)")
+                        help="run against the virtual cell (fakes of every device, in a "
+                             "process of their own)")
     parser.add_argument("--seed", type=int, default=None,
                         help="virtual cell and plan seed (default: the config's [sim] seed)")
     parser.add_argument("--time-scale", type=float, default=None, metavar="F",

@@ -29,7 +29,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "to V.json.",
     )
     p.add_argument("calibration", type=Path, metavar="CAL.json")
-    p.add_argument("--sim", action="store_true", help="on the virtual cell (this process)")
+    p.add_argument("--sim", action="store_true",
+                   help="on the virtual cell (its fakes in a process of their own)")
     p.add_argument("--config", type=Path, metavar="CELL.toml",
                    help="cell configuration (default with --sim: fixtures/cells/sim.toml)")
     add_sim_options(p)
