@@ -27,7 +27,18 @@ DEFAULT_MODEL = ModelKind.CARTESIAN
 MODEL_HELP = ("cable-length model (default cartesian: from the controller's flange "
               "positions; data without them, a CSV without x,y,z, gets joints and the "
               "output says so)")
-FAMILY_ORDER = ("compliance", "backlash", "scale", "exit")  # the term families, in order
+
+
+class FamilyName(enum.StrEnum):
+    """A term family (`station.model.terms.families`); the order is a calibration's."""
+
+    COMPLIANCE = "compliance"
+    BACKLASH = "backlash"
+    SCALE = "scale"
+    EXIT = "exit"
+
+
+FAMILY_ORDER: tuple[FamilyName, ...] = tuple(FamilyName)  # the term families, in order
 
 
 class Prior(enum.StrEnum):

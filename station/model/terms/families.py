@@ -34,12 +34,13 @@ Whole model: L = (1 + s) |p(q + B t) - P0| - u^T S u + l0 (`model.TermModel`).
 
 from __future__ import annotations
 
+import enum
 from dataclasses import dataclass
 
 import numpy as np
 
 from station.errors import StationError
-from station.model.choices import FAMILY_ORDER, Approach
+from station.model.choices import FAMILY_ORDER, Approach, FamilyName
 from station.model.kinematics import Geometry
 from station.model.terms.statics import Loads, joint_torques_nm, load_accelerations_m_s2
 from station.robots import Robot
@@ -51,13 +52,20 @@ EXIT_SIGMA_MM = 0.5  # an exit eyelet or guide roller of 1-3 mm
 APPROACHES = tuple(a.value for a in Approach)
 
 
+class FamilyKind(enum.StrEnum):
+    """What a family acts on: the joint angles, or the cable length."""
+
+    JOINT = "joint"
+    LENGTH = "length"
+
+
 @dataclass(frozen=True)
 class Family:
     """One term family: its parameter names, display unit and scale (display = internal x
     scale), what it is, and where its prior comes from."""
 
-    name: str
-    kind: str  # "joint" or "length"
+    name: FamilyName
+    kind: FamilyKind
     parameters: tuple[str, ...]
     unit: str
     display_scale: float
@@ -65,23 +73,26 @@ class Family:
     prior_source: str
 
 
-FAMILIES: dict[str, Family] = {
-    "compliance": Family(
-        "compliance", "joint", tuple(f"compliance_q{j + 1}" for j in COMPLIANCE_JOINTS),
+FAMILIES: dict[FamilyName, Family] = {
+    FamilyName.COMPLIANCE: Family(
+        FamilyName.COMPLIANCE, FamilyKind.JOINT,
+        tuple(f"compliance_q{j + 1}" for j in COMPLIANCE_JOINTS),
         "urad/Nm", 1e6,
         "joint compliance 1/k of joints 2, 3, 5 under gravity, the payload and the cable's pull",
         "1 / the robot file's [stiffness] typical_nm_per_rad"),
-    "backlash": Family(
-        "backlash", "joint", tuple(f"lost_motion_q{j + 1}" for j in range(6)), "deg",
+    FamilyName.BACKLASH: Family(
+        FamilyName.BACKLASH, FamilyKind.JOINT, tuple(f"lost_motion_q{j + 1}" for j in range(6)),
+        "deg",
         float(np.degrees(1.0)),
         "lost motion of each joint against the direction it approached the pose from",
         f"{LOST_MOTION_SIGMA_DEG:g} deg: about 1 arcmin, the lost motion of small arms' gears"),
-    "scale": Family(
-        "scale", "length", ("sensor_scale",), "ppm", 1e6,
+    FamilyName.SCALE: Family(
+        FamilyName.SCALE, FamilyKind.LENGTH, ("sensor_scale",), "ppm", 1e6,
         "the cable sensor's scale error",
         f"{SCALE_SIGMA_PPM:g} ppm: a drawstring sensor after its own calibration"),
-    "exit": Family(
-        "exit", "length", ("exit_xx", "exit_yy", "exit_xy", "exit_xz", "exit_yz"), "mm", 1.0,
+    FamilyName.EXIT: Family(
+        FamilyName.EXIT, FamilyKind.LENGTH,
+        ("exit_xx", "exit_yy", "exit_xy", "exit_xz", "exit_yz"), "mm", 1.0,
         "the cable's exit point moving on its guide with the cable's direction",
         f"{EXIT_SIGMA_MM:g} mm: the size of an exit eyelet or guide roller"),
 }
@@ -104,22 +115,23 @@ def parse_terms(text: str) -> str | tuple[str, ...]:
 
 def family_prior_sigma(name: str, robot: Robot) -> np.ndarray:
     """The prior 1-sigma of a family's parameters, internal units."""
-    if name == "compliance":
+    if name not in FAMILIES:
+        raise StationError(f"unknown term family {name!r}")
+    family = FamilyName(name)
+    if family is FamilyName.COMPLIANCE:
         if robot.stiffness_nm_per_rad is None:
             raise StationError(f"--terms compliance: robot {robot.key!r} has no [stiffness]")
         return 1.0 / robot.stiffness_nm_per_rad[list(COMPLIANCE_JOINTS)]
-    if name == "backlash":
+    if family is FamilyName.BACKLASH:
         return np.full(6, np.radians(LOST_MOTION_SIGMA_DEG))
-    if name == "scale":
+    if family is FamilyName.SCALE:
         return np.array([SCALE_SIGMA_PPM * 1e-6])
-    if name == "exit":
-        return np.full(5, EXIT_SIGMA_MM)
-    raise StationError(f"unknown term family {name!r}")
+    return np.full(5, EXIT_SIGMA_MM)
 
 
 def unavailable(name: str, robot: Robot, loads: Loads) -> str:
     """Why a family cannot be used with this robot and these loads ("" if it can)."""
-    if name == "compliance":
+    if FamilyName(name) is FamilyName.COMPLIANCE:
         if robot.masses is None or robot.stiffness_nm_per_rad is None:
             return f"robot {robot.key!r} has no [masses] and [stiffness]"
         if not loads.any:

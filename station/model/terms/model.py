@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from station.model.choices import FamilyName
 from station.model.data import PoseData
 from station.model.kinematics import JointChain, directional_jacobian
 from station.model.measurement import CableModel, ModelKind
@@ -38,11 +39,11 @@ class TermModel(CableModel):
         self.terms = terms
         self.data = data
         self.basis = terms.joint_basis(data, layout.robot)  # (N, 6, T)
-        self._scale = (N_PARAMETERS + terms.slice_of("scale").start
-                       if "scale" in terms.families else None)
+        self._scale = (N_PARAMETERS + terms.slice_of(FamilyName.SCALE).start
+                       if FamilyName.SCALE in terms.families else None)
         self._exit = None
-        if "exit" in terms.families:
-            inner = terms.slice_of("exit")
+        if FamilyName.EXIT in terms.families:
+            inner = terms.slice_of(FamilyName.EXIT)
             self._exit = slice(N_PARAMETERS + inner.start, N_PARAMETERS + inner.stop)
         self._theta_rows = 3 * 6 + np.arange(6)  # theta's row block in the link Jacobian
 

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from station.errors import StationError
-from station.model.choices import Approach
+from station.model.choices import Approach, FamilyName
 from station.model.data import PoseData
 from station.model.parameters import N_PARAMETERS
 from station.model.terms import families as fam
@@ -86,32 +86,32 @@ class TermSet:
         """B (N, 6, T): the link angles are q + B t (zero columns for length families)."""
         basis = np.zeros((data.n_poses, 6, self.n_parameters))
         q_rad = np.radians(data.joints_deg)
-        if "compliance" in self.families:
+        if FamilyName.COMPLIANCE in self.families:
             rates = (None if data.speed_deg_s is None or data.accel_deg_s2 is None
                      else (np.radians(data.speed_deg_s), np.radians(data.accel_deg_s2)))
-            basis[:, :, self.slice_of("compliance")] = fam.compliance_basis(
+            basis[:, :, self.slice_of(FamilyName.COMPLIANCE)] = fam.compliance_basis(
                 q_rad, data.length_mm, robot, self.loads, np.asarray(self.hook_mm, float),
                 np.asarray(self.anchor_mm, float), rates)
-        if "backlash" in self.families:
+        if FamilyName.BACKLASH in self.families:
             signs = (data.approach if data.approach is not None
                      else fam.approach_signs(data.joints_deg, self.approach))
-            basis[:, :, self.slice_of("backlash")] = fam.backlash_basis(signs)
+            basis[:, :, self.slice_of(FamilyName.BACKLASH)] = fam.backlash_basis(signs)
         return basis
 
     @property
     def has_joint_terms(self) -> bool:
-        return any(fam.FAMILIES[f].kind == "joint" for f in self.families)
+        return any(fam.FAMILIES[f].kind is fam.FamilyKind.JOINT for f in self.families)
 
     def sensor_terms(self, values: np.ndarray) -> dict[str, Any]:
         """The length families' values in a full parameter vector: {"scale": s, "exit":
         [5] or None} (what a validation's expected length needs)."""
         values = np.asarray(values, float)
         scale = 0.0
-        if "scale" in self.families:
-            scale = float(values[N_PARAMETERS + self.slice_of("scale").start])
+        if FamilyName.SCALE in self.families:
+            scale = float(values[N_PARAMETERS + self.slice_of(FamilyName.SCALE).start])
         exit_t = None
-        if "exit" in self.families:
-            inner = self.slice_of("exit")
+        if FamilyName.EXIT in self.families:
+            inner = self.slice_of(FamilyName.EXIT)
             exit_t = [float(v) for v in values[N_PARAMETERS + inner.start:
                                                N_PARAMETERS + inner.stop]]
         return {"scale": scale, "exit": exit_t}
