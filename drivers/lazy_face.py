@@ -31,12 +31,19 @@ def lazy_face(package: str, exports: Mapping[str, str] | None = None,
     (`steps.validate.check_outputs`): `modules`, or when None every module the package's
     folder holds. A name, once resolved, is cached in the package."""
     exports = exports or {}
-    if modules is None:
-        modules = (m.name for m in pkgutil.iter_modules(sys.modules[package].__path__))
-    submodules = frozenset(modules)
+    listed = None if modules is None else frozenset(modules)
+
+    def submodules() -> frozenset[str]:
+        """The package's modules: as given, or its folder's, read when first asked (a
+        face's import stays free of file-system scans)."""
+        nonlocal listed
+        if listed is None:
+            path = sys.modules[package].__path__
+            listed = frozenset(m.name for m in pkgutil.iter_modules(path))
+        return listed
 
     def __getattr__(name: str) -> object:
-        if name in submodules:
+        if name in submodules():  # a module before a name of the same word (run.certify)
             return importlib.import_module(f"{package}.{name}")
         module = exports.get(name)
         if module is None:
@@ -46,6 +53,6 @@ def lazy_face(package: str, exports: Mapping[str, str] | None = None,
         return value
 
     def __dir__() -> list[str]:
-        return sorted(set(vars(sys.modules[package])) | set(exports) | submodules)
+        return sorted(set(vars(sys.modules[package])) | set(exports) | submodules())
 
     return __getattr__, __dir__

@@ -38,3 +38,9 @@ def test_a_face_offers_its_modules():
     assert steps.validate.check_outputs is validate.check_outputs
     assert {"flying", "validate", "identify"} <= set(dir(steps))
     assert steps.flying.identify is importlib.import_module("station.run.flying.identify")
+
+
+def test_a_module_comes_before_a_name_of_the_same_word():
+    from station import run as steps
+
+    assert steps.certify is importlib.import_module("station.run.certify")
