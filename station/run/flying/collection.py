@@ -53,18 +53,24 @@ class FlyingCollectRequest:
     resume: bool = False  # restart the stopped flight in `out`
 
 
-def _restart_at(out: Path, path: Any, resume: bool) -> int:
-    """The move a flight starts at: 0 for a new one; for `resume`, the move the stored
-    joints end in (the file only read: StationError, one line, for what cannot resume)."""
-
-    if not resume:
-        return 0
+def _stored_flight(out: Path, path: Any) -> Any:
+    """The stored flight `out` that a resume continues (`session.streams.read_streams`),
+    refused (StationError, one line) when there is none or it flew another path."""
     if not out.exists():
         raise StationError(f"{out}: no flying collection to resume")
     stored = read_streams(out)
     if stored.plan.get("waypoints_deg") != path.waypoints_deg.tolist():
         raise StationError(f"{out}: its path is not the one asked for (--flying and --seed "
                            f"as when it started, and the same cell)")
+    return stored
+
+
+def _restart_at(out: Path, path: Any, resume: bool) -> int:
+    """The move a flight starts at: 0 for a new one; for `resume`, the move the stored
+    joints end in (the file only read: StationError, one line, for what cannot resume)."""
+    if not resume:
+        return 0
+    stored = _stored_flight(out, path)
     if stored.complete:
         raise StationError(f"{out}: the flight is complete; identify it with: station "
                            f"identify {out} --out CAL.json")
@@ -91,7 +97,6 @@ def fly_cell(config: CellConfig, path: Any, out: Path, *, sim: bool, seed: int,
     """Open the cell's devices (with `sim` a virtual cell in its own process at time scale
     1), fly `path` into `out` from its start or, with `resume`, from the move the stored
     joints end in (module docstring), and close them."""
-
     config = dataclasses.replace(config, rws=dataclasses.replace(
         config.rws, poll_s=max(config.rws.poll_s, FLIGHT_POLL_S)))
     start_move = _restart_at(out, path, resume)
@@ -124,7 +129,6 @@ def collect_flying_cell(request: FlyingCollectRequest, out: Path, *,
                         stop: threading.Event | None = None) -> dict[str, Any]:
     """Plan, open, fly, store (module docstring); returns what was stored and, on the
     virtual cell, its timing truth (not in the file)."""
-
     config = request.cell
     seed = config.sim.seed if request.sim_seed is None else int(request.sim_seed)
     max_speed = request.max_cable_speed_mm_s or DEFAULT_MAX_CABLE_SPEED_MM_S
@@ -165,15 +169,9 @@ def fly_through_drivers(path: Any, config: CellConfig, streams_path: Path, *, se
     stored joints end in; a stored flight that is complete is not flown again. Returns
     what was flown and the virtual cell (stopped, its truth kept; None when nothing
     flew)."""
-
     before, pieces = 0.0, 0
     if resume:
-        if not streams_path.exists():
-            raise StationError(f"{streams_path}: no flying collection to resume")
-        stored = read_streams(streams_path)
-        if stored.plan.get("waypoints_deg") != path.waypoints_deg.tolist():
-            raise StationError(f"{streams_path}: its path is not the one asked for (--flying "
-                               f"and --seed as when it started, and the same cell)")
+        stored = _stored_flight(streams_path, path)
         before, pieces = stored_robot_time_s(stored), len(stored.pieces)
         if stored.complete:  # killed after its flight (identifying): nothing left to fly
             report(f"flying: the stored flight is complete ({before:.1f} s of robot time)")
