@@ -22,9 +22,14 @@ def truth(seed: int = 0) -> CellTruth:
 
 
 def truth_calibration(seed: int = 0, envelope: Envelope | None = None) -> Calibration:
-    t = truth(seed)
+    return calibration_of(truth(seed), envelope)
+
+
+def calibration_of(t: CellTruth, envelope: Envelope | None = None) -> Calibration:
+    """The calibration whose parameters are exactly the cell truth `t`'s (its robot's)."""
     return Calibration(
-        method="truth", model="joints", robot="irb120", n_poses=120, values=t.values.copy(),
+        method="truth", model="joints", robot=t.layout.robot.key, n_poses=120,
+        values=t.values.copy(),
         base_values=t.nominal_values.copy(), sigma=np.full(31, np.nan),
         identified=np.ones(31, bool), held={},
         metrics={"before": None, "after": None, "cv": None},

@@ -8,27 +8,17 @@ import csv
 import json
 from pathlib import Path
 
-import numpy as np
-
-from station.model.calibration import Calibration
 from station.model.digest import with_digest
 from station.sim.truth import make_truth
 from tests.cli import assert_clean_error, station
-from tests.compensation import write_truth_calibration
+from tests.compensation import calibration_of, write_truth_calibration
 
 JOINTS = "name,q1,q2,q3,q4,q5,q6\nhome,0,0,0,0,30,0\np10,10,20,-30,40,-50,60\n"
 
 
 def _truth_calibration(path: Path, key: str) -> Path:
     truth = make_truth(2, [1400.0, -1000.0, 0.0], [50.0, 0.0, 90.0], -50.0, robot=key)
-    calibration = Calibration(
-        method="truth", model="joints", robot=key, n_poses=120, values=truth.values.copy(),
-        base_values=truth.nominal_values.copy(), sigma=np.full(31, np.nan),
-        identified=np.ones(31, bool), held={},
-        metrics={"before": None, "after": None, "cv": None},
-        residuals_before_mm=np.zeros(0), residuals_after_mm=np.zeros(0), cv_residuals_mm=None,
-        outliers=[], condition_number=1.0, elapsed_s=0.0)
-    path.write_text(json.dumps(with_digest(calibration.to_json())), encoding="utf-8")
+    path.write_text(json.dumps(with_digest(calibration_of(truth).to_json())), encoding="utf-8")
     return path
 
 

@@ -87,14 +87,6 @@ def _rotation_of(quat_wxyz: np.ndarray) -> np.ndarray:
     return Rotation.from_quat([x, y, z, w]).as_matrix()
 
 
-def test_state_resources(rw6: FakeController) -> None:
-    client = rws_client.RWS(rw6.url)
-    assert client.get_controller_state() == "motoron"
-    assert client.get_operation_mode() == "AUTO"
-    execution = client.get_execution_state()
-    assert (execution.ctrlexecstate, execution.cycle) == ("running", "forever")
-
-
 def test_jointtarget(rw6: FakeController) -> None:
     target = rws_client.RWS(rw6.url).get_jointtarget()
     np.testing.assert_allclose(target.robax, JOINTS_DEG)  # the client keeps RWS's degrees

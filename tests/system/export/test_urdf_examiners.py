@@ -23,6 +23,7 @@ from station.model.kinematics import Geometry
 from station.robots import load_robot
 from station.sim.truth import make_truth
 from tests.cli import ROOT, assert_clean_error, station
+from tests.compensation import calibration_of
 
 FAMILY = ["irb120", "irb1200", "irb1600", "irb2600", "irb4600", "irb6700"]
 N_POSES = 1000
@@ -135,14 +136,8 @@ def test_the_robot_files_dh_is_the_ros_industrial_chain(key):
 
 def _truth_calibration(key: str, seed: int) -> Calibration:
     """A virtual cell's hidden truth as a calibration (every DH deviation nonzero)."""
-    truth = make_truth(seed, [1500.0, -900.0, 0.0], [25.0, 0.0, 45.0], -50.0, robot=key)
-    return Calibration(
-        method="truth", model="joints", robot=key, n_poses=120, values=truth.values.copy(),
-        base_values=truth.nominal_values.copy(), sigma=np.full(31, np.nan),
-        identified=np.ones(31, bool), held={},
-        metrics={"before": None, "after": None, "cv": None},
-        residuals_before_mm=np.zeros(0), residuals_after_mm=np.zeros(0), cv_residuals_mm=None,
-        outliers=[], condition_number=1.0, elapsed_s=0.0)
+    return calibration_of(make_truth(seed, [1500.0, -900.0, 0.0], [25.0, 0.0, 45.0], -50.0,
+                                     robot=key))
 
 
 def _write_calibration(path: Path, calibration: Calibration) -> tuple[Path, str]:
