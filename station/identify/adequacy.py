@@ -39,7 +39,6 @@ from typing import Any
 
 import numpy as np
 
-from station.identify.order_stats import median
 from station.model.choices import ModelKind
 
 ADEQUATE_CHI2 = 2.0
@@ -86,7 +85,7 @@ def session_sensor_noise(path: str | Path) -> SensorNoise:
     if not good.any():
         return SensorNoise()
     per_pose = spread[good] / np.sqrt(count[good])
-    return SensorNoise(median(per_pose),
+    return SensorNoise(float(np.median(per_pose)),
                        f"the session's repeated readings: median spread / sqrt(n) over "
                        f"{int(good.sum())} poses")
 

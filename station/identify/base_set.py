@@ -9,7 +9,6 @@ from __future__ import annotations
 import numpy as np
 
 from station.identify.identifiability import base_parameters
-from station.identify.index_sets import union
 from station.model.choices import ModelKind
 from station.model.data import PoseData
 from station.model.held import Held
@@ -34,7 +33,7 @@ def base_set(
     model = cable_model(layout, data, ModelKind.JOINTS, terms)
     jac = model.predict_and_jacobian(values)[1]
     names = [*layout.names, *([] if terms is None else terms.names)]
-    forced = NUISANCE if keep is None else union(NUISANCE, keep)
+    forced = NUISANCE if keep is None else np.union1d(NUISANCE, keep)
     found = base_parameters(jac, names, np.arange(N_PARAMETERS), forced=forced)
     base, dropped = found.base, dict(found.dropped)
     if model.n_values > N_PARAMETERS:  # terms: tested after the geometric base set

@@ -36,7 +36,6 @@ from station.identify.choose import choose_model
 from station.identify.crossval import FIT_SHARE, Progress, cross_validate
 from station.identify.drift import remove_drift
 from station.identify.fit import Fit, TooFewPoses, fit_before, fit_poses, prior_sigma
-from station.identify.index_sets import others
 from station.identify.joint_drift import joint_drift_fit
 from station.identify.methods import get_estimator
 from station.identify.metrics import length_metrics
@@ -98,11 +97,11 @@ def calibrate(data: PoseData, settings: Settings = DEFAULT_SETTINGS, *,
     outliers = flagged if settings.exclude_outliers else np.array([], int)
     used = data
     if outliers.size:
-        used = data.subset(others(data.n_poses, outliers))
+        used = data.subset(np.setdiff1d(np.arange(data.n_poses), outliers))
         fit = fit_poses(used, model_settings, layout, fit.problem.free, terms=terms, start=fit)
         if settings.has_prior:
             condition = fit.condition_number  # of the MAP problem actually solved
-    kept = others(data.n_poses, outliers)
+    kept = np.setdiff1d(np.arange(data.n_poses), outliers)
     if drift.found and not settings.method.is_correction:
         fit, drift = joint_drift_fit(fit, measured.subset(kept), drift, model_settings)
         data = drift_fit.corrected(measured, drift)
@@ -119,7 +118,7 @@ def calibrate(data: PoseData, settings: Settings = DEFAULT_SETTINGS, *,
     cv_residuals = None if final is None else final.cv_residuals_mm
     if settings.cv_folds and cv_residuals is None:
         cv_residuals = cross_validate(used, settings, layout, fit.problem.free, fit, progress)
-    inliers = others(data.n_poses, outliers)
+    inliers = np.setdiff1d(np.arange(data.n_poses), outliers)
     metrics = {
         "before": length_metrics(residuals_before[inliers]),
         "after": length_metrics(residuals_after[inliers]),

@@ -36,7 +36,6 @@ import numpy as np
 from station.identify import discrepancy as gp
 from station.identify.base_set import NUISANCE
 from station.identify.fit import Fit, scale_groups
-from station.identify.index_sets import contains
 from station.identify.problem import Problem
 from station.identify.settings import PriorScale, Settings
 from station.model.data import PoseData
@@ -271,7 +270,7 @@ def final_stage(fit: Fit, used: PoseData, settings: Settings) -> tuple[Fit, Fina
     groups = scale_groups(problem, fit.terms)
     names = [*layout.names, *([] if fit.terms is None else fit.terms.names)]
     free_names = [names[k] for k in problem.free]
-    nuisance = np.flatnonzero(contains(problem.free, NUISANCE))
+    nuisance = np.flatnonzero(np.isin(problem.free, NUISANCE))
     start = {} if fit.scale is None else dict(fit.scale.factors)
     final = choose_final(problem, fit.result.x, groups, free_names, used.joints_deg, start,
                          layout.robot.prior_scale.log_sigma, nuisance,

@@ -20,7 +20,6 @@ from station.identify import prior_scale as scale_fit
 from station.identify import robust, term_select
 from station.identify.crossval import FIT_SHARE, Progress
 from station.identify.fit import Fit, TooFewPoses, evidence_of, fit_poses
-from station.identify.index_sets import others
 from station.identify.robust_fit import robust_estimate, robust_from
 from station.identify.settings import PriorScale, Settings
 from station.model.data import PoseData
@@ -100,7 +99,7 @@ def _choose(data: PoseData, settings: Settings, layout: ParameterLayout, tell: P
         if why:
             raise StationError(f"--terms {name}: {why}")
     outliers = flagged if settings.exclude_outliers else np.array([], int)
-    kept = others(data.n_poses, outliers)
+    kept = np.setdiff1d(np.arange(data.n_poses), outliers)
     terms = inputs.with_families(chosen) if chosen else None
     if not settings.method.is_correction and (requested.auto or settings.chooses_scale):
         if requested.auto and stop_if_pushed and _richest_pushes(data.subset(kept), settings,

@@ -10,7 +10,6 @@ from collections.abc import Callable
 import numpy as np
 
 from station.identify.fit import Fit, fit_poses
-from station.identify.index_sets import others
 from station.identify.settings import Settings
 from station.model.data import PoseData
 from station.model.parameters import ParameterLayout
@@ -46,7 +45,7 @@ def cross_validate(
         if progress is not None:
             progress(f"cross-validation: fold {k + 1} of {folds}",
                      FIT_SHARE + (1 - FIT_SHARE) * k / folds)
-        train = others(data.n_poses, fold)
+        train = np.setdiff1d(order, fold)
         fit = fit_poses(data.subset(train), settings, layout, free, warm, terms)
         test = data.subset(fold)
         predicted = fit.predict_mm(cable_model(layout, test, settings.model, terms), test)

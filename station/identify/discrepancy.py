@@ -40,9 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from station.identify import bounded_newton
-from station.identify.index_sets import others
 from station.identify.linear_evidence import LinearEvidence
-from station.identify.order_stats import quantile
 from station.identify.problem import Problem
 from station.model.discrepancy import Discrepancy, kernel
 from station.model.envelope import Envelope
@@ -325,7 +323,7 @@ def held_out(problem: Problem, x: np.ndarray, hyper: Hyper, joints_deg: np.ndarr
     joints = np.asarray(joints_deg, float)
     out = [np.full(problem.n_poses, np.nan) for _ in predicts]
     for test in folds:
-        train = others(problem.n_poses, test)
+        train = np.setdiff1d(np.arange(problem.n_poses), test)
         x_fold = refit(problem, x, hyper, joints, prior_sigma, train)
         r = fitted_residuals(problem, x_fold)
         inside = None
@@ -361,7 +359,7 @@ def region_folds(joints_deg: np.ndarray) -> list[tuple[str, np.ndarray]]:
     q = np.asarray(joints_deg, float)
     out = []
     for j in REGION_JOINTS:
-        low, high = quantile(q[:, j], [REGION_TAIL, 1.0 - REGION_TAIL])
+        low, high = np.quantile(q[:, j], [REGION_TAIL, 1.0 - REGION_TAIL])
         tails = np.flatnonzero((q[:, j] < low) | (q[:, j] > high))
         if tails.size:
             out.append((f"q{j + 1}", tails))
@@ -372,7 +370,7 @@ def nominal_held_out(problem: Problem, joints_deg: np.ndarray, nuisance: np.ndar
                      test: np.ndarray) -> np.ndarray:
     """Held-out residual of the nominal kinematics at `test`, its anchor and cable zero
     (the positions `nuisance` of x) fitted on the other rows by least squares."""
-    train = others(problem.n_poses, test)
+    train = np.setdiff1d(np.arange(problem.n_poses), test)
     x = problem.prior_mean.copy()
     white = Hyper({}, 1.0, 0.0, 0.0, 0.0, 0.0)
     loose = np.full(x.size, 1e6)

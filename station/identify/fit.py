@@ -29,7 +29,6 @@ import numpy as np
 from station.errors import StationError
 from station.identify import prior_scale as scale_fit
 from station.identify.base_set import NUISANCE, base_set
-from station.identify.index_sets import others
 from station.identify.methods import get_estimator, slm
 from station.identify.prior import GeometrySigma, gauge_fixed, gauge_held, tolerance_sigma
 from station.identify.problem import Evaluations, Problem
@@ -218,7 +217,7 @@ def _fit_map(
     fixed = gauge_fixed(layout)
     held = {int(k): gauge_held(layout.names[k]) for k in fixed}
     if free is None:
-        free = others(model.n_values, fixed)
+        free = np.setdiff1d(np.arange(model.n_values), fixed)
     configured = settings.length_sigma_mm
     start_sigma = configured or LENGTH_SIGMA_START_MM
     method, x0 = settings.method, None

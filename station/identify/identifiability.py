@@ -27,7 +27,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from station.identify.index_sets import difference
 from station.model.held import Held, HoldCause
 
 DEFAULT_RTOL = 1e-5
@@ -76,7 +75,7 @@ def base_parameters(
     keeping `forced` (column indices too, not among the candidates)."""
     rtol = DEFAULT_RTOL if rtol is None else rtol
     forced = np.array([], int) if forced is None else np.asarray(forced, int)
-    candidates = difference(np.asarray(candidates, int), forced)
+    candidates = np.setdiff1d(np.asarray(candidates, int), forced)
     norms = np.linalg.norm(jac, axis=0)
     norms[norms == 0] = 1.0
     scaled = jac / norms

@@ -20,7 +20,6 @@ from station.identify.candidates import EVIDENCE, FinalChoice
 from station.identify.choose import ChosenModel
 from station.identify.drift import DriftFit
 from station.identify.fit import Fit, evidence_of, prior_sigma, scale_groups
-from station.identify.index_sets import difference, intersection
 from station.identify.prior import determined, gauge_fixed
 from station.identify.settings import Settings, settings_json
 from station.model.calibration import Calibration
@@ -195,9 +194,9 @@ def _identified(free: np.ndarray, settings: Settings, held: dict[int, Held], n_v
     nuisance parameters are identified, the others are held by the correction."""
     corrects = settings.method.is_correction
     identified = np.zeros(n_values, bool)
-    identified[intersection(free, NUISANCE) if corrects else free] = True
+    identified[np.intersect1d(free, NUISANCE) if corrects else free] = True
     if corrects:
-        compensated = difference(free, NUISANCE)
+        compensated = np.setdiff1d(free, NUISANCE)
         held = {**held, **{int(k): Held(HoldCause.CORRECTION) for k in compensated}}
     return identified, held
 

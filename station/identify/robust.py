@@ -37,7 +37,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from station.identify.order_stats import median
 from station.identify.settings import Loss
 from station.model.calibration_report import LARGE_OUTLIER_SHARE, CalibrationReport, Finding
 
@@ -62,7 +61,7 @@ def mad_scale(residuals_mm: np.ndarray, n_parameters: int = 0,
     for the p fitted parameters (residuals of a fit are smaller than the errors), at
     least `floor_mm`."""
     r = np.asarray(residuals_mm, float)
-    mad = MAD_TO_SIGMA * median(np.abs(r - median(r)))
+    mad = MAD_TO_SIGMA * float(np.median(np.abs(r - np.median(r))))
     if 0 < n_parameters < r.size:
         mad *= np.sqrt(r.size / (r.size - n_parameters))
     return max(mad, floor_mm)

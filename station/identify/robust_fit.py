@@ -54,7 +54,6 @@ import time
 import numpy as np
 
 from station.identify.methods import get_estimator
-from station.identify.order_stats import median
 from station.identify.problem import Problem
 from station.identify.result import Result
 from station.identify.robust import (
@@ -230,7 +229,7 @@ def _run_is_gross(problem: Problem, x: np.ndarray, run: tuple[int, int], method:
         noise = max(kept_noise_mm(weighted, x, problem.residuals(x), kept), SCALE_FLOOR_MM)
         scaled = _with_sigma(problem, noise)
     t = prediction_t(problem, WeightedProblem(scaled, weights), x, noise, rows)
-    return bool(median(np.abs(t)) >= WINDOW_RUN_U)
+    return bool(np.median(np.abs(t)) >= WINDOW_RUN_U)
 
 
 def _irls(problem: Problem, start: Result, method: Method, loss: Loss, seed: int,

@@ -21,7 +21,6 @@ import time
 
 import numpy as np
 
-from station.identify.index_sets import others
 from station.identify.problem import Problem
 from station.identify.result import Result
 from station.model.correction import RBFCorrection
@@ -43,7 +42,7 @@ def choose_smoothing(
     for smoothing in SMOOTHING_GRID:
         held_out = np.empty(n)
         for fold in splits:
-            train = others(order.size, fold)
+            train = np.setdiff1d(order, fold)
             correction = RBFCorrection(
                 joints_deg[train], target_mm[train], KERNEL, smoothing, None, DEGREE
             )
